@@ -1,0 +1,41 @@
+# APF robot stack. `make demo` runs the simulated mission; `make test` runs every test.
+SHELL := /bin/bash
+.SHELLFLAGS := -eo pipefail -c
+VENV := .venv
+STAMP := $(VENV)/.apf-installed
+WORLD ?=
+METHOD ?=
+
+.PHONY: all build test demo bench lint lock clean firmware
+all: build
+
+$(STAMP): requirements.lock requirements-robot.txt tools/setup_venv.sh tools/fix_ros_wheels.sh
+	tools/setup_venv.sh
+
+## build: create .venv (first time) and colcon build the workspace
+build: $(STAMP)
+	tools/colcon_build.sh
+
+## test: build, then lint, type-check, colcon test of all packages, integration tests in test/
+test: build
+	tools/run_tests.sh
+
+## demo: the simulated mission (WORLD=... METHOD=... to choose)
+demo: build
+	tools/demo.sh
+
+## bench: the stack's benchmark table
+bench: build
+	tools/bench.sh
+
+lint: build
+	tools/run_tests.sh --lint-only
+
+## lock: re-resolve requirements.txt into requirements.lock
+lock:
+	rm -rf /tmp/apf-lock-venv && python3 -m venv /tmp/apf-lock-venv
+	/tmp/apf-lock-venv/bin/pip install -q -r requirements.txt
+	/tmp/apf-lock-venv/bin/python tools/make_lock.py /tmp/apf-lock-venv > requirements.lock
+
+clean:
+	rm -rf build install log artifacts

@@ -1,0 +1,1 @@
+"""Four-stepper base: kinematics, framed serial protocol, driver node, mock MCU."""

@@ -1,0 +1,1 @@
+"""Camera driver, red/green HSV detector to metric floor poses, fake camera."""

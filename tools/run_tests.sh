@@ -1,0 +1,26 @@
+#!/bin/bash
+# Every test of the stack: lint and types, colcon test over all packages, integration tests in test/.
+# Exits non-zero on any failure, and on any package or suite that ran zero tests.
+set -eo pipefail
+cd "$(dirname "$0")/.."
+# shellcheck disable=SC1091
+source env.sh
+lint_only=${1:-}
+
+echo "== ruff"
+ruff check src test tools
+echo "== mypy"
+mypy
+
+[ "$lint_only" = --lint-only ] && exit 0
+
+echo "== colcon test (unit and node tests of every package)"
+rm -rf build/*/pytest.xml build/*/test_results
+colcon --log-base log test --base-paths src --return-code-on-test-failure \
+  --event-handlers console_direct+ --pytest-args -q -p no:cacheprovider
+colcon test-result --test-result-base build --verbose
+python tools/check_test_counts.py build src
+
+echo "== integration tests (separate processes over DDS on loopback)"
+python -m pytest test -q -p no:cacheprovider
+echo "== all tests passed"
