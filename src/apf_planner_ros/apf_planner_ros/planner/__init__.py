@@ -1,0 +1,1 @@
+"""Pure cores of the planner node: parameters, world model, command shaping, controller."""

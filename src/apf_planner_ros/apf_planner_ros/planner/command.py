@@ -1,0 +1,124 @@
+"""Force direction → velocity command in base_link, with speed, acceleration and yaw-rate limits.
+
+Two drive modes:
+
+* ``holonomic`` (mecanum): the translation follows the force direction exactly (vx, vy in
+  base_link), and an independent heading controller turns the robot towards the target so the
+  camera (about 60° wide) keeps it in view. Moving outside the camera's view is slowed by
+  ``blind_speed_factor``: the robot cannot see what it drives into there.
+* ``differential``: the robot turns towards the force direction; the forward speed is scaled by
+  cos(heading error) and is zero beyond ±90°, so it turns in place first.
+
+Near the goal the speed ramps down linearly over ``slow_down_radius_m`` (with a floor of
+``min_speed_mps``), and never exceeds √(2·a·d) so the acceleration limit can still stop it in time.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from apf_planner_ros.planner.params import PlannerParams
+from apf_planner_ros.planner.world_model import Pose2D, wrap_angle
+
+
+@dataclass(frozen=True)
+class Twist2D:
+    """Planar velocity command in base_link: vx, vy [m/s], wz [rad/s]."""
+
+    vx: float = 0.0
+    vy: float = 0.0
+    wz: float = 0.0
+
+    @property
+    def speed(self) -> float:
+        """Translational speed [m/s]."""
+        return math.hypot(self.vx, self.vy)
+
+    def is_zero(self) -> bool:
+        """True for the stop command."""
+        return self.vx == 0.0 and self.vy == 0.0 and self.wz == 0.0
+
+    def is_finite(self) -> bool:
+        """True when all components are finite."""
+        return math.isfinite(self.vx) and math.isfinite(self.vy) and math.isfinite(self.wz)
+
+
+ZERO = Twist2D()
+
+
+def _clamp(v: float, lim: float) -> float:
+    return max(-lim, min(lim, v))
+
+
+def goal_speed(remaining_m: float, params: PlannerParams) -> float:
+    """Speed allowed ``remaining_m`` before arrival [m/s]: ramp, floor and stopping distance."""
+    p = params
+    v = p.max_speed_mps
+    if p.slow_down_radius_m > 0.0:
+        v *= min(1.0, max(0.0, remaining_m) / p.slow_down_radius_m)
+    v = min(v, math.sqrt(2.0 * p.max_accel_mps2 * max(0.0, remaining_m)))
+    return max(v, min(p.min_speed_mps, p.max_speed_mps))
+
+
+def desired_twist(direction: npt.NDArray[np.float64], pose: Pose2D,
+                  target_xy: tuple[float, float], remaining_m: float,
+                  params: PlannerParams) -> Twist2D:
+    """Unlimited command that moves along ``direction`` (odom, any length) at the goal speed.
+
+    Args:
+        direction: desired direction of travel in odom (normalised here; zero → no translation).
+        pose: robot pose in odom.
+        target_xy: target position in odom (the holonomic heading controller faces it) [m].
+        remaining_m: distance left before the arrival condition holds [m].
+        params: planner parameters.
+    """
+    p = params
+    n = math.hypot(float(direction[0]), float(direction[1]))
+    speed = goal_speed(remaining_m, p) if n > 1e-12 else 0.0
+    ux, uy = (float(direction[0]) / n, float(direction[1]) / n) if n > 1e-12 else (0.0, 0.0)
+    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+    bx, by = c * ux + s * uy, -s * ux + c * uy  # direction in base_link
+    if p.drive_mode == 'differential':
+        if speed == 0.0:
+            return ZERO
+        err = math.atan2(by, bx)
+        wz = _clamp(p.heading_gain * err, p.max_angular_radps)
+        v = speed * max(0.0, math.cos(err))
+        return Twist2D(v, 0.0, wz)
+    # Holonomic: translation along the force, heading on the target.
+    tx, ty = target_xy
+    if math.hypot(tx - pose.x, ty - pose.y) > 1e-3:
+        err = wrap_angle(math.atan2(ty - pose.y, tx - pose.x) - pose.yaw)
+    else:
+        err = 0.0
+    wz = _clamp(p.heading_gain * err, p.max_angular_radps)
+    if speed > 0.0 and abs(math.atan2(by, bx)) > 0.5 * p.camera_fov_rad:
+        speed *= p.blind_speed_factor
+    return Twist2D(speed * bx, speed * by, wz)
+
+
+def limit_twist(desired: Twist2D, previous: Twist2D, dt_s: float,
+                params: PlannerParams) -> Twist2D:
+    """Apply the speed, acceleration and yaw-rate limits relative to the previous command.
+
+    The translational acceleration is limited on the velocity vector (the direction of the change
+    is kept), so a mecanum robot does not swerve while it accelerates.
+    """
+    p = params
+    vx, vy = desired.vx, desired.vy
+    v = math.hypot(vx, vy)
+    if v > p.max_speed_mps:
+        vx, vy = vx * p.max_speed_mps / v, vy * p.max_speed_mps / v
+    dt = max(0.0, dt_s)
+    dvx, dvy = vx - previous.vx, vy - previous.vy
+    dv = math.hypot(dvx, dvy)
+    dv_max = p.max_accel_mps2 * dt
+    if dv > dv_max:
+        vx, vy = previous.vx + dvx * dv_max / dv, previous.vy + dvy * dv_max / dv
+    wz = _clamp(desired.wz, p.max_angular_radps)
+    dw_max = p.max_angular_accel_radps2 * dt
+    wz = previous.wz + _clamp(wz - previous.wz, dw_max)
+    return Twist2D(vx, vy, wz)

@@ -1,0 +1,249 @@
+"""One control tick: inputs → world model → APF navigator → command, with the planner's state.
+
+:class:`Controller` is the whole planner without ROS: the node feeds it odometry and detections
+(converted to :class:`Pose2D` / :class:`Detection`) and calls :meth:`Controller.tick` from its
+timer; the closed-loop tests and the benchmark drive the same object.
+
+Command publication policy (what the node does with :attr:`Decision.publish`): while ``MOVING``
+a command is published every tick; on every transition into a stopping state (``REACHED``,
+``STOPPED``, ``FAULT``, ``TRAPPED``, ``TARGET_LOST``, ``IDLE``) exactly one zero command is
+published and then nothing, so the driver's ``cmd_timeout`` watchdog, not a stream of zeros, holds
+the robot, and any other source of ``/cmd_vel`` (teleop) is not fought.
+"""
+from __future__ import annotations
+
+import enum
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from apf_planner_ros.core.api import ApfParams, Forces, Navigator, NavOutput, NavState
+from apf_planner_ros.planner.command import ZERO, Twist2D, desired_twist, limit_twist
+from apf_planner_ros.planner.params import PlannerParams
+from apf_planner_ros.planner.world_model import (
+    Detection,
+    DetectionReport,
+    Pose2D,
+    TrackedObject,
+    WorldModel,
+)
+
+NavigatorFactory = Callable[[str, ApfParams, float], Navigator]
+
+
+class PlannerState(enum.IntEnum):
+    """Same values as the constants of ``apf_msgs/PlannerStatus``."""
+
+    IDLE = 0
+    MOVING = 1
+    REACHED = 2
+    TRAPPED = 3
+    TARGET_LOST = 4
+    STOPPED = 5
+    FAULT = 6
+
+
+@dataclass(frozen=True)
+class Decision:
+    """Outcome of one tick.
+
+    Attributes:
+        state: the planner's state.
+        command: the command (zero unless ``MOVING``).
+        publish: whether the node publishes ``command`` this tick (see the module docstring).
+        detail: why the planner is in ``state``.
+        forces: the core's forces at the robot (odom), None when not computed.
+        direction: the navigator's direction of travel (odom), None when not computed.
+        pose: robot pose used (odom), None before odometry.
+        target: the fused target, None if unknown.
+        distance_to_goal_m: robot centre to target centre [m], NaN without a target.
+        obstacles_tracked: number of obstacles in the world model.
+    """
+
+    state: PlannerState
+    command: Twist2D
+    publish: bool
+    detail: str
+    forces: Forces | None = None
+    direction: np.ndarray | None = None
+    pose: Pose2D | None = None
+    target: TrackedObject | None = None
+    distance_to_goal_m: float = math.nan
+    obstacles_tracked: int = 0
+
+
+def _default_factory(method: str, params: ApfParams, step_hint: float) -> Navigator:
+    from apf_planner_ros.core.navigator import make_navigator  # noqa: PLC0415 (core lands late)
+
+    return make_navigator(method, params, step_hint=step_hint)
+
+
+class Controller:
+    """Stateful planner: feed inputs, call :meth:`tick` at ``rate_hz``."""
+
+    def __init__(self, params: PlannerParams,
+                 navigator_factory: NavigatorFactory | None = None) -> None:
+        self.params = params
+        self._factory = navigator_factory or _default_factory
+        self.world = WorldModel(params)
+        self._navigator = self._make_navigator(params)
+        self._odom_recv_s: float | None = None
+        self._det_recv_s: float | None = None
+        self._last_tick_s: float | None = None
+        self._last_cmd = ZERO
+        self._prev_state: PlannerState | None = None
+        self._paused = False
+        self._fault_until_s = -math.inf
+        self._fault_detail = ''
+        self._had_target = False
+        self._reached_goal: tuple[float, float] | None = None
+        self._trapped: tuple[tuple[float, float], str] | None = None
+
+    # ------------------------------------------------------------------ configuration
+    def _make_navigator(self, p: PlannerParams) -> Navigator:
+        return self._factory(p.method, p.apf(), p.max_speed_mps * p.period_s)
+
+    def set_params(self, params: PlannerParams) -> None:
+        """Use ``params`` from the next tick on; a changed force model restarts the navigator."""
+        old = self.params
+        self.params = params
+        self.world.set_params(params)
+        if (old.method, old.apf(), old.max_speed_mps * old.period_s) != \
+                (params.method, params.apf(), params.max_speed_mps * params.period_s):
+            self._navigator = self._make_navigator(params)
+            self._trapped = None
+
+    def pause(self) -> None:
+        """Stop (one zero command) and stay stopped until :meth:`resume`."""
+        self._paused = True
+
+    def resume(self) -> None:
+        """Continue after :meth:`pause`; also retries after ``TRAPPED``."""
+        self._paused = False
+        self._trapped = None
+        self._navigator.reset()
+
+    @property
+    def paused(self) -> bool:
+        """True between :meth:`pause` and :meth:`resume`."""
+        return self._paused
+
+    # ------------------------------------------------------------------ inputs
+    def on_odometry(self, recv_s: float, stamp_s: float, pose: Pose2D) -> str | None:
+        """Record odometry; returns a reason when it was rejected (non-finite → ``FAULT``)."""
+        if not (pose.is_finite() and math.isfinite(stamp_s)):
+            reason = f'non-finite odometry rejected: {pose}'
+            self.report_fault(recv_s, reason)
+            return reason
+        self.world.add_odometry(stamp_s, pose)
+        self._odom_recv_s = recv_s
+        return None
+
+    def on_detections(self, recv_s: float, stamp_s: float,
+                      detections: Sequence[Detection]) -> DetectionReport:
+        """Fuse one detections message; it counts as fresh input only if it could be placed."""
+        report = self.world.add_detections(stamp_s, detections)
+        if report.accepted or not report.rejected or \
+                not report.rejected[0].startswith('cannot place'):
+            self._det_recv_s = recv_s
+        return report
+
+    def report_fault(self, now_s: float, detail: str) -> None:
+        """Hold ``FAULT`` (robot stopped) for ``input_timeout_s`` from ``now_s``."""
+        self._fault_until_s = now_s + self.params.input_timeout_s
+        self._fault_detail = detail
+
+    # ------------------------------------------------------------------ the tick
+    def tick(self, now_s: float) -> Decision:
+        """Decide the command for this control period (``now_s`` on the node's clock)."""
+        p = self.params
+        dt = p.period_s if self._last_tick_s is None else now_s - self._last_tick_s
+        dt = min(max(dt, 0.0), 2.0 * p.period_s)
+        self._last_tick_s = now_s
+        d = self._decide(now_s, dt)
+        if d.state == PlannerState.MOVING:
+            self._last_cmd = d.command
+            publish = True
+        else:
+            publish = d.state != self._prev_state or not self._last_cmd.is_zero()
+            self._last_cmd = ZERO
+        self._prev_state = d.state
+        return Decision(d.state, self._last_cmd, publish, d.detail, d.forces, d.direction,
+                        d.pose, d.target, d.distance_to_goal_m, d.obstacles_tracked)
+
+    def _stop(self, state: PlannerState, detail: str, **kw: object) -> Decision:
+        return Decision(state, ZERO, False, detail, obstacles_tracked=len(self.world),
+                        **kw)  # type: ignore[arg-type]
+
+    def _decide(self, now_s: float, dt: float) -> Decision:
+        p = self.params
+        if now_s < self._fault_until_s:
+            return self._stop(PlannerState.FAULT, self._fault_detail)
+        if self._paused:
+            return self._stop(PlannerState.STOPPED, 'paused (call ~/resume)')
+        if self._odom_recv_s is None:
+            return self._stop(PlannerState.STOPPED, 'waiting for odometry')
+        if now_s - self._odom_recv_s > p.input_timeout_s:
+            return self._stop(PlannerState.STOPPED, f'odometry stale: none for '
+                              f'{now_s - self._odom_recv_s:.2f} s > {p.input_timeout_s} s')
+        if self._det_recv_s is None:
+            return self._stop(PlannerState.STOPPED, 'waiting for detections')
+        if now_s - self._det_recv_s > p.input_timeout_s:
+            return self._stop(PlannerState.STOPPED, f'detections stale: none for '
+                              f'{now_s - self._det_recv_s:.2f} s > {p.input_timeout_s} s')
+        latest = self.world.poses.latest()
+        assert latest is not None  # odometry was received
+        world_t, pose = latest
+        self.world.update(world_t, pose)
+        target = self.world.target
+        if target is None:
+            if self._had_target:
+                return self._stop(PlannerState.TARGET_LOST, 'target forgotten', pose=pose)
+            return self._stop(PlannerState.IDLE, 'no target seen yet', pose=pose)
+        self._had_target = True
+        dist = math.hypot(target.x_m - pose.x, target.y_m - pose.y)
+        info = {'pose': pose, 'target': target, 'distance_to_goal_m': dist}
+        unseen = world_t - target.last_seen_s
+        if target.in_view and unseen > p.target_timeout_s:
+            return self._stop(PlannerState.TARGET_LOST, f'target not seen for {unseen:.1f} s '
+                              f'> target_timeout_s {p.target_timeout_s} s while in view', **info)
+        rearm = max(0.1, 2.0 * p.goal_tolerance_m)
+        goal = (target.x_m, target.y_m)
+        if self._reached_goal is not None:
+            if math.dist(goal, self._reached_goal) <= rearm:
+                return self._stop(PlannerState.REACHED, 'target reached', **info)
+            self._reached_goal = None  # the target moved: a new run
+            self._navigator.reset()
+        arrive_m = p.goal_tolerance_m + \
+            (p.robot_radius_m + target.radius_m if p.stop_at_target_surface else 0.0)
+        remaining = dist - arrive_m
+        if remaining <= 0.0:
+            self._reached_goal = goal
+            return self._stop(PlannerState.REACHED, f'target reached ({dist:.3f} m from its '
+                              'centre)', **info)
+        if self._trapped is not None:
+            if math.dist(goal, self._trapped[0]) <= rearm:
+                return self._stop(PlannerState.TRAPPED, self._trapped[1], **info)
+            self._trapped = None
+            self._navigator.reset()
+        out: NavOutput = self._navigator.step(np.array([pose.x, pose.y]), np.array(goal),
+                                              self.world.obstacle_array())
+        direction = np.asarray(out.direction, dtype=np.float64)
+        if not (np.all(np.isfinite(direction)) and np.all(np.isfinite(out.forces.total))):
+            self.report_fault(now_s, f'non-finite force from the core: {out.forces}')
+            return self._stop(PlannerState.FAULT, self._fault_detail, **info)
+        if out.state in (NavState.LOCAL_MINIMUM, NavState.OSCILLATION):
+            detail = f'{out.state.value}: {out.detail}'
+            self._trapped = (goal, detail)
+            return self._stop(PlannerState.TRAPPED, detail, forces=out.forces,
+                              direction=direction, **info)
+        want = desired_twist(direction, pose, goal, remaining, p)
+        cmd = limit_twist(want, self._last_cmd, dt, p)
+        if not cmd.is_finite():
+            self.report_fault(now_s, f'non-finite command {cmd}')
+            return self._stop(PlannerState.FAULT, self._fault_detail, **info)
+        detail = 'moving' if out.state == NavState.MOVING else f'recovering: {out.detail}'
+        return Decision(PlannerState.MOVING, cmd, True, detail, out.forces, direction, pose,
+                        target, dist, len(self.world))

@@ -1,0 +1,206 @@
+"""Typed parameters of the planner node, with ranges, descriptions and cross-field validation.
+
+The dataclass is the single source of truth: each field's metadata carries the description and the
+range that the node turns into a ``ParameterDescriptor``; :meth:`PlannerParams.from_mapping`
+builds a validated instance from name → value pairs (what a parameter set call delivers), so the
+node's ``add_on_set_parameters_callback`` and the tests use the same checks.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from apf_planner_ros.core.api import ApfParams, Method
+
+DRIVE_MODES = ('holonomic', 'differential')
+
+
+class ParamError(ValueError):
+    """A parameter value, or a combination of values, the planner cannot run with."""
+
+
+def _p(default: Any, description: str, lo: float | None = None, hi: float | None = None, *,
+       choices: tuple[str, ...] = (), read_only: bool = False) -> Any:
+    """Dataclass field with the metadata the node needs to declare the parameter."""
+    return field(default=default, metadata={
+        'description': description, 'min': lo, 'max': hi, 'choices': choices,
+        'read_only': read_only})
+
+
+@dataclass(frozen=True)
+class PlannerParams:
+    """Every tunable of the planner (units in the names; metres, seconds, radians)."""
+
+    # Control loop and force model.
+    rate_hz: float = _p(20.0, 'Control rate of the timer [Hz].', 1.0, 200.0)
+    method: str = _p('robust', 'APF force model.', choices=tuple(m.value for m in Method))
+    drive_mode: str = _p('holonomic', 'holonomic (mecanum: vx, vy + heading on target) or '
+                         'differential (turn to the force, then drive).', choices=DRIVE_MODES)
+    xi: float = _p(1.0, 'Attractive gain xi [1/m^2 force units].', 1e-9, 1e9)
+    eta: float = _p(0.005, 'Repulsive gain eta.', 0.0, 1e9)
+    influence_radius_m: float = _p(0.8, 'Obstacle influence distance rho0 (clearance) [m].',
+                                   0.01, 10.0)
+    kappa_m: float = _p(2.13, 'Gaussian width kappa of eq. 8 (and R of Sfeir) [m].', 1e-3, 100.0)
+    alpha: float = _p(0.5, 'Repulsion X component scale alpha of eq. 9.', -1.0, 1.0)
+    beta: float = _p(-0.5, 'Repulsion Y component scale beta of eq. 10 (must differ from alpha).',
+                     -1.0, 1.0)
+    component_scaling: bool = _p(False, 'Apply alpha, beta to khatib/krogh/sfeir too.')
+    robot_radius_m: float = _p(0.24, 'Radius of the circle around the robot body [m] '
+                               '(0.32 x 0.36 m body -> 0.24).', 0.0, 2.0)
+
+    # Command shaping.
+    max_speed_mps: float = _p(0.25, 'Maximum translational speed [m/s].', 0.01, 5.0)
+    min_speed_mps: float = _p(0.03, 'Speed floor of the goal slow-down [m/s].', 0.0, 5.0)
+    max_accel_mps2: float = _p(0.5, 'Maximum translational acceleration [m/s^2].', 0.01, 20.0)
+    max_angular_radps: float = _p(1.5, 'Maximum yaw rate [rad/s].', 0.01, 20.0)
+    max_angular_accel_radps2: float = _p(4.0, 'Maximum yaw acceleration [rad/s^2].', 0.01, 100.0)
+    heading_gain: float = _p(2.0, 'Proportional gain of the heading controller [1/s].', 0.0, 50.0)
+    slow_down_radius_m: float = _p(0.4, 'Distance before arrival where speed ramps down [m].',
+                                   0.0, 10.0)
+    blind_speed_factor: float = _p(0.6, 'Speed scale when moving in a direction outside the '
+                                   "camera's field of view (holonomic).", 0.0, 1.0)
+    goal_tolerance_m: float = _p(0.05, 'Arrival tolerance [m] (see stop_at_target_surface).',
+                                 0.001, 2.0)
+    stop_at_target_surface: bool = _p(True, 'Arrive when the robot circle is within '
+                                      'goal_tolerance_m of the target cylinder (else the robot '
+                                      "centre within goal_tolerance_m of the target's centre).")
+
+    # Inputs and safety.
+    input_timeout_s: float = _p(0.5, 'Detections or odometry older than this stop the robot [s].',
+                                0.01, 10.0)
+    target_timeout_s: float = _p(2.0, 'Target not seen for this long while it should be in view '
+                                 '-> TARGET_LOST [s].', 0.05, 60.0)
+    min_confidence: float = _p(0.3, 'Detections below this confidence are ignored.', 0.0, 1.0)
+    pose_history_s: float = _p(2.0, 'Odometry history kept to place late detections [s].',
+                               0.1, 30.0)
+    max_pose_extrapolation_s: float = _p(0.15, 'Detections stamped up to this much after the '
+                                         'newest odometry use the newest pose [s].', 0.0, 1.0)
+
+    # World model.
+    association_gate_m: float = _p(0.25, 'A detection within this distance of a track updates it '
+                                   '[m].', 0.01, 2.0)
+    smoothing: float = _p(0.35, 'Weight of a new detection in the exponential smoothing of a track '
+                          '(1 = no smoothing).', 0.01, 1.0)
+    obstacle_forget_s: float = _p(1.0, 'A track in the camera view not seen for this long is '
+                                  'dropped [s].', 0.05, 60.0)
+    memory_s: float = _p(30.0, 'A track out of the camera view is kept this long [s].', 0.1, 3600.0)
+    camera_x_m: float = _p(0.12, 'Camera position ahead of base_link (for the view model) [m].',
+                           -1.0, 1.0)
+    camera_fov_rad: float = _p(1.05, 'Horizontal field of view of the camera [rad].', 0.1, 6.28)
+    camera_min_range_m: float = _p(0.4, 'Nearest floor distance the camera sees [m].', 0.0, 10.0)
+    camera_max_range_m: float = _p(2.5, 'Farthest distance the detector reports [m].', 0.1, 50.0)
+
+    # Output.
+    markers_rate_hz: float = _p(5.0, 'Rate of /apf/markers (0 = off) [Hz].', 0.0, 50.0)
+
+    # Frames (read-only).
+    odom_frame: str = _p('odom', 'Fixed frame of the world model and markers.', read_only=True)
+    base_frame: str = _p('base_link', 'Robot frame of detections and commands.', read_only=True)
+
+    def __post_init__(self) -> None:
+        errors = self.errors()
+        if errors:
+            raise ParamError('; '.join(errors))
+
+    # ------------------------------------------------------------------ validation
+    def errors(self) -> list[str]:
+        """Every problem with the values, each naming the parameter and what to do."""
+        errs: list[str] = []
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if f.type in ('float', float) and not (isinstance(value, int | float) and
+                                                  not isinstance(value, bool)):
+                errs.append(f'{f.name}: expected a number, got {value!r}')
+                continue
+            if f.type in ('bool', bool) and not isinstance(value, bool):
+                errs.append(f'{f.name}: expected true/false, got {value!r}')
+                continue
+            if f.type in ('str', str) and not isinstance(value, str):
+                errs.append(f'{f.name}: expected a string, got {value!r}')
+                continue
+            lo, hi, choices = f.metadata['min'], f.metadata['max'], f.metadata['choices']
+            if isinstance(value, float | int) and not isinstance(value, bool):
+                if not math.isfinite(value):
+                    errs.append(f'{f.name}: must be finite, got {value}')
+                elif lo is not None and hi is not None and not lo <= value <= hi:
+                    errs.append(f'{f.name}: {value} outside [{lo}, {hi}]')
+            if choices and value not in choices:
+                errs.append(f'{f.name}: {value!r} is not one of {", ".join(choices)}')
+        if errs:
+            return errs
+        if self.alpha == self.beta and self.method in ('sun', 'robust'):
+            errs.append(f'alpha == beta ({self.alpha}): the component scaling cannot turn the '
+                        'repulsion; choose different values')
+        if self.min_speed_mps > self.max_speed_mps:
+            errs.append(f'min_speed_mps ({self.min_speed_mps}) > max_speed_mps '
+                        f'({self.max_speed_mps})')
+        if self.camera_min_range_m >= self.camera_max_range_m:
+            errs.append(f'camera_min_range_m ({self.camera_min_range_m}) must be below '
+                        f'camera_max_range_m ({self.camera_max_range_m})')
+        if self.input_timeout_s <= 1.0 / self.rate_hz:
+            errs.append(f'input_timeout_s ({self.input_timeout_s}) must exceed one control period '
+                        f'(1/rate_hz = {1.0 / self.rate_hz:.3f} s)')
+        if self.obstacle_forget_s > self.memory_s:
+            errs.append(f'obstacle_forget_s ({self.obstacle_forget_s}) > memory_s '
+                        f'({self.memory_s})')
+        if self.pose_history_s < self.input_timeout_s:
+            errs.append(f'pose_history_s ({self.pose_history_s}) must cover input_timeout_s '
+                        f'({self.input_timeout_s}) so every fresh detection can be placed')
+        return errs
+
+    # ------------------------------------------------------------------ conversions
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any], base: PlannerParams | None = None
+                     ) -> PlannerParams:
+        """Parameters from name → value pairs on top of ``base`` (defaults if None).
+
+        Raises:
+            ParamError: unknown names, wrong types, out-of-range or inconsistent values.
+        """
+        known = {f.name: f for f in dataclasses.fields(cls)}
+        unknown = sorted(set(values) - set(known))
+        if unknown:
+            raise ParamError(f'unknown planner parameter(s): {", ".join(unknown)}')
+        merged = dataclasses.asdict(base if base is not None else cls())
+        for name, value in values.items():
+            # Accept integer literals for float parameters (YAML `rate_hz: 20`).
+            is_int = isinstance(value, int) and not isinstance(value, bool)
+            merged[name] = float(value) if is_int and known[name].type in ('float', float) \
+                else value
+        return cls(**merged)
+
+    def apf(self) -> ApfParams:
+        """The force model's parameters (metres)."""
+        return ApfParams(xi=self.xi, eta=self.eta, rho0=self.influence_radius_m, kappa=self.kappa_m,
+                         alpha=self.alpha, beta=self.beta, robot_radius=self.robot_radius_m,
+                         component_scaling=self.component_scaling)
+
+    @property
+    def period_s(self) -> float:
+        """Control period [s]."""
+        return 1.0 / self.rate_hz
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """What the node needs to declare one parameter."""
+
+    name: str
+    default: Any
+    description: str
+    min_value: float | None
+    max_value: float | None
+    choices: tuple[str, ...]
+    read_only: bool
+
+
+def param_specs() -> list[ParamSpec]:
+    """One spec per :class:`PlannerParams` field, in declaration order."""
+    defaults = PlannerParams()
+    return [ParamSpec(f.name, getattr(defaults, f.name), f.metadata['description'],
+                      f.metadata['min'], f.metadata['max'], f.metadata['choices'],
+                      f.metadata['read_only'])
+            for f in dataclasses.fields(PlannerParams)]

@@ -1,0 +1,133 @@
+"""A known world seen through a limited camera: what the detector would report, without images.
+
+Pure geometry for closed-loop tests and simulations: objects in the world frame, a robot pose,
+and a camera model (horizontal field of view, range limits, mounting offset) give the
+:class:`~apf_planner_ros.planner.world_model.Detection` list in base_link that ``detector_node``
+would publish. Objects outside the view, out of range, or hidden behind a nearer object are not
+reported; optional seeded Gaussian noise perturbs positions.
+
+World files use the contract format (docs/CONTRACTS.md): ``world = start ∘ odom``; use
+:meth:`SimWorld.odom_pose` / :meth:`SimWorld.world_pose` to convert.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from apf_planner_ros.planner.world_model import Detection, ObjectKind, Pose2D, wrap_angle
+
+
+@dataclass(frozen=True)
+class Cylinder:
+    """A vertical cylinder on the floor, world frame [m]."""
+
+    x: float
+    y: float
+    radius: float
+
+
+@dataclass(frozen=True)
+class CameraModel:
+    """What the camera can see, relative to base_link."""
+
+    fov_rad: float = 1.05          # horizontal field of view [rad] (~60°)
+    min_range_m: float = 0.4       # nearest visible floor distance from the camera [m]
+    max_range_m: float = 2.5       # farthest reported distance [m]
+    camera_x_m: float = 0.12       # camera ahead of base_link [m]
+    position_noise_m: float = 0.0  # σ of Gaussian noise on reported positions [m]
+
+
+@dataclass(frozen=True)
+class SimWorld:
+    """Arena, start pose, target and obstacles in the world frame."""
+
+    start: Pose2D
+    target: Cylinder
+    obstacles: tuple[Cylinder, ...]
+    arena: tuple[float, float, float, float] = (0.0, 3.0, 0.0, 2.0)  # x_min, x_max, y_min, y_max
+
+    @classmethod
+    def from_mapping(cls, data: Mapping[str, Any]) -> SimWorld:
+        """World from the contract's YAML structure.
+
+        Raises:
+            ValueError: a missing key or a malformed entry, named.
+        """
+        try:
+            sx, sy, syaw = (float(v) for v in data['start'])
+            t = data['target']
+            target = Cylinder(float(t[0]), float(t[1]), float(t[2]))
+            obstacles = tuple(Cylinder(float(o[0]), float(o[1]), float(o[2]))
+                              for o in data.get('obstacles') or [])
+            a = data.get('arena', {'x_min': 0.0, 'x_max': 3.0, 'y_min': 0.0, 'y_max': 2.0})
+            arena = (float(a['x_min']), float(a['x_max']), float(a['y_min']), float(a['y_max']))
+        except (KeyError, TypeError, ValueError, IndexError) as exc:
+            raise ValueError(f'world: malformed or missing key ({exc!r}); expected start: '
+                             '[x, y, yaw], target: [x, y, r, h], obstacles: [[x, y, r, h], ...]'
+                             ) from exc
+        return cls(Pose2D(sx, sy, syaw), target, obstacles, arena)
+
+    @classmethod
+    def load(cls, path: Path) -> SimWorld:
+        """World from a YAML file."""
+        import yaml  # noqa: PLC0415 (only file loading needs it)
+
+        return cls.from_mapping(yaml.safe_load(path.read_text()))
+
+    def world_pose(self, odom: Pose2D) -> Pose2D:
+        """World pose of base_link from its odom pose (odom's origin is the start pose)."""
+        x, y = self.start.to_world(odom.x, odom.y)
+        return Pose2D(x, y, wrap_angle(self.start.yaw + odom.yaw))
+
+    def odom_pose(self, world: Pose2D) -> Pose2D:
+        """Odom pose of base_link from its world pose."""
+        x, y = self.start.to_body(world.x, world.y)
+        return Pose2D(x, y, wrap_angle(world.yaw - self.start.yaw))
+
+    def min_clearance(self, world: Pose2D, robot_radius_m: float) -> float:
+        """Smallest distance between the robot's circle and an obstacle's [m] (inf if none)."""
+        if not self.obstacles:
+            return math.inf
+        return min(math.hypot(o.x - world.x, o.y - world.y) - o.radius - robot_radius_m
+                   for o in self.obstacles)
+
+
+def detect(world: SimWorld, robot: Pose2D, camera: CameraModel,
+           rng: np.random.Generator | None = None) -> list[Detection]:
+    """What the camera at ``robot`` (world frame) reports, in base_link.
+
+    An object is reported when its centre is within ±fov/2 of the camera axis, between the range
+    limits from the camera, and not behind a nearer object covering its centre bearing.
+    """
+    c, s = math.cos(robot.yaw), math.sin(robot.yaw)
+    cam_x, cam_y = robot.x + c * camera.camera_x_m, robot.y + s * camera.camera_x_m
+    objs = [(ObjectKind.TARGET, world.target)] + [(ObjectKind.OBSTACLE, o) for o in world.obstacles]
+    seen: list[tuple[float, float, float, ObjectKind, Cylinder]] = []  # range, bearing, half
+    for kind, o in objs:
+        dx, dy = o.x - cam_x, o.y - cam_y
+        fwd, left = c * dx + s * dy, -s * dx + c * dy
+        rng_m = math.hypot(fwd, left)
+        bearing = math.atan2(left, fwd)
+        if abs(bearing) > 0.5 * camera.fov_rad or not \
+                camera.min_range_m <= rng_m <= camera.max_range_m:
+            continue
+        half = math.asin(min(1.0, o.radius / max(rng_m, 1e-9)))
+        seen.append((rng_m, bearing, half, kind, o))
+    seen.sort(key=lambda e: e[0])
+    out: list[Detection] = []
+    for i, (_, bearing, _, kind, o) in enumerate(seen):
+        if any(abs(wrap_angle(bearing - b)) < h for _, b, h, _, _ in seen[:i]):
+            continue  # hidden behind a nearer object
+        bx, by = robot.to_body(o.x, o.y)
+        if rng is not None and camera.position_noise_m > 0.0:
+            bx += float(rng.normal(0.0, camera.position_noise_m))
+            by += float(rng.normal(0.0, camera.position_noise_m))
+        edge = abs(bearing) > 0.5 * camera.fov_rad - math.asin(
+            min(1.0, o.radius / max(math.hypot(bx, by), 1e-9)))
+        out.append(Detection(kind, bx, by, o.radius, 0.9, truncated=edge))
+    return out

@@ -1,0 +1,403 @@
+"""planner_node: detections + odometry → modified-APF velocity commands (thin ROS wrapper).
+
+Subscribes ``/apf/detections`` (apf_msgs/Detections, base_link) and ``/odom`` (nav_msgs/Odometry);
+publishes ``/cmd_vel``, ``/apf/status``, ``/apf/markers`` and ``/diagnostics``; services
+``~/pause`` and ``~/resume`` (std_srvs/Trigger). All logic is in
+:mod:`apf_planner_ros.planner.controller`; this file converts messages, declares parameters and
+owns the timers. See ``docs/planner_node.md``.
+"""
+from __future__ import annotations
+
+import math
+import signal
+import time
+from collections import deque
+from types import FrameType
+from typing import Any
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Point, Twist
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    ParameterDescriptor,
+    ParameterType,
+    SetParametersResult,
+)
+from rclpy.duration import Duration
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from std_srvs.srv import Trigger
+from visualization_msgs.msg import Marker, MarkerArray
+
+from apf_msgs.msg import DetectedObject, Detections, PlannerStatus
+from apf_planner_ros.planner.command import Twist2D
+from apf_planner_ros.planner.controller import Controller, Decision, PlannerState
+from apf_planner_ros.planner.params import ParamError, ParamSpec, PlannerParams, param_specs
+from apf_planner_ros.planner.world_model import Detection, ObjectKind, Pose2D
+
+
+# ---------------------------------------------------------------------- QoS, one place
+def _reliable(depth: int) -> QoSProfile:
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+QOS_DETECTIONS = 5
+QOS_ODOM = 10
+QOS_CMD = 1
+QOS_STATUS = 10
+QOS_MARKERS = 1
+QOS_DIAGNOSTICS = 10
+
+_DIAG_LEVEL = {
+    PlannerState.IDLE: DiagnosticStatus.OK, PlannerState.MOVING: DiagnosticStatus.OK,
+    PlannerState.REACHED: DiagnosticStatus.OK, PlannerState.STOPPED: DiagnosticStatus.WARN,
+    PlannerState.TARGET_LOST: DiagnosticStatus.WARN, PlannerState.TRAPPED: DiagnosticStatus.WARN,
+    PlannerState.FAULT: DiagnosticStatus.ERROR,
+}
+
+
+def _stamp_s(stamp: Any) -> float:
+    return float(stamp.sec) + 1e-9 * float(stamp.nanosec)
+
+
+def _yaw(q: Any) -> float:
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+def _descriptor(spec: ParamSpec) -> ParameterDescriptor:
+    d = ParameterDescriptor(description=spec.description, read_only=spec.read_only)
+    if isinstance(spec.default, bool):
+        d.type = ParameterType.PARAMETER_BOOL
+    elif isinstance(spec.default, float):
+        d.type = ParameterType.PARAMETER_DOUBLE
+        if spec.min_value is not None and spec.max_value is not None:
+            # step=0.0: continuous; rclpy rejects values off a non-zero step grid.
+            d.floating_point_range = [FloatingPointRange(
+                from_value=float(spec.min_value), to_value=float(spec.max_value), step=0.0)]
+    else:
+        d.type = ParameterType.PARAMETER_STRING
+        if spec.choices:
+            d.additional_constraints = f'one of: {", ".join(spec.choices)}'
+    return d
+
+
+class PlannerNode(Node):
+    """ROS wrapper around :class:`Controller`."""
+
+    def __init__(self) -> None:
+        super().__init__('planner_node')
+        self._specs = {s.name: s for s in param_specs()}
+        for spec in self._specs.values():
+            self.declare_parameter(spec.name, spec.default, _descriptor(spec))
+        # Raises ParamError (reported by main) when the overrides are inconsistent.
+        self._params = PlannerParams.from_mapping(
+            {n: self.get_parameter(n).value for n in self._specs})
+        self._pending: PlannerParams | None = None
+        self.add_on_set_parameters_callback(self._validate_params)
+        self.add_post_set_parameters_callback(self._apply_params)
+
+        self._controller = Controller(self._params)
+        self._last: Decision | None = None
+        self._path: deque[tuple[float, float]] = deque(maxlen=5000)
+        self._tick_ms: deque[float] = deque(maxlen=200)
+        self._counts = {'detections': 0, 'odom': 0, 'rejected': 0, 'commands': 0, 'ticks': 0}
+        self._rates_at = (time.monotonic(), 0, 0)
+        self._ticks_since_markers = 0
+
+        self._cmd_pub = self.create_publisher(Twist, 'cmd_vel', _reliable(QOS_CMD))
+        self._status_pub = self.create_publisher(PlannerStatus, 'apf/status',
+                                                 _reliable(QOS_STATUS))
+        self._marker_pub = self.create_publisher(MarkerArray, 'apf/markers',
+                                                 _reliable(QOS_MARKERS))
+        self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics',
+                                               _reliable(QOS_DIAGNOSTICS))
+        self.create_subscription(Detections, 'apf/detections', self._on_detections,
+                                 _reliable(QOS_DETECTIONS))
+        self.create_subscription(Odometry, 'odom', self._on_odom, _reliable(QOS_ODOM))
+        self.create_service(Trigger, '~/pause', self._on_pause)
+        self.create_service(Trigger, '~/resume', self._on_resume)
+        self._timer = self.create_timer(self._params.period_s, self._on_tick)
+        self.create_timer(1.0, self._publish_diagnostics)
+        self.get_logger().info(
+            f'planner ready: method={self._params.method} drive={self._params.drive_mode} '
+            f'rate={self._params.rate_hz} Hz influence={self._params.influence_radius_m} m '
+            f'robot_radius={self._params.robot_radius_m} m')
+
+    # ------------------------------------------------------------------ parameters
+    def _validate_params(self, params: list[Parameter]) -> SetParametersResult:
+        changes = {p.name: p.value for p in params if p.name in self._specs}
+        try:
+            self._pending = PlannerParams.from_mapping(changes, base=self._params)
+        except ParamError as exc:
+            self._pending = None
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def _apply_params(self, _params: list[Parameter]) -> None:
+        if self._pending is None:
+            return
+        new, self._pending = self._pending, None
+        old, self._params = self._params, new
+        self._controller.set_params(new)
+        if new.rate_hz != old.rate_hz:
+            self._timer.cancel()
+            self.destroy_timer(self._timer)
+            self._timer = self.create_timer(new.period_s, self._on_tick)
+        changed = ', '.join(f'{k}={getattr(new, k)}' for k in self._specs
+                            if getattr(new, k) != getattr(old, k))
+        self.get_logger().info(f'parameters updated: {changed}')
+
+    # ------------------------------------------------------------------ inputs
+    def _now_s(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_odom(self, msg: Odometry) -> None:
+        self._counts['odom'] += 1
+        p = msg.pose.pose
+        pose = Pose2D(float(p.position.x), float(p.position.y), _yaw(p.orientation))
+        reason = self._controller.on_odometry(self._now_s(), _stamp_s(msg.header.stamp), pose)
+        if reason is not None:
+            self.get_logger().warning(f'{reason}: robot stopped (FAULT)',
+                                      throttle_duration_sec=1.0)
+            self._tick_now()
+
+    def _on_detections(self, msg: Detections) -> None:
+        self._counts['detections'] += 1
+        if msg.header.frame_id != self._params.base_frame:
+            self._counts['rejected'] += 1
+            self.get_logger().warning(
+                f"detections in frame '{msg.header.frame_id}' ignored: expected "
+                f"'{self._params.base_frame}' (no tf2 here; the detector publishes base_link)",
+                throttle_duration_sec=2.0)
+            return
+        dets = [Detection(ObjectKind.TARGET if o.kind == DetectedObject.TARGET
+                          else ObjectKind.OBSTACLE,
+                          float(o.position.x), float(o.position.y), float(o.radius),
+                          float(o.confidence), bool(o.truncated))
+                for o in msg.objects]
+        report = self._controller.on_detections(self._now_s(), _stamp_s(msg.header.stamp), dets)
+        if report.rejected:
+            self._counts['rejected'] += len(report.rejected)
+            self.get_logger().warning('; '.join(report.rejected), throttle_duration_sec=1.0)
+
+    def _on_pause(self, _req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
+        self._controller.pause()
+        self._tick_now()
+        resp.success, resp.message = True, 'paused: robot stopped'
+        return resp
+
+    def _on_resume(self, _req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
+        was = self._controller.paused
+        self._controller.resume()
+        resp.success = True
+        resp.message = 'resumed' if was else 'was not paused; trap/recovery state reset'
+        return resp
+
+    # ------------------------------------------------------------------ the loop
+    def _tick_now(self) -> None:
+        """Run a tick immediately (a fault or pause must not wait for the timer)."""
+        self._on_tick()
+
+    def _on_tick(self) -> None:
+        now = self._now_s()
+        t0 = time.perf_counter()
+        try:
+            d = self._controller.tick(now)
+        except Exception as exc:  # safety boundary: whatever failed, the robot must stop
+            self._controller.report_fault(now, f'internal error: {exc!r}')
+            self._cmd_pub.publish(Twist())
+            self.get_logger().error(f'planner tick failed, robot stopped: {exc!r}',
+                                    throttle_duration_sec=1.0)
+            d = Decision(PlannerState.FAULT, Twist2D(), False, f'internal error: {exc!r}')
+            self._last = d
+            self._publish_status(d)
+            return
+        self._tick_ms.append(1e3 * (time.perf_counter() - t0))
+        self._counts['ticks'] += 1
+        if d.publish:
+            self._cmd_pub.publish(self._twist(d.command))
+            self._counts['commands'] += 1
+        prev = self._last
+        if prev is None or prev.state != d.state:
+            log = self.get_logger().warning if d.state in (
+                PlannerState.FAULT, PlannerState.TRAPPED, PlannerState.TARGET_LOST) else \
+                self.get_logger().info
+            log(f'state {d.state.name}: {d.detail}')
+        self._last = d
+        if d.pose is not None and (not self._path or math.dist(self._path[-1],
+                                                               (d.pose.x, d.pose.y)) > 0.02):
+            self._path.append((d.pose.x, d.pose.y))
+        self._publish_status(d)
+        self._ticks_since_markers += 1
+        if self._params.markers_rate_hz > 0.0 and \
+                self._ticks_since_markers * self._params.markers_rate_hz >= self._params.rate_hz:
+            self._ticks_since_markers = 0
+            self._publish_markers(d)
+
+    @staticmethod
+    def _twist(c: Twist2D) -> Twist:
+        t = Twist()
+        t.linear.x, t.linear.y, t.angular.z = float(c.vx), float(c.vy), float(c.wz)
+        return t
+
+    def stop_robot(self) -> None:
+        """Publish a zero command and wait briefly until subscribers have it (shutdown)."""
+        self._cmd_pub.publish(Twist())
+        self._cmd_pub.wait_for_all_acked(Duration(seconds=0.3))
+
+    # ------------------------------------------------------------------ outputs
+    def _publish_status(self, d: Decision) -> None:
+        m = PlannerStatus()
+        m.header.stamp = self.get_clock().now().to_msg()
+        m.header.frame_id = self._params.odom_frame
+        m.state = int(d.state)
+        m.method = self._params.method
+        if d.forces is not None:
+            for vec, f in ((m.attractive, d.forces.attractive), (m.repulsive, d.forces.repulsive),
+                           (m.total, d.forces.total)):
+                vec.x, vec.y = float(f[0]), float(f[1])
+        m.distance_to_goal = float(d.distance_to_goal_m)
+        m.obstacles_tracked = int(d.obstacles_tracked)
+        m.detail = d.detail
+        self._status_pub.publish(m)
+
+    def _publish_markers(self, d: Decision) -> None:
+        p = self._params
+        stamp = self.get_clock().now().to_msg()
+        out = MarkerArray()
+
+        def marker(ns: str, mid: int, mtype: int, rgba: tuple[float, float, float, float]
+                   ) -> Marker:
+            mk = Marker()
+            mk.header.frame_id, mk.header.stamp = p.odom_frame, stamp
+            mk.ns, mk.id, mk.type, mk.action = ns, mid, mtype, Marker.ADD
+            mk.pose.orientation.w = 1.0
+            mk.color.r, mk.color.g, mk.color.b, mk.color.a = rgba
+            return mk
+
+        clear = Marker()
+        clear.header.frame_id, clear.header.stamp = p.odom_frame, stamp
+        clear.action = Marker.DELETEALL
+        out.markers.append(clear)
+        target = self._controller.world.target
+        if target is not None:
+            mk = marker('target', 0, Marker.CYLINDER, (0.9, 0.1, 0.1, 0.9))
+            mk.pose.position.x, mk.pose.position.y, mk.pose.position.z = \
+                target.x_m, target.y_m, 0.1
+            mk.scale.x = mk.scale.y = max(0.02, 2.0 * target.radius_m)
+            mk.scale.z = 0.2
+            out.markers.append(mk)
+        for ob in self._controller.world.obstacles():
+            mk = marker('obstacles', ob.track_id, Marker.CYLINDER,
+                        (0.1, 0.8, 0.1, 0.9 if ob.in_view else 0.5))
+            mk.pose.position.x, mk.pose.position.y, mk.pose.position.z = ob.x_m, ob.y_m, 0.1
+            mk.scale.x = mk.scale.y = max(0.02, 2.0 * ob.radius_m)
+            mk.scale.z = 0.2
+            out.markers.append(mk)
+            # Where the robot's centre feels the obstacle: radius + robot radius + rho0.
+            ring = marker('influence', ob.track_id, Marker.LINE_STRIP, (0.1, 0.8, 0.1, 0.4))
+            ring.scale.x = 0.01
+            r = ob.radius_m + p.robot_radius_m + p.influence_radius_m
+            ring.points = [Point(x=ob.x_m + r * math.cos(a), y=ob.y_m + r * math.sin(a))
+                           for a in (2.0 * math.pi * k / 48 for k in range(49))]
+            out.markers.append(ring)
+        if d.pose is not None:
+            foot = marker('robot', 0, Marker.LINE_STRIP, (0.2, 0.4, 1.0, 0.8))
+            foot.scale.x = 0.01
+            foot.points = [Point(x=d.pose.x + p.robot_radius_m * math.cos(a),
+                                 y=d.pose.y + p.robot_radius_m * math.sin(a))
+                           for a in (2.0 * math.pi * k / 32 for k in range(33))]
+            out.markers.append(foot)
+        if d.forces is not None and d.pose is not None:
+            vecs = (('attractive', d.forces.attractive, (0.2, 0.4, 1.0, 1.0)),
+                    ('repulsive', d.forces.repulsive, (1.0, 0.5, 0.0, 1.0)),
+                    ('total', d.forces.total, (1.0, 1.0, 0.0, 1.0)))
+            norm = max(math.hypot(float(v[0]), float(v[1])) for _, v, _ in vecs)
+            for i, (ns, v, rgba) in enumerate(vecs):
+                if norm <= 0.0 or not math.isfinite(norm):
+                    break
+                # Lengths relative to the largest force: 0.4 m for it.
+                k = 0.4 / norm
+                arrow = marker(f'force_{ns}', i, Marker.ARROW, rgba)
+                arrow.scale.x, arrow.scale.y, arrow.scale.z = 0.02, 0.04, 0.05
+                arrow.points = [Point(x=d.pose.x, y=d.pose.y, z=0.05),
+                                Point(x=d.pose.x + k * float(v[0]),
+                                      y=d.pose.y + k * float(v[1]), z=0.05)]
+                out.markers.append(arrow)
+        if len(self._path) >= 2:
+            path = marker('path', 0, Marker.LINE_STRIP, (0.2, 0.4, 1.0, 0.8))
+            path.scale.x = 0.015
+            path.points = [Point(x=x, y=y) for x, y in self._path]
+            out.markers.append(path)
+        self._marker_pub.publish(out)
+
+    def _publish_diagnostics(self) -> None:
+        d = self._last
+        now_m = time.monotonic()
+        t_prev, det_prev, odom_prev = self._rates_at
+        span = max(1e-3, now_m - t_prev)
+        det_hz = (self._counts['detections'] - det_prev) / span
+        odom_hz = (self._counts['odom'] - odom_prev) / span
+        self._rates_at = (now_m, self._counts['detections'], self._counts['odom'])
+        st = DiagnosticStatus()
+        st.name = f'{self.get_name()}: controller'
+        st.hardware_id = 'apf_planner'
+        state = d.state if d is not None else PlannerState.IDLE
+        st.level = _DIAG_LEVEL[state]
+        if state == PlannerState.STOPPED and self._controller.paused:
+            st.level = DiagnosticStatus.OK
+        st.message = f'{state.name}: {d.detail if d is not None else "starting"}'
+        ticks = sorted(self._tick_ms)
+        values = {
+            'state': state.name, 'method': self._params.method,
+            'drive_mode': self._params.drive_mode,
+            'detections_hz': f'{det_hz:.1f}', 'odom_hz': f'{odom_hz:.1f}',
+            'obstacles_tracked': str(len(self._controller.world)),
+            'tick_ms_p50': f'{ticks[len(ticks) // 2]:.3f}' if ticks else 'nan',
+            'tick_ms_max': f'{ticks[-1]:.3f}' if ticks else 'nan',
+            'rejected_inputs': str(self._counts['rejected']),
+            'commands_published': str(self._counts['commands']),
+        }
+        st.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        arr.status = [st]
+        self._diag_pub.publish(arr)
+
+
+def _raise_keyboard_interrupt(_signum: int, _frame: FrameType | None) -> None:
+    raise KeyboardInterrupt
+
+
+def main(args: list[str] | None = None) -> None:
+    """Run the planner node until SIGINT/SIGTERM; always leaves a zero command behind."""
+    # Own signal handling: rclpy's would shut the context down before `finally` could still
+    # publish the stop command.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
+    node: PlannerNode | None = None
+    try:
+        node = PlannerNode()
+        rclpy.spin(node)
+    except ParamError as exc:
+        rclpy.logging.get_logger('planner_node').fatal(f'invalid parameters: {exc}')
+        raise SystemExit(2) from exc
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            if rclpy.ok():
+                node.stop_robot()
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()
