@@ -1,0 +1,208 @@
+"""``play``: publish a bag's messages with their recorded timing (or as fast as possible).
+
+The serialized bytes are published as they are (no deserialisation), each topic with a QoS derived
+from the profiles recorded in the bag; optional ``/clock`` (``rosgraph_msgs/Clock``) carries the bag
+time, so nodes started with ``use_sim_time:=true`` run on it.
+"""
+from __future__ import annotations
+
+import signal
+import statistics
+import sys
+import threading
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import FrameType
+
+import rclpy
+from rclpy.node import Node
+from rclpy.publisher import Publisher
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from rosbags.interfaces import Connection
+from rosbags.rosbag2 import Reader
+from rosgraph_msgs.msg import Clock
+
+from .bagio import messages, open_bag
+from .core import NS_PER_S, PlaybackTiming, playback_qos, select_topics
+from .errors import BagError, UnknownTypeError
+from .qos import to_rclpy_qos
+from .record import message_class
+
+# /clock like rclcpp::ClockQoS, which is what ros2 bag play and the time sources use.
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                       reliability=ReliabilityPolicy.BEST_EFFORT,
+                       durability=DurabilityPolicy.VOLATILE)
+
+
+@dataclass(frozen=True)
+class PlayOptions:
+    """How to play a bag.
+
+    Attributes:
+        bag: Bag directory (or a single .mcap/.db3 file).
+        rate: Playback rate (1.0 = recorded timing); 0 = as fast as possible.
+        loop: Start again at the end, until interrupted.
+        topics: Only these topics (None = all).
+        remaps: Recorded topic -> published topic.
+        start_offset_s: Skip this much bag time at the start [s].
+        clock_hz: Publish /clock at this rate [Hz]; 0 = no /clock.
+        delay_s: Wait this long after creating the publishers, before the first message [s].
+        wait_for_subscribers_s: Wait up to this long until every publisher has a subscriber [s].
+    """
+
+    bag: Path
+    rate: float = 1.0
+    loop: bool = False
+    topics: tuple[str, ...] | None = None
+    remaps: Mapping[str, str] = field(default_factory=dict)
+    start_offset_s: float = 0.0
+    clock_hz: float = 0.0
+    delay_s: float = 0.0
+    wait_for_subscribers_s: float = 0.0
+
+
+@dataclass
+class PlayStats:
+    """What a run of ``play`` did; lateness = publish time minus due time [s]."""
+
+    published: int = 0
+    lateness_s: list[float] = field(default_factory=list)
+
+    def line(self) -> str:
+        """One-line summary for the log."""
+        if not self.lateness_s:
+            return f'played {self.published} messages'
+        ms = sorted(x * 1e3 for x in self.lateness_s)
+        return (f'played {self.published} messages; publish lateness median '
+                f'{statistics.median(ms):.2f} ms, p99 {ms[int(0.99 * (len(ms) - 1))]:.2f} ms, '
+                f'max {ms[-1]:.2f} ms')
+
+
+class Player:
+    """Owns the publishers and the timing loop (runs in the calling thread)."""
+
+    def __init__(self, node: Node, opts: PlayOptions, stop: threading.Event) -> None:
+        self.node = node
+        self.opts = opts
+        self.stop = stop
+        self.stats = PlayStats()
+        self.publishers: dict[str, Publisher] = {}
+        self.clock_pub = (node.create_publisher(Clock, '/clock', CLOCK_QOS)
+                          if opts.clock_hz > 0 else None)
+
+    def run(self) -> PlayStats:
+        """Play until the end of the bag (every loop, with ``loop``) or until ``stop`` is set."""
+        with open_bag(self.opts.bag) as reader:
+            available = {c.topic for c in reader.connections}
+            if self.opts.topics is not None:
+                absent = sorted(set(select_topics(self.opts.topics, None)) - available)
+                if absent:
+                    raise BagError(f'bag {self.opts.bag} has no topic {", ".join(absent)} '
+                                   f'(it has {", ".join(sorted(available))})')
+            chosen = set(select_topics(available, self.opts.topics))
+            conns = [c for c in reader.connections if c.topic in chosen]
+            self._create_publishers(conns)
+            self._wait_for_subscribers()
+            if self.opts.delay_s > 0 and self.stop.wait(self.opts.delay_s):
+                return self.stats
+            if reader.message_count == 0 or not conns:
+                return self.stats
+            timing = PlaybackTiming(reader.start_time, self.opts.rate,
+                                    round(self.opts.start_offset_s * NS_PER_S))
+            while not self.stop.is_set():
+                self._play_once(reader, conns, timing)
+                if not self.opts.loop:
+                    break
+        return self.stats
+
+    def _create_publishers(self, conns: list[Connection]) -> None:
+        by_topic: dict[str, list[Connection]] = {}
+        for c in conns:
+            by_topic.setdefault(c.topic, []).append(c)
+        for topic, cs in sorted(by_topic.items()):
+            types = {c.msgtype for c in cs}
+            if len(types) > 1:
+                raise BagError(f'topic {topic} has several types in the bag {sorted(types)}; '
+                               'play it with --topics and --remap to separate them')
+            msgtype = types.pop()
+            try:
+                cls = message_class(msgtype)
+            except UnknownTypeError as exc:
+                raise UnknownTypeError(f'cannot play {topic}: {exc} (or leave the topic out '
+                                       'with --topics)') from None
+            recorded = [q for c in cs for q in getattr(c.ext, 'offered_qos_profiles', [])]
+            qos = to_rclpy_qos(playback_qos(recorded))
+            out = self.opts.remaps.get(topic, topic)
+            self.publishers[topic] = self.node.create_publisher(cls, out, qos)
+
+    def _wait_for_subscribers(self) -> None:
+        if self.opts.wait_for_subscribers_s <= 0:
+            return
+        deadline = time.monotonic() + self.opts.wait_for_subscribers_s
+        while time.monotonic() < deadline and not self.stop.is_set():
+            if all(p.get_subscription_count() > 0 for p in self.publishers.values()):
+                return
+            self.stop.wait(0.02)
+        lonely = [p.topic_name for p in self.publishers.values() if p.get_subscription_count() == 0]
+        if lonely:
+            self.node.get_logger().warning(f'no subscriber on {", ".join(lonely)}; playing anyway')
+
+    def _play_once(self, reader: Reader, conns: list[Connection],
+                   timing: PlaybackTiming) -> None:
+        clock_period_s = 1.0 / self.opts.clock_hz if self.opts.clock_hz > 0 else 0.0
+        t0 = time.monotonic()
+        next_clock_s = 0.0
+        fast = timing.rate <= 0.0
+        for conn, stamp_ns, data in messages(reader, conns, timing.start_ns):
+            due_s = timing.due_s(stamp_ns)
+            if not fast:
+                while True:
+                    now_s = time.monotonic() - t0
+                    if self.clock_pub is not None and next_clock_s <= now_s:
+                        self._publish_clock(timing.bag_time_ns(now_s))
+                        next_clock_s += clock_period_s
+                        if next_clock_s < now_s:  # fell behind (loaded machine): skip ticks
+                            next_clock_s = now_s + clock_period_s
+                    if due_s <= now_s:
+                        break
+                    wake_s = min(due_s, next_clock_s) if self.clock_pub is not None else due_s
+                    if self.stop.wait(max(0.0, wake_s - now_s)):
+                        return
+            elif self.stop.is_set():
+                return
+            elif self.clock_pub is not None:
+                self._publish_clock(stamp_ns)
+            self.publishers[conn.topic].publish(bytes(data))
+            self.stats.published += 1
+            if not fast:
+                self.stats.lateness_s.append(time.monotonic() - t0 - due_s)
+
+    def _publish_clock(self, bag_ns: int) -> None:
+        assert self.clock_pub is not None
+        msg = Clock()
+        msg.clock.sec, msg.clock.nanosec = divmod(bag_ns, NS_PER_S)
+        self.clock_pub.publish(msg)
+
+
+def run_play(opts: PlayOptions, args: list[str] | None = None) -> int:
+    """Play the bag; returns the exit status (BagErrors propagate to the command line)."""
+    stop = threading.Event()
+
+    def on_signal(_signum: int, _frame: FrameType | None) -> None:
+        stop.set()
+
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    node = rclpy.create_node('apf_bag_player')
+    try:
+        stats = Player(node, opts, stop).run()
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    print(stats.line(), file=sys.stderr, flush=True)
+    return 0

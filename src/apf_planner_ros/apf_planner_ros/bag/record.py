@@ -1,0 +1,173 @@
+"""``record``: subscribe to topics found on the graph and write their serialized messages to a bag.
+
+Like ``ros2 bag record``: types come from the graph, subscriptions take raw CDR bytes (no
+deserialisation) with a QoS compatible with every publisher, topics that appear later are picked
+up, and SIGINT/SIGTERM finalise the bag (pending messages drained, metadata written).
+"""
+from __future__ import annotations
+
+import importlib
+import signal
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import FrameType
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+from .core import SplitPolicy, select_topics, subscription_qos
+from .errors import UnknownTypeError
+from .qos import to_bag_qos, to_rclpy_qos
+from .writer import SplitBagWriter
+
+
+@dataclass(frozen=True)
+class RecordOptions:
+    """What to record and how.
+
+    Attributes:
+        out: Bag directory to create.
+        topics: Topic names, or None for all topics (``--all``).
+        exclude_regex: Topics matching it are not recorded.
+        include_hidden: Also record hidden topics (a name component starting with ``_``).
+        storage: ``mcap`` or ``sqlite3``.
+        split: When to start a new storage file.
+        discovery_period_s: How often the graph is scanned for new topics [s].
+        qos_depth: Depth of the recorder's subscriptions (messages queued per topic).
+    """
+
+    out: Path
+    topics: tuple[str, ...] | None = None
+    exclude_regex: str | None = None
+    include_hidden: bool = False
+    storage: str = 'mcap'
+    split: SplitPolicy = field(default_factory=SplitPolicy)
+    discovery_period_s: float = 0.1
+    qos_depth: int = 100
+
+
+def message_class(msgtype: str) -> type:
+    """The installed Python message class for ``pkg/msg/Name``.
+
+    Raises:
+        UnknownTypeError: The package's Python messages are not installed.
+    """
+    pkg, _, name = msgtype.rpartition('/msg/')
+    try:
+        cls: type = getattr(importlib.import_module(f'{pkg}.msg'), name)
+        return cls
+    except (ImportError, AttributeError):
+        raise UnknownTypeError(
+            f'message type {msgtype} has no installed Python class ({pkg}.msg.{name}): build and '
+            'source the package that defines it') from None
+
+
+def _hidden(topic: str) -> bool:
+    return any(part.startswith('_') for part in topic.split('/'))
+
+
+class Recorder(Node):
+    """Subscribes to the selected topics as they appear and writes every message to the bag."""
+
+    def __init__(self, opts: RecordOptions, writer: SplitBagWriter) -> None:
+        super().__init__('apf_bag_recorder')
+        self.opts = opts
+        self.writer = writer
+        self.received = 0
+        self._subs: dict[str, object] = {}
+        self._skipped: set[str] = set()
+        self._waiting_logged = False
+        self.discover()
+        self.create_timer(opts.discovery_period_s, self.discover)
+
+    def discover(self) -> None:
+        """Subscribe to selected topics that are new on the graph and have a publisher."""
+        graph = dict(self.get_topic_names_and_types())
+        wanted = select_topics(
+            (t for t in graph if self.opts.include_hidden or not _hidden(t)),
+            self.opts.topics, self.opts.exclude_regex)
+        for topic in wanted:
+            if topic in self._subs or topic in self._skipped:
+                continue
+            pubs = self.get_publishers_info_by_topic(topic)
+            if not pubs:
+                continue  # only subscribers so far: no QoS to match, nothing to record yet
+            msgtype = graph[topic][0]
+            if len(graph[topic]) > 1:
+                self.get_logger().warning(f'{topic} has several types {graph[topic]}; '
+                                          f'recording {msgtype}')
+            try:
+                cls = message_class(msgtype)
+                offered = [to_bag_qos(p.qos_profile) for p in pubs if p.topic_type == msgtype]
+                self.writer.add_topic(topic, msgtype, offered)
+            except UnknownTypeError as exc:
+                self.get_logger().error(f'not recording {topic}: {exc}')
+                self._skipped.add(topic)
+                continue
+            qos = subscription_qos(offered, self.opts.qos_depth)
+            self._subs[topic] = self.create_subscription(
+                cls, topic, self._make_callback(topic), to_rclpy_qos(qos), raw=True)
+            self.get_logger().info(
+                f'recording {topic} [{msgtype}] ({qos.reliability.name.lower()}, '
+                f'{qos.durability.name.lower()})')
+        for warning in self.writer.registry.warnings:
+            self.get_logger().warning(warning)
+        self.writer.registry.warnings.clear()
+        if self.opts.topics and not self._waiting_logged:
+            missing = sorted({t if t.startswith('/') else '/' + t for t in self.opts.topics}
+                             - set(self._subs) - self._skipped)
+            if missing:
+                self.get_logger().info(f'waiting for {", ".join(missing)} to be published')
+            self._waiting_logged = True
+
+    def _make_callback(self, topic: str):  # type: ignore[no-untyped-def]
+        clock = self.get_clock()
+
+        def on_message(data: bytes) -> None:
+            self.writer.write(topic, clock.now().nanoseconds, data)
+            self.received += 1
+
+        return on_message
+
+
+def run_record(opts: RecordOptions, args: list[str] | None = None) -> int:
+    """Record until SIGINT or SIGTERM; returns the exit status."""
+    writer = SplitBagWriter(opts.out, opts.storage, opts.split)
+    stop: list[int] = []
+
+    def on_signal(signum: int, _frame: FrameType | None) -> None:
+        stop.append(signum)
+
+    # Our own handlers, not rclpy's: rclpy's would shut the context down at once, and the messages
+    # already delivered to the subscriptions' queues could no longer be taken and written.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    node = Recorder(opts, writer)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        while not stop:
+            executor.spin_once(timeout_sec=0.05)
+        # Drain what arrived up to the signal: spin until three passes in a row take nothing
+        # (a pass may run the discovery timer instead of a subscription), bounded in time.
+        deadline = time.monotonic() + 0.5
+        idle = 0
+        while idle < 3 and time.monotonic() < deadline:
+            before = node.received
+            executor.spin_once(timeout_sec=0.02)
+            idle = idle + 1 if node.received == before else 0
+    finally:
+        path = writer.close()
+        received = node.received
+        executor.remove_node(node)
+        node.destroy_node()
+        rclpy.try_shutdown()
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    print(f'recorded {received} messages on {len(writer.topics)} topics into {path} '
+          f'({", ".join(writer.stats.files)})', file=sys.stderr, flush=True)
+    return 0
