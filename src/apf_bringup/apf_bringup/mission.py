@@ -1,0 +1,207 @@
+"""Mission bookkeeping from ground truth: where the robot went, how close it came, how it ended.
+
+Pure: no rclpy. The monitor node feeds odometry and planner states in; the world file gives the
+ground truth (world = start ∘ odom, docs/CONTRACTS.md).
+"""
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+from apf_vision.world import Pose2D, World
+
+
+class Outcome(enum.Enum):
+    """How a mission ended."""
+
+    RUNNING = 'RUNNING'
+    REACHED = 'REACHED'            # the planner said REACHED, no collision
+    COLLISION = 'COLLISION'        # the robot's footprint touched an obstacle
+    LEFT_ARENA = 'LEFT_ARENA'      # the footprint crossed the arena's wall
+    TRAPPED = 'TRAPPED'            # the planner gave up (local minimum / oscillation)
+    FAULT = 'FAULT'                # the planner reported a fault
+    TIMEOUT = 'TIMEOUT'            # none of the above within the time bound
+
+
+# PlannerStatus.state values (apf_msgs/PlannerStatus), by name.
+PLANNER_STATES = {0: 'IDLE', 1: 'MOVING', 2: 'REACHED', 3: 'TRAPPED', 4: 'TARGET_LOST',
+                  5: 'STOPPED', 6: 'FAULT'}
+
+
+@dataclass(frozen=True)
+class Footprint:
+    """The robot's rectangular footprint, centred on base_link [m]."""
+
+    length_m: float = 0.32   # along x (forward)
+    width_m: float = 0.36    # along y (left)
+
+
+def rectangle_clearance(pose: Pose2D, fp: Footprint, x: float, y: float, radius: float) -> float:
+    """Distance [m] from the footprint at ``pose`` to a circle; negative when they overlap."""
+    px, py = pose.inverse_apply(x, y)
+    hx, hy = fp.length_m / 2.0, fp.width_m / 2.0
+    dx, dy = abs(px) - hx, abs(py) - hy
+    if dx <= 0.0 and dy <= 0.0:
+        return max(dx, dy) - radius           # centre inside the rectangle
+    return math.hypot(max(dx, 0.0), max(dy, 0.0)) - radius
+
+
+def footprint_corners(pose: Pose2D, fp: Footprint) -> list[tuple[float, float]]:
+    """The four corners of the footprint at ``pose`` in the world [m]."""
+    hx, hy = fp.length_m / 2.0, fp.width_m / 2.0
+    out = []
+    for sx, sy in ((1, 1), (1, -1), (-1, -1), (-1, 1)):
+        p = pose.compose(Pose2D(sx * hx, sy * hy, 0.0))
+        out.append((p.x, p.y))
+    return out
+
+
+@dataclass
+class Sample:
+    """One ground-truth sample of the run."""
+
+    t_s: float
+    x: float
+    y: float
+    yaw: float
+
+
+@dataclass
+class ForceSample:
+    """Planner forces at one instant, rotated into the world frame."""
+
+    t_s: float
+    x: float
+    y: float
+    attractive: tuple[float, float]
+    repulsive: tuple[float, float]
+    total: tuple[float, float]
+    state: str
+
+
+@dataclass
+class Summary:
+    """What ``make demo`` prints and writes to summary.json."""
+
+    outcome: str
+    success: bool
+    method: str
+    world: str
+    time_s: float
+    path_length_m: float
+    min_clearance_m: float | None   # None without obstacles
+    final_distance_m: float
+    final_pose: tuple[float, float, float]
+    planner_state: str
+    planner_detail: str
+    states_seen: list[str] = field(default_factory=list)
+
+    def to_json(self) -> dict[str, Any]:
+        """A JSON-serialisable dict."""
+        return asdict(self)
+
+
+class MissionTracker:
+    """Accumulates one run: path length, minimum clearance, planner states, the outcome."""
+
+    def __init__(self, world: World, footprint: Footprint, world_name: str = '') -> None:
+        self.world = world
+        self.footprint = footprint
+        self.world_name = world_name
+        self.path: list[Sample] = []
+        self.forces: list[ForceSample] = []
+        self.path_length_m = 0.0
+        self.min_clearance_m = math.inf
+        self.outcome = Outcome.RUNNING
+        self.planner_state = 'NONE'
+        self.planner_detail = ''
+        self.method = ''
+        self.states_seen: list[str] = []
+        self.t_start_s: float | None = None
+        self.t_end_s: float | None = None
+        self.pose = world.start
+
+    def clearance(self, pose: Pose2D) -> float:
+        """Smallest footprint-to-obstacle distance at ``pose`` [m] (inf without obstacles)."""
+        return min((rectangle_clearance(pose, self.footprint, o.x, o.y, o.radius)
+                    for o in self.world.obstacles), default=math.inf)
+
+    def inside_arena(self, pose: Pose2D) -> bool:
+        """Whether the whole footprint is inside the arena."""
+        a = self.world.arena
+        return all(a.x_min <= x <= a.x_max and a.y_min <= y <= a.y_max
+                   for x, y in footprint_corners(pose, self.footprint))
+
+    def on_odom(self, t_s: float, x: float, y: float, yaw: float) -> None:
+        """Odometry (odom frame) at time ``t_s`` [s]."""
+        pose = self.world.start.compose(Pose2D(x, y, yaw))
+        if self.path:
+            last = self.path[-1]
+            self.path_length_m += math.hypot(pose.x - last.x, pose.y - last.y)
+        self.path.append(Sample(t_s, pose.x, pose.y, pose.yaw))
+        self.pose = pose
+        self.min_clearance_m = min(self.min_clearance_m, self.clearance(pose))
+        if self.outcome is Outcome.RUNNING:
+            if self.min_clearance_m <= 0.0:
+                self._finish(Outcome.COLLISION, t_s)
+            elif not self.inside_arena(pose):
+                self._finish(Outcome.LEFT_ARENA, t_s)
+
+    def on_status(self, t_s: float, state: int, method: str, detail: str,
+                  forces: tuple[tuple[float, float], tuple[float, float], tuple[float, float]],
+                  ) -> None:
+        """A PlannerStatus: state code, method, detail and the (odom-frame) forces."""
+        name = PLANNER_STATES.get(state, f'UNKNOWN({state})')
+        self.planner_state, self.planner_detail, self.method = name, detail, method
+        if not self.states_seen or self.states_seen[-1] != name:
+            self.states_seen.append(name)
+        if name == 'MOVING' and self.t_start_s is None:
+            self.t_start_s = t_s
+        c, s = math.cos(self.world.start.yaw), math.sin(self.world.start.yaw)
+
+        def rot(v: tuple[float, float]) -> tuple[float, float]:
+            return (c * v[0] - s * v[1], s * v[0] + c * v[1])
+
+        self.forces.append(ForceSample(t_s, self.pose.x, self.pose.y, rot(forces[0]),
+                                       rot(forces[1]), rot(forces[2]), name))
+        if self.outcome is Outcome.RUNNING:
+            if name == 'REACHED':
+                self._finish(Outcome.REACHED, t_s)
+            elif name == 'TRAPPED':
+                self._finish(Outcome.TRAPPED, t_s)
+            elif name == 'FAULT':
+                self._finish(Outcome.FAULT, t_s)
+
+    def on_timeout(self, t_s: float) -> None:
+        """The time bound passed."""
+        if self.outcome is Outcome.RUNNING:
+            self._finish(Outcome.TIMEOUT, t_s)
+
+    def _finish(self, outcome: Outcome, t_s: float) -> None:
+        self.outcome = outcome
+        self.t_end_s = t_s
+
+    def final_distance_m(self) -> float:
+        """Distance from the robot's centre to the target's centre now [m]."""
+        t = self.world.target
+        return math.nan if t is None else math.hypot(self.pose.x - t.x, self.pose.y - t.y)
+
+    def summary(self) -> Summary:
+        """The run so far, as printed and written by the monitor."""
+        t0 = self.t_start_s if self.t_start_s is not None else (
+            self.path[0].t_s if self.path else 0.0)
+        t1 = self.t_end_s if self.t_end_s is not None else (
+            self.path[-1].t_s if self.path else t0)
+        return Summary(
+            outcome=self.outcome.value,
+            success=self.outcome is Outcome.REACHED and self.min_clearance_m > 0.0,
+            method=self.method, world=self.world_name, time_s=round(max(0.0, t1 - t0), 3),
+            path_length_m=round(self.path_length_m, 4),
+            min_clearance_m=round(self.min_clearance_m, 4) if math.isfinite(
+                self.min_clearance_m) else None,
+            final_distance_m=round(self.final_distance_m(), 4),
+            final_pose=(round(self.pose.x, 4), round(self.pose.y, 4), round(self.pose.yaw, 4)),
+            planner_state=self.planner_state, planner_detail=self.planner_detail,
+            states_seen=list(self.states_seen))

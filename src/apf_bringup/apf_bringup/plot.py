@@ -1,0 +1,87 @@
+"""Draw a run: the world, the driven path with the robot's footprint, and the planner's forces.
+
+Usage: ``python -m apf_bringup.plot WORLD.yaml RUN_DIR`` reads ``RUN_DIR/track.json`` and
+``RUN_DIR/summary.json`` and writes ``RUN_DIR/run.png`` (matplotlib's Agg canvas, no display).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+from apf_vision.world import Pose2D, World, load_world
+from matplotlib.figure import Figure
+from matplotlib.patches import Circle, Polygon, Rectangle
+
+from apf_bringup.mission import Footprint, footprint_corners
+
+
+def plot_run(world: World, track: dict[str, Any], summary: dict[str, Any], out: Path, *,
+             influence_m: float = 0.8, footprint: Footprint | None = None,
+             arrows: int = 25) -> None:
+    """Write a PNG of ``world`` with the path and force arrows of ``track`` to ``out``."""
+    fp = footprint or Footprint()
+    a = world.arena
+    fig = Figure(figsize=(9, 6.4), dpi=110)
+    ax = fig.add_subplot()
+    ax.add_patch(Rectangle((a.x_min, a.y_min), a.x_max - a.x_min, a.y_max - a.y_min,
+                           fill=False, lw=2, ec='k'))
+    for o in world.obstacles:
+        ax.add_patch(Circle((o.x, o.y), influence_m, color='g', alpha=0.06))
+        ax.add_patch(Circle((o.x, o.y), o.radius, color='g'))
+    if world.target is not None:
+        ax.add_patch(Circle((world.target.x, world.target.y), world.target.radius, color='r'))
+    path = track.get('path', [])
+    if path:
+        xs, ys = [p['x'] for p in path], [p['y'] for p in path]
+        ax.plot(xs, ys, 'b-', lw=1.5, label='driven path (world = start ∘ odom)')
+        for p in (path[0], path[-1]):
+            corners = footprint_corners(Pose2D(p['x'], p['y'], p['yaw']), fp)
+            ax.add_patch(Polygon(corners, closed=True, fill=False, ec='b', lw=1))
+    forces = [f for f in track.get('forces', []) if f['state'] in ('MOVING', 'RECOVERING')]
+    if forces:
+        step = max(1, len(forces) // arrows)
+        chosen = forces[::step]
+        scale = max(math.hypot(*f['total']) for f in chosen) or 1.0
+        for key, color in (('attractive', 'tab:orange'), ('repulsive', 'tab:green'),
+                           ('total', 'm')):
+            ax.quiver([f['x'] for f in chosen], [f['y'] for f in chosen],
+                      [f[key][0] / scale for f in chosen], [f[key][1] / scale for f in chosen],
+                      color=color, angles='xy', scale_units='xy', scale=4.0, width=0.003,
+                      label=f'{key} force')
+    ax.set_xlim(a.x_min - 0.1, a.x_max + 0.1)
+    ax.set_ylim(a.y_min - 0.1, a.y_max + 0.1)
+    ax.set_aspect('equal')
+    ax.set_xlabel('x [m]')
+    ax.set_ylabel('y [m]')
+    ax.grid(alpha=0.3)
+    clearance = summary.get('min_clearance_m')
+    ax.set_title(f"{summary.get('world', '')} / {summary.get('method', '')}: "
+                 f"{summary.get('outcome', '')} in {summary.get('time_s', 0):.1f} s, "
+                 f"path {summary.get('path_length_m', 0):.2f} m, min clearance "
+                 f"{clearance if clearance is None else round(clearance, 3)} m")
+    ax.legend(loc='upper left', fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line: world file and run directory."""
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument('world')
+    parser.add_argument('run_dir', type=Path)
+    parser.add_argument('--out', type=Path, default=None, help='PNG path (default RUN_DIR/run.png)')
+    ns = parser.parse_args(argv)
+    track = json.loads((ns.run_dir / 'track.json').read_text())
+    summary = json.loads((ns.run_dir / 'summary.json').read_text())
+    out = ns.out or ns.run_dir / 'run.png'
+    plot_run(load_world(ns.world), track, summary, out)
+    print(f'wrote {out}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,53 @@
+# The whole robot in simulation: fake camera rendering a world file, detector, APF planner, and the
+# base driver talking to the mock microcontroller over a pseudo-terminal (separate process, serial
+# protocol v1 byte for byte, as on the robot).
+#   ros2 launch apf_bringup sim.launch.yaml world:=$(ros2 pkg prefix apf_bringup)/share/apf_bringup/worlds/fig9.yaml method:=robust
+#   python -m apf_bringup.launch sim world:=... method:=sun        (here, without ros2 launch)
+launch:
+- arg: {name: world, default: $(find-pkg-share apf_bringup)/worlds/fig4.yaml,
+        description: World file (docs/CONTRACTS.md) the fake camera renders}
+- arg: {name: method, default: robust,
+        description: 'APF force model: khatib, krogh, sfeir, sun_gauss, sun, robust'}
+- arg: {name: namespace, default: '', description: ROS namespace of every node (e.g. robot1)}
+- arg: {name: mcu_link, default: /tmp/apf_mock_mcu,
+        description: Fixed path of the mock MCU's pty (a symlink the mock creates)}
+- arg: {name: port, default: $(var mcu_link), description: Serial port the driver opens}
+- arg: {name: mcu_corrupt, default: '0.0',
+        description: Probability that the mock MCU corrupts each byte it sends or receives}
+- arg: {name: params_file, default: $(find-pkg-share apf_bringup)/config/sim.yaml,
+        description: Parameters of all nodes for the simulation}
+
+- executable:
+    name: mock_mcu
+    cmd: $(find-pkg-prefix apf_base_driver)/lib/apf_base_driver/mock_mcu --link $(var mcu_link) --corrupt $(var mcu_corrupt)
+- node:
+    pkg: apf_vision
+    exec: fake_camera_node
+    name: fake_camera
+    namespace: $(var namespace)
+    param:
+    - {from: $(var params_file)}
+    - {name: world_file, value: $(var world)}
+- node:
+    pkg: apf_vision
+    exec: detector_node
+    name: detector
+    namespace: $(var namespace)
+    param:
+    - {from: $(var params_file)}
+- node:
+    pkg: apf_planner_ros
+    exec: planner_node
+    name: planner
+    namespace: $(var namespace)
+    param:
+    - {from: $(var params_file)}
+    - {name: method, value: $(var method)}
+- node:
+    pkg: apf_base_driver
+    exec: driver_node
+    name: driver
+    namespace: $(var namespace)
+    param:
+    - {from: $(var params_file)}
+    - {name: port, value: $(var port)}

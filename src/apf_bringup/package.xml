@@ -1,0 +1,27 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>apf_bringup</name>
+  <version>0.1.0</version>
+  <description>Launch files (robot, sim, replay), simulation worlds, a YAML launch-file runner, and the mission monitor of the APF robot.</description>
+  <maintainer email="dev@apf-robotics.example">APF robotics</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>apf_msgs</exec_depend>
+  <exec_depend>apf_vision</exec_depend>
+  <exec_depend>apf_planner_ros</exec_depend>
+  <exec_depend>apf_base_driver</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,122 @@
+"""The launch runner as a process: starts, relays, stops with SIGTERM, reports a dying process."""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from apf_bringup.errors import LaunchFileError
+
+from apf_bringup.launch import parse_launch_arguments
+
+PY = sys.executable
+
+
+def run_file(tmp_path: Path, text: str, *args: str) -> subprocess.Popen[str]:
+    f = tmp_path / 't.launch.yaml'
+    f.write_text(text)
+    return subprocess.Popen([PY, '-m', 'apf_bringup.launch', str(f), *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def wait_line(proc: subprocess.Popen[str], needle: str, timeout_s: float = 10.0) -> list[str]:
+    assert proc.stdout is not None
+    lines: list[str] = []
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        if not line:
+            break
+        lines.append(line)
+        if needle in line:
+            return lines
+    proc.kill()
+    raise AssertionError(f'no {needle!r} in {lines}')
+
+
+SLEEPERS = f"""
+launch:
+- arg: {{name: msg, default: hi}}
+- executable:
+    cmd: {PY} -c "import sys, time; print(sys.argv[1], flush=True); time.sleep(60)" $(var msg)
+    name: a
+- executable:
+    cmd: {PY} -c "import time; time.sleep(60)"
+    name: b
+"""
+
+
+def test_sigterm_stops_everything(tmp_path: Path) -> None:
+    proc = run_file(tmp_path, SLEEPERS, 'msg:=hello')
+    try:
+        lines = wait_line(proc, '[a] hello')
+        pids = [int(line.split(' pid ')[1].split(':')[0]) for line in lines
+                if line.startswith('[launch] started')]
+        assert len(pids) == 2
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(10) == 0
+        for pid in pids:
+            with pytest.raises(ProcessLookupError):
+                os.kill(pid, 0)
+    finally:
+        proc.kill()
+
+
+def test_dying_process_fails_the_launch(tmp_path: Path) -> None:
+    text = SLEEPERS + f'- executable:\n    cmd: {PY} -c "import sys; sys.exit(3)"\n    name: bad\n'
+    proc = run_file(tmp_path, text)
+    try:
+        out, _ = proc.communicate(timeout=15)
+    finally:
+        proc.kill()
+    assert proc.returncode == 1, out
+    assert 'process bad' in out and 'died: exit status 3' in out
+    assert 'required process bad died' in out
+
+
+def test_clean_exit_ends_the_launch_with_zero(tmp_path: Path) -> None:
+    text = SLEEPERS + f'- executable:\n    cmd: {PY} -c "print(1)"\n    name: player\n'
+    proc = run_file(tmp_path, text)
+    try:
+        out, _ = proc.communicate(timeout=15)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, out
+    assert 'process player' in out and 'finished: exit status 0' in out
+
+
+def test_on_exit_continue_keeps_others(tmp_path: Path) -> None:
+    text = SLEEPERS + f'- executable:\n    cmd: {PY} -c "import sys; sys.exit(3)"\n    name: bad\n'
+    proc = run_file(tmp_path, text, '--on-exit', 'continue')
+    try:
+        wait_line(proc, 'died: exit status 3')
+        time.sleep(0.3)
+        assert proc.poll() is None
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(10) == 0
+    finally:
+        proc.kill()
+
+
+def test_errors_exit_2_with_message(tmp_path: Path) -> None:
+    proc = run_file(tmp_path, 'launch:\n- include: {file: x}\n')
+    out, _ = proc.communicate(timeout=15)
+    assert proc.returncode == 2
+    assert '`include` is not supported' in out
+
+
+def test_print_mode(tmp_path: Path) -> None:
+    proc = run_file(tmp_path, SLEEPERS, '--print')
+    out, _ = proc.communicate(timeout=15)
+    assert proc.returncode == 0
+    assert out.splitlines()[0].startswith(f'a: {PY} -c')
+
+
+def test_parse_launch_arguments() -> None:
+    assert parse_launch_arguments(['a:=1', 'b:=x:=y', 'c:=']) == {'a': '1', 'b': 'x:=y', 'c': ''}
+    with pytest.raises(LaunchFileError, match='NAME:=VALUE'):
+        parse_launch_arguments(['a=1'])

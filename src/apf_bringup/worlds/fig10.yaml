@@ -1,0 +1,19 @@
+# Paper Fig. 10, "multiple obstacles": Fig. 9's (40,40) plus (15,18), (30,35), (52,53).
+# (52,53) is 3.6 units (0.096 m) from the goal, inside the 0.32 x 0.36 m robot parked at the target:
+# it is moved along the same bearing from the goal to 0.35 m (13 units), where it still lies in the
+# goal's influence range but leaves room for the robot's body.
+# Scale: 1 paper unit = 0.8/30 m = 0.02667 m (the paper's rho0 = 30 becomes the robot's 0.8 m influence
+# distance; every distance of the scene scales alike, so its geometry is the paper's).
+# Paper start (0,0) -> world (0.30, 0.25); the paper's goal (50,50) -> (1.633, 1.583), 1.886 m away.
+# Start yaw 0.436 rad (25 deg): the target is 20 deg left of the camera axis (inside its +-30 deg view),
+# and the start-goal line lies at 20 deg in odom (= the frame the planner computes forces in).
+arena: {x_min: 0.0, x_max: 3.0, y_min: 0.0, y_max: 2.0}
+start: [0.30, 0.25, 0.436]
+target: [1.633, 1.583, 0.05, 0.20]
+obstacles:
+  - [1.367, 1.317, 0.05, 0.20]   # paper (40,40)
+  - [0.700, 0.730, 0.05, 0.20]   # paper (15,18)
+  - [1.100, 1.183, 0.05, 0.20]   # paper (30,35)
+  - [1.827, 1.874, 0.05, 0.20]   # paper (52,53), moved to 0.35 m from the goal (see above)
+floor: {color_bgr: [150, 150, 150], texture: checker, tile_m: 0.25}
+lighting: {brightness: 1.0}
