@@ -1,0 +1,399 @@
+"""Host side of the base link: connect, HELLO check, enable, stream SET_RATES, integrate odometry.
+
+No ROS and no threads: the node calls :meth:`DriverCore.tick` from a timer at ``send_rate_hz``
+with the current monotonic time; everything else (reconnect backoff, the HELLO timeout, the
+``/cmd_vel`` watchdog, ESTOP) is decided from the times passed in.
+
+Phases::
+
+    DISCONNECTED --open ok--> HELLO --HELLO_REPLY v1--> RUNNING
+         ^  (backoff)           |  version mismatch --> FAULT (stays stopped, error says why)
+         +---- link error / no STATUS for status_timeout_s / HELLO unanswered 3x ----+
+
+In RUNNING the core reconciles the microcontroller with what the host wants (it reads the flags of
+every STATUS): drivers disabled → ``ENABLE 1``; an ESTOP the host did not ask for latches the host
+ESTOP (cleared only by :meth:`clear_estop`). A link that drops is a fault: zero, then ESTOP
+(best effort), then reconnect; the handshake of the new link clears that ESTOP itself, because the
+driver sent it, so motion resumes without a restart.
+"""
+from __future__ import annotations
+
+import enum
+import math
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+
+from apf_base_driver import kinematics as kin
+from apf_base_driver import protocol as p
+from apf_base_driver.link import ByteLink, LinkError
+
+
+class Phase(enum.Enum):
+    """Connection phase of the driver."""
+
+    DISCONNECTED = 'disconnected'
+    HELLO = 'hello'
+    RUNNING = 'running'
+    FAULT = 'fault'
+
+
+@dataclass(frozen=True)
+class DriverParams:
+    """Host-side timing and limits."""
+
+    send_rate_hz: float = 50.0  # SET_RATES rate [Hz]
+    cmd_timeout_s: float = 0.5  # no /cmd_vel for this long → zero
+    hello_timeout_s: float = 0.5  # wait for HELLO_REPLY [s]
+    hello_retries: int = 3
+    status_timeout_s: float = 0.25  # no STATUS for this long while connected → link lost [s]
+    reconnect_min_s: float = 0.05  # first reconnect delay [s], doubled per failure
+    reconnect_max_s: float = 0.4  # backoff cap [s]: keeps "link back within 1 s" true
+    resend_s: float = 0.1  # minimum interval between ENABLE/CLEAR_ESTOP retries [s]
+
+
+@dataclass(frozen=True)
+class Event:
+    """Something the node should log."""
+
+    level: str  # 'info' | 'warn' | 'error'
+    text: str
+
+
+@dataclass(frozen=True)
+class McuReport:
+    """The last STATUS as the host saw it."""
+
+    t_s: float  # host receive time [s]
+    status: p.Status
+
+
+@dataclass
+class _Stats:
+    crc_errors_mcu: int = 0
+    reconnects: int = 0
+    nak: int = 0
+    acks: int = 0
+    status_frames: int = 0
+    rtt_s: deque[float] = field(default_factory=lambda: deque(maxlen=500))
+
+
+class DriverCore:
+    """The host state machine; see the module docstring.
+
+    Args:
+        open_link: opens the byte link, raising :class:`LinkError` when it cannot (yet).
+        kinematics: geometry and motor parameters.
+        params: host timing.
+    """
+
+    def __init__(self, open_link: Callable[[], ByteLink], kinematics: kin.KinematicsParams,
+                 params: DriverParams | None = None) -> None:
+        self._open_link = open_link
+        self.kin = kinematics
+        self.params = params or DriverParams()
+        self.phase = Phase.DISCONNECTED
+        self.odometry = kin.Odometry(kinematics)
+        self.stats = _Stats()
+        self.events: list[Event] = []
+        self.last_report: McuReport | None = None
+        self.hello: p.HelloReply | None = None
+        self.fault_text = ''
+        self.estop_latched = False  # host-side ESTOP: service or unexpected MCU ESTOP
+        self.commanded: tuple[int, int, int, int] = (0, 0, 0, 0)  # last rates sent [steps/s]
+        self.command_scale = 1.0
+        self._link: ByteLink | None = None
+        self._decoder = p.Decoder()
+        self._seq = 0
+        self._cmd = kin.Twist2D()
+        self._cmd_t: float | None = None
+        self._next_open_t = -math.inf
+        self._backoff_s = self.params.reconnect_min_s
+        self._hello_sent_t = 0.0
+        self._hello_tries = 0
+        self._last_status_t = 0.0
+        self._last_enable_t = -math.inf
+        self._expect_estop = False  # we sent ESTOP (maybe on a previous link): not a surprise
+        self._write_error = ''
+        self._sent: dict[int, float] = {}  # SET_RATES seq → send time, for the ACK round trip
+        self._prev_uptime_ms: int | None = None
+        self._timed_out = False
+
+    # --- inputs ------------------------------------------------------------------------------
+
+    def set_command(self, twist: kin.Twist2D, now_s: float) -> bool:
+        """Store the latest velocity command; a non-finite one becomes zero (returns False)."""
+        ok = all(math.isfinite(v) for v in (twist.vx, twist.vy, twist.wz))
+        self._cmd = twist if ok else kin.Twist2D()
+        self._cmd_t = now_s
+        if not ok:
+            self._event('warn', f'non-finite /cmd_vel ({twist.vx}, {twist.vy}, {twist.wz}) '
+                                'replaced by zero; fix the publisher')
+        return ok
+
+    def set_kinematics(self, kinematics: kin.KinematicsParams) -> None:
+        """Use new geometry from now on (the pose so far is kept)."""
+        self.kin = kinematics
+        self.odometry.params = kinematics
+
+    def set_params(self, params: DriverParams) -> None:
+        """Use new host timing from now on."""
+        self.params = params
+
+    def request_estop(self, now_s: float) -> None:
+        """Latch the host ESTOP: zero, then ESTOP to the microcontroller."""
+        self.estop_latched = True
+        self._event('warn', 'ESTOP requested: motors stopped, call ~/clear_estop to resume')
+        self._stop_motors(now_s)
+
+    def clear_estop(self, now_s: float) -> str:
+        """Release the host ESTOP; returns why it cannot be cleared, or '' when it was."""
+        if self.phase is Phase.FAULT:
+            return f'driver is in FAULT: {self.fault_text}'
+        self.estop_latched = False
+        if self._link is not None and self.phase is Phase.RUNNING:
+            self._send(p.ClearEstop(), now_s)
+            self._send(p.Enable(1), now_s)
+            self._last_enable_t = now_s
+        self._event('info', 'ESTOP cleared')
+        return ''
+
+    # --- the loop ----------------------------------------------------------------------------
+
+    def tick(self, now_s: float) -> list[McuReport]:
+        """One cycle: (re)connect, read and handle frames, send the rates. Returns new STATUSes."""
+        reports: list[McuReport] = []
+        if self.phase is Phase.FAULT:
+            return reports
+        if self._link is None:
+            if now_s >= self._next_open_t:
+                self._try_open(now_s)
+            return reports
+        try:
+            data = self._link.read(0.0)
+        except LinkError as exc:
+            self._lose_link(now_s, str(exc))
+            return reports
+        for frame in self._decoder.feed(data):
+            report = self._handle(frame, now_s)
+            if report is not None:
+                reports.append(report)
+        if self._write_error:
+            self._lose_link(now_s, self._write_error)
+        if self._link is None or self.phase is Phase.FAULT:
+            return reports
+        if self.phase is Phase.HELLO:
+            if now_s - self._hello_sent_t >= self.params.hello_timeout_s:
+                if self._hello_tries >= self.params.hello_retries:
+                    self._lose_link(now_s, f'no HELLO_REPLY after {self._hello_tries} tries of '
+                                           f'{self.params.hello_timeout_s} s: is a '
+                                           'microcontroller with this protocol on the port?')
+                else:
+                    self._send_hello(now_s)
+            return reports
+        if now_s - self._last_status_t > self.params.status_timeout_s:
+            self._lose_link(now_s, f'no STATUS for {now_s - self._last_status_t:.2f} s '
+                                   f'(> status_timeout_s {self.params.status_timeout_s})')
+            return reports
+        self._send_rates(now_s)
+        if self._write_error:
+            self._lose_link(now_s, self._write_error)
+        return reports
+
+    def shutdown(self, now_s: float) -> None:
+        """Zero, then ESTOP, then close the link (node shutdown)."""
+        self._stop_motors(now_s)
+        if self._link is not None:
+            self._link.close()
+            self._link = None
+        self.phase = Phase.DISCONNECTED
+
+    # --- state for the node ------------------------------------------------------------------
+
+    @property
+    def link_up(self) -> bool:
+        """HELLO accepted and STATUS frames arriving."""
+        return self.phase is Phase.RUNNING
+
+    @property
+    def crc_errors(self) -> int:
+        """Bad-CRC frames: host receiver plus the microcontroller's own count."""
+        return self._decoder.crc_errors + self.stats.crc_errors_mcu
+
+    def command_age_s(self, now_s: float) -> float:
+        """Age of the latest /cmd_vel [s] (inf if none yet)."""
+        return math.inf if self._cmd_t is None else now_s - self._cmd_t
+
+    def drain_events(self) -> list[Event]:
+        """Return and forget the pending log events."""
+        ev, self.events = self.events, []
+        return ev
+
+    # --- internals ---------------------------------------------------------------------------
+
+    def _event(self, level: str, text: str) -> None:
+        self.events.append(Event(level, text))
+
+    def _try_open(self, now_s: float) -> None:
+        try:
+            self._link = self._open_link()
+            self._link.reset_input()
+        except LinkError as exc:
+            self._link = None
+            self._next_open_t = now_s + self._backoff_s
+            if self._backoff_s == self.params.reconnect_min_s:
+                self._event('warn', f'{exc}; retrying with backoff up to '
+                                    f'{self.params.reconnect_max_s} s')
+            self._backoff_s = min(self._backoff_s * 2.0, self.params.reconnect_max_s)
+            return
+        self._decoder.reset()
+        self._hello_tries = 0
+        self._write_error = ''
+        self._sent.clear()
+        self.phase = Phase.HELLO
+        self._send_hello(now_s)
+
+    def _send_hello(self, now_s: float) -> None:
+        self._hello_tries += 1
+        self._hello_sent_t = now_s
+        self._send(p.Hello(), now_s)
+
+    def _lose_link(self, now_s: float, why: str) -> None:
+        was_up = self.phase is Phase.RUNNING
+        if self._link is not None:
+            # Best effort: zero then ESTOP; the MCU's own watchdog stops it if these are lost.
+            self._stop_motors(now_s)
+            self._link.close()
+            self._link = None
+        self._write_error = ''
+        self.phase = Phase.DISCONNECTED
+        self.odometry.twist = kin.Twist2D()
+        self._backoff_s = self.params.reconnect_min_s
+        self._next_open_t = now_s + self._backoff_s
+        self._event('error' if was_up else 'warn', f'base link lost: {why}; reconnecting')
+
+    def _stop_motors(self, now_s: float) -> None:
+        if self._link is None:
+            return
+        self._send(p.SetRates((0, 0, 0, 0)), now_s)
+        self._send(p.Estop(), now_s)
+        self._expect_estop = True
+        self.commanded = (0, 0, 0, 0)
+
+    def _send(self, msg: p.Message, now_s: float) -> None:
+        if self._link is None or self._write_error:
+            return
+        seq = self._seq
+        self._seq = (self._seq + 1) & 0xFF
+        if isinstance(msg, p.SetRates):
+            self._sent[seq] = now_s
+        try:
+            self._link.write(p.encode(msg, seq))
+        except LinkError as exc:
+            self._write_error = str(exc)  # handled by tick(): the link is closed and reopened
+
+    def _send_rates(self, now_s: float) -> None:
+        if self.estop_latched:
+            self._send(p.Heartbeat(), now_s)
+            return
+        stale = self.command_age_s(now_s) > self.params.cmd_timeout_s
+        if stale and not self._timed_out and self._cmd_t is not None:
+            self._event('warn', f'no /cmd_vel for {self.params.cmd_timeout_s} s: stopping')
+        self._timed_out = stale
+        cmd = kin.twist_to_step_rates(self.kin, kin.Twist2D() if stale else self._cmd)
+        self.commanded = cmd.rates
+        self.command_scale = cmd.scale
+        self._send(p.SetRates(cmd.rates), now_s)
+        if len(self._sent) > 64:  # unacknowledged (lost) frames
+            for seq in sorted(self._sent, key=self._sent.__getitem__)[:32]:
+                del self._sent[seq]
+
+    def _handle(self, frame: p.Frame, now_s: float) -> McuReport | None:
+        msg = frame.msg
+        if isinstance(msg, p.HelloReply):
+            if self.phase is Phase.HELLO:
+                self._on_hello(msg, now_s)
+            return None
+        if self.phase is not Phase.RUNNING:
+            return None
+        if isinstance(msg, p.Ack):
+            self.stats.acks += 1
+            sent = self._sent.pop(msg.seq, None)
+            if sent is not None and msg.type == p.MsgType.SET_RATES:
+                self.stats.rtt_s.append(now_s - sent)
+        elif isinstance(msg, p.Nak):
+            self.stats.nak += 1
+            self._sent.pop(msg.seq, None)
+        elif isinstance(msg, p.Status):
+            return self._on_status(msg, now_s)
+        return None
+
+    def _on_hello(self, msg: p.HelloReply, now_s: float) -> None:
+        if msg.protocol_version != p.PROTOCOL_VERSION or msg.wheel_count != p.WHEEL_COUNT:
+            self.fault_text = (f'microcontroller speaks protocol version {msg.protocol_version} '
+                               f'with {msg.wheel_count} wheels, this driver needs version '
+                               f'{p.PROTOCOL_VERSION} with {p.WHEEL_COUNT}: update the firmware '
+                               'or the driver; motors stay stopped')
+            self._stop_motors(now_s)
+            self.phase = Phase.FAULT
+            self._event('error', self.fault_text)
+            return
+        self.hello = msg
+        if msg.max_step_rate < self.kin.max_step_rate:
+            self._event('warn', f'microcontroller max_step_rate {msg.max_step_rate} < configured '
+                                f'{self.kin.max_step_rate:g} steps/s: using the smaller')
+            self.set_kinematics(replace(self.kin, max_step_rate=float(msg.max_step_rate)))
+        self.phase = Phase.RUNNING
+        self._last_status_t = now_s
+        self._backoff_s = self.params.reconnect_min_s
+        if not self.estop_latched:
+            if self._expect_estop:  # ours, sent when the previous link failed
+                self._send(p.ClearEstop(), now_s)
+            self._send(p.Enable(1), now_s)
+            self._last_enable_t = now_s
+        if self.stats.status_frames:
+            self.stats.reconnects += 1
+        self._event('info', f'base link up: protocol v{msg.protocol_version}, '
+                            f'max {msg.max_step_rate} steps/s, {msg.max_step_accel} steps/s², '
+                            f'watchdog {msg.watchdog_ms} ms')
+
+    def _on_status(self, st: p.Status, now_s: float) -> McuReport:
+        self.stats.status_frames += 1
+        self._last_status_t = now_s
+        self.stats.crc_errors_mcu = st.crc_errors
+        # Odometry from the counters the MCU really made. After a reconnect the first STATUS is
+        # a new baseline unless the MCU's uptime shows it did not restart.
+        if self._prev_uptime_ms is not None and st.uptime_ms < self._prev_uptime_ms:
+            self.odometry.reset_counters()
+        self._prev_uptime_ms = st.uptime_ms
+        self.odometry.update(st.position, now_s)
+        self.odometry.twist = kin.step_rates_to_twist(self.kin, st.rate)
+        self._reconcile(st.status_flags, now_s)
+        report = McuReport(now_s, st)
+        self.last_report = report
+        return report
+
+    def _reconcile(self, flags: p.StatusFlag, now_s: float) -> None:
+        """Bring the MCU to the state the host wants; frames lost to noise are sent again."""
+        retry = now_s - self._last_enable_t >= self.params.resend_s
+        if p.StatusFlag.ESTOP in flags:
+            if self.estop_latched:
+                return
+            if not self._expect_estop:
+                self.estop_latched = True
+                self._event('error', 'microcontroller reports an ESTOP the driver did not send: '
+                                     'motors stopped, call ~/clear_estop to resume')
+            elif retry:  # our CLEAR_ESTOP was lost
+                self._send(p.ClearEstop(), now_s)
+                self._send(p.Enable(1), now_s)
+                self._last_enable_t = now_s
+            return
+        if self.estop_latched:
+            if retry:  # our ESTOP was lost
+                self._send(p.Estop(), now_s)
+                self._last_enable_t = now_s
+            return
+        self._expect_estop = False
+        if p.StatusFlag.ENABLED not in flags and retry:
+            self._send(p.Enable(1), now_s)
+            self._last_enable_t = now_s

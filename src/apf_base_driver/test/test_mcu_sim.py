@@ -1,0 +1,130 @@
+"""The simulated microcontroller follows PROTOCOL.md's behaviour section."""
+from __future__ import annotations
+
+import pytest
+from apf_base_driver.mcu_sim import McuConfig, McuSim, SetRatesEvent
+
+from apf_base_driver import protocol as p
+
+
+class Host:
+    """Talks to a sim with explicit times."""
+
+    def __init__(self, sim: McuSim) -> None:
+        self.sim = sim
+        self.seq = 0
+        self.dec = p.Decoder()
+
+    def send(self, msg: p.Message, t: float) -> list[p.Message]:
+        self.sim.receive(p.encode(msg, self.seq), t)
+        self.seq = (self.seq + 1) & 0xFF
+        return self.replies()
+
+    def replies(self) -> list[p.Message]:
+        return [f.msg for f in self.dec.feed(self.sim.take_output())]
+
+
+def test_hello_reply_and_power_up_state() -> None:
+    sim = McuSim(McuConfig(max_step_rate=5000, max_step_accel=7000, watchdog_ms=250))
+    h = Host(sim)
+    assert h.send(p.Hello(), 0.001) == [p.HelloReply(1, 4, 5000, 7000, 250)]
+    s = sim.snapshot()
+    assert (s.enabled, s.estop, s.position) == (False, False, (0, 0, 0, 0))
+
+
+def test_set_rates_refused_while_disabled_and_ramps_when_enabled() -> None:
+    sim = McuSim(McuConfig(max_step_accel=4000))
+    h = Host(sim)
+    assert h.send(p.SetRates((100, 0, 0, 0)), 0.0) == [p.Nak(0, 2, p.NakError.NOT_ENABLED)]
+    assert h.send(p.SetRates((0, 0, 0, 0)), 0.0) == [p.Ack(1, 2)]
+    assert h.send(p.Enable(1), 0.0) == [p.Ack(2, 6)]
+    h.send(p.SetRates((2000, -2000, 1000, 0)), 0.0)
+    sim.advance(0.25)  # 0.25 s at 4000 steps/s² → 1000 steps/s on the fast wheels
+    s = sim.snapshot()
+    assert s.rate == pytest.approx((1000.0, -1000.0, 1000.0, 0.0))
+    # Position is the integral of the ramp: ½·a·t² = 125 steps; wheel 2 reached 1000 at 0.25 s.
+    assert s.position == (125, -125, 125, 0)
+
+
+def test_counters_independent_of_call_rate() -> None:
+    def run(n: int) -> tuple[int, int, int, int]:
+        sim = McuSim()
+        h = Host(sim)
+        h.send(p.Enable(1), 0.0)
+        h.send(p.SetRates((3000, -1234, 77, 4000)), 0.0)
+        for i in range(1, n + 1):
+            sim.advance(0.2 * i / n)
+        return sim.snapshot().position
+
+    assert run(1) == run(7) == run(200)
+
+
+def test_status_stream_at_50hz() -> None:
+    sim = McuSim()
+    h = Host(sim)
+    sim.advance(1.0)
+    statuses = [m for m in h.replies() if isinstance(m, p.Status)]
+    assert len(statuses) == 50
+    assert statuses[-1].uptime_ms == 1000
+
+
+def test_rate_clamp_scales_all_and_flags() -> None:
+    sim = McuSim(McuConfig(max_step_rate=1000, max_step_accel=10**6))
+    h = Host(sim)
+    h.send(p.Enable(1), 0.0)
+    h.send(p.SetRates((4000, 2000, -1000, 0)), 0.0)
+    sim.advance(0.1)
+    s = sim.snapshot()
+    assert s.target == pytest.approx((1000.0, 500.0, -250.0, 0.0))
+    assert s.rate_clamped
+    assert p.StatusFlag.RATE_CLAMPED in sim.status().status_flags
+
+
+def test_watchdog_ramps_to_zero_and_set_rates_resumes() -> None:
+    sim = McuSim(McuConfig(max_step_accel=10000, watchdog_ms=300))
+    h = Host(sim)
+    h.send(p.Enable(1), 0.0)
+    h.send(p.SetRates((2000, 2000, 2000, 2000)), 0.0)
+    h.send(p.Heartbeat(), 0.2)  # any valid frame feeds the watchdog
+    sim.advance(0.49)
+    assert not sim.snapshot().watchdog_tripped
+    sim.advance(0.51)  # trip at 0.5 s
+    s = sim.snapshot()
+    assert s.watchdog_tripped and s.target == (0, 0, 0, 0)
+    assert s.rate[0] == pytest.approx(2000 - 10000 * 0.01)
+    sim.advance(0.8)
+    assert sim.snapshot().rate == (0, 0, 0, 0)
+    h.send(p.SetRates((500, 0, 0, 0)), 0.8)
+    sim.advance(0.9)
+    assert not sim.snapshot().watchdog_tripped and sim.snapshot().rate[0] == 500
+
+
+def test_estop_latches_until_clear_then_needs_enable() -> None:
+    sim = McuSim()
+    h = Host(sim)
+    h.send(p.Enable(1), 0.0)
+    h.send(p.SetRates((1000, 0, 0, 0)), 0.0)
+    sim.advance(0.5)
+    assert h.send(p.Estop(), 0.5)[-1] == p.Ack(2, 4)
+    s = sim.snapshot()
+    assert s.rate == (0, 0, 0, 0) and s.estop and not s.enabled  # at once, no ramp
+    assert h.send(p.SetRates((1000, 0, 0, 0)), 0.5) == [p.Nak(3, 2, p.NakError.ESTOP_ACTIVE)]
+    assert h.send(p.Enable(1), 0.5) == [p.Nak(4, 6, p.NakError.ESTOP_ACTIVE)]
+    assert h.send(p.ClearEstop(), 0.5) == [p.Ack(5, 5)]
+    assert h.send(p.SetRates((1000, 0, 0, 0)), 0.5) == [p.Nak(6, 2, p.NakError.NOT_ENABLED)]
+    assert h.send(p.Enable(2), 0.5) == [p.Nak(7, 6, p.NakError.BAD_PAYLOAD)]
+    assert h.send(p.Enable(1), 0.5) == [p.Ack(8, 6)]
+
+
+def test_corrupted_frame_never_applied_and_counted() -> None:
+    events: list[SetRatesEvent] = []
+    sim = McuSim(on_set_rates=events.append)
+    h = Host(sim)
+    h.send(p.Enable(1), 0.0)
+    raw = bytearray(p.encode(p.SetRates((999, 0, 0, 0)), 50))
+    raw[6] ^= 0x10
+    sim.receive(bytes(raw), 0.01)
+    assert events == [] and sim.snapshot().target == (0, 0, 0, 0)
+    assert sim.status().crc_errors == 1
+    h.send(p.SetRates((5, 6, 7, 8)), 0.02)
+    assert events == [SetRatesEvent(0.02, 1, (5, 6, 7, 8), True)]
