@@ -1,0 +1,348 @@
+"""Blobs → vertical cylinders on the floor, in base_link, with a confidence.
+
+Geometry (see README): every silhouette edge of a vertical cylinder lies in a vertical plane
+through the camera, so all its pixels back-project to one azimuth; the two edge azimuths give the
+bearing β and the half-angle δ (sin δ = r / d). The lowest pixel of the blob images the point of the
+base circle nearest along the camera heading, f_min = d cos β − r. Together:
+d = f_min / (cos β − sin δ), r = d sin δ. When a side is cut by the image border or hidden by a
+nearer object, the remaining side, f_min and the bottom arc (each column's lowest pixel lies on the
+base circle) are fitted instead; without a usable bottom, a prior radius is used. Touching blobs
+are split where the bottom profile jumps (occlusion) or has a notch (side by side). Pure.
+"""
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from apf_vision.camera_model import CameraModel
+from apf_vision.segmentation import Blob, Colour, SegmentationParams, segment
+
+
+class Fit(enum.Enum):
+    """How a detection's cylinder was recovered, best first."""
+
+    FULL = 'full'  # both silhouette edges and the bottom seen
+    ONE_SIDE = 'one_side'  # one edge + bottom + bottom-arc fit
+    RADIUS_PRIOR = 'radius_prior'  # not enough seen: default radius assumed
+
+
+@dataclass(frozen=True)
+class DetectorParams:
+    """Detector settings (segmentation plus geometry sanity limits).
+
+    Attributes:
+        segmentation: colour thresholds and clean-up.
+        min_radius_m: smaller recovered radii are rejected [m].
+        max_radius_m: larger recovered radii are rejected [m].
+        default_radius_m: radius assumed when it cannot be measured [m].
+        max_range_m: detections farther than this from base_link are dropped [m].
+        min_confidence: detections below this confidence are dropped.
+    """
+
+    segmentation: SegmentationParams = field(default_factory=SegmentationParams)
+    min_radius_m: float = 0.01
+    max_radius_m: float = 0.5
+    default_radius_m: float = 0.06
+    max_range_m: float = 6.0
+    min_confidence: float = 0.1
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.min_radius_m <= self.default_radius_m <= self.max_radius_m:
+            raise ValueError('need 0 < min_radius_m <= default_radius_m <= max_radius_m, got '
+                             f'{self.min_radius_m}, {self.default_radius_m}, {self.max_radius_m}')
+        if self.max_range_m <= 0.0 or not 0.0 <= self.min_confidence <= 1.0:
+            raise ValueError('max_range_m must be > 0 and min_confidence in [0, 1]')
+
+
+@dataclass(frozen=True)
+class Detection:
+    """One cylinder seen in one frame (mirrors apf_msgs/DetectedObject).
+
+    Attributes:
+        colour: RED (target) or GREEN (obstacle).
+        x_m: footprint centre in base_link, forward [m].
+        y_m: footprint centre in base_link, left [m].
+        radius_m: footprint radius [m].
+        confidence: 0..1.
+        u_px: blob centroid column [px].
+        v_px: blob centroid row [px].
+        area_px: blob (segment) area [px²].
+        truncated: part of the object is outside the image or hidden behind another object.
+        fit: how the cylinder was recovered.
+    """
+
+    colour: Colour
+    x_m: float
+    y_m: float
+    radius_m: float
+    confidence: float
+    u_px: float
+    v_px: float
+    area_px: int
+    truncated: bool
+    fit: Fit
+
+
+@dataclass(frozen=True, eq=False)
+class DetectionFrame:
+    """Everything found in one image: detections (most confident first) and the raw blobs."""
+
+    detections: tuple[Detection, ...]
+    blobs: tuple[Blob, ...]
+
+
+@dataclass(frozen=True, eq=False)
+class _Profile:
+    """Per column of a blob: lowest row [px], its floor point (heading frame), range, flags."""
+
+    rows: np.ndarray
+    floor: np.ndarray
+    down: np.ndarray
+    range_m: np.ndarray
+    base_like: np.ndarray  # the lowest pixel lies on the base circle, not on a leaning edge
+
+
+@dataclass
+class _Segment:
+    blob: Blob
+    c0: int  # first column (in the blob's crop)
+    c1: int  # last column, inclusive
+    left_ok: bool = True
+    right_ok: bool = True
+
+
+def _median3(x: np.ndarray) -> np.ndarray:
+    if len(x) < 3:
+        return x.astype(np.float64)
+    p = np.concatenate(([x[0]], x, [x[-1]])).astype(np.float64)
+    return np.median(np.stack((p[:-2], p[1:-1], p[2:])), axis=0)
+
+
+class Detector:
+    """Finds the red target and green obstacles in BGR images from one camera."""
+
+    def __init__(self, model: CameraModel, params: DetectorParams | None = None) -> None:
+        self.model = model
+        self.params = params or DetectorParams()
+        m = model.mounting
+        self._cam_xy = np.array([m.x_m, m.y_m])
+        self._cos_yaw, self._sin_yaw = math.cos(m.yaw_rad), math.sin(m.yaw_rad)
+
+    def detect(self, bgr: np.ndarray) -> DetectionFrame:
+        """Detections in one BGR image whose size matches the camera model."""
+        intr = self.model.intrinsics
+        if bgr.shape[:2] != (intr.height, intr.width):
+            raise ValueError(f'image is {bgr.shape[1]}x{bgr.shape[0]}, camera model is '
+                             f'{intr.width}x{intr.height}: send the matching camera_info')
+        blobs = segment(bgr, self.params.segmentation)
+        out: list[Detection] = []
+        for blob in blobs:
+            others = [b for b in blobs if b.colour is not blob.colour]
+            prof = self._profile(blob)
+            for seg in self._split(blob, prof):
+                det = self._fit(seg, prof, others)
+                if det is not None and det.confidence >= self.params.min_confidence:
+                    out.append(det)
+        out.sort(key=lambda d: -d.confidence)
+        return DetectionFrame(tuple(out), tuple(blobs))
+
+    # -- geometry helpers ------------------------------------------------------------------
+    def _heading(self, xy: np.ndarray) -> np.ndarray:
+        """Floor points (base_link) → camera heading frame (f forward, l left) [m]."""
+        d = xy - self._cam_xy
+        return np.column_stack((self._cos_yaw * d[:, 0] + self._sin_yaw * d[:, 1],
+                                -self._sin_yaw * d[:, 0] + self._cos_yaw * d[:, 1]))
+
+    def _azimuth(self, uv: np.ndarray) -> np.ndarray:
+        """Azimuth [rad] in the heading frame (left positive) of the rays through pixels."""
+        r = self.model.rays_base(uv)
+        f = self._cos_yaw * r[:, 0] + self._sin_yaw * r[:, 1]
+        lat = -self._sin_yaw * r[:, 0] + self._cos_yaw * r[:, 1]
+        return np.arctan2(lat, f)
+
+    def _profile(self, blob: Blob) -> _Profile:
+        """The bottom profile of a blob."""
+        mask = blob.mask
+        h = mask.shape[0]
+        low = h - 1 - np.argmax(mask[::-1], axis=0)
+        cols = np.arange(mask.shape[1]) + blob.x0
+        rows = low + blob.y0
+        xy, down = self.model.pixels_to_floor(np.column_stack((cols, rows + 0.5)))
+        fl = self._heading(np.where(down[:, None], xy, 0.0))
+        # Along a base arc the lowest row changes slowly; along a leaning silhouette edge (the
+        # pitched camera makes vertical edges lean) it changes by several rows per column.
+        dv = np.abs(np.diff(rows))
+        gentle = dv <= 2
+        base_like = np.zeros(len(rows), dtype=bool)
+        if len(rows) > 1:
+            base_like[:-1] |= gentle
+            base_like[1:] |= gentle
+        else:
+            base_like[:] = True
+        return _Profile(rows, fl, down, np.hypot(fl[:, 0], fl[:, 1]), base_like)
+
+    # -- splitting -------------------------------------------------------------------------
+    def _split(self, blob: Blob, prof: _Profile) -> list[_Segment]:
+        """Split a blob where its bottom profile shows two objects."""
+        n = len(prof.rows)
+        if n < 8 or not np.all(prof.down):
+            return [_Segment(blob, 0, n - 1)]
+        rng = prof.range_m
+        v = _median3(prof.rows)
+        base = prof.base_like
+        cuts: list[tuple[int, str, int]] = []  # (first column of right part, kind, farther side)
+        # Occlusion: between two runs of base-arc columns the lowest row jumps by several rows and
+        # the floor range by a lot.
+        dv = np.abs(np.diff(v))
+        drng = np.abs(np.diff(rng))
+        for i in np.nonzero(dv >= 3)[0]:
+            if i < 2 or i > n - 4 or not (base[i - 2:i + 1].all() and base[i + 1:i + 4].all()):
+                continue
+            if drng[i] > max(0.06, 0.06 * min(rng[i], rng[i + 1])):
+                cuts.append((int(i) + 1, 'jump', 0 if rng[i] > rng[i + 1] else 1))
+        # Side by side: a notch (local minimum of the lowest row) well above both neighbours.
+        m = 4
+        for i in range(m, n - m):
+            if v[i] > v[i - m:i + m + 1].min() or any(abs(c - i) <= m for c, _, _ in cuts):
+                continue
+            depth_px = min(v[:i].max(), v[i + 1:].max()) - v[i]
+            prom = min(rng[i] - rng[:i].min(), rng[i] - rng[i + 1:].min())
+            if depth_px >= 3 and prom > max(0.02, 0.02 * rng[i]):
+                cuts.append((i, 'notch', -1))
+        segs: list[_Segment] = []
+        start, left_ok = 0, True
+        for c, kind, farther in sorted(cuts):
+            if c - start < 3:
+                continue
+            right_ok = not (kind == 'jump' and farther == 0)
+            segs.append(_Segment(blob, start, c - 1, left_ok, right_ok))
+            start, left_ok = c, not (kind == 'jump' and farther == 1)
+        segs.append(_Segment(blob, start, n - 1, left_ok, True))
+        return segs
+
+    # -- cylinder fit ----------------------------------------------------------------------
+    def _fit(self, seg: _Segment, prof: _Profile, others: list[Blob]) -> Detection | None:
+        p = self.params
+        blob = seg.blob
+        width, height = self.model.intrinsics.width, self.model.intrinsics.height
+        sub = blob.mask[:, seg.c0:seg.c1 + 1]
+        row_any = sub.any(axis=1)
+        rr = np.nonzero(row_any)[0]
+        if len(rr) == 0:
+            return None
+        left = np.argmax(sub[rr], axis=1)
+        right = sub.shape[1] - 1 - np.argmax(sub[rr, ::-1], axis=1)
+        u_left = left + blob.x0 + seg.c0
+        u_right = right + blob.x0 + seg.c0
+        v_rows = rr + blob.y0
+        area = int(sub.sum())
+        # Rows whose edge is the true silhouette: not at the image border and not against a
+        # nearer blob of the other colour. All silhouette rows share one azimuth, so the extreme
+        # over the good rows is the tangent; a side needs enough of them to be trusted.
+        good_l = (u_left > 0) & ~self._hidden(u_left - 2, v_rows, others, blob)
+        good_r = (u_right < width - 1) & ~self._hidden(u_right + 2, v_rows, others, blob)
+        left_ok = seg.left_ok and good_l.mean() >= 0.3
+        right_ok = seg.right_ok and good_r.mean() >= 0.3
+        cut = slice(seg.c0, seg.c1 + 1)
+        rows_b, fl, down = prof.rows[cut], prof.floor[cut], prof.down[cut]
+        cols_b = np.arange(seg.c0, seg.c1 + 1) + blob.x0
+        arc_ok = (down & prof.base_like[cut] & (rows_b < height - 1)
+                  & ~self._hidden(cols_b, rows_b + 2, others, blob))
+        bottom_ok = bool(arc_ok.any())
+        if bottom_ok:
+            i_min = int(np.argmin(np.where(arc_ok, fl[:, 0], np.inf)))
+            f_min = float(fl[i_min, 0])
+            # The nearest point is hidden if it sits at an occluded cut or the image bottom.
+            if (i_min == 0 and not seg.left_ok) or (i_min == len(fl) - 1 and not seg.right_ok):
+                bottom_ok = False
+            if rows_b.max() >= height - 1 and rows_b[i_min] < rows_b.max():
+                bottom_ok = False
+        gl = good_l if good_l.any() else np.ones_like(good_l)
+        gr = good_r if good_r.any() else np.ones_like(good_r)
+        a_left = float(self._azimuth(np.column_stack((u_left[gl] - 0.5, v_rows[gl]))).max())
+        a_right = float(self._azimuth(np.column_stack((u_right[gr] + 0.5, v_rows[gr]))).min())
+        truncated = not (left_ok and right_ok and bottom_ok)
+        arc = fl[arc_ok]
+        centre: tuple[float, float] | None = None
+        if left_ok and right_ok and bottom_ok:
+            beta, delta = (a_left + a_right) / 2, (a_left - a_right) / 2
+            denom = math.cos(beta) - math.sin(delta)
+            if denom > 1e-6 and delta > 0:
+                d = f_min / denom
+                r = d * math.sin(delta)
+                centre, fit = (d * math.cos(beta), d * math.sin(beta)), Fit.FULL
+        elif bottom_ok and (left_ok or right_ok) and len(arc) >= 3:
+            centre, r = self._one_side_fit(arc, f_min, a_left if left_ok else a_right, left_ok)
+            fit = Fit.ONE_SIDE
+        if centre is None:
+            r = p.default_radius_m
+            fit = Fit.RADIUS_PRIOR
+            if left_ok and right_ok and a_left > a_right:
+                delta = (a_left - a_right) / 2
+                d = r / math.sin(delta)
+                beta = (a_left + a_right) / 2
+                centre = (d * math.cos(beta), d * math.sin(beta))
+            elif len(arc):
+                # Nearest visible bottom point, pushed back by the radius along its bearing.
+                j = int(np.argmin(np.hypot(arc[:, 0], arc[:, 1])))
+                b = math.atan2(arc[j, 1], arc[j, 0])
+                rho = math.hypot(arc[j, 0], arc[j, 1]) + r
+                centre = (rho * math.cos(b), rho * math.sin(b))
+            else:
+                return None
+        if not p.min_radius_m <= r <= p.max_radius_m:
+            return None
+        # Back from the heading frame to base_link.
+        fx, ly = centre
+        x = self._cam_xy[0] + self._cos_yaw * fx - self._sin_yaw * ly
+        y = self._cam_xy[1] + self._sin_yaw * fx + self._cos_yaw * ly
+        if math.hypot(x, y) > p.max_range_m or fx <= 0.0:
+            return None
+        conf = self._confidence(area, arc, (fx, ly), r, fit)
+        ys, xs = np.nonzero(sub)
+        return Detection(blob.colour, float(x), float(y), float(r), conf,
+                         float(xs.mean() + blob.x0 + seg.c0), float(ys.mean() + blob.y0), area,
+                         truncated, fit)
+
+    @staticmethod
+    def _hidden(u: np.ndarray, v: np.ndarray, others: list[Blob], blob: Blob) -> np.ndarray:
+        """Which probe pixels fall on a blob of the other colour that stands nearer.
+
+        The blob whose lowest row is lower in the image stands nearer on the floor.
+        """
+        hit = np.zeros(np.shape(u), dtype=bool)
+        own_bottom = blob.bbox[3]
+        for o in others:
+            if o.bbox[3] > own_bottom:
+                hit |= o.contains(u, v)
+        return hit
+
+    def _one_side_fit(self, arc: np.ndarray, f_min: float, alpha: float,
+                      left: bool) -> tuple[tuple[float, float] | None, float]:
+        """Radius (grid search) that best fits the bottom arc given one tangent and f_min."""
+        p = self.params
+        r = np.geomspace(p.min_radius_m, p.max_radius_m, 160)
+        fc = f_min + r
+        sa, ca = math.sin(alpha), math.cos(alpha)
+        lc = ((-r if left else r) + sa * fc) / ca
+        dist = np.hypot(arc[None, :, 0] - fc[:, None], arc[None, :, 1] - lc[:, None])
+        cost = ((dist - r[:, None]) ** 2).mean(axis=1)
+        k = int(np.argmin(cost))
+        return (float(fc[k]), float(lc[k])), float(r[k])
+
+    def _confidence(self, area: int, arc: np.ndarray, centre: tuple[float, float], r: float,
+                    fit: Fit) -> float:
+        """0..1 from blob size, how well the bottom arc lies on the circle, and the fit kind."""
+        size = 1.0 - math.exp(-area / (3.0 * self.params.segmentation.min_area_px))
+        if len(arc) >= 3:
+            resid = np.abs(np.hypot(arc[:, 0] - centre[0], arc[:, 1] - centre[1]) - r)
+            rng = math.hypot(*centre)
+            tol = max(0.01, 0.5 * r, 0.02 * rng)
+            shape = math.exp(-((float(np.median(resid)) / tol) ** 2))
+        else:
+            shape = 0.5
+        kind = {Fit.FULL: 1.0, Fit.ONE_SIDE: 0.7, Fit.RADIUS_PRIOR: 0.35}[fit]
+        return float(np.clip(size * (0.4 + 0.6 * shape) * kind, 0.0, 1.0))
