@@ -29,6 +29,7 @@ class Cylinder:
     x: float
     y: float
     radius: float
+    height: float = 0.2
 
 
 @dataclass(frozen=True)
@@ -39,6 +40,7 @@ class CameraModel:
     min_range_m: float = 0.4       # nearest visible floor distance from the camera [m]
     max_range_m: float = 2.5       # farthest reported distance [m]
     camera_x_m: float = 0.12       # camera ahead of base_link [m]
+    camera_height_m: float = 0.25  # lens above the floor [m]
     position_noise_m: float = 0.0  # σ of Gaussian noise on reported positions [m]
 
 
@@ -61,8 +63,10 @@ class SimWorld:
         try:
             sx, sy, syaw = (float(v) for v in data['start'])
             t = data['target']
-            target = Cylinder(float(t[0]), float(t[1]), float(t[2]))
-            obstacles = tuple(Cylinder(float(o[0]), float(o[1]), float(o[2]))
+            target = Cylinder(float(t[0]), float(t[1]), float(t[2]),
+                              float(t[3]) if len(t) > 3 else 0.2)
+            obstacles = tuple(Cylinder(float(o[0]), float(o[1]), float(o[2]),
+                                       float(o[3]) if len(o) > 3 else 0.2)
                               for o in data.get('obstacles') or [])
             a = data.get('arena', {'x_min': 0.0, 'x_max': 3.0, 'y_min': 0.0, 'y_max': 2.0})
             arena = (float(a['x_min']), float(a['x_max']), float(a['y_min']), float(a['y_max']))
@@ -102,12 +106,15 @@ def detect(world: SimWorld, robot: Pose2D, camera: CameraModel,
     """What the camera at ``robot`` (world frame) reports, in base_link.
 
     An object is reported when its centre is within ±fov/2 of the camera axis, between the range
-    limits from the camera, and not behind a nearer object covering its centre bearing.
+    limits from the camera, and not hidden: behind a nearer object covering its centre bearing
+    whose top also hides its top (with the camera above the objects, as on the robot, a farther
+    object of the same height shows above a nearer one, and the detector still sees it).
     """
     c, s = math.cos(robot.yaw), math.sin(robot.yaw)
     cam_x, cam_y = robot.x + c * camera.camera_x_m, robot.y + s * camera.camera_x_m
     objs = [(ObjectKind.TARGET, world.target)] + [(ObjectKind.OBSTACLE, o) for o in world.obstacles]
-    seen: list[tuple[float, float, float, ObjectKind, Cylinder]] = []  # range, bearing, half
+    # range, bearing, angular half-width, elevation of the top, kind, object
+    seen: list[tuple[float, float, float, float, ObjectKind, Cylinder]] = []
     for kind, o in objs:
         dx, dy = o.x - cam_x, o.y - cam_y
         fwd, left = c * dx + s * dy, -s * dx + c * dy
@@ -117,12 +124,13 @@ def detect(world: SimWorld, robot: Pose2D, camera: CameraModel,
                 camera.min_range_m <= rng_m <= camera.max_range_m:
             continue
         half = math.asin(min(1.0, o.radius / max(rng_m, 1e-9)))
-        seen.append((rng_m, bearing, half, kind, o))
+        top = math.atan2(o.height - camera.camera_height_m, max(rng_m - o.radius, 1e-9))
+        seen.append((rng_m, bearing, half, top, kind, o))
     seen.sort(key=lambda e: e[0])
     out: list[Detection] = []
-    for i, (_, bearing, _, kind, o) in enumerate(seen):
-        if any(abs(wrap_angle(bearing - b)) < h for _, b, h, _, _ in seen[:i]):
-            continue  # hidden behind a nearer object
+    for i, (_, bearing, _, top, kind, o) in enumerate(seen):
+        if any(abs(wrap_angle(bearing - b)) < h and top <= t for _, b, h, t, _, _ in seen[:i]):
+            continue  # hidden behind a nearer, taller-looking object
         bx, by = robot.to_body(o.x, o.y)
         if rng is not None and camera.position_noise_m > 0.0:
             bx += float(rng.normal(0.0, camera.position_noise_m))

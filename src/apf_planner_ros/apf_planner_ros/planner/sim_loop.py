@@ -1,0 +1,125 @@
+"""Closed loop without ROS: Controller + the core's kinematic model + a limited camera.
+
+The robot is the core's holonomic point (:func:`apf_planner_ros.core.motion.step_motion`) plus
+an integrated yaw; the camera reports what :func:`~apf_planner_ros.planner.sim_world.detect` sees
+at ``detection_rate_hz``, each frame delivered ``latency_s`` after its capture (its stamp), so the
+world model's pose-at-stamp placement is exercised. Odometry is exact, at every control tick.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from apf_planner_ros.core.motion import KinematicLimits, MotionState, step_motion
+from apf_planner_ros.planner.command import ZERO
+from apf_planner_ros.planner.controller import Controller, PlannerState
+from apf_planner_ros.planner.params import PlannerParams
+from apf_planner_ros.planner.sim_world import CameraModel, SimWorld, detect
+from apf_planner_ros.planner.world_model import Detection, Pose2D, wrap_angle
+
+
+@dataclass(frozen=True)
+class LoopResult:
+    """Outcome of one closed-loop run (world frame).
+
+    Attributes:
+        state: the planner's state at the end (``REACHED`` on success).
+        detail: the planner's last detail text.
+        time_s: simulated time until the end [s].
+        path: world positions (M, 2) at every tick [m].
+        min_clearance_m: smallest robot-circle to obstacle-circle distance [m] (< 0: collision).
+        final_distance_m: robot centre to target centre at the end [m].
+        zero_commands_after_arrival: zero commands published once ``REACHED`` (should be 1).
+        commands_after_arrival: all commands published once ``REACHED``.
+        states: the state sequence with the time each began, in order.
+    """
+
+    state: PlannerState
+    detail: str
+    time_s: float
+    path: np.ndarray
+    min_clearance_m: float
+    final_distance_m: float
+    zero_commands_after_arrival: int
+    commands_after_arrival: int
+    states: list[tuple[float, PlannerState]] = field(default_factory=list)
+
+    @property
+    def path_length_m(self) -> float:
+        """Length of the driven path [m]."""
+        return float(np.sum(np.hypot(*np.diff(self.path, axis=0).T))) if len(self.path) > 1 \
+            else 0.0
+
+
+def run_closed_loop(world: SimWorld, params: PlannerParams, camera: CameraModel | None = None,
+                    *, max_time_s: float = 60.0, detection_rate_hz: float = 15.0,
+                    latency_s: float = 0.06, seed: int | None = None,
+                    settle_s: float = 1.0) -> LoopResult:
+    """Drive the planner in ``world`` until it stops (or ``max_time_s``).
+
+    The run ends ``settle_s`` after the first tick in ``REACHED``, ``TRAPPED``, ``TARGET_LOST``
+    or ``FAULT`` (so commands sent after arrival are counted), or at ``max_time_s``.
+    """
+    cam = camera or CameraModel(fov_rad=params.camera_fov_rad,
+                                min_range_m=params.camera_min_range_m,
+                                max_range_m=params.camera_max_range_m,
+                                camera_x_m=params.camera_x_m)
+    rng = np.random.default_rng(seed)
+    ctl = Controller(params)
+    dt = params.period_s
+    limits = KinematicLimits(max_speed=params.max_speed_mps * 1.5,
+                             max_accel=params.max_accel_mps2 * 1.5, dt=dt)
+    motion = MotionState(np.array([world.start.x, world.start.y]), np.zeros(2))
+    yaw = world.start.yaw
+    held = ZERO
+    frame_period = 1.0 / detection_rate_hz
+    next_frame = 0.0
+    in_flight: list[tuple[float, float, list[Detection]]] = []  # deliver at, stamp, detections
+    path = [motion.position.copy()]
+    states: list[tuple[float, PlannerState]] = []
+    min_clear = math.inf
+    end_at = math.inf
+    zeros_after = cmds_after = 0
+    t = 0.0
+    last_state = PlannerState.IDLE
+    detail = ''
+    for k in range(int(max_time_s / dt) + 1):
+        t = k * dt
+        pose_w = Pose2D(float(motion.position[0]), float(motion.position[1]), yaw)
+        ctl.on_odometry(t, t, world.odom_pose(pose_w))
+        while next_frame <= t + 1e-9:
+            # A frame is captured at this tick (15 Hz frames fall on 20 Hz ticks), stamped now.
+            in_flight.append((t + latency_s, t, detect(world, pose_w, cam, rng)))
+            next_frame += frame_period
+        for item in [f for f in in_flight if f[0] <= t + 1e-9]:
+            in_flight.remove(item)
+            ctl.on_detections(t, item[1], item[2])
+        d = ctl.tick(t)
+        if not states or states[-1][1] != d.state:
+            states.append((t, d.state))
+        last_state, detail = d.state, d.detail
+        cmd = d.command if d.publish else None
+        if last_state == PlannerState.REACHED and cmd is not None:
+            cmds_after += 1
+            zeros_after += int(cmd.is_zero())
+        if d.state in (PlannerState.REACHED, PlannerState.TRAPPED, PlannerState.TARGET_LOST,
+                       PlannerState.FAULT) and end_at == math.inf:
+            end_at = t + settle_s
+        if t >= end_at:
+            break
+        # The base keeps executing the last command it got (base_link) until a new one arrives.
+        if cmd is not None:
+            held = cmd
+        c, s = math.cos(yaw), math.sin(yaw)
+        vel_cmd = np.array([c * held.vx - s * held.vy, s * held.vx + c * held.vy])
+        motion = step_motion(motion, vel_cmd, limits)
+        yaw = wrap_angle(yaw + held.wz * dt)
+        path.append(motion.position.copy())
+        min_clear = min(min_clear, world.min_clearance(
+            Pose2D(float(motion.position[0]), float(motion.position[1]), yaw),
+            params.robot_radius_m))
+    final = math.hypot(world.target.x - motion.position[0], world.target.y - motion.position[1])
+    return LoopResult(last_state, detail, t, np.asarray(path), min_clear, final, zeros_after,
+                      cmds_after, states)

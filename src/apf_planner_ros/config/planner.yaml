@@ -1,0 +1,44 @@
+# planner_node defaults for the real robot (metres, seconds, radians).
+# Body 0.32 x 0.36 m -> robot_radius_m 0.24 (half the diagonal); influence 0.8 m as in the
+# paper's real experiment. xi/eta are the paper's (0.01, 100 at rho0 = 30 units) scaled to
+# metres: eta/xi scales with length^4, kappa with length (80 units -> 2.13 m).
+# Load with: planner_node --ros-args --params-file config/planner.yaml
+planner_node:
+  ros__parameters:
+    rate_hz: 20.0
+    method: 'robust'
+    drive_mode: 'holonomic'
+    xi: 1.0
+    eta: 0.005
+    influence_radius_m: 0.8
+    kappa_m: 2.13
+    alpha: 0.5
+    beta: -0.5
+    component_scaling: false
+    robot_radius_m: 0.24
+    max_speed_mps: 0.25
+    min_speed_mps: 0.03
+    max_accel_mps2: 0.5
+    max_angular_radps: 1.5
+    max_angular_accel_radps2: 4.0
+    heading_gain: 2.0
+    slow_down_radius_m: 0.4
+    blind_speed_factor: 0.6
+    goal_tolerance_m: 0.05
+    stop_at_target_surface: true
+    input_timeout_s: 0.5
+    target_timeout_s: 2.0
+    min_confidence: 0.3
+    pose_history_s: 2.0
+    max_pose_extrapolation_s: 0.15
+    association_gate_m: 0.25
+    smoothing: 0.35
+    obstacle_forget_s: 1.0
+    memory_s: 30.0
+    camera_x_m: 0.12
+    camera_fov_rad: 1.05
+    camera_min_range_m: 0.4
+    camera_max_range_m: 2.5
+    markers_rate_hz: 5.0
+    odom_frame: 'odom'
+    base_frame: 'base_link'

@@ -1,0 +1,105 @@
+"""Unit tests of command shaping and of the planner parameters (pure, no ROS)."""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from apf_planner_ros.planner.command import ZERO, Twist2D, desired_twist, goal_speed, limit_twist
+from apf_planner_ros.planner.params import ParamError, PlannerParams, param_specs
+from apf_planner_ros.planner.world_model import Pose2D
+
+P = PlannerParams()
+
+
+def test_holonomic_translates_along_force_in_base_link_and_faces_target() -> None:
+    # Robot at the origin facing +y; force along +x (odom) -> base_link -y (to its right).
+    pose = Pose2D(0.0, 0.0, math.pi / 2)
+    t = desired_twist(np.array([1.0, 0.0]), pose, (0.0, 2.0), 5.0, P)
+    assert t.vx == pytest.approx(0.0, abs=1e-12)
+    assert t.vy < 0.0
+    assert t.wz == pytest.approx(0.0, abs=1e-12)  # target straight ahead already
+    # Direction outside the camera's view: slowed.
+    assert abs(t.vy) == pytest.approx(P.max_speed_mps * P.blind_speed_factor)
+    # Target to the left: turn left (positive yaw rate), limited.
+    t = desired_twist(np.array([0.0, 1.0]), Pose2D(0.0, 0.0, 0.0), (0.0, 2.0), 5.0, P)
+    assert t.wz == pytest.approx(P.max_angular_radps)
+
+
+def test_differential_turns_first_then_drives() -> None:
+    p = dataclasses.replace(P, drive_mode='differential')
+    pose = Pose2D(0.0, 0.0, 0.0)
+    behind = desired_twist(np.array([-1.0, 0.1]), pose, (-2.0, 0.0), 5.0, p)
+    assert behind.vx == 0.0 and behind.vy == 0.0
+    assert behind.wz > 0.0
+    side = desired_twist(np.array([1.0, 1.0]), pose, (2.0, 2.0), 5.0, p)
+    assert side.vx == pytest.approx(p.max_speed_mps * math.cos(math.pi / 4))
+    assert side.vy == 0.0
+    ahead = desired_twist(np.array([1.0, 0.0]), pose, (2.0, 0.0), 5.0, p)
+    assert ahead == Twist2D(p.max_speed_mps, 0.0, 0.0)
+
+
+def test_goal_slow_down_is_monotonic_with_floor() -> None:
+    speeds = [goal_speed(d, P) for d in np.linspace(0.0, 1.0, 50)]
+    assert all(b >= a for a, b in zip(speeds, speeds[1:], strict=False))
+    assert speeds[0] == P.min_speed_mps
+    assert speeds[-1] == P.max_speed_mps
+    assert goal_speed(0.2, P) <= P.max_speed_mps * 0.2 / P.slow_down_radius_m + 1e-12
+
+
+@given(st.floats(-2, 2), st.floats(-2, 2), st.floats(-5, 5), st.floats(-2, 2), st.floats(-2, 2),
+       st.floats(-5, 5), st.floats(0.0, 0.2))
+def test_limits_hold_for_any_command(vx: float, vy: float, wz: float, px: float, py: float,
+                                     pw: float, dt: float) -> None:
+    prev = limit_twist(Twist2D(px, py, pw), ZERO, 100.0, P)  # a feasible previous command
+    out = limit_twist(Twist2D(vx, vy, wz), prev, dt, P)
+    assert out.speed <= P.max_speed_mps + 1e-9
+    assert abs(out.wz) <= P.max_angular_radps + 1e-9
+    assert math.hypot(out.vx - prev.vx, out.vy - prev.vy) <= P.max_accel_mps2 * dt + 1e-9
+    assert abs(out.wz - prev.wz) <= P.max_angular_accel_radps2 * dt + 1e-9
+
+
+def test_accel_limit_keeps_direction_of_change() -> None:
+    out = limit_twist(Twist2D(0.2, 0.2, 0.0), ZERO, 0.05, P)
+    assert out.vx == pytest.approx(out.vy)
+    assert out.speed == pytest.approx(P.max_accel_mps2 * 0.05)
+
+
+def test_params_defaults_valid_and_specs_cover_every_field() -> None:
+    specs = param_specs()
+    assert [s.name for s in specs] == [f.name for f in dataclasses.fields(PlannerParams)]
+    for s in specs:
+        assert s.description
+        if isinstance(s.default, float):
+            assert s.min_value is not None and s.max_value is not None
+            assert s.min_value <= s.default <= s.max_value
+    assert P.apf().rho0 == 0.8
+    assert P.robot_radius_m == pytest.approx(math.hypot(0.32, 0.36) / 2.0, abs=0.005)
+
+
+@pytest.mark.parametrize(('changes', 'match'), [
+    ({'alpha': 0.3, 'beta': 0.3}, 'alpha == beta'),
+    ({'max_speed_mps': -1.0}, r'max_speed_mps: -1.0 outside'),
+    ({'method': 'magic'}, 'not one of'),
+    ({'drive_mode': 'tank'}, 'not one of'),
+    ({'min_speed_mps': 0.5, 'max_speed_mps': 0.2}, 'min_speed_mps'),
+    ({'input_timeout_s': 0.04}, 'one control period'),
+    ({'camera_min_range_m': 3.0}, 'camera_min_range_m'),
+    ({'xi': math.nan}, 'finite'),
+    ({'rate_hz': 'fast'}, 'expected a number'),
+    ({'no_such': 1.0}, 'unknown planner parameter'),
+])
+def test_invalid_params_rejected_with_reason(changes: dict[str, object], match: str) -> None:
+    with pytest.raises(ParamError, match=match):
+        PlannerParams.from_mapping(changes, base=P)
+
+
+def test_from_mapping_accepts_int_for_float_and_keeps_base() -> None:
+    base = dataclasses.replace(P, max_speed_mps=0.1)
+    p = PlannerParams.from_mapping({'rate_hz': 30}, base=base)
+    assert p.rate_hz == 30.0 and isinstance(p.rate_hz, float)
+    assert p.max_speed_mps == 0.1

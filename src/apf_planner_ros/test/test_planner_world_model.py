@@ -1,0 +1,194 @@
+"""Unit tests of the planner's world model (pure, no ROS)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from apf_planner_ros.planner.params import PlannerParams
+from apf_planner_ros.planner.sim_world import CameraModel, Cylinder, SimWorld, detect
+from apf_planner_ros.planner.world_model import (
+    Detection,
+    ObjectKind,
+    Pose2D,
+    PoseHistory,
+    WorldModel,
+    wrap_angle,
+)
+
+finite = st.floats(-50.0, 50.0, allow_nan=False)
+angle = st.floats(-math.pi, math.pi, allow_nan=False)
+
+
+@given(finite, finite, angle, finite, finite)
+def test_pose_transform_round_trip(x: float, y: float, yaw: float, px: float, py: float) -> None:
+    pose = Pose2D(x, y, yaw)
+    wx, wy = pose.to_world(px, py)
+    bx, by = pose.to_body(wx, wy)
+    assert bx == pytest.approx(px, abs=1e-9)
+    assert by == pytest.approx(py, abs=1e-9)
+
+
+def test_pose_history_interpolates_position_and_yaw_across_pi() -> None:
+    h = PoseHistory(2.0)
+    h.add(10.0, Pose2D(0.0, 0.0, math.pi - 0.1))
+    h.add(10.1, Pose2D(1.0, 2.0, -math.pi + 0.1))  # +0.2 rad across the wrap
+    p = h.at(10.05, 0.0)
+    assert p is not None
+    assert (p.x, p.y) == pytest.approx((0.5, 1.0))
+    assert abs(wrap_angle(p.yaw - math.pi)) < 1e-9
+
+
+def test_pose_history_limits() -> None:
+    h = PoseHistory(1.0)
+    for i in range(100):
+        h.add(i * 0.05, Pose2D(i * 0.01, 0.0, 0.0))
+    newest = 99 * 0.05
+    assert h.at(newest - 1.5, 0.1) is None  # older than the horizon
+    assert h.at(newest + 0.05, 0.1) == Pose2D(0.99, 0.0, 0.0)  # short extrapolation: newest
+    assert h.at(newest + 0.5, 0.1) is None  # too far in the future
+    assert len(h) < 40  # old poses are dropped
+    h.add(1.0, Pose2D(5.0, 5.0, 0.0))  # time went backwards (bag restart): history restarts
+    assert len(h) == 1
+
+
+def test_late_detection_placed_with_pose_at_its_stamp() -> None:
+    """The robot drives on +x at 0.5 m/s; a frame taken at t=1.0 arrives after t=1.2."""
+    wm = WorldModel(PlannerParams())
+    for i in range(30):
+        t = i * 0.05
+        wm.add_odometry(t, Pose2D(0.5 * t, 0.0, 0.0))
+    # Obstacle at odom (1.5, 0.2); at t=1.0 the robot was at x=0.5 -> base_link (1.0, 0.2).
+    report = wm.add_detections(1.0, [Detection(ObjectKind.OBSTACLE, 1.0, 0.2, 0.06)])
+    assert report.accepted == 1
+    ob = wm.obstacles()[0]
+    assert (ob.x_m, ob.y_m) == pytest.approx((1.5, 0.2), abs=1e-9)
+    # Placed with the newest pose instead, it would have been 0.225 m off.
+
+
+def test_detection_outside_history_is_rejected_with_reason() -> None:
+    wm = WorldModel(PlannerParams())
+    r = wm.add_detections(1.0, [Detection(ObjectKind.OBSTACLE, 1.0, 0.0, 0.06)])
+    assert r.accepted == 0
+    assert 'no odometry yet' in r.rejected[0]
+    wm.add_odometry(10.0, Pose2D(0.0, 0.0, 0.0))
+    r = wm.add_detections(5.0, [Detection(ObjectKind.OBSTACLE, 1.0, 0.0, 0.06)])
+    assert 'cannot place' in r.rejected[0]
+    assert len(wm) == 0
+
+
+def test_nan_detection_ignored_others_kept() -> None:
+    wm = WorldModel(PlannerParams())
+    wm.add_odometry(0.0, Pose2D(0.0, 0.0, 0.0))
+    r = wm.add_detections(0.0, [Detection(ObjectKind.OBSTACLE, math.nan, 0.0, 0.06),
+                                Detection(ObjectKind.OBSTACLE, 1.0, math.inf, 0.06),
+                                Detection(ObjectKind.OBSTACLE, 1.0, 0.3, 0.06),
+                                Detection(ObjectKind.TARGET, 2.0, 0.0, 0.05)])
+    assert r.accepted == 2
+    assert len(r.rejected) == 2
+    assert all('non-finite' in s for s in r.rejected)
+    assert len(wm) == 1
+    assert wm.target is not None
+
+
+def test_association_and_smoothing_converges_without_duplicates() -> None:
+    rng = np.random.default_rng(1)
+    wm = WorldModel(PlannerParams(smoothing=0.3))
+    wm.add_odometry(0.0, Pose2D(0.0, 0.0, 0.0))
+    for _ in range(60):
+        dets = [Detection(ObjectKind.OBSTACLE, 1.0 + rng.normal(0, 0.02), 0.5 + rng.normal(0, 0.02),
+                          0.06),
+                Detection(ObjectKind.OBSTACLE, 1.2 + rng.normal(0, 0.02), -0.4 + rng.normal(0, 0.02),
+                          0.08)]
+        wm.add_detections(0.0, dets)
+    obs = sorted(wm.obstacles(), key=lambda o: o.y_m)
+    assert len(obs) == 2
+    assert (obs[0].x_m, obs[0].y_m) == pytest.approx((1.2, -0.4), abs=0.03)
+    assert (obs[1].x_m, obs[1].y_m) == pytest.approx((1.0, 0.5), abs=0.03)
+    assert obs[1].hits == 60
+
+
+def test_low_confidence_ignored() -> None:
+    wm = WorldModel(PlannerParams(min_confidence=0.5))
+    wm.add_odometry(0.0, Pose2D(0.0, 0.0, 0.0))
+    wm.add_detections(0.0, [Detection(ObjectKind.OBSTACLE, 1.0, 0.0, 0.06, confidence=0.2)])
+    assert len(wm) == 0
+
+
+def test_in_view_unseen_obstacle_forgotten_out_of_view_kept() -> None:
+    p = PlannerParams(obstacle_forget_s=1.0, memory_s=30.0)
+    wm = WorldModel(p)
+    pose = Pose2D(0.0, 0.0, 0.0)
+    wm.add_odometry(0.0, pose)
+    wm.add_detections(0.0, [Detection(ObjectKind.OBSTACLE, 1.0, 0.0, 0.06),    # ahead
+                            Detection(ObjectKind.OBSTACLE, 1.5, 0.3, 0.06)])   # ahead too
+    # The robot turns 90° left: the first obstacle is now to its right, out of view; the second
+    # stays out of view too. Then only t passes: both are kept (out of view), for memory_s.
+    turned = Pose2D(0.0, 0.0, math.pi / 2)
+    wm.add_odometry(5.0, turned)
+    wm.update(5.0, turned)
+    assert len(wm) == 2
+    assert not any(o.in_view for o in wm.obstacles())
+    # Facing them again and not seeing them for > obstacle_forget_s: forgotten (false positive or
+    # moved away).
+    wm.add_odometry(6.0, pose)
+    wm.update(6.0, pose)
+    assert len(wm) == 0
+    # Out of view longer than memory_s: forgotten as well.
+    wm.add_detections(6.0, [Detection(ObjectKind.OBSTACLE, 1.0, 0.0, 0.06)])
+    wm.update(40.0, turned)
+    assert len(wm) == 0
+
+
+def test_obstacle_hidden_behind_nearer_one_is_not_forgotten() -> None:
+    wm = WorldModel(PlannerParams(obstacle_forget_s=0.5))
+    pose = Pose2D(0.0, 0.0, 0.0)
+    wm.add_odometry(0.0, pose)
+    wm.add_detections(0.0, [Detection(ObjectKind.OBSTACLE, 2.0, 0.0, 0.06)])
+    # A nearer obstacle now covers it; the far one is no longer reported but is only hidden.
+    for k in range(1, 20):
+        t = 0.1 * k
+        wm.add_odometry(t, pose)
+        wm.add_detections(t, [Detection(ObjectKind.OBSTACLE, 0.8, 0.0, 0.1)])
+        wm.update(t, pose)
+    assert len(wm) == 2
+
+
+def test_target_moved_is_followed() -> None:
+    wm = WorldModel(PlannerParams())
+    wm.add_odometry(0.0, Pose2D(0.0, 0.0, 0.0))
+    wm.add_detections(0.0, [Detection(ObjectKind.TARGET, 1.5, 0.0, 0.05)])
+    wm.add_detections(0.0, [Detection(ObjectKind.TARGET, 1.5, 0.8, 0.05)])
+    t = wm.target
+    assert t is not None
+    assert (t.x_m, t.y_m) == pytest.approx((1.5, 0.8))
+
+
+def test_sim_world_detect_field_of_view_range_and_occlusion() -> None:
+    world = SimWorld(Pose2D(0.0, 0.0, 0.0), Cylinder(2.0, 0.0, 0.05),
+                     (Cylinder(1.0, 0.0, 0.1),      # in front of the target: hides it
+                      Cylinder(1.0, 1.5, 0.06),     # 56° left of the axis: outside ±30°
+                      Cylinder(0.2, 0.0, 0.06),     # too near
+                      Cylinder(1.5, -0.3, 0.06)))   # visible
+    cam = CameraModel(camera_x_m=0.0)
+    dets = detect(world, Pose2D(0.0, 0.0, 0.0), cam)
+    got = sorted((d.kind, round(d.x_m, 3), round(d.y_m, 3)) for d in dets)
+    assert got == [(ObjectKind.OBSTACLE, 1.0, 0.0), (ObjectKind.OBSTACLE, 1.5, -0.3)]
+    # Turned towards the one that was at 56°, the robot sees only it, straight ahead.
+    dets = detect(world, Pose2D(0.0, 0.0, math.atan2(1.5, 1.0)), cam)
+    assert [(d.kind, round(d.x_m, 3), round(d.y_m, 3)) for d in dets] == \
+        [(ObjectKind.OBSTACLE, round(math.hypot(1.0, 1.5), 3), 0.0)]
+
+
+def test_sim_world_odom_world_round_trip_and_yaml_errors() -> None:
+    world = SimWorld.from_mapping({'start': [0.3, 0.3, 0.785], 'target': [2.0, 1.5, 0.05, 0.2],
+                                   'obstacles': [[1.5, 1.1, 0.06, 0.2]]})
+    wp = Pose2D(1.0, 0.7, 0.2)
+    back = world.world_pose(world.odom_pose(wp))
+    assert (back.x, back.y, back.yaw) == pytest.approx((wp.x, wp.y, wp.yaw))
+    assert world.world_pose(Pose2D(0.0, 0.0, 0.0)) == Pose2D(0.3, 0.3, pytest.approx(0.785))
+    with pytest.raises(ValueError, match='missing key'):
+        SimWorld.from_mapping({'start': [0.0, 0.0, 0.0]})
