@@ -16,6 +16,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 
 from apf_vision.camera_model import CameraModel
 from apf_vision.segmentation import Blob, Colour, SegmentationParams, segment
@@ -115,10 +116,12 @@ class _Segment:
 
 
 def _median3(x: np.ndarray) -> np.ndarray:
+    """Running median over 3 samples (ends repeated)."""
     if len(x) < 3:
         return x.astype(np.float64)
     p = np.concatenate(([x[0]], x, [x[-1]])).astype(np.float64)
-    return np.median(np.stack((p[:-2], p[1:-1], p[2:])), axis=0)
+    a, b, c = p[:-2], p[1:-1], p[2:]
+    return np.maximum(np.minimum(a, b), np.minimum(np.maximum(a, b), c))
 
 
 class Detector:
@@ -194,24 +197,32 @@ class Detector:
         v = _median3(prof.rows)
         base = prof.base_like
         cuts: list[tuple[int, str, int]] = []  # (first column of right part, kind, farther side)
-        # Occlusion: between two runs of base-arc columns the lowest row jumps by several rows and
-        # the floor range by a lot.
+        # Occlusion: the lowest row jumps by several rows and the floor range by a lot, and the
+        # farther side is a run of base-arc columns (a leaning edge is steep: no split there).
         dv = np.abs(np.diff(v))
         drng = np.abs(np.diff(rng))
         for i in np.nonzero(dv >= 3)[0]:
-            if i < 2 or i > n - 4 or not (base[i - 2:i + 1].all() and base[i + 1:i + 4].all()):
+            if i < 2 or i > n - 4 or drng[i] <= max(0.06, 0.06 * min(rng[i], rng[i + 1])):
                 continue
-            if drng[i] > max(0.06, 0.06 * min(rng[i], rng[i + 1])):
-                cuts.append((int(i) + 1, 'jump', 0 if rng[i] > rng[i + 1] else 1))
+            farther = 0 if rng[i] > rng[i + 1] else 1
+            run = base[i - 2:i + 1] if farther == 0 else base[i + 1:i + 4]
+            if run.all():
+                cuts.append((int(i) + 1, 'jump', farther))
         # Side by side: a notch (local minimum of the lowest row) well above both neighbours.
         m = 4
-        for i in range(m, n - m):
-            if v[i] > v[i - m:i + m + 1].min() or any(abs(c - i) <= m for c, _, _ in cuts):
-                continue
-            depth_px = min(v[:i].max(), v[i + 1:].max()) - v[i]
-            prom = min(rng[i] - rng[:i].min(), rng[i] - rng[i + 1:].min())
-            if depth_px >= 3 and prom > max(0.02, 0.02 * rng[i]):
-                cuts.append((i, 'notch', -1))
+        if n > 2 * m + 1:
+            centre = np.arange(m, n - m)
+            local_min = v[centre] <= sliding_window_view(v, 2 * m + 1).min(axis=1)
+            pre_v = np.maximum.accumulate(v)[centre - 1]
+            suf_v = np.maximum.accumulate(v[::-1])[::-1][centre + 1]
+            pre_r = np.minimum.accumulate(rng)[centre - 1]
+            suf_r = np.minimum.accumulate(rng[::-1])[::-1][centre + 1]
+            depth_px = np.minimum(pre_v, suf_v) - v[centre]
+            prom = np.minimum(rng[centre] - pre_r, rng[centre] - suf_r)
+            notch = local_min & (depth_px >= 3) & (prom > np.maximum(0.02, 0.02 * rng[centre]))
+            for i in centre[notch]:
+                if not any(abs(c - i) <= m for c, _, _ in cuts):
+                    cuts.append((int(i), 'notch', -1))
         segs: list[_Segment] = []
         start, left_ok = 0, True
         for c, kind, farther in sorted(cuts):
