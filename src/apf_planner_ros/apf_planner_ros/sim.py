@@ -92,7 +92,7 @@ def main(argv: Sequence[str] | None = None) -> int:
               f'{len(scenario.obstacles)} obstacle(s), mode {scenario.sim.mode}')
         print(_table(results))
     if args.plot or args.field:
-        from .core import plots  # matplotlib only when a figure is asked for
+        from .core import plots  # noqa: PLC0415 (matplotlib only when a figure is asked for)
 
         if args.plot:
             plots.plot_paths(scenario, results, args.plot)

@@ -1,5 +1,8 @@
-"""Figures of the simulator (matplotlib, Agg backend): paths like the paper's Figs. 4, 9, 10, 15
-and repulsive field surfaces like Figs. 5–8. Algorithms never import this module."""
+"""Figures of the simulator (matplotlib, Agg backend).
+
+Paths like the paper's Figs. 4, 9, 10, 15 and repulsive field surfaces like Figs. 5–8.
+Algorithms never import this module.
+"""
 from __future__ import annotations
 
 import math
@@ -9,13 +12,13 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use('Agg')
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from .api import ApfParams, Method  # noqa: E402
-from .forces import clearance_floor  # noqa: E402
-from .scenario import Scenario  # noqa: E402
-from .simulator import SimResult  # noqa: E402
+from .api import ApfParams, Method
+from .forces import clearance_floor
+from .scenario import Scenario
+from .simulator import SimResult
 
 
 def plot_paths(scenario: Scenario, results: Sequence[SimResult], out: str | Path) -> None:

@@ -133,7 +133,8 @@ def make_sim(values: dict[str, Any]) -> SimConfig:
 def scenario_from_dict(data: Any, name: str = 'scenario') -> Scenario:
     """Validate a parsed YAML document into a ``Scenario``."""
     if not isinstance(data, dict):
-        raise ScenarioError(f'{name}: expected a mapping at the top level, got {type(data).__name__}')
+        raise ScenarioError(f'{name}: expected a mapping at the top level, '
+                            f'got {type(data).__name__}')
     for key in data:
         if key not in _TOP_KEYS:
             raise ScenarioError(f'{key}: unknown key (known: {", ".join(_TOP_KEYS)})')
