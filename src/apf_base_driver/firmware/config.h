@@ -1,0 +1,62 @@
+/*
+ * Compile-time tunables. Override any of them on the make command line, e.g.
+ *   make -C src/apf_base_driver/firmware EXTRA_CFLAGS='-DMAX_STEP_ACCEL=40000'
+ */
+#ifndef APF_CONFIG_H
+#define APF_CONFIG_H
+
+#ifndef F_CPU
+#define F_CPU 16000000UL /* [Hz] */
+#endif
+
+#ifndef UART_BAUD
+#define UART_BAUD 115200UL /* [bit/s], PROTOCOL.md: 8N1 */
+#endif
+
+/* Step-pulse timer (Timer1, CTC): one tick is one chance per motor to make a step edge. */
+#ifndef STEP_TICK_HZ
+#define STEP_TICK_HZ 40000UL /* [Hz]: 400 CPU cycles per tick at 16 MHz */
+#endif
+
+/*
+ * A step pulse is high for one tick and low for at least one tick, so a motor steps at most at
+ * STEP_TICK_HZ / 2. The high time (1/STEP_TICK_HZ = 25 us) is far above the A4988's 1 us and
+ * the DRV8825's 1.9 us.
+ */
+#ifndef MAX_STEP_RATE
+#define MAX_STEP_RATE (STEP_TICK_HZ / 2UL) /* [steps/s] per motor */
+#endif
+
+#ifndef MAX_STEP_ACCEL
+#define MAX_STEP_ACCEL 20000UL /* [steps/s^2] */
+#endif
+
+#ifndef WATCHDOG_MS
+#define WATCHDOG_MS 300U /* [ms] without a valid frame -> ramp to zero */
+#endif
+
+/*
+ * DIR-to-STEP setup time. After a direction change the firmware writes the DIR pin and holds
+ * that motor's pulses for the next 1 ms ramp period, so the real setup time is >= 1 ms, far
+ * above this minimum (A4988: 200 ns, DRV8825: 650 ns). Checked in simavr.
+ */
+#ifndef DIR_SETUP_US
+#define DIR_SETUP_US 2U /* [us] */
+#endif
+
+/* Bit i set: motor i's DIR pin is inverted (a mirrored motor), so + still means forward. */
+#ifndef DIR_INVERT_MASK
+#define DIR_INVERT_MASK 0x00U
+#endif
+
+#if MAX_STEP_RATE > STEP_TICK_HZ / 2UL
+#error "MAX_STEP_RATE must be at most STEP_TICK_HZ / 2 (one tick high, one tick low)"
+#endif
+#if (F_CPU % STEP_TICK_HZ) != 0
+#error "STEP_TICK_HZ must divide F_CPU (exact tick period)"
+#endif
+#if (F_CPU / STEP_TICK_HZ) > 65536UL
+#error "STEP_TICK_HZ too low for Timer1 without a prescaler"
+#endif
+
+#endif /* APF_CONFIG_H */

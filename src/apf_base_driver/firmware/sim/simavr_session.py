@@ -1,0 +1,166 @@
+"""Talk to the firmware running in simavr (``apf_simavr``) over its pseudo-terminal.
+
+Used by the simulator test (``test/test_firmware_simavr.py``) and the benchmark
+(``bench_firmware.py``). Times that matter are the firmware's own (``STATUS.uptime_ms``) or the
+simulator's CPU cycles (the stats file), never the host's wall clock, so the checks hold on a
+loaded machine where the simulation runs slower than real time.
+"""
+from __future__ import annotations
+
+import json
+import os
+import re
+import select
+import signal
+import subprocess
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import serial
+from apf_base_driver import protocol as P
+
+FIRMWARE_DIR = Path(__file__).resolve().parents[1]
+REPO = FIRMWARE_DIR.parents[2]
+BUILD = FIRMWARE_DIR / 'build'
+RUNNER = BUILD / 'sim' / 'apf_simavr'
+
+
+class SimError(RuntimeError):
+    """The simulator did not start or did not answer in time."""
+
+
+def build(board: str = 'uno', extra_cflags: str = '', build_dir: Path = BUILD) -> Path:
+    """Build the firmware for ``board`` and the simavr runner; return the firmware's .elf."""
+    cmd = ['make', '-s', '-C', str(FIRMWARE_DIR), f'BUILD={build_dir}', board, 'sim']
+    if extra_cflags:
+        cmd.append(f'EXTRA_CFLAGS={extra_cflags}')
+    res = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if res.returncode != 0:
+        raise SimError(f'firmware build failed ({" ".join(cmd)}):\n{res.stdout}\n{res.stderr}')
+    return build_dir / board / 'apf_firmware.elf'
+
+
+class SimMcu:
+    """One simulated board: the runner process, its pty and a protocol Decoder."""
+
+    def __init__(self, elf: Path, stats_path: Path, board: str = 'uno',
+                 runner: Path = RUNNER, link: Path | None = None) -> None:
+        self.stats_path = stats_path
+        args = [str(runner), '-b', board, '-s', str(stats_path)]
+        if link is not None:
+            args += ['-l', str(link)]
+        self.proc = subprocess.Popen([*args, str(elf)], stdout=subprocess.PIPE,
+                                     stderr=subprocess.STDOUT)
+        self.log = ''
+        self.port_name = self._wait_for_pty(10.0)
+        self.port = serial.Serial(self.port_name, 115200, timeout=0)
+        self.decoder = P.Decoder()
+        self.seq = 0
+        self.frames: list[P.Frame] = []  # everything received, in order
+        self.statuses: list[P.Status] = []
+        self.sent_at_uptime: dict[int, int] = {}
+
+    def _wait_for_pty(self, timeout_s: float) -> str:
+        assert self.proc.stdout is not None
+        fd = self.proc.stdout.fileno()
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            ready, _, _ = select.select([fd], [], [], 0.1)
+            if ready:
+                chunk = os.read(fd, 4096).decode(errors='replace')
+                if not chunk:
+                    break
+                self.log += chunk
+                m = re.search(r'^PTY (\S+)$', self.log, re.MULTILINE)
+                if m:
+                    return m.group(1)
+        self.proc.kill()
+        raise SimError(f'apf_simavr did not open its pty:\n{self.log}')
+
+    def send(self, msg: P.Message) -> int:
+        """Send ``msg``; return the SEQ it went with."""
+        seq = self.seq
+        self.port.write(P.encode(msg, seq))
+        self.seq = (seq + 1) & 0xFF
+        return seq
+
+    def pump(self, duration_s: float = 0.0) -> list[P.Frame]:
+        """Read for ``duration_s`` (at least once); return and record the frames received."""
+        out: list[P.Frame] = []
+        deadline = time.monotonic() + duration_s
+        while True:
+            data = self.port.read(4096)
+            if data:
+                frames = self.decoder.feed(data)
+                out += frames
+                self.frames += frames
+                self.statuses += [f.msg for f in frames if isinstance(f.msg, P.Status)]
+            if time.monotonic() >= deadline:
+                return out
+            select.select([self.port.fileno()], [], [], min(0.01, duration_s))
+
+    def wait_for(self, pred: Callable[[P.Frame], bool], timeout_s: float, what: str) -> P.Frame:
+        """Pump until a frame satisfying ``pred`` arrives; fail after ``timeout_s``."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            for f in self.pump(0.01):
+                if pred(f):
+                    return f
+        raise SimError(f'timed out after {timeout_s} s waiting for {what}; last frames: '
+                       f'{self.frames[-3:]}')
+
+    def request(self, msg: P.Message, timeout_s: float = 5.0) -> P.Frame:
+        """Send ``msg`` and wait for its ACK, NAK or (HELLO, GET_STATUS) reply."""
+        seq = self.send(msg)
+        reply = {P.MsgType.HELLO: P.HelloReply, P.MsgType.GET_STATUS: P.Status}.get(msg.TYPE)
+
+        def answers(f: P.Frame) -> bool:
+            if reply is not None:
+                return isinstance(f.msg, reply)
+            return isinstance(f.msg, P.Ack | P.Nak) and f.msg.seq == seq
+        return self.wait_for(answers, timeout_s, f'the reply to {msg}')
+
+    def status(self, timeout_s: float = 5.0) -> P.Status:
+        """The next STATUS from the 50 Hz stream."""
+        f = self.wait_for(lambda f: isinstance(f.msg, P.Status), timeout_s, 'a STATUS')
+        assert isinstance(f.msg, P.Status)
+        return f.msg
+
+    def drive(self, rates: tuple[int, int, int, int], duration_s: float,
+              period_s: float = 0.02) -> None:
+        """Send SET_RATES every ``period_s`` for ``duration_s`` (the driver's 50 Hz heartbeat)."""
+        deadline = time.monotonic() + duration_s
+        while time.monotonic() < deadline:
+            self.send(P.SetRates(rates))
+            self.pump(period_s)
+
+    def stats(self) -> dict[str, Any]:
+        """The runner's latest statistics (pins, interrupt load, UART; in CPU cycles)."""
+        before = self.stats_path.stat().st_mtime_ns if self.stats_path.exists() else 0
+        if self.proc.poll() is None:
+            os.kill(self.proc.pid, signal.SIGUSR1)
+            deadline = time.monotonic() + 5.0
+            while time.monotonic() < deadline:
+                if self.stats_path.exists() and self.stats_path.stat().st_mtime_ns != before:
+                    break
+                time.sleep(0.005)
+        data: dict[str, Any] = json.loads(self.stats_path.read_text())
+        return data
+
+    def close(self) -> dict[str, Any]:
+        """Stop the simulator (SIGTERM); return its final statistics."""
+        self.port.close()
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(5.0)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        assert self.proc.stdout is not None
+        self.log += self.proc.stdout.read().decode(errors='replace')
+        self.proc.stdout.close()
+        data: dict[str, Any] = json.loads(self.stats_path.read_text())
+        return data
