@@ -91,8 +91,16 @@ def _descriptor(spec: ParamSpec) -> ParameterDescriptor:
 class PlannerNode(Node):
     """ROS wrapper around :class:`Controller`."""
 
-    def __init__(self) -> None:
-        super().__init__('planner_node')
+    def __init__(self, **node_kwargs: Any) -> None:
+        """Declare parameters, create the controller, publishers, subscriptions and timers.
+
+        Args:
+            **node_kwargs: passed to ``rclpy.node.Node`` (e.g. ``parameter_overrides`` in tests).
+
+        Raises:
+            ParamError: the parameter overrides are inconsistent (e.g. alpha == beta).
+        """
+        super().__init__('planner_node', **node_kwargs)
         self._specs = {s.name: s for s in param_specs()}
         for spec in self._specs.values():
             self.declare_parameter(spec.name, spec.default, _descriptor(spec))
@@ -226,10 +234,11 @@ class PlannerNode(Node):
             self._counts['commands'] += 1
         prev = self._last
         if prev is None or prev.state != d.state:
-            log = self.get_logger().warning if d.state in (
-                PlannerState.FAULT, PlannerState.TRAPPED, PlannerState.TARGET_LOST) else \
-                self.get_logger().info
-            log(f'state {d.state.name}: {d.detail}')
+            # One call site per severity: rclpy refuses mixed severities at one site.
+            if d.state in (PlannerState.FAULT, PlannerState.TRAPPED, PlannerState.TARGET_LOST):
+                self.get_logger().warning(f'state {d.state.name}: {d.detail}')
+            else:
+                self.get_logger().info(f'state {d.state.name}: {d.detail}')
         self._last = d
         if d.pose is not None and (not self._path or math.dist(self._path[-1],
                                                                (d.pose.x, d.pose.y)) > 0.02):
