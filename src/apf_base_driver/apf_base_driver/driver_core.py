@@ -113,7 +113,9 @@ class DriverCore:
         self._hello_tries = 0
         self._last_status_t = 0.0
         self._last_enable_t = -math.inf
-        self._expect_estop = False  # we sent ESTOP (maybe on a previous link): not a surprise
+        # An MCU ESTOP we caused: on a previous link, or by the previous driver's shutdown (which
+        # ends with ESTOP by design), hence True at start. Anything else latches the host ESTOP.
+        self._expect_estop = True
         self._write_error = ''
         self._sent: dict[int, float] = {}  # SET_RATES seq → send time, for the ACK round trip
         self._prev_uptime_ms: int | None = None
@@ -347,8 +349,8 @@ class DriverCore:
         self._last_status_t = now_s
         self._backoff_s = self.params.reconnect_min_s
         if not self.estop_latched:
-            if self._expect_estop:  # ours, sent when the previous link failed
-                self._send(p.ClearEstop(), now_s)
+            # CLEAR_ESTOP first: a previous shutdown or link fault of ours may have latched it.
+            self._send(p.ClearEstop(), now_s)
             self._send(p.Enable(1), now_s)
             self._last_enable_t = now_s
         if self.stats.status_frames:

@@ -136,10 +136,10 @@ void apf_ctl_on_frame(struct apf_controller *c, const struct apf_frame *f, uint3
         ack(c, f);
         break;
     case APF_ENABLE:
-        if (f->payload[0] > 1) {
+        if (c->flags & APF_FLAG_ESTOP) {
+            nak(c, f, APF_NAK_ESTOP_ACTIVE); /* ESTOP first, as apf_base_driver/mcu_sim.py */
+        } else if (f->payload[0] > 1) {
             nak(c, f, APF_NAK_BAD_PAYLOAD);
-        } else if (c->flags & APF_FLAG_ESTOP) {
-            nak(c, f, APF_NAK_ESTOP_ACTIVE);
         } else if (f->payload[0] == 1) {
             hal_drivers_enable(true);
             c->flags |= APF_FLAG_ENABLED;
