@@ -16,8 +16,16 @@ $(STAMP): requirements.lock requirements-robot.txt tools/setup_venv.sh tools/fix
 build: $(STAMP)
 	tools/colcon_build.sh
 
+## firmware: the microcontroller firmware for Uno + Mega 2560 (flash/RAM use printed, fails when
+## over a chip's limits) and its simavr runner; installs gcc-avr, avr-libc, simavr if missing
+firmware:
+	tools/ensure_avr_toolchain.sh --compiler
+	$(MAKE) -s -C src/apf_base_driver/firmware all
+	@if tools/ensure_avr_toolchain.sh; then $(MAKE) -s -C src/apf_base_driver/firmware sim; \
+	  else echo "warning: simavr could not be installed: the firmware simulator test will skip" >&2; fi
+
 ## test: build, then lint, type-check, colcon test of all packages, integration tests in test/
-test: build
+test: build firmware
 	tools/run_tests.sh
 
 ## demo: the simulated mission (WORLD=... METHOD=... to choose)
@@ -38,4 +46,4 @@ lock:
 	/tmp/apf-lock-venv/bin/python tools/make_lock.py /tmp/apf-lock-venv > requirements.lock
 
 clean:
-	rm -rf build install log artifacts
+	rm -rf build install log artifacts src/apf_base_driver/firmware/build

@@ -9,18 +9,30 @@ set -eo pipefail
 want_sim=1
 [ "${1:-}" = --compiler ] && want_sim=0
 
+want=(gcc-avr binutils-avr avr-libc)
+# simavr: the simulator and its library with headers (the runner, firmware/sim/apf_simavr.c,
+# links libsimavr); libsimavrparts1 has simavr's own parts (uart_pty) for ad-hoc use.
+[ "$want_sim" = 1 ] && want+=(simavr libsimavr-dev libsimavrparts1 gcc libc6-dev pkg-config)
+
+installed() {
+  if command -v dpkg-query >/dev/null 2>&1; then
+    [ "$(dpkg-query -W -f='${db:Status-Status}' "$1" 2>/dev/null)" = installed ]
+  else
+    case "$1" in
+      gcc-avr) command -v avr-gcc >/dev/null ;;
+      binutils-avr) command -v avr-size >/dev/null ;;
+      avr-libc) [ -f /usr/lib/avr/include/avr/io.h ] ;;
+      simavr) command -v simavr >/dev/null ;;
+      libsimavr-dev) [ -f /usr/include/simavr/sim_avr.h ] ;;
+      gcc) command -v cc >/dev/null ;;
+      pkg-config) command -v pkg-config >/dev/null ;;
+      *) true ;;
+    esac
+  fi
+}
+
 pkgs=()
-command -v avr-gcc >/dev/null 2>&1 || pkgs+=(gcc-avr)
-command -v avr-size >/dev/null 2>&1 || pkgs+=(binutils-avr)
-[ -f /usr/lib/avr/include/avr/io.h ] || pkgs+=(avr-libc)
-if [ "$want_sim" = 1 ]; then
-  command -v simavr >/dev/null 2>&1 || pkgs+=(simavr)
-  [ -f /usr/include/simavr/sim_avr.h ] || pkgs+=(libsimavr-dev)
-  ls /usr/lib/*/libsimavrparts.so* /usr/lib/libsimavrparts.so* >/dev/null 2>&1 \
-    || pkgs+=(libsimavrparts1)
-  command -v cc >/dev/null 2>&1 || pkgs+=(gcc)
-  command -v pkg-config >/dev/null 2>&1 || pkgs+=(pkg-config)
-fi
+for p in "${want[@]}"; do installed "$p" || pkgs+=("$p"); done
 
 [ ${#pkgs[@]} -eq 0 ] && exit 0
 

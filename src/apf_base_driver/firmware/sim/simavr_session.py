@@ -19,7 +19,8 @@ from pathlib import Path
 from typing import Any
 
 import serial
-from apf_base_driver import protocol as P
+
+from apf_base_driver import protocol as p
 
 FIRMWARE_DIR = Path(__file__).resolve().parents[1]
 REPO = FIRMWARE_DIR.parents[2]
@@ -56,10 +57,10 @@ class SimMcu:
         self.log = ''
         self.port_name = self._wait_for_pty(10.0)
         self.port = serial.Serial(self.port_name, 115200, timeout=0)
-        self.decoder = P.Decoder()
+        self.decoder = p.Decoder()
         self.seq = 0
-        self.frames: list[P.Frame] = []  # everything received, in order
-        self.statuses: list[P.Status] = []
+        self.frames: list[p.Frame] = []  # everything received, in order
+        self.statuses: list[p.Status] = []
         self.sent_at_uptime: dict[int, int] = {}
 
     def _wait_for_pty(self, timeout_s: float) -> str:
@@ -79,16 +80,16 @@ class SimMcu:
         self.proc.kill()
         raise SimError(f'apf_simavr did not open its pty:\n{self.log}')
 
-    def send(self, msg: P.Message) -> int:
+    def send(self, msg: p.Message) -> int:
         """Send ``msg``; return the SEQ it went with."""
         seq = self.seq
-        self.port.write(P.encode(msg, seq))
+        self.port.write(p.encode(msg, seq))
         self.seq = (seq + 1) & 0xFF
         return seq
 
-    def pump(self, duration_s: float = 0.0) -> list[P.Frame]:
+    def pump(self, duration_s: float = 0.0) -> list[p.Frame]:
         """Read for ``duration_s`` (at least once); return and record the frames received."""
-        out: list[P.Frame] = []
+        out: list[p.Frame] = []
         deadline = time.monotonic() + duration_s
         while True:
             data = self.port.read(4096)
@@ -96,12 +97,12 @@ class SimMcu:
                 frames = self.decoder.feed(data)
                 out += frames
                 self.frames += frames
-                self.statuses += [f.msg for f in frames if isinstance(f.msg, P.Status)]
+                self.statuses += [f.msg for f in frames if isinstance(f.msg, p.Status)]
             if time.monotonic() >= deadline:
                 return out
             select.select([self.port.fileno()], [], [], min(0.01, duration_s))
 
-    def wait_for(self, pred: Callable[[P.Frame], bool], timeout_s: float, what: str) -> P.Frame:
+    def wait_for(self, pred: Callable[[p.Frame], bool], timeout_s: float, what: str) -> p.Frame:
         """Pump until a frame satisfying ``pred`` arrives; fail after ``timeout_s``."""
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
@@ -111,21 +112,21 @@ class SimMcu:
         raise SimError(f'timed out after {timeout_s} s waiting for {what}; last frames: '
                        f'{self.frames[-3:]}')
 
-    def request(self, msg: P.Message, timeout_s: float = 5.0) -> P.Frame:
+    def request(self, msg: p.Message, timeout_s: float = 5.0) -> p.Frame:
         """Send ``msg`` and wait for its ACK, NAK or (HELLO, GET_STATUS) reply."""
         seq = self.send(msg)
-        reply = {P.MsgType.HELLO: P.HelloReply, P.MsgType.GET_STATUS: P.Status}.get(msg.TYPE)
+        reply = {p.MsgType.HELLO: p.HelloReply, p.MsgType.GET_STATUS: p.Status}.get(msg.TYPE)
 
-        def answers(f: P.Frame) -> bool:
+        def answers(f: p.Frame) -> bool:
             if reply is not None:
                 return isinstance(f.msg, reply)
-            return isinstance(f.msg, P.Ack | P.Nak) and f.msg.seq == seq
+            return isinstance(f.msg, p.Ack | p.Nak) and f.msg.seq == seq
         return self.wait_for(answers, timeout_s, f'the reply to {msg}')
 
-    def status(self, timeout_s: float = 5.0) -> P.Status:
+    def status(self, timeout_s: float = 5.0) -> p.Status:
         """The next STATUS from the 50 Hz stream."""
-        f = self.wait_for(lambda f: isinstance(f.msg, P.Status), timeout_s, 'a STATUS')
-        assert isinstance(f.msg, P.Status)
+        f = self.wait_for(lambda f: isinstance(f.msg, p.Status), timeout_s, 'a STATUS')
+        assert isinstance(f.msg, p.Status)
         return f.msg
 
     def drive(self, rates: tuple[int, int, int, int], duration_s: float,
@@ -133,7 +134,7 @@ class SimMcu:
         """Send SET_RATES every ``period_s`` for ``duration_s`` (the driver's 50 Hz heartbeat)."""
         deadline = time.monotonic() + duration_s
         while time.monotonic() < deadline:
-            self.send(P.SetRates(rates))
+            self.send(p.SetRates(rates))
             self.pump(period_s)
 
     def stats(self) -> dict[str, Any]:
