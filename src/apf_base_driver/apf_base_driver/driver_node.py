@@ -8,9 +8,11 @@ All protocol and state-machine logic is in :mod:`apf_base_driver.driver_core`.
 from __future__ import annotations
 
 import math
+import signal
 import statistics
 import time
 from dataclasses import replace
+from types import FrameType
 from typing import Any
 
 import rclpy
@@ -27,6 +29,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.lifecycle import LifecycleState, TransitionCallbackReturn
 from rclpy.lifecycle import Node as LifecycleNode
 from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
 from std_srvs.srv import Trigger
 
 from apf_base_driver import kinematics as kin
@@ -232,8 +235,6 @@ class DriverNode(LifecycleNode):
         now = time.monotonic()
         reports = core.tick(now)
         self._log_events()
-        if not self.context.ok():  # SIGTERM arrived: main() sends zero + ESTOP, no publishing
-            return
         stamp = self.get_clock().now().to_msg()
         if reports:
             self._publish_odom(stamp)
@@ -333,9 +334,17 @@ class DriverNode(LifecycleNode):
         self._pub_diag.publish(msg)
 
 
+def _interrupt(signum: int, frame: FrameType | None) -> None:
+    raise KeyboardInterrupt
+
+
 def main(args: list[str] | None = None) -> None:
     """Console script ``driver_node``."""
-    rclpy.init(args=args)
+    # SIGTERM/SIGINT become KeyboardInterrupt in the main thread, so the context stays valid until
+    # the finally block has sent zero + ESTOP (rclpy's own handler invalidates it mid-callback).
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGTERM, _interrupt)
+    signal.signal(signal.SIGINT, _interrupt)
     node = DriverNode()
     try:
         if node.get_parameter('autostart').value:
