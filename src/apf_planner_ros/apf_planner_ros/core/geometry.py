@@ -29,9 +29,25 @@ def segment_clearances(a: Vec2, b: Vec2, obstacles: ObstacleArray,
     ab = b - a
     length2 = float(ab @ ab)
     rel = obstacles[:, :2] - a
-    t = np.clip(rel @ ab / length2, 0.0, 1.0) if length2 > 0.0 else np.zeros(len(rel))
+    t = (rel @ ab / length2).clip(0.0, 1.0) if length2 > 0.0 else np.zeros(len(rel))
     closest = rel - t[:, None] * ab
     return np.hypot(closest[:, 0], closest[:, 1]) - obstacles[:, 2] - robot_radius
+
+
+def segment_min_clearance(a: Vec2, b: Vec2, centres: np.ndarray, radii: np.ndarray) -> float:
+    """Smallest clearance of a point swept along a → b to circles (radii already inflated).
+
+    The fast path of ``segment_clearances`` for per-step use; ``inf`` without circles.
+    """
+    if len(radii) == 0:
+        return math.inf
+    ab = b - a
+    length2 = float(ab @ ab)
+    rel = centres - a
+    if length2 > 0.0:
+        t = (rel @ ab / length2).clip(0.0, 1.0)
+        rel = rel - t[:, None] * ab
+    return float((np.hypot(rel[:, 0], rel[:, 1]) - radii).min())
 
 
 def _pairwise_blocked(points: np.ndarray, centres: np.ndarray, radii: np.ndarray) -> np.ndarray:

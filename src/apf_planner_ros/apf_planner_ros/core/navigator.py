@@ -3,28 +3,30 @@
 * Paper models (``khatib``, ``krogh``, ``sfeir``, ``sun_gauss``, ``sun``): the direction is the
   unit total force. A ``StuckDetector`` watches the progress; when the robot is stuck the
   navigator stops for good with ``LOCAL_MINIMUM`` or ``OSCILLATION`` (the paper has no recovery).
-* ``robust`` (ours): three layers, all in the goal's frame (so rotation invariant) and all
+* ``robust`` (ours): three layers, all relative to the goal (so rotation invariant) and all
   thresholds derived from ``ApfParams`` and ``step_hint`` (so scale-free):
 
-  1. *Guided field*: attraction ``ξ·d`` points at the goal, or — when the straight segment to
-     the goal is blocked by an obstacle inflated by a margin — at the tangent of the first
-     blocking circle, on the side the goal lies (a remembered side breaks exact ties, which the
-     paper's world-frame α, β cannot do on an axis). The tangent ray is rotated further while it
-     is blocked, so a chain of overlapping circles is passed as one. Repulsion is eq. 8
-     (Gaussian-attenuated, so the goal stays reachable near an obstacle) with the component that
-     opposes the guided direction removed: it may push sideways, never backwards, so the force
-     cannot balance to zero away from the goal.
-  2. *Watchdog and recovery*: the ``StuckDetector`` (same as for the paper models) flags a local
-     minimum or an oscillation; the navigator then plans a visibility-graph path around the
-     inflated circles from where it is and follows it (state ``RECOVERING``) until the goal is in
-     sight, then returns to the field. Obstacles that move or appear trigger a re-plan. After
-     ``max_field_retries`` recoveries it keeps following plans until the goal. It stops
-     (``LOCAL_MINIMUM``) only when no collision-free path exists.
+  1. *Sub-goal field*: the attraction keeps the paper's magnitude ``ξ·d_goal`` but points at a
+     sub-goal: the first visible vertex of a visibility-graph path around the obstacle circles
+     inflated by ``margin = max(2·step_hint, 0.1·ρ0)`` (the goal itself when it is in sight;
+     the path is re-planned when obstacles move, appear or vanish, or the sub-goal goes out of
+     sight). Repulsion is eq. 8 (Gaussian-attenuated, so the goal stays reachable beside an
+     obstacle) with the influence distance ρ0 replaced by the margin — a barrier around the
+     plan rather than a field that pushes the robot off it — and with its component against
+     the attraction removed: it pushes sideways, never backwards, so the forces cannot cancel
+     away from the goal. The world-frame α, β of
+     ``sun`` are not used: they cannot turn a repulsion that is parallel to an axis.
+  2. *Watchdog and recovery*: the ``StuckDetector`` (as for the paper models) plus a faster
+     reversal counter flag a local minimum or an oscillation; the navigator then re-plans with
+     a halved margin and follows the sub-goals without the repulsion (state ``RECOVERING``)
+     until it has passed a sub-goal. It stops (``LOCAL_MINIMUM``) only when no collision-free
+     path exists.
   3. *Safety filter*: any component of the direction towards an obstacle closer than
      ``2·step_hint`` is projected out; if no admissible direction remains, it recovers.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import deque
 
@@ -32,7 +34,7 @@ import numpy as np
 
 from .api import ApfParams, Forces, Method, NavOutput, NavState, ObstacleArray, Vec2
 from .forces import as_obstacles, compute_forces
-from .geometry import segment_clearances, shortest_path
+from .geometry import segment_min_clearance, shortest_path
 
 _ZERO = np.zeros(2)
 
@@ -121,66 +123,79 @@ class ApfNavigator:
 
 
 class RobustNavigator:
-    """Our method (see the module docstring): guided field + watchdog recovery + safety filter."""
+    """Our method (see the module docstring): sub-goal field + watchdog recovery + safety filter."""
 
     method = Method.ROBUST
 
-    def __init__(self, params: ApfParams, step_hint: float, window: int = 40,
-                 max_field_retries: int = 3) -> None:
+    def __init__(self, params: ApfParams, step_hint: float, window: int = 40) -> None:
         self.params = params
         self.step_hint = step_hint
-        self.margin = max(2.0 * step_hint, 0.1 * params.rho0)   # tangent / planning margin
+        self.margin = max(2.0 * step_hint, 0.1 * params.rho0)   # planned clearance
         self.safety = 2.0 * step_hint                            # no inward motion below this
-        self.max_field_retries = max_field_retries
+        # The repulsion acts inside the planned clearance only: a barrier that keeps the robot
+        # on its plan instead of a field that pushes it off into another homotopy class.
+        self.field_params = dataclasses.replace(params, rho0=self.margin)
         self._detector = StuckDetector(step_hint, window)
+        self._reversals: deque[bool] = deque(maxlen=12)
+        self._obs_in: object = None
+        self._obs: ObstacleArray = np.zeros((0, 3))
+        self._radii: np.ndarray = np.zeros(0)
         self.reset()
 
     def reset(self) -> None:
         """Forget the history (new goal, new run)."""
         self._detector.reset()
-        self._side = 1.0
-        self._side_anchor: Vec2 | None = None
+        self._reversals.clear()
         self._path: list[Vec2] = []
         self._plan_obstacles: ObstacleArray | None = None
+        self._plan_goal: Vec2 | None = None
+        self._plan_margin = 0.0
+        self._margin_level = 0
         self._recovering = False
         self._recoveries = 0
-        self._margin_level = 0
+        self._replans = 0
+        self._last_dir: Vec2 | None = None
         self._terminal: tuple[NavState, str] | None = None
 
     # ----------------------------------------------------------------------------------------
     def step(self, position: Vec2, goal: Vec2, obstacles: ObstacleArray) -> NavOutput:
-        """One step: guided field, or the recovery path; always through the safety filter."""
+        """One step: field towards the current sub-goal, always through the safety filter."""
         p = np.asarray(position, dtype=np.float64)
         g = np.asarray(goal, dtype=np.float64)
-        obs = as_obstacles(obstacles)
-        forces = compute_forces(Method.ROBUST, p, g, obs, self.params)
-        to_goal = g - p
-        d_goal = math.hypot(to_goal[0], to_goal[1])
+        if obstacles is not self._obs_in:          # validate each new array once
+            self._obs = as_obstacles(obstacles).copy()
+            self._radii = self._obs[:, 2] + self.params.robot_radius
+            self._obs_in = obstacles
+        obs = self._obs
+        forces = compute_forces(Method.ROBUST, p, g, obs, self.field_params)
+        d_goal = math.hypot(g[0] - p[0], g[1] - p[1])
         if self._terminal is not None:
-            return self._out(forces, _ZERO, self._terminal[0], self._terminal[1])
+            return self._out(forces, _ZERO, *self._terminal)
         if d_goal <= 1e-9 * self.params.rho0:
             return self._out(forces, _ZERO, NavState.MOVING, 'at the goal')
 
-        stuck = self._detector.update(p, d_goal)
+        stuck = self._detector.update(p, d_goal) or self._reversing()
         if stuck is not None:
-            self._margin_level += 1 if self._recovering else 0
-            if not self._start_recovery(p, g, obs, f'{stuck.value} detected'):
-                return self._out(forces, _ZERO, self._terminal[0], self._terminal[1]) \
-                    if self._terminal else self._out(forces, _ZERO, NavState.LOCAL_MINIMUM)
-
-        if self._recovering and self._obstacles_changed(obs) \
-                and not self._start_recovery(p, g, obs, 'obstacles changed', count=False):
+            self._recoveries += 1
+            self._recovering = True
+            self._margin_level = min(self._margin_level + 1, 3)
+            self._detector.reset()
+            self._reversals.clear()
+            if not self._plan(p, g, obs, f'{stuck.value} detected'):
+                return self._out(forces, _ZERO, *self._terminal_or_default())
+        elif self._needs_plan(p, g, obs) and not self._plan(p, g, obs, 'new plan'):
             return self._out(forces, _ZERO, *self._terminal_or_default())
 
-        if self._recovering:
-            desired = self._follow_path(p, g, obs)
-        else:
-            desired = self._guided(p, g, obs, forces)
-        direction = self._safety_filter(p, obs, desired)
-        if not direction.any():
-            if not self._start_recovery(p, g, obs, 'no admissible direction'):
+        direction = self._safety_filter(p, obs, self._desired(p, d_goal, obs, forces))
+        if not direction.any():   # wedged: recover at once, without the field's push
+            self._recovering = True
+            self._margin_level = min(self._margin_level + 1, 3)
+            if not self._plan(p, g, obs, 'no admissible direction'):
                 return self._out(forces, _ZERO, *self._terminal_or_default())
-            direction = self._safety_filter(p, obs, self._follow_path(p, g, obs))
+            direction = self._safety_filter(p, obs, self._desired(p, d_goal, obs, forces))
+        if self._last_dir is not None:
+            self._reversals.append(bool(direction @ self._last_dir < -0.5))
+        self._last_dir = direction
         state = NavState.RECOVERING if self._recovering else NavState.MOVING
         return self._out(forces, direction, state)
 
@@ -188,69 +203,47 @@ class RobustNavigator:
     def _out(self, forces: Forces, direction: Vec2, state: NavState, detail: str = '') \
             -> NavOutput:
         return NavOutput(forces, direction, state, detail,
-                         {'recoveries': float(self._recoveries),
-                          'recovering': 1.0 if self._recovering else 0.0})
+                         {'recoveries': float(self._recoveries), 'replans': float(self._replans),
+                          'recovering': 1.0 if self._recovering else 0.0,
+                          'waypoints': float(len(self._path))})
 
     def _terminal_or_default(self) -> tuple[NavState, str]:
         return self._terminal or (NavState.LOCAL_MINIMUM, 'no collision-free path')
 
-    def _guided(self, p: Vec2, g: Vec2, obs: ObstacleArray, forces: Forces) -> Vec2:
-        """Layer 1: attraction along the goal or the blocking circle's tangent + sideways push."""
-        to_goal = g - p
-        d_goal = math.hypot(to_goal[0], to_goal[1])
-        u = to_goal / d_goal
-        a = u
-        if obs.shape[0]:
-            a = self._tangent_direction(p, g, obs, u, d_goal)
+    def _reversing(self) -> NavState | None:
+        """Oscillation seen early: at least 4 of the last 12 steps turned by more than 120°."""
+        if len(self._reversals) < self._reversals.maxlen:  # type: ignore[operator]
+            return None
+        return NavState.OSCILLATION if sum(self._reversals) >= 4 else None
+
+    def _desired(self, p: Vec2, d_goal: float, obs: ObstacleArray, forces: Forces) -> Vec2:
+        """Layer 1: attraction ξ·d towards the sub-goal, plus the repulsion's sideways part."""
+        while len(self._path) > 1:
+            wp = self._path[0]
+            if math.hypot(wp[0] - p[0], wp[1] - p[1]) < self.step_hint or segment_min_clearance(
+                    p, self._path[1], obs[:, :2], self._radii) > 0.5 * self._plan_margin:
+                self._path.pop(0)
+                self._recovering = False        # progress along the plan: recovery is over
+            else:
+                break
+        a = _unit(self._path[0] - p)
+        if self._recovering:
+            return a
         rep = forces.repulsive
         opposing = float(rep @ a)
         if opposing < 0.0:
             rep = rep - opposing * a
         return _unit(self.params.xi * d_goal * a + rep)
 
-    def _tangent_direction(self, p: Vec2, g: Vec2, obs: ObstacleArray, u: Vec2,
-                           d_goal: float) -> Vec2:
-        rel = obs[:, :2] - p
-        dist = np.hypot(rel[:, 0], rel[:, 1])
-        gdist = np.hypot(*(obs[:, :2] - g).T)
-        radius = obs[:, 2] + self.params.robot_radius
-        eps = 1e-6 * self.margin
-        # Blocking radius: inflated by the margin, shrunk so neither end point lies inside.
-        rb = np.minimum(radius + self.margin, np.minimum(dist, gdist) - eps)
-        ray, length = u, d_goal
-        side = 0.0
-        for _ in range(obs.shape[0] + 1):
-            along = rel @ ray
-            cross = ray[0] * rel[:, 1] - ray[1] * rel[:, 0]        # > 0: centre left of ray
-            blocked = (along > 0.0) & (along < length) & (np.abs(cross) < rb)
-            if not blocked.any():
-                break
-            entry = np.where(blocked, along - np.sqrt(np.maximum(rb**2 - cross**2, 0.0)), np.inf)
-            k = int(np.argmin(entry))
-            if side == 0.0:
-                side = self._choose_side(obs[k], float(cross[k]), float(rb[k]))
-            phi = math.asin(min(1.0, max(rb[k], 0.0) / dist[k]))
-            c, s = math.cos(side * phi), math.sin(side * phi)
-            to_c = rel[k] / dist[k]
-            ray = np.array([c * to_c[0] - s * to_c[1], s * to_c[0] + c * to_c[1]])
-            length = math.sqrt(max(dist[k] ** 2 - rb[k] ** 2, 0.0))
-            if length <= eps:
-                break
-        return ray
-
-    def _choose_side(self, obstacle: np.ndarray, cross: float, rb: float) -> float:
-        """+1 rotates the ray counter-clockwise (pass with the obstacle on the right)."""
-        anchor = self._side_anchor
-        same = anchor is not None and math.hypot(obstacle[0] - anchor[0],
-                                                 obstacle[1] - anchor[1]) <= max(obstacle[2], rb)
-        if same and abs(cross) < 0.5 * rb:
-            side = self._side                        # ambiguous: keep the committed side
-        elif cross != 0.0:
-            side = -math.copysign(1.0, cross)        # go round on the goal's side
-        else:
-            side = self._side
-        self._side, self._side_anchor = side, obstacle[:2].copy()
-        return side
+    def _needs_plan(self, p: Vec2, g: Vec2, obs: ObstacleArray) -> bool:
+        """Re-plan when obstacles or the goal changed, or the sub-goal went out of sight."""
+        old = self._plan_obstacles
+        if old is None or not self._path or old.shape != obs.shape or self._plan_goal is None \
+                or math.hypot(*(self._plan_goal - g)) > 0.25 * self.margin:
+            return True
+        if obs.size and float(np.max(np.abs(old - obs))) > 0.25 * self.margin:
+            return True
+        return segment_min_clearance(p, self._path[0], obs[:, :2], self._radii) <= 0.0
 
     def _safety_filter(self, p: Vec2, obs: ObstacleArray, direction: Vec2) -> Vec2:
         """Layer 3: remove motion towards obstacles closer than ``safety``; zero if impossible."""
@@ -273,10 +266,13 @@ class RobustNavigator:
             return _ZERO
         return _unit(d)
 
-    # ----------------------------------------------------------------------------------------
-    def _start_recovery(self, p: Vec2, g: Vec2, obs: ObstacleArray, reason: str,
-                        count: bool = True) -> bool:
-        """Plan a path around the inflated circles; False (and terminal) when none exists."""
+    def _plan(self, p: Vec2, g: Vec2, obs: ObstacleArray, reason: str) -> bool:
+        """Visibility-graph sub-goals around the circles inflated by a margin.
+
+        The margin halves with every recovery (down to 1/8) and never exceeds 90 % of the
+        clearance of the robot or the goal, so a goal close to an obstacle stays plannable.
+        Returns False (and goes terminal) when no collision-free path exists.
+        """
         rr = self.params.robot_radius
         room = math.inf
         if obs.shape[0]:
@@ -284,6 +280,7 @@ class RobustNavigator:
                 gaps = np.hypot(*(point - obs[:, :2]).T) - obs[:, 2] - rr
                 room = min(room, float(gaps.min()))
         path = None
+        margin = 0.0
         for level in range(self._margin_level, 4):
             margin = min(self.margin / 2.0**level, 0.9 * room)
             if margin <= 0.0:
@@ -291,40 +288,15 @@ class RobustNavigator:
             path = shortest_path(p, g, obs, rr + margin, sides=12)
             if path is not None:
                 break
+        self._replans += 1
         if path is None:
             self._terminal = (NavState.LOCAL_MINIMUM, f'{reason}; no collision-free path to goal')
-            self._recovering = False
             return False
         self._path = list(path.waypoints)
+        self._plan_margin = margin
         self._plan_obstacles = obs.copy()
-        self._recovering = True
-        self._detector.reset()
-        if count:
-            self._recoveries += 1
+        self._plan_goal = g.copy()
         return True
-
-    def _obstacles_changed(self, obs: ObstacleArray) -> bool:
-        old = self._plan_obstacles
-        if old is None or old.shape != obs.shape:
-            return True
-        return bool(obs.size) and float(np.max(np.abs(old - obs))) > 0.25 * self.margin
-
-    def _follow_path(self, p: Vec2, g: Vec2, obs: ObstacleArray) -> Vec2:
-        """Head for the next visible waypoint; leave recovery once the goal is in sight."""
-        rr = self.params.robot_radius
-        while len(self._path) > 1:
-            near_wp = math.hypot(*(self._path[0] - p)) < self.step_hint
-            ahead = segment_clearances(p, self._path[1], obs, rr)
-            if near_wp or not ahead.size or float(ahead.min()) > 0.5 * self.margin:
-                self._path.pop(0)
-            else:
-                break
-        to_goal = segment_clearances(p, g, obs, rr)
-        if len(self._path) <= 1 and self._recoveries <= self.max_field_retries and (
-                not to_goal.size or float(to_goal.min()) > 0.5 * self.margin):
-            self._recovering = False
-            self._margin_level = 0
-        return _unit(self._path[0] - p) if self._path else _unit(g - p)
 
 
 def make_navigator(method: Method | str, params: ApfParams, step_hint: float | None = None,

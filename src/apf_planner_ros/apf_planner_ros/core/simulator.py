@@ -18,7 +18,7 @@ import numpy as np
 
 from .api import ApfParams, Method, NavState, ObstacleArray, Vec2
 from .forces import as_obstacles
-from .geometry import clearances, segment_clearances
+from .geometry import clearances, segment_min_clearance
 from .motion import KinematicLimits, MotionState, desired_velocity, step_motion
 from .navigator import make_navigator
 
@@ -147,6 +147,7 @@ def simulate(method: Method | str, start: Vec2, goal: Vec2, obstacles: ObstacleA
     obs = as_obstacles(obstacles)
     g = np.asarray(goal, dtype=np.float64)
     nav = make_navigator(method, params, step_hint=config.step_hint, window=config.window)
+    centres, radii = obs[:, :2], obs[:, 2] + params.robot_radius
     limits = KinematicLimits(config.max_speed, config.max_accel, config.dt) \
         if config.mode == 'kinematic' else None
     state = MotionState(np.asarray(start, dtype=np.float64).copy(), np.zeros(2))
@@ -172,9 +173,7 @@ def simulate(method: Method | str, start: Vec2, goal: Vec2, obstacles: ObstacleA
                 state = step_motion(
                     state, desired_velocity(out.direction, math.hypot(*(g - p)), limits), limits)
                 new_p = state.position
-            if obs.shape[0]:
-                min_clear = min(min_clear,
-                                float(segment_clearances(p, new_p, obs, params.robot_radius).min()))
+            min_clear = min(min_clear, segment_min_clearance(p, new_p, centres, radii))
             p = new_p
             path.append(p)
             if min_clear <= 0.0:
