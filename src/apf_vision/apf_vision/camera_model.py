@@ -170,8 +170,11 @@ class CameraModel:
         """Undistorted normalized image coordinates (x/z, y/z) of pixels ``uv`` (N×2)."""
         pts = np.asarray(uv, dtype=np.float64).reshape(-1, 1, 2)
         if self.intrinsics.distorted:
+            # The default 5 iterations leave ~0.04 px error at the corners of a wide lens.
+            criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 1e-9)
             return cv2.undistortPoints(pts, self.intrinsics.k_matrix,
-                                       self.intrinsics.d_vector).reshape(-1, 2)
+                                       self.intrinsics.d_vector, None, None, None,
+                                       criteria).reshape(-1, 2)
         k = self.intrinsics.k
         p = pts.reshape(-1, 2)
         return np.column_stack(((p[:, 0] - k[2]) / k[0], (p[:, 1] - k[5]) / k[4]))

@@ -144,7 +144,7 @@ class Detector:
         out: list[Detection] = []
         for blob in blobs:
             others = [b for b in blobs if b.colour is not blob.colour]
-            prof = self._profile(blob)
+            prof = self._profile(blob, others)
             for seg in self._split(blob, prof):
                 det = self._fit(seg, prof, others)
                 if det is not None and det.confidence >= self.params.min_confidence:
@@ -166,8 +166,8 @@ class Detector:
         lat = -self._sin_yaw * r[:, 0] + self._cos_yaw * r[:, 1]
         return np.arctan2(lat, f)
 
-    def _profile(self, blob: Blob) -> _Profile:
-        """The bottom profile of a blob."""
+    def _profile(self, blob: Blob, others: list[Blob]) -> _Profile:
+        """The bottom profile of a blob (``others``: blobs of the other colour)."""
         mask = blob.mask
         h = mask.shape[0]
         low = h - 1 - np.argmax(mask[::-1], axis=0)
@@ -185,6 +185,9 @@ class Detector:
             base_like[1:] |= gentle
         else:
             base_like[:] = True
+        # A column whose lowest pixel sits on a nearer blob of the other colour shows where that
+        # blob hides this one, not this one's base.
+        base_like &= ~self._hidden(cols, rows + 2, others, blob)
         return _Profile(rows, fl, down, np.hypot(fl[:, 0], fl[:, 1]), base_like)
 
     # -- splitting -------------------------------------------------------------------------
@@ -333,14 +336,23 @@ class Detector:
 
     def _one_side_fit(self, arc: np.ndarray, f_min: float, alpha: float,
                       left: bool) -> tuple[tuple[float, float] | None, float]:
-        """Radius (grid search) that best fits the bottom arc given one tangent and f_min."""
+        """Radius that best fits the bottom arc, given one tangent azimuth and f_min.
+
+        The centre for a radius r is fixed by the tangent and f_min; r is searched on a grid. A far
+        arc spans ~1 px in depth, so residuals are weighed in pixels (floor metres per image row
+        grow with range²) and a soft prior on ``default_radius_m`` keeps flat arcs sane.
+        """
         p = self.params
         r = np.geomspace(p.min_radius_m, p.max_radius_m, 160)
         fc = f_min + r
         sa, ca = math.sin(alpha), math.cos(alpha)
         lc = ((-r if left else r) + sa * fc) / ca
         dist = np.hypot(arc[None, :, 0] - fc[:, None], arc[None, :, 1] - lc[:, None])
-        cost = ((dist - r[:, None]) ** 2).mean(axis=1)
+        h = self.model.mounting.height_m
+        m_per_row = (arc[:, 0] ** 2 + arc[:, 1] ** 2 + h * h) / (self.model.intrinsics.k[4] * h)
+        resid_px = (dist - r[:, None]) / m_per_row[None, :]
+        prior = ((np.log(r / p.default_radius_m)) / math.log(2.0)) ** 2
+        cost = (resid_px ** 2).mean(axis=1) + prior
         k = int(np.argmin(cost))
         return (float(fc[k]), float(lc[k])), float(r[k])
 

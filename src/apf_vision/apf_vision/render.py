@@ -22,7 +22,7 @@ OBSTACLE_BGR = (45, 165, 40)
 SKY_BGR = (205, 195, 185)
 _NEAR_M = 0.02  # near clipping plane [m]
 _SEGMENTS = 48  # polygon segments per cylinder circle
-_TEXTURE_RES_M = 0.01  # floor texture resolution [m/px]
+_TEXTURE_RES_M = 0.02  # floor texture resolution [m/px]
 _MARGIN_M = 4.0  # floor texture beyond the arena [m]
 _NOISE_BANK = 6  # pre-drawn noise frames
 
@@ -64,27 +64,29 @@ def _floor_texture(world: World, gain: float) -> tuple[np.ndarray, np.ndarray, t
     ys = y1 - (np.arange(h) + 0.5) * _TEXTURE_RES_M
     base = np.array(_scaled(f.color_bgr, gain), dtype=np.float32)
     outer = base * 0.7
-    img = np.empty((h, w, 3), dtype=np.float32)
-    img[:] = outer
     inside_x = (xs >= a.x_min) & (xs <= a.x_max)
     inside_y = (ys >= a.y_min) & (ys <= a.y_max)
-    inside = inside_y[:, None] & inside_x[None, :]
+    # Per-pixel tone: 0 outside the arena, 1 / 0.82 for the checker, 1.35 on the boundary tape.
+    tone = np.zeros((h, w), dtype=np.float32)
     if f.texture == 'checker':
-        parity = (np.floor(ys / f.tile_m)[:, None] + np.floor(xs / f.tile_m)[None, :]) % 2
-        tone = np.where(parity == 0, 1.0, 0.82).astype(np.float32)
+        px = (np.floor(xs / f.tile_m) % 2).astype(np.int8)
+        py = (np.floor(ys / f.tile_m) % 2).astype(np.int8)
+        inner = np.where((py[:, None] ^ px[None, :]) == 0, 1.0, 0.82).astype(np.float32)
     else:
-        tone = np.ones((h, w), dtype=np.float32)
-    img[inside] = (base[None, :] * tone[inside][:, None])
-    # A light tape line along the arena boundary (2 cm).
+        inner = np.ones((h, w), dtype=np.float32)
+    inside = inside_y[:, None] & inside_x[None, :]
+    tone[inside] = inner[inside]
     near_x = np.minimum(np.abs(xs - a.x_min), np.abs(xs - a.x_max)) < 0.02
     near_y = np.minimum(np.abs(ys - a.y_min), np.abs(ys - a.y_max)) < 0.02
     tape = ((near_x[None, :] & inside_y[:, None]) | (near_y[:, None] & inside_x[None, :]))
-    img[tape] = np.minimum(255.0, base * 1.35)
+    tone[tape] = 1.35
+    lut = np.stack([np.minimum(255.0, base * t) for t in (0.7, 0.82, 1.0, 1.35)])
+    index = np.searchsorted(np.array([0.5, 0.9, 1.1]), tone).astype(np.uint8)
+    img = lut.astype(np.uint8)[index]
     world_from_tex = np.array([[_TEXTURE_RES_M, 0.0, x0 + 0.5 * _TEXTURE_RES_M],
                                [0.0, -_TEXTURE_RES_M, y1 - 0.5 * _TEXTURE_RES_M],
                                [0.0, 0.0, 1.0]])
-    return (np.clip(img, 0, 255).astype(np.uint8), world_from_tex,
-            tuple(float(c) for c in outer))
+    return img, world_from_tex, tuple(float(c) for c in outer)
 
 
 class Renderer:
@@ -108,8 +110,8 @@ class Renderer:
         self._noise: list[tuple[np.ndarray, np.ndarray]] = []
         if self.options.noise_sigma > 0.0:
             for _ in range(_NOISE_BANK):
-                n = self._rng.normal(0.0, self.options.noise_sigma,
-                                     (intr.height, intr.width, 3))
+                n = self._rng.standard_normal((intr.height, intr.width, 3), dtype=np.float32)
+                n *= self.options.noise_sigma
                 self._noise.append((np.clip(n, 0, 255).astype(np.uint8),
                                     np.clip(-n, 0, 255).astype(np.uint8)))
         self._distort_maps: tuple[np.ndarray, np.ndarray] | None = None

@@ -1,0 +1,218 @@
+"""Accuracy of the detector on frames the renderer draws (seeded), as the issue demands."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from apf_vision.camera_model import CameraModel
+from apf_vision.detector import Detection, Detector, DetectorParams, Fit
+from apf_vision.render import Renderer, RenderOptions
+from apf_vision.scenes import default_camera, polar, scene
+from apf_vision.segmentation import Colour
+from apf_vision.world import Floor, Pose2D, World
+
+MODEL = default_camera()
+DETECTOR = Detector(MODEL)
+OPTIONS = {
+    'clean': RenderOptions(),
+    'dark_x0.7': RenderOptions(brightness=0.7),
+    'bright_x1.3': RenderOptions(brightness=1.3),
+    'noise_5': RenderOptions(noise_sigma=5.0, seed=3),
+    'blur_3': RenderOptions(blur_ksize=3),
+    'all_dark': RenderOptions(brightness=0.7, noise_sigma=5.0, blur_ksize=3, seed=4),
+    'all_bright': RenderOptions(brightness=1.3, noise_sigma=5.0, blur_ksize=3, seed=5),
+}
+
+
+def hull_bbox(model: CameraModel, c: list[float]) -> tuple[float, float, float, float]:
+    """Image bounding box of a cylinder [x, y, r, h] in base_link."""
+    a = np.linspace(0, 2 * math.pi, 64, endpoint=False)
+    ring = np.column_stack((c[0] + c[2] * np.cos(a), c[1] + c[2] * np.sin(a)))
+    pts = np.vstack((np.column_stack((ring, np.zeros(64))), np.column_stack((ring, np.full(64, c[3])))))
+    uv, z = model.project_base(pts)
+    assert (z > 0).all()
+    return uv[:, 0].min(), uv[:, 1].min(), uv[:, 0].max(), uv[:, 1].max()
+
+
+def inside(model: CameraModel, c: list[float], margin: float = 3.0) -> bool:
+    u0, v0, u1, v1 = hull_bbox(model, c)
+    intr = model.intrinsics
+    return u0 > margin and v0 > margin and u1 < intr.width - 1 - margin and \
+        v1 < intr.height - 1 - margin
+
+
+def cam_range(c: list[float] | Detection) -> float:
+    m = MODEL.mounting
+    x, y = (c.x_m, c.y_m) if isinstance(c, Detection) else (c[0], c[1])
+    return math.hypot(x - m.x_m, y - m.y_m)
+
+
+def random_scene(rng: np.random.Generator) -> tuple[list[float], list[float]]:
+    """A fully visible red target right of centre and a green obstacle left of it, apart."""
+    while True:
+        objs = []
+        for side in (-1.0, 1.0):
+            r = rng.uniform(0.03, 0.12)
+            c = [*polar(rng.uniform(0.4, 2.5), side * rng.uniform(0.0, math.radians(26)), MODEL),
+                 r, rng.uniform(0.10, 0.22)]
+            objs.append(c)
+        if all(inside(MODEL, c) for c in objs):
+            a, b = hull_bbox(MODEL, objs[0]), hull_bbox(MODEL, objs[1])
+            if a[0] > b[2] + 4 or b[0] > a[2] + 4:
+                return objs[0], objs[1]
+
+
+def match(dets: tuple[Detection, ...], colour: Colour, c: list[float]) -> Detection:
+    same = [d for d in dets if d.colour is colour]
+    assert same, f'no {colour.name} detection for {c}'
+    return min(same, key=lambda d: math.hypot(d.x_m - c[0], d.y_m - c[1]))
+
+
+def check(d: Detection, c: list[float], tol_scale: float = 1.0) -> None:
+    rng = cam_range(c)
+    err = math.hypot(d.x_m - c[0], d.y_m - c[1])
+    assert err <= tol_scale * max(0.03, 0.03 * rng), \
+        f'position error {err:.3f} m at range {rng:.2f} m: got ({d.x_m:.3f}, {d.y_m:.3f}), want {c}'
+    assert abs(d.radius_m - c[2]) <= 0.2 * c[2] * tol_scale, f'radius {d.radius_m:.3f}, want {c[2]}'
+
+
+@pytest.mark.parametrize('opt', list(OPTIONS), ids=list(OPTIONS))
+@pytest.mark.parametrize('seed', range(10))
+def test_accuracy_on_rendered_frames(opt: str, seed: int) -> None:
+    target, obstacle = random_scene(np.random.default_rng(seed))
+    img = Renderer(MODEL, scene(target, [obstacle]), OPTIONS[opt]).render(Pose2D(0, 0, 0))
+    dets = DETECTOR.detect(img).detections
+    assert len(dets) == 2, f'expected exactly 2 detections, got {dets}'
+    for colour, c in ((Colour.RED, target), (Colour.GREEN, obstacle)):
+        d = match(dets, colour, c)
+        check(d, c)
+        assert d.fit is Fit.FULL and not d.truncated
+        assert d.confidence > 0.5
+
+
+@pytest.mark.parametrize('range_m', [0.4, 0.7, 1.0, 1.5, 2.0, 2.5])
+@pytest.mark.parametrize('opt', ['clean', 'all_dark', 'all_bright'])
+def test_straight_ahead_ranges(range_m: float, opt: str) -> None:
+    c = [*polar(range_m, 0.0, MODEL), 0.05, 0.2]
+    img = Renderer(MODEL, scene(c), OPTIONS[opt]).render(Pose2D(0, 0, 0))
+    dets = DETECTOR.detect(img).detections
+    assert len(dets) == 1
+    check(match(dets, Colour.RED, c), c)
+
+
+def empty_worlds() -> list[World]:
+    return [scene(), scene(floor=Floor((150, 150, 150), 'flat', 0.25)),
+            scene(floor=Floor((90, 110, 120), 'checker', 0.1)),
+            scene(floor=Floor((200, 200, 205), 'checker', 0.5), brightness=1.3)]
+
+
+@pytest.mark.parametrize('world_index', range(4))
+@pytest.mark.parametrize('opt', list(OPTIONS), ids=list(OPTIONS))
+def test_no_detection_on_empty_floor(world_index: int, opt: str) -> None:
+    world = empty_worlds()[world_index]
+    r = Renderer(MODEL, world, OPTIONS[opt])
+    # Looking across the arena, at its edge (tape and outer floor), and at a corner.
+    for pose in (Pose2D(0, 0, 0), Pose2D(4.0, 0.0, 0.0), Pose2D(4.5, 2.5, 0.8)):
+        frame = DETECTOR.detect(r.render(pose))
+        assert frame.detections == () and frame.blobs == ()
+
+
+@pytest.mark.parametrize('opt', ['clean', 'all_dark', 'all_bright'])
+@pytest.mark.parametrize('side', [1.0, -1.0])
+def test_partly_out_of_view_is_flagged_and_roughly_placed(opt: str, side: float) -> None:
+    # Bearing puts about half of the cylinder beyond the left/right image border.
+    rng = 1.2
+    c = [*polar(rng, side * math.radians(30.0), MODEL), 0.08, 0.2]
+    img = Renderer(MODEL, scene(None, [c]), OPTIONS[opt]).render(Pose2D(0, 0, 0))
+    dets = DETECTOR.detect(img).detections
+    assert len(dets) == 1
+    d = dets[0]
+    assert d.truncated and d.fit is not Fit.FULL
+    # One edge and the base are seen: position still good, radius less so.
+    err = math.hypot(d.x_m - c[0], d.y_m - c[1])
+    assert err <= max(0.05, 0.05 * rng), (d, c)
+    assert d.confidence < 0.8
+
+
+def test_object_below_the_image_uses_the_radius_prior() -> None:
+    c = [*polar(0.3, 0.0, MODEL), 0.06, 0.2]  # its base is below the bottom image row
+    img = Renderer(MODEL, scene(None, [c])).render(Pose2D(0, 0, 0))
+    d = DETECTOR.detect(img).detections[0]
+    assert d.truncated and d.fit is Fit.RADIUS_PRIOR
+    assert math.hypot(d.x_m - c[0], d.y_m - c[1]) < 0.03  # prior = true radius here
+
+
+@pytest.mark.parametrize('opt', ['clean', 'all_dark', 'all_bright'])
+def test_touching_side_by_side_are_split(opt: str) -> None:
+    a = [*polar(1.0, 0.0, MODEL), 0.07, 0.2]
+    b = [a[0], a[1] + 0.14, 0.07, 0.2]  # touching on the floor, same range
+    img = Renderer(MODEL, scene(None, [a, b]), OPTIONS[opt]).render(Pose2D(0, 0, 0))
+    frame = DETECTOR.detect(img)
+    assert len(frame.blobs) == 1  # one merged green region ...
+    assert len(frame.detections) == 2  # ... two cylinders
+    for c in (a, b):
+        check(match(frame.detections, Colour.GREEN, c), c)
+
+
+@pytest.mark.parametrize('opt', ['clean', 'all_dark', 'all_bright'])
+def test_one_behind_the_other(opt: str) -> None:
+    near = [*polar(1.0, 0.0, MODEL), 0.07, 0.2]
+    far = [*polar(1.6, math.radians(4.5), MODEL), 0.07, 0.2]
+    img = Renderer(MODEL, scene(None, [near, far]), OPTIONS[opt]).render(Pose2D(0, 0, 0))
+    frame = DETECTOR.detect(img)
+    assert len(frame.blobs) == 1 and len(frame.detections) == 2
+    d_near = match(frame.detections, Colour.GREEN, near)
+    check(d_near, near)
+    assert not d_near.truncated
+    d_far = match(frame.detections, Colour.GREEN, far)
+    assert d_far.truncated
+    assert math.hypot(d_far.x_m - far[0], d_far.y_m - far[1]) < max(0.03, 0.03 * cam_range(far))
+
+
+@pytest.mark.parametrize('red_in_front', [True, False])
+def test_red_and_green_overlapping(red_in_front: bool) -> None:
+    front = [*polar(1.0, 0.0, MODEL), 0.05, 0.2]
+    back = [*polar(1.65, math.radians(3.5), MODEL), 0.07, 0.2]
+    target, obstacle = (front, back) if red_in_front else (back, front)
+    img = Renderer(MODEL, scene(target, [obstacle]), OPTIONS['all_dark']).render(Pose2D(0, 0, 0))
+    dets = DETECTOR.detect(img).detections
+    assert len(dets) == 2
+    colour_front = Colour.RED if red_in_front else Colour.GREEN
+    d_front = match(dets, colour_front, front)
+    check(d_front, front)
+    assert not d_front.truncated
+    d_back = match(dets, Colour.GREEN if red_in_front else Colour.RED, back)
+    assert d_back.truncated  # hidden partly behind the other colour
+    assert math.hypot(d_back.x_m - back[0], d_back.y_m - back[1]) < 0.06
+
+
+def test_distorted_lens_is_undistorted() -> None:
+    from apf_vision.camera_model import Intrinsics
+
+    intr = Intrinsics(640, 480, MODEL.intrinsics.k, (-0.25, 0.06, 0.0, 0.0, 0.0))
+    model = CameraModel(intr, MODEL.mounting)
+    c = [*polar(1.3, math.radians(20), model), 0.06, 0.2]
+    img = Renderer(model, scene(None, [c])).render(Pose2D(0, 0, 0))
+    d = Detector(model).detect(img).detections
+    assert len(d) == 1
+    check(d[0], c)
+    # The same image read as if undistorted lands elsewhere: the distortion model matters.
+    wrong = DETECTOR.detect(img).detections[0]
+    assert math.hypot(wrong.x_m - c[0], wrong.y_m - c[1]) > 0.05
+
+
+def test_params_limits() -> None:
+    c = [*polar(1.0, 0.0, MODEL), 0.05, 0.2]
+    img = Renderer(MODEL, scene(c)).render(Pose2D(0, 0, 0))
+    assert Detector(MODEL, DetectorParams(max_range_m=0.8)).detect(img).detections == ()
+    assert Detector(MODEL, DetectorParams(max_radius_m=0.06, default_radius_m=0.04,
+                                          min_radius_m=0.01)).detect(img).detections
+    with pytest.raises(ValueError, match='min_radius_m'):
+        DetectorParams(min_radius_m=0.2, default_radius_m=0.1)
+
+
+def test_wrong_image_size_is_an_error() -> None:
+    with pytest.raises(ValueError, match='camera_info'):
+        DETECTOR.detect(np.zeros((240, 320, 3), np.uint8))
