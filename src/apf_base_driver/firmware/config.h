@@ -28,7 +28,7 @@
 #endif
 
 #ifndef MAX_STEP_ACCEL
-#define MAX_STEP_ACCEL 20000UL /* [steps/s^2] */
+#define MAX_STEP_ACCEL 8000UL /* [steps/s^2]: 2x config/driver.yaml, so the host ramp governs */
 #endif
 
 #ifndef WATCHDOG_MS

@@ -1,0 +1,210 @@
+"""The real firmware (.elf for the Uno, ATmega328P at 16 MHz) in simavr, spoken to over a pty.
+
+``apf_simavr`` (firmware/sim/apf_simavr.c) runs the firmware in real time with USART0 on a
+pseudo-terminal and records the step/dir/enable pins and the step interrupt in CPU cycles. The
+tests speak PROTOCOL.md to it with apf_base_driver.protocol and check what a board would do:
+HELLO, step counts for commanded rates (from STATUS and from the pins), pulse widths and DIR
+setup, the watchdog stop, ESTOP/ENABLE/NAK rules, rate clamping and corrupted frames. Times are
+the firmware's own (STATUS.uptime_ms) or simulated cycles, so a loaded machine only makes them
+slower, not wrong. Skipped only when gcc-avr/simavr cannot be installed.
+"""
+from __future__ import annotations
+
+import itertools
+import subprocess
+import sys
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import pytest
+
+from apf_base_driver import protocol as p
+
+REPO = Path(__file__).resolve().parents[1]
+FIRMWARE = REPO / 'src' / 'apf_base_driver' / 'firmware'
+sys.path.insert(0, str(FIRMWARE / 'sim'))
+
+from simavr_session import SimMcu, build  # noqa: E402
+
+F_CPU = 16_000_000  # [Hz]
+MAX_STEP_RATE = 20_000  # [steps/s], config.h
+MAX_STEP_ACCEL = 8_000  # [steps/s^2], config.h
+WATCHDOG_MS = 300
+MIN_PULSE_CYCLES = 2 * F_CPU // 1_000_000  # 2 us (PROTOCOL.md, DIR_SETUP_US)
+Rates = tuple[int, int, int, int]
+
+
+@pytest.fixture(scope='module')
+def elf() -> Path:
+    res = subprocess.run([str(REPO / 'tools' / 'ensure_avr_toolchain.sh')], capture_output=True,
+                         text=True, check=False)
+    if res.returncode != 0:
+        pytest.skip('gcc-avr/avr-libc/simavr not installed and cannot be installed here: '
+                    f'{res.stderr.strip()}')
+    return build('uno')
+
+
+@pytest.fixture
+def mcu(elf: Path, tmp_path: Path) -> Iterator[SimMcu]:
+    m = SimMcu(elf, tmp_path / 'stats.json')
+    try:
+        yield m
+    finally:
+        m.close()
+
+
+def drive_until(m: SimMcu, rates: Rates, cond: Callable[[p.Status], bool], what: str,
+                timeout_s: float = 20.0) -> p.Status:
+    """Send SET_RATES at 50 Hz until a STATUS satisfies ``cond``."""
+    n = len(m.statuses)
+    for _ in range(int(timeout_s / 0.02)):
+        m.drive(rates, 0.02)
+        for s in m.statuses[n:]:
+            if cond(s):
+                return s
+        n = len(m.statuses)
+    raise AssertionError(f'timed out after {timeout_s} s of SET_RATES {rates} waiting for {what}; '
+                         f'last STATUS {m.statuses[-1:]}')
+
+
+def ack(m: SimMcu, msg: p.Message) -> p.Ack:
+    reply = m.request(msg).msg
+    assert isinstance(reply, p.Ack), f'{msg} answered {reply}'
+    return reply
+
+
+def nak(m: SimMcu, msg: p.Message) -> p.NakError:
+    reply = m.request(msg).msg
+    assert isinstance(reply, p.Nak), f'{msg} answered {reply}'
+    return p.NakError(reply.error)
+
+
+def test_hello_and_the_50hz_status_stream(mcu: SimMcu) -> None:
+    reply = mcu.request(p.Hello()).msg
+    assert reply == p.HelloReply(1, 4, MAX_STEP_RATE, MAX_STEP_ACCEL, WATCHDOG_MS)
+    first = mcu.status()
+    assert first.position == (0, 0, 0, 0) and first.rate == (0, 0, 0, 0)
+    assert not first.status_flags & (p.StatusFlag.ENABLED | p.StatusFlag.ESTOP)
+    n = len(mcu.statuses)
+    mcu.wait_for(lambda f: isinstance(f.msg, p.Status) and f.msg.uptime_ms >= first.uptime_ms + 400,
+                 20.0, '400 ms of STATUS stream')
+    ups = [s.uptime_ms for s in mcu.statuses[n - 1:]]
+    assert len(ups) >= 20
+    assert all(19 <= b - a <= 21 for a, b in itertools.pairwise(ups)), ups
+    assert (ups[-1] - ups[0]) / (len(ups) - 1) == pytest.approx(20.0, abs=0.2)
+    assert mcu.stats()['enable_level'] == 1  # ~EN high: drivers released at power-up
+
+
+def test_commanded_rates_make_the_expected_steps_and_pulses(mcu: SimMcu) -> None:
+    ack(mcu, p.Enable(1))
+    assert mcu.stats()['enable_level'] == 0  # ~EN low: drivers energised
+    target: Rates = (1000, -2000, 3000, 4000)
+    a = drive_until(mcu, target, lambda s: s.rate == target, 'the ramp to reach the targets')
+    pins_a = mcu.stats()
+    mcu.drive(target, 0.6)
+    b = drive_until(mcu, target, lambda s: s.uptime_ms >= a.uptime_ms + 400, '400 ms at speed')
+    pins_b = mcu.stats()
+    assert b.rate == target
+    dt_s = (b.uptime_ms - a.uptime_ms) / 1000.0
+    for i, r in enumerate(target):
+        # STATUS counters: exactly rate * time, to a step and the 1 ms clock resolution
+        assert b.position[i] - a.position[i] == pytest.approx(r * dt_s, abs=2 + abs(r) * 0.001)
+        # the pins: rising edges per simulated second
+        edges = pins_b['motors'][i]['rising'] - pins_a['motors'][i]['rising']
+        seconds = (pins_b['cycle'] - pins_a['cycle']) / F_CPU
+        assert edges / seconds == pytest.approx(abs(r), rel=0.01, abs=5)
+
+    reversed_: Rates = (-1000, -2000, 3000, 4000)  # motor 0 changes direction while moving
+    drive_until(mcu, reversed_, lambda s: s.rate == reversed_, 'motor 0 to reverse')
+    stop: Rates = (0, 0, 0, 0)
+    drive_until(mcu, stop, lambda s: s.rate == stop, 'the ramp down to zero')
+    mcu.drive(stop, 0.1)
+    final = mcu.request(p.GetStatus()).msg
+    assert isinstance(final, p.Status)
+    pins = mcu.stats()
+    for i, m in enumerate(pins['motors']):
+        # the firmware's counters are exactly the edges on its STEP pin, signed by its DIR pin
+        assert m['position'] == final.position[i], (i, m)
+        assert m['min_high_cycles'] >= MIN_PULSE_CYCLES, (i, m)
+        assert m['min_low_cycles'] >= MIN_PULSE_CYCLES, (i, m)
+    for i in (0, 1):  # motors whose DIR pin changed before they stepped
+        setup = pins['motors'][i]['min_dir_setup_cycles']
+        assert setup >= MIN_PULSE_CYCLES, (i, pins['motors'][i])
+    assert final.position[0] < pins['motors'][0]['rising']  # it went back some way
+    assert final.flags == p.StatusFlag.ENABLED
+
+
+def test_watchdog_stops_the_motors_when_the_host_goes_silent(mcu: SimMcu) -> None:
+    ack(mcu, p.Enable(1))
+    target: Rates = (4000, -4000, 4000, -4000)
+    drive_until(mcu, target, lambda s: s.rate == target, 'the ramp to reach the targets')
+    # silence: no frame at all from now on
+    stopped = mcu.wait_for(
+        lambda f: isinstance(f.msg, p.Status) and f.msg.rate == (0, 0, 0, 0), 20.0,
+        'the watchdog to bring the motors to rest').msg
+    assert isinstance(stopped, p.Status)
+    assert stopped.status_flags & p.StatusFlag.WATCHDOG_TRIPPED
+    assert stopped.status_flags & p.StatusFlag.ENABLED  # a trip stops, it does not release
+    later = mcu.status()
+    mcu.pump(0.2)
+    assert mcu.statuses[-1].position == later.position  # at rest
+    pins = mcu.stats()
+    last_rx = pins['uart']['last_rx_cycle']
+    last_step = max(m['last_edge_cycle'] for m in pins['motors'])
+    stop_s = (last_step - last_rx) / F_CPU
+    ramp_s = 4000 / MAX_STEP_ACCEL
+    assert WATCHDOG_MS / 1000 <= stop_s <= WATCHDOG_MS / 1000 + ramp_s + 0.01, stop_s
+    # the next valid SET_RATES clears the flag and resumes
+    ack(mcu, p.SetRates(target))
+    resumed = drive_until(mcu, target, lambda s: s.rate[0] > 0, 'the motors to resume')
+    assert not resumed.status_flags & p.StatusFlag.WATCHDOG_TRIPPED
+
+
+def test_estop_enable_and_nak_rules(mcu: SimMcu) -> None:
+    assert nak(mcu, p.SetRates((100, 0, 0, 0))) == p.NakError.NOT_ENABLED  # power-up: disabled
+    ack(mcu, p.SetRates((0, 0, 0, 0)))  # zero rates are fine while disabled
+    assert nak(mcu, p.Enable(2)) == p.NakError.BAD_PAYLOAD
+    ack(mcu, p.Enable(1))
+    target: Rates = (3000, -3000, 3000, -3000)
+    drive_until(mcu, target, lambda s: s.rate == target, 'the ramp to reach the targets')
+    ack(mcu, p.Estop())
+    s = mcu.status()
+    assert s.rate == (0, 0, 0, 0)  # at once, no ramp
+    assert s.status_flags & p.StatusFlag.ESTOP and not s.status_flags & p.StatusFlag.ENABLED
+    mcu.pump(0.1)
+    assert mcu.statuses[-1].position == s.position
+    assert mcu.stats()['enable_level'] == 1
+    assert nak(mcu, p.SetRates(target)) == p.NakError.ESTOP_ACTIVE
+    assert nak(mcu, p.Enable(1)) == p.NakError.ESTOP_ACTIVE
+    ack(mcu, p.ClearEstop())
+    assert not mcu.status().status_flags & (p.StatusFlag.ESTOP | p.StatusFlag.ENABLED)
+    assert nak(mcu, p.SetRates(target)) == p.NakError.NOT_ENABLED  # still released
+    ack(mcu, p.Enable(1))
+    assert mcu.status().status_flags & p.StatusFlag.ENABLED
+
+
+def test_rates_over_the_limit_are_scaled_together(mcu: SimMcu) -> None:
+    ack(mcu, p.Enable(1))
+    # peak 30000 > 20000: all four scaled by 2/3, directions kept
+    want: Rates = (20000, 2000, 0, -1000)
+    s = drive_until(mcu, (30000, 3000, 0, -1500),
+                    lambda s: s.rate[1] == want[1] and s.rate[3] == want[3], 'the scaled rates')
+    assert s.status_flags & p.StatusFlag.RATE_CLAMPED
+    s = drive_until(mcu, (1000, 0, 0, 0), lambda s: s.rate[1] == 0, 'an unclamped command')
+    assert not s.status_flags & p.StatusFlag.RATE_CLAMPED
+
+
+def test_corrupted_frames_are_counted_and_never_acted_on(mcu: SimMcu) -> None:
+    ack(mcu, p.Enable(1))
+    bad = bytearray(p.encode(p.SetRates((5000, 5000, 5000, 5000)), 77))
+    bad[6] ^= 0x10  # one bit of the payload
+    mcu.port.write(bytes([0x00, 0xA5, 0xA5, 0x13]) + bytes(bad) + bytes([0xA5, 0x02]))
+    mcu.pump(0.1)
+    s = mcu.request(p.GetStatus()).msg
+    assert isinstance(s, p.Status)
+    assert s.crc_errors == 1
+    assert s.rate == (0, 0, 0, 0) and s.position == (0, 0, 0, 0)
+    assert not any(isinstance(f.msg, p.Ack | p.Nak) and f.msg.seq == 77 for f in mcu.frames)
+    ack(mcu, p.SetRates((500, 0, 0, 0)))  # the stream resynchronised
+    moving = drive_until(mcu, (500, 0, 0, 0), lambda s: s.rate[0] == 500, 'the valid command')
+    assert moving.crc_errors == 1
