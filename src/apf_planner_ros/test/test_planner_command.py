@@ -2,16 +2,16 @@
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 
 import numpy as np
 import pytest
-from hypothesis import given
-from hypothesis import strategies as st
-
 from apf_planner_ros.planner.command import ZERO, Twist2D, desired_twist, goal_speed, limit_twist
 from apf_planner_ros.planner.params import ParamError, PlannerParams, param_specs
 from apf_planner_ros.planner.world_model import Pose2D
+from hypothesis import given
+from hypothesis import strategies as st
 
 P = PlannerParams()
 
@@ -36,27 +36,31 @@ def test_differential_turns_first_then_drives() -> None:
     behind = desired_twist(np.array([-1.0, 0.1]), pose, (-2.0, 0.0), 5.0, p)
     assert behind.vx == 0.0 and behind.vy == 0.0
     assert behind.wz > 0.0
-    side = desired_twist(np.array([1.0, 1.0]), pose, (2.0, 2.0), 5.0, p)
-    assert side.vx == pytest.approx(p.max_speed_mps * math.cos(math.pi / 4))
+    side = desired_twist(np.array([1.0, 0.5]), pose, (2.0, 1.0), 5.0, p)
+    assert side.vx == pytest.approx(p.max_speed_mps * math.cos(math.atan2(0.5, 1.0)) ** 2)
     assert side.vy == 0.0
+    assert side.wz > 0.0
+    steep = desired_twist(np.array([1.0, 1.2]), pose, (2.0, 2.4), 5.0, p)
+    assert steep.vx == 0.0  # beyond 45°: turn in place
     ahead = desired_twist(np.array([1.0, 0.0]), pose, (2.0, 0.0), 5.0, p)
     assert ahead == Twist2D(p.max_speed_mps, 0.0, 0.0)
 
 
 def test_goal_slow_down_is_monotonic_with_floor() -> None:
     speeds = [goal_speed(d, P) for d in np.linspace(0.0, 1.0, 50)]
-    assert all(b >= a for a, b in zip(speeds, speeds[1:], strict=False))
+    assert all(b >= a for a, b in itertools.pairwise(speeds))
     assert speeds[0] == P.min_speed_mps
     assert speeds[-1] == P.max_speed_mps
     assert goal_speed(0.2, P) <= P.max_speed_mps * 0.2 / P.slow_down_radius_m + 1e-12
 
 
-@given(st.floats(-2, 2), st.floats(-2, 2), st.floats(-5, 5), st.floats(-2, 2), st.floats(-2, 2),
-       st.floats(-5, 5), st.floats(0.0, 0.2))
-def test_limits_hold_for_any_command(vx: float, vy: float, wz: float, px: float, py: float,
-                                     pw: float, dt: float) -> None:
-    prev = limit_twist(Twist2D(px, py, pw), ZERO, 100.0, P)  # a feasible previous command
-    out = limit_twist(Twist2D(vx, vy, wz), prev, dt, P)
+twists = st.builds(Twist2D, st.floats(-2, 2), st.floats(-2, 2), st.floats(-5, 5))
+
+
+@given(twists, twists, st.floats(0.0, 0.2))
+def test_limits_hold_for_any_command(want: Twist2D, before: Twist2D, dt: float) -> None:
+    prev = limit_twist(before, ZERO, 100.0, P)  # a feasible previous command
+    out = limit_twist(want, prev, dt, P)
     assert out.speed <= P.max_speed_mps + 1e-9
     assert abs(out.wz) <= P.max_angular_radps + 1e-9
     assert math.hypot(out.vx - prev.vx, out.vy - prev.vy) <= P.max_accel_mps2 * dt + 1e-9

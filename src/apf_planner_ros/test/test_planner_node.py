@@ -18,7 +18,9 @@ from typing import Any
 
 import pytest
 import rclpy
-from apf_msgs.msg import DetectedObject, Detections, PlannerStatus
+from apf_planner_ros.planner.controller import PlannerState
+from apf_planner_ros.planner.world_model import Pose2D
+from apf_planner_ros.planner_node import PlannerNode
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
@@ -31,9 +33,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
-from apf_planner_ros.planner.controller import PlannerState
-from apf_planner_ros.planner.world_model import Pose2D
-from apf_planner_ros.planner_node import PlannerNode
+from apf_msgs.msg import DetectedObject, Detections, PlannerStatus
 
 TIMEOUT_S = 10.0
 
@@ -63,7 +63,8 @@ class Rig(Node):
         self.diags: list[DiagnosticArray] = []
         self.logs: list[Log] = []
         self.last_det_pub_s = math.nan
-        self.create_subscription(Twist, 'cmd_vel', lambda m: self.cmds.append((time.monotonic(), m)),
+        self.create_subscription(Twist, 'cmd_vel',
+                                 lambda m: self.cmds.append((time.monotonic(), m)),
                                  QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE))
         self.create_subscription(PlannerStatus, 'apf/status',
                                  lambda m: self.statuses.append((time.monotonic(), m)), rel)
@@ -158,7 +159,7 @@ def moving_cmds(rig: Rig, n: int, spin: Callable[..., Any]) -> list[Twist]:
 
 
 def set_params(spin: Callable[..., Any], rig: Rig, **values: Any) -> list[Any]:
-    spin(lambda: rig.set_client.service_is_ready(), what='set_parameters service')
+    spin(rig.set_client.service_is_ready, what='set_parameters service')
     req = SetParameters.Request()
     req.parameters = [Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]
     fut = rig.set_client.call_async(req)
@@ -167,7 +168,7 @@ def set_params(spin: Callable[..., Any], rig: Rig, **values: Any) -> list[Any]:
 
 
 def test_drives_toward_target(graph: Any) -> None:
-    planner, rig, spin = graph
+    _planner, rig, spin = graph
     wait_state(spin, rig, PlannerState.MOVING)
     cmds = moving_cmds(rig, 20, spin)
     last = cmds[-1]
@@ -181,15 +182,20 @@ def test_drives_toward_target(graph: Any) -> None:
 
 
 def test_pushes_away_from_obstacle_and_keeps_target_in_view(graph: Any) -> None:
-    planner, rig, spin = graph
+    _planner, rig, spin = graph
     rig.scene.obstacles = [(0.45, 0.3, 0.06)]  # close, left of the straight line to the target
     wait_state(spin, rig, PlannerState.MOVING)
     last = moving_cmds(rig, 20, spin)[-1]
     assert last.linear.y < -0.05, 'must move right, away from the obstacle on the left'
     assert last.linear.x > 0.0, 'and still towards the target ahead'
+    assert rig.statuses[-1][1].obstacles_tracked == 1
+    # The paper's field (sun_gauss: eq. 8) pushes away too, and the status shows the repulsion.
+    assert all(r.successful for r in set_params(spin, rig, method='sun_gauss'))
+    spin(lambda: rig.statuses[-1][1].method == 'sun_gauss', what='method switched')
+    spin(lambda: rig.cmds[-1][1].linear.y < -0.02, what='sideways push of the field')
     status = rig.statuses[-1][1]
-    assert status.repulsive.y < 0.0
-    assert status.obstacles_tracked == 1
+    assert status.repulsive.y < 0.0 and status.repulsive.x < 0.0
+    assert status.total.x > 0.0
     # Target to the left of the heading: the heading controller turns left to keep it in view.
     rig.scene.obstacles = []
     rig.scene.target = (1.5, 1.0, 0.05)
@@ -197,7 +203,7 @@ def test_pushes_away_from_obstacle_and_keeps_target_in_view(graph: Any) -> None:
 
 
 def test_single_zero_on_arrival_then_silence(graph: Any) -> None:
-    planner, rig, spin = graph
+    _planner, rig, spin = graph
     rig.scene.target = (1.0, 0.0, 0.05)
     wait_state(spin, rig, PlannerState.MOVING)
     moving_cmds(rig, 5, spin)
@@ -238,7 +244,7 @@ def test_stale_detections_stop_within_timeout_plus_one_tick(graph: Any) -> None:
 
 
 def test_stale_odometry_stops(graph: Any) -> None:
-    planner, rig, spin = graph
+    _planner, rig, spin = graph
     wait_state(spin, rig, PlannerState.MOVING)
     rig.scene.publish_odom = False
     wait_state(spin, rig, PlannerState.STOPPED)
@@ -248,7 +254,7 @@ def test_stale_odometry_stops(graph: Any) -> None:
 
 
 def test_nan_detection_ignored_with_warning_node_alive(graph: Any) -> None:
-    planner, rig, spin = graph
+    _planner, rig, spin = graph
     rig.scene.nan_object = True
     wait_state(spin, rig, PlannerState.MOVING)
     spin(lambda: any('non-finite' in log.msg and log.name == 'planner_node' for log in rig.logs),
@@ -261,7 +267,7 @@ def test_nan_detection_ignored_with_warning_node_alive(graph: Any) -> None:
 
 
 def test_nan_odometry_faults_and_stops(graph: Any) -> None:
-    planner, rig, spin = graph
+    _planner, rig, spin = graph
     wait_state(spin, rig, PlannerState.MOVING)
     rig.scene.pose = Pose2D(math.nan, 0.0, 0.0)
     wait_state(spin, rig, PlannerState.FAULT)
@@ -314,7 +320,7 @@ def test_invalid_parameters_refused_with_reason(graph: Any) -> None:
 
 
 def test_pause_and_resume_services(graph: Any) -> None:
-    planner, rig, spin = graph
+    _planner, rig, spin = graph
     wait_state(spin, rig, PlannerState.MOVING)
     spin(rig.pause_client.service_is_ready, what='pause service')
     fut = rig.pause_client.call_async(Trigger.Request())
@@ -330,7 +336,7 @@ def test_pause_and_resume_services(graph: Any) -> None:
 
 
 def test_markers_and_diagnostics(graph: Any) -> None:
-    planner, rig, spin = graph
+    _planner, rig, spin = graph
     rig.scene.obstacles = [(0.8, 0.5, 0.06)]
     wait_state(spin, rig, PlannerState.MOVING)
     rig.scene.pose = Pose2D(0.1, -0.05, 0.0)  # moves: the path gets a second point

@@ -1,13 +1,11 @@
 """Unit tests of the planner's world model (pure, no ROS)."""
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
-from hypothesis import given
-from hypothesis import strategies as st
-
 from apf_planner_ros.planner.params import PlannerParams
 from apf_planner_ros.planner.sim_world import CameraModel, Cylinder, SimWorld, detect
 from apf_planner_ros.planner.world_model import (
@@ -18,6 +16,8 @@ from apf_planner_ros.planner.world_model import (
     WorldModel,
     wrap_angle,
 )
+from hypothesis import given
+from hypothesis import strategies as st
 
 finite = st.floats(-50.0, 50.0, allow_nan=False)
 angle = st.floats(-math.pi, math.pi, allow_nan=False)
@@ -99,10 +99,9 @@ def test_association_and_smoothing_converges_without_duplicates() -> None:
     wm = WorldModel(PlannerParams(smoothing=0.3))
     wm.add_odometry(0.0, Pose2D(0.0, 0.0, 0.0))
     for _ in range(60):
-        dets = [Detection(ObjectKind.OBSTACLE, 1.0 + rng.normal(0, 0.02), 0.5 + rng.normal(0, 0.02),
-                          0.06),
-                Detection(ObjectKind.OBSTACLE, 1.2 + rng.normal(0, 0.02), -0.4 + rng.normal(0, 0.02),
-                          0.08)]
+        n = rng.normal(0.0, 0.02, 4)
+        dets = [Detection(ObjectKind.OBSTACLE, 1.0 + n[0], 0.5 + n[1], 0.06),
+                Detection(ObjectKind.OBSTACLE, 1.2 + n[2], -0.4 + n[3], 0.08)]
         wm.add_detections(0.0, dets)
     obs = sorted(wm.obstacles(), key=lambda o: o.y_m)
     assert len(obs) == 2
@@ -132,10 +131,14 @@ def test_in_view_unseen_obstacle_forgotten_out_of_view_kept() -> None:
     wm.update(5.0, turned)
     assert len(wm) == 2
     assert not any(o.in_view for o in wm.obstacles())
-    # Facing them again and not seeing them for > obstacle_forget_s: forgotten (false positive or
-    # moved away).
+    # Facing them again: not forgotten at once (a detection is on its way)...
     wm.add_odometry(6.0, pose)
     wm.update(6.0, pose)
+    assert len(wm) == 2
+    assert all(o.in_view for o in wm.obstacles())
+    # ...but not seen for > obstacle_forget_s in view: forgotten (false positive, or moved).
+    wm.add_odometry(7.1, pose)
+    wm.update(7.1, pose)
     assert len(wm) == 0
     # Out of view longer than memory_s: forgotten as well.
     wm.add_detections(6.0, [Detection(ObjectKind.OBSTACLE, 1.0, 0.0, 0.06)])
@@ -169,7 +172,7 @@ def test_target_moved_is_followed() -> None:
 
 def test_sim_world_detect_field_of_view_range_and_occlusion() -> None:
     world = SimWorld(Pose2D(0.0, 0.0, 0.0), Cylinder(2.0, 0.0, 0.05),
-                     (Cylinder(1.0, 0.0, 0.1),      # in front of the target: hides it
+                     (Cylinder(1.0, 0.0, 0.1, 0.4),  # taller than the camera: hides the target
                       Cylinder(1.0, 1.5, 0.06),     # 56° left of the axis: outside ±30°
                       Cylinder(0.2, 0.0, 0.06),     # too near
                       Cylinder(1.5, -0.3, 0.06)))   # visible
@@ -177,6 +180,10 @@ def test_sim_world_detect_field_of_view_range_and_occlusion() -> None:
     dets = detect(world, Pose2D(0.0, 0.0, 0.0), cam)
     got = sorted((d.kind, round(d.x_m, 3), round(d.y_m, 3)) for d in dets)
     assert got == [(ObjectKind.OBSTACLE, 1.0, 0.0), (ObjectKind.OBSTACLE, 1.5, -0.3)]
+    # Same height as the target: the camera (0.25 m) sees the target's top above it.
+    low = dataclasses.replace(world, obstacles=(Cylinder(1.0, 0.0, 0.1, 0.2),))
+    assert {d.kind for d in detect(low, Pose2D(0.0, 0.0, 0.0), cam)} == \
+        {ObjectKind.TARGET, ObjectKind.OBSTACLE}
     # Turned towards the one that was at 56°, the robot sees only it, straight ahead.
     dets = detect(world, Pose2D(0.0, 0.0, math.atan2(1.5, 1.0)), cam)
     assert [(d.kind, round(d.x_m, 3), round(d.y_m, 3)) for d in dets] == \

@@ -48,6 +48,9 @@ class Twist2D:
 
 ZERO = Twist2D()
 
+# Beyond this heading error a differential base turns in place [rad].
+DIFF_MAX_HEADING_ERROR_RAD = math.pi / 4
+
 
 def _clamp(v: float, lim: float) -> float:
     return max(-lim, min(lim, v))
@@ -86,7 +89,10 @@ def desired_twist(direction: npt.NDArray[np.float64], pose: Pose2D,
             return ZERO
         err = math.atan2(by, bx)
         wz = _clamp(p.heading_gain * err, p.max_angular_radps)
-        v = speed * max(0.0, math.cos(err))
+        # The base can only drive along its heading: the part of that motion off the wanted
+        # direction grows with sin(err) and may point at an obstacle the navigator is avoiding,
+        # so the speed falls with cos²(err) and is zero beyond ±max_heading_error.
+        v = speed * math.cos(err) ** 2 if abs(err) < DIFF_MAX_HEADING_ERROR_RAD else 0.0
         return Twist2D(v, 0.0, wz)
     # Holonomic: translation along the force, heading on the target.
     tx, ty = target_xy
@@ -122,3 +128,49 @@ def limit_twist(desired: Twist2D, previous: Twist2D, dt_s: float,
     dw_max = p.max_angular_accel_radps2 * dt
     wz = previous.wz + _clamp(wz - previous.wz, dw_max)
     return Twist2D(vx, vy, wz)
+
+
+def guard_twist(cmd: Twist2D, pose: Pose2D, obstacles: npt.NDArray[np.float64],
+                params: PlannerParams) -> Twist2D:
+    """Braking-distance guard: never approach an obstacle faster than the robot can stop.
+
+    For each obstacle the approach speed (velocity component towards it) is capped at
+    √(2·a·(clearance − guard_margin_m)), so with ``max_accel_mps2`` of braking the robot stops
+    ``guard_margin_m`` before touching. Holonomic: only the excess approach component is removed
+    (it may still slide past); differential: the forward speed is scaled (it can only drive along
+    its heading). Rotation is untouched (the robot is a circle).
+
+    Args:
+        cmd: command in base_link.
+        pose: robot pose in odom.
+        obstacles: (N, 3) x, y, radius in odom [m].
+        params: planner parameters.
+    """
+    if obstacles.shape[0] == 0 or (cmd.vx == 0.0 and cmd.vy == 0.0):
+        return cmd
+    p = params
+    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+    v = np.array([c * cmd.vx - s * cmd.vy, s * cmd.vx + c * cmd.vy])  # odom
+    diff = np.array([pose.x, pose.y]) - obstacles[:, :2]  # obstacle → robot
+    dist = np.hypot(diff[:, 0], diff[:, 1])
+    clearance = dist - obstacles[:, 2] - p.robot_radius_m
+    n = diff / np.maximum(dist, 1e-9)[:, None]
+    allowed = np.sqrt(2.0 * p.max_accel_mps2 * np.maximum(clearance - p.guard_margin_m, 0.0))
+    approach = -(n @ v)
+    excess = approach - allowed
+    if not np.any(excess > 0.0):
+        return cmd
+    if p.drive_mode == 'differential':
+        ratio = np.where(excess > 0.0, allowed / np.maximum(approach, 1e-12), 1.0)
+        k = float(np.clip(ratio.min(), 0.0, 1.0))
+        return Twist2D(cmd.vx * k, cmd.vy * k, cmd.wz)
+    for _ in range(3):  # a few passes: removing one approach can add to another
+        approach = -(n @ v)
+        excess = approach - allowed
+        i = int(np.argmax(excess))
+        if excess[i] <= 1e-12:
+            break
+        v = v + excess[i] * n[i]
+    if np.any(-(n @ v) - allowed > 1e-9):
+        v = np.zeros(2)  # boxed in: stop
+    return Twist2D(c * v[0] + s * v[1], -s * v[0] + c * v[1], cmd.wz)

@@ -20,7 +20,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from apf_planner_ros.core.api import ApfParams, Forces, Navigator, NavOutput, NavState
-from apf_planner_ros.planner.command import ZERO, Twist2D, desired_twist, limit_twist
+from apf_planner_ros.planner.command import (
+    ZERO,
+    Twist2D,
+    desired_twist,
+    guard_twist,
+    limit_twist,
+)
 from apf_planner_ros.planner.params import PlannerParams
 from apf_planner_ros.planner.world_model import (
     Detection,
@@ -100,6 +106,7 @@ class Controller:
         self._had_target = False
         self._reached_goal: tuple[float, float] | None = None
         self._trapped: tuple[tuple[float, float], str] | None = None
+        self._standoff: tuple[tuple[float, float], np.ndarray] | None = None
 
     # ------------------------------------------------------------------ configuration
     def _make_navigator(self, p: PlannerParams) -> Navigator:
@@ -173,6 +180,48 @@ class Controller:
         return Decision(d.state, self._last_cmd, publish, d.detail, d.forces, d.direction,
                         d.pose, d.target, d.distance_to_goal_m, d.obstacles_tracked)
 
+    def _navigation_goal(self, pose: Pose2D, target: TrackedObject,
+                         obstacles: np.ndarray) -> np.ndarray:
+        """Point the navigator drives to: the target's centre, or a reachable stand-off point.
+
+        With ``stop_at_target_surface`` the robot stops before the target, so its centre never
+        needs to be at the target's centre. When that centre is unreachable (an obstacle closer
+        to the target than the robot's radius: the robot circle there would overlap it), the goal
+        becomes the point of the stand-off ring (robot radius + target radius + half the
+        tolerance, inside the arrival distance) that is free and nearest to the robot. Kept while
+        it stays free and the target stays put, so the navigator's plan stays valid.
+        """
+        p = self.params
+        centre = np.array([target.x_m, target.y_m])
+        if not p.stop_at_target_surface or obstacles.shape[0] == 0 or \
+                self._free(centre, obstacles) > self._GOAL_ROOM_M:
+            self._standoff = None
+            return centre
+        cached = self._standoff
+        if cached is not None and math.dist(cached[0], (target.x_m, target.y_m)) < 0.02 and \
+                self._free(cached[1], obstacles) > self._GOAL_ROOM_M:
+            return cached[1]
+        ring = p.robot_radius_m + target.radius_m + 0.5 * p.goal_tolerance_m
+        angles = np.linspace(-math.pi, math.pi, 72, endpoint=False)
+        pts = centre + ring * np.column_stack([np.cos(angles), np.sin(angles)])
+        diff = pts[:, None, :] - obstacles[None, :, :2]
+        room = (np.hypot(diff[..., 0], diff[..., 1]) - obstacles[None, :, 2]
+                - p.robot_radius_m).min(axis=1)
+        ok = room > 2.0 * self._GOAL_ROOM_M
+        if not ok.any():
+            return centre  # nothing free around the target: the navigator reports TRAPPED
+        dist = np.hypot(pts[:, 0] - pose.x, pts[:, 1] - pose.y)
+        best = pts[int(np.argmin(np.where(ok, dist, np.inf)))]
+        self._standoff = ((target.x_m, target.y_m), best)
+        return best
+
+    _GOAL_ROOM_M = 0.02  # clearance a navigation goal needs to count as reachable [m]
+
+    def _free(self, point: np.ndarray, obstacles: np.ndarray) -> float:
+        """Clearance of the robot's circle at ``point`` to the nearest obstacle [m]."""
+        d = np.hypot(obstacles[:, 0] - point[0], obstacles[:, 1] - point[1])
+        return float((d - obstacles[:, 2] - self.params.robot_radius_m).min())
+
     def _stop(self, state: PlannerState, detail: str, **kw: object) -> Decision:
         return Decision(state, ZERO, False, detail, obstacles_tracked=len(self.world),
                         **kw)  # type: ignore[arg-type]
@@ -205,10 +254,10 @@ class Controller:
         self._had_target = True
         dist = math.hypot(target.x_m - pose.x, target.y_m - pose.y)
         info = {'pose': pose, 'target': target, 'distance_to_goal_m': dist}
-        unseen = world_t - target.last_seen_s
-        if target.in_view and unseen > p.target_timeout_s:
-            return self._stop(PlannerState.TARGET_LOST, f'target not seen for {unseen:.1f} s '
-                              f'> target_timeout_s {p.target_timeout_s} s while in view', **info)
+        if target.unseen_in_view_s > p.target_timeout_s:
+            return self._stop(PlannerState.TARGET_LOST, f'target in view but not seen for '
+                              f'{target.unseen_in_view_s:.1f} s > target_timeout_s '
+                              f'{p.target_timeout_s} s', **info)
         rearm = max(0.1, 2.0 * p.goal_tolerance_m)
         goal = (target.x_m, target.y_m)
         if self._reached_goal is not None:
@@ -228,8 +277,9 @@ class Controller:
                 return self._stop(PlannerState.TRAPPED, self._trapped[1], **info)
             self._trapped = None
             self._navigator.reset()
-        out: NavOutput = self._navigator.step(np.array([pose.x, pose.y]), np.array(goal),
-                                              self.world.obstacle_array())
+        obstacles = self.world.obstacle_array()
+        nav_goal = self._navigation_goal(pose, target, obstacles)
+        out: NavOutput = self._navigator.step(np.array([pose.x, pose.y]), nav_goal, obstacles)
         direction = np.asarray(out.direction, dtype=np.float64)
         if not (np.all(np.isfinite(direction)) and np.all(np.isfinite(out.forces.total))):
             self.report_fault(now_s, f'non-finite force from the core: {out.forces}')
@@ -240,7 +290,7 @@ class Controller:
             return self._stop(PlannerState.TRAPPED, detail, forces=out.forces,
                               direction=direction, **info)
         want = desired_twist(direction, pose, goal, remaining, p)
-        cmd = limit_twist(want, self._last_cmd, dt, p)
+        cmd = guard_twist(limit_twist(want, self._last_cmd, dt, p), pose, obstacles, p)
         if not cmd.is_finite():
             self.report_fault(now_s, f'non-finite command {cmd}')
             return self._stop(PlannerState.FAULT, self._fault_detail, **info)

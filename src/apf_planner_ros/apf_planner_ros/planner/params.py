@@ -62,6 +62,8 @@ class PlannerParams:
                                    0.0, 10.0)
     blind_speed_factor: float = _p(0.6, 'Speed scale when moving in a direction outside the '
                                    "camera's field of view (holonomic).", 0.0, 1.0)
+    guard_margin_m: float = _p(0.03, 'The braking guard stops the robot this far from an '
+                               'obstacle (clearance between circles) [m].', 0.0, 1.0)
     goal_tolerance_m: float = _p(0.05, 'Arrival tolerance [m] (see stop_at_target_surface).',
                                  0.001, 2.0)
     stop_at_target_surface: bool = _p(True, 'Arrive when the robot circle is within '

@@ -8,13 +8,14 @@ world model's pose-at-stamp placement is exercised. Odometry is exact, at every 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from apf_planner_ros.core.motion import KinematicLimits, MotionState, step_motion
 from apf_planner_ros.planner.command import ZERO
-from apf_planner_ros.planner.controller import Controller, PlannerState
+from apf_planner_ros.planner.controller import Controller, Decision, PlannerState
 from apf_planner_ros.planner.params import PlannerParams
 from apf_planner_ros.planner.sim_world import CameraModel, SimWorld, detect
 from apf_planner_ros.planner.world_model import Detection, Pose2D, wrap_angle
@@ -56,11 +57,14 @@ class LoopResult:
 def run_closed_loop(world: SimWorld, params: PlannerParams, camera: CameraModel | None = None,
                     *, max_time_s: float = 60.0, detection_rate_hz: float = 15.0,
                     latency_s: float = 0.06, seed: int | None = None,
-                    settle_s: float = 1.0) -> LoopResult:
+                    settle_s: float = 1.0,
+                    on_tick: Callable[[float, Controller, Decision], None] | None = None
+                    ) -> LoopResult:
     """Drive the planner in ``world`` until it stops (or ``max_time_s``).
 
     The run ends ``settle_s`` after the first tick in ``REACHED``, ``TRAPPED``, ``TARGET_LOST``
     or ``FAULT`` (so commands sent after arrival are counted), or at ``max_time_s``.
+    ``on_tick(t, controller, decision)`` is called after every tick (for tests and plots).
     """
     cam = camera or CameraModel(fov_rad=params.camera_fov_rad,
                                 min_range_m=params.camera_min_range_m,
@@ -97,6 +101,8 @@ def run_closed_loop(world: SimWorld, params: PlannerParams, camera: CameraModel 
             in_flight.remove(item)
             ctl.on_detections(t, item[1], item[2])
         d = ctl.tick(t)
+        if on_tick is not None:
+            on_tick(t, ctl, d)
         if not states or states[-1][1] != d.state:
             states.append((t, d.state))
         last_state, detail = d.state, d.detail

@@ -139,3 +139,38 @@ def detect(world: SimWorld, robot: Pose2D, camera: CameraModel,
             min(1.0, o.radius / max(math.hypot(bx, by), 1e-9)))
         out.append(Detection(kind, bx, by, o.radius, 0.9, truncated=edge))
     return out
+
+
+def scaled_paper_worlds(scale_m: float = 0.8 / 30.0, origin: tuple[float, float] = (0.3, 0.3)
+                        ) -> dict[str, SimWorld]:
+    """The paper's scenes scaled to the real 3.0 × 2.0 m arena, plus axis-aligned collinear cases.
+
+    The paper's units map to metres by ``scale_m`` (ρ0 = 30 units → 0.8 m, the influence of its
+    real experiment); its start (0, 0) goes to ``origin``, the robot facing the goal. Obstacles
+    are 0.06 m radius cylinders, the target 0.05 m.
+
+    * ``fig4``: goal (50, 50), obstacle (38, 40) — the goal inside the obstacle's influence.
+    * ``fig9``: goal (50, 50), obstacle (40, 40) — start, obstacle and goal collinear.
+    * ``fig10``: obstacles (15, 18), (30, 35), (52, 53).
+    * ``axis_x`` / ``axis_y``: collinear along a world axis (the case the paper's α, β cannot
+      break), across the arena's length and width.
+    """
+    ox, oy = origin
+
+    def at(x: float, y: float) -> tuple[float, float]:
+        return ox + scale_m * x, oy + scale_m * y
+
+    def paper(obstacles: list[tuple[float, float]]) -> SimWorld:
+        gx, gy = at(50.0, 50.0)
+        return SimWorld(Pose2D(ox, oy, math.atan2(gy - oy, gx - ox)), Cylinder(gx, gy, 0.05),
+                        tuple(Cylinder(*at(x, y), 0.06) for x, y in obstacles))
+
+    return {
+        'fig4': paper([(38.0, 40.0)]),
+        'fig9': paper([(40.0, 40.0)]),
+        'fig10': paper([(15.0, 18.0), (30.0, 35.0), (52.0, 53.0)]),
+        'axis_x': SimWorld(Pose2D(0.4, 1.0, 0.0), Cylinder(2.6, 1.0, 0.05),
+                           (Cylinder(1.5, 1.0, 0.06),)),
+        'axis_y': SimWorld(Pose2D(1.5, 0.25, math.pi / 2), Cylinder(1.5, 1.8, 0.05),
+                           (Cylinder(1.5, 1.0, 0.06),)),
+    }

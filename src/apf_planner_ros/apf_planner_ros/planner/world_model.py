@@ -146,14 +146,25 @@ class TrackedObject:
     last_seen_s: float
     hits: int
     in_view: bool
+    unseen_in_view_s: float = 0.0  # time in view without a detection [s]
 
 
 class _Track:
-    __slots__ = ('hits', 'in_view', 'last_seen', 'radius', 'track_id', 'x', 'y')
+    __slots__ = ('hits', 'in_view', 'last_seen', 'radius', 'track_id', 'view_since', 'x', 'y')
 
     def __init__(self, track_id: int, x: float, y: float, radius: float, t: float) -> None:
         self.track_id, self.x, self.y, self.radius = track_id, x, y, radius
         self.last_seen, self.hits, self.in_view = t, 1, True
+        self.view_since = t  # when it last came into view
+
+    def set_in_view(self, vis: bool, now: float) -> None:
+        if vis and not self.in_view:
+            self.view_since = now
+        self.in_view = vis
+
+    def unseen_in_view_s(self, now: float) -> float:
+        """How long the camera should have seen it and did not (0 when out of view) [s]."""
+        return now - max(self.last_seen, self.view_since) if self.in_view else 0.0
 
     def update(self, x: float, y: float, radius: float, t: float, *, w: float,
                update_radius: bool) -> None:
@@ -164,9 +175,9 @@ class _Track:
         self.last_seen = max(self.last_seen, t)
         self.hits += 1
 
-    def frozen(self) -> TrackedObject:
+    def frozen(self, now: float) -> TrackedObject:
         return TrackedObject(self.track_id, self.x, self.y, self.radius, self.last_seen,
-                             self.hits, self.in_view)
+                             self.hits, self.in_view, self.unseen_in_view_s(now))
 
 
 class WorldModel:
@@ -180,6 +191,7 @@ class WorldModel:
         self._next_id = 0
         self._obstacle_array: npt.NDArray[np.float64] = np.zeros((0, 3))
         self._array_dirty = False
+        self._now = -math.inf  # time of the last update() [s]
 
     def set_params(self, params: PlannerParams) -> None:
         """Use new parameters from the next update on (tracks are kept)."""
@@ -266,16 +278,17 @@ class WorldModel:
             return
         visible = self._visible(pose, tracks)
         keep: list[_Track] = []
+        self._now = now_s
         for tr, vis in zip(tracks[:len(self._obstacles)], visible, strict=False):
-            tr.in_view = bool(vis)
-            age = now_s - tr.last_seen
-            if (vis and age > p.obstacle_forget_s) or age > p.memory_s:
+            tr.set_in_view(bool(vis), now_s)
+            if tr.unseen_in_view_s(now_s) > p.obstacle_forget_s or \
+                    now_s - tr.last_seen > p.memory_s:
                 self._array_dirty = True
                 continue
             keep.append(tr)
         self._obstacles = keep
         if self._target is not None:
-            self._target.in_view = bool(visible[-1])
+            self._target.set_in_view(bool(visible[-1]), now_s)
             if now_s - self._target.last_seen > p.memory_s:
                 self._target = None
 
@@ -307,11 +320,11 @@ class WorldModel:
     @property
     def target(self) -> TrackedObject | None:
         """The fused target, or None if none is known."""
-        return self._target.frozen() if self._target is not None else None
+        return self._target.frozen(self._now) if self._target is not None else None
 
     def obstacles(self) -> list[TrackedObject]:
         """Snapshots of the tracked obstacles."""
-        return [t.frozen() for t in self._obstacles]
+        return [t.frozen(self._now) for t in self._obstacles]
 
     def obstacle_array(self) -> npt.NDArray[np.float64]:
         """Obstacles as the core wants them: shape (N, 3), columns x, y, radius [m]."""

@@ -1,0 +1,89 @@
+"""Closed loop in process: Controller + the core's kinematic model + a limited-view camera.
+
+Detections come from a known world through ``sim_world.detect`` (~60° view, 0.4–2.5 m, 15 Hz,
+60 ms late, seeded noise); the robot is the core's ``step_motion`` model. Success = REACHED with
+one zero command, no collision (robot circle never touches an obstacle circle).
+"""
+from __future__ import annotations
+
+import math
+
+import pytest
+from apf_planner_ros.planner.controller import Controller, Decision, PlannerState
+from apf_planner_ros.planner.params import PlannerParams
+from apf_planner_ros.planner.sim_loop import run_closed_loop
+from apf_planner_ros.planner.sim_world import (
+    CameraModel,
+    Cylinder,
+    SimWorld,
+    scaled_paper_worlds,
+)
+from apf_planner_ros.planner.world_model import Pose2D
+
+WORLDS = scaled_paper_worlds()
+CLUTTER = SimWorld(Pose2D(0.3, 1.0, 0.0), Cylinder(2.7, 1.0, 0.05),
+                   (Cylinder(1.0, 0.85, 0.06), Cylinder(1.4, 1.25, 0.06), Cylinder(1.9, 0.9, 0.06),
+                    Cylinder(2.2, 1.3, 0.06), Cylinder(1.5, 0.5, 0.06)))
+
+
+def assert_arrived(r, p: PlannerParams, world: SimWorld) -> None:
+    assert r.state == PlannerState.REACHED, (r.state, r.detail, r.states)
+    assert r.min_clearance_m > 0.0, f'collision: clearance {r.min_clearance_m:.3f} m'
+    arrive = p.goal_tolerance_m + p.robot_radius_m + world.target.radius
+    assert r.final_distance_m <= arrive + 0.01
+    assert r.zero_commands_after_arrival == 1
+    assert r.commands_after_arrival == 1
+    ax0, ax1, ay0, ay1 = world.arena
+    assert (r.path[:, 0].min() >= ax0 and r.path[:, 0].max() <= ax1 and
+            r.path[:, 1].min() >= ay0 and r.path[:, 1].max() <= ay1), 'left the arena'
+
+
+@pytest.mark.parametrize('drive_mode', ['holonomic', 'differential'])
+@pytest.mark.parametrize('name', [*WORLDS, 'clutter'])
+def test_robust_reaches_target_without_collision(name: str, drive_mode: str) -> None:
+    world = CLUTTER if name == 'clutter' else WORLDS[name]
+    p = PlannerParams(drive_mode=drive_mode)
+    cam = CameraModel(position_noise_m=0.01)
+    r = run_closed_loop(world, p, cam, seed=7, max_time_s=60.0)
+    assert_arrived(r, p, world)
+    # Straight-line distance less the arrival distance is the least it could drive.
+    straight = math.hypot(world.target.x - world.start.x, world.target.y - world.start.y) - 0.34
+    assert r.path_length_m < 1.6 * straight
+
+
+@pytest.mark.parametrize('latency_s', [0.0, 0.15])
+def test_late_detections_still_reach(latency_s: float) -> None:
+    world = WORLDS['fig9']
+    p = PlannerParams()
+    r = run_closed_loop(world, p, latency_s=latency_s, seed=3)
+    assert_arrived(r, p, world)
+
+
+def test_obstacle_beside_robot_out_of_view_is_still_avoided() -> None:
+    """Going round the axis-aligned obstacle, the camera looks at the target, not at it."""
+    world = WORLDS['axis_x']
+    p = PlannerParams()
+    seen_out_of_view: list[float] = []
+
+    def watch(t: float, ctl: Controller, d: Decision) -> None:
+        if d.pose is None:
+            return
+        for ob in ctl.world.obstacles():
+            near = math.hypot(ob.x_m - d.pose.x, ob.y_m - d.pose.y) < 0.6
+            if near and not ob.in_view:
+                seen_out_of_view.append(t)
+
+    r = run_closed_loop(world, p, seed=1, on_tick=watch)
+    assert_arrived(r, p, world)
+    assert seen_out_of_view, 'the test must exercise an obstacle outside the view'
+    # It was still in the model (and pushing) while the camera could not see it, for a while.
+    assert len(seen_out_of_view) >= 10
+
+
+def test_sun_is_trapped_on_the_axis_and_stops() -> None:
+    """The paper's method cannot break an axis-aligned tie: TRAPPED, zero command, no crash."""
+    world = WORLDS['axis_x']
+    p = PlannerParams(method='sun')
+    r = run_closed_loop(world, p, seed=1)
+    assert r.state == PlannerState.TRAPPED
+    assert r.min_clearance_m > 0.0
