@@ -11,19 +11,29 @@ slower, not wrong. Skipped only when gcc-avr/simavr cannot be installed.
 from __future__ import annotations
 
 import itertools
+import os
+import signal
 import subprocess
 import sys
+import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
+import rclpy
+from geometry_msgs.msg import Twist
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 
+from apf_base_driver import kinematics as kin
 from apf_base_driver import protocol as p
+from apf_msgs.msg import StepperState
 
 REPO = Path(__file__).resolve().parents[1]
 FIRMWARE = REPO / 'src' / 'apf_base_driver' / 'firmware'
 sys.path.insert(0, str(FIRMWARE / 'sim'))
 
+from procs import ProcessGroup  # noqa: E402
 from simavr_session import SimMcu, build  # noqa: E402
 
 F_CPU = 16_000_000  # [Hz]
@@ -198,7 +208,7 @@ def test_corrupted_frames_are_counted_and_never_acted_on(mcu: SimMcu) -> None:
     ack(mcu, p.Enable(1))
     bad = bytearray(p.encode(p.SetRates((5000, 5000, 5000, 5000)), 77))
     bad[6] ^= 0x10  # one bit of the payload
-    mcu.port.write(bytes([0x00, 0xA5, 0xA5, 0x13]) + bytes(bad) + bytes([0xA5, 0x02]))
+    mcu.write_raw(bytes([0x00, 0xA5, 0xA5, 0x13]) + bytes(bad) + bytes([0xA5, 0x02]))
     mcu.pump(0.1)
     s = mcu.request(p.GetStatus()).msg
     assert isinstance(s, p.Status)
@@ -208,3 +218,74 @@ def test_corrupted_frames_are_counted_and_never_acted_on(mcu: SimMcu) -> None:
     ack(mcu, p.SetRates((500, 0, 0, 0)))  # the stream resynchronised
     moving = drive_until(mcu, (500, 0, 0, 0), lambda s: s.rate[0] == 500, 'the valid command')
     assert moving.crc_errors == 1
+
+
+def test_driver_node_drives_the_simulated_board_and_its_death_trips_the_watchdog(
+        elf: Path, tmp_path: Path, procs: ProcessGroup, ros_env: dict[str, str],
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """driver_node on the firmware's pty, as on a real board: /cmd_vel moves the STEP pins."""
+    link = tmp_path / 'apf_base'
+    mcu = SimMcu(elf, tmp_path / 'stats.json', link=link, connect=False)
+    monkeypatch.setenv('ROS_DOMAIN_ID', ros_env['ROS_DOMAIN_ID'])
+    rclpy.init()
+    node = rclpy.create_node('firmware_simavr_test')
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    try:
+        states: list[StepperState] = []
+        node.create_subscription(StepperState, '/base/state', states.append,
+                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+        pub = node.create_publisher(Twist, '/cmd_vel',
+                                    QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
+        driver = procs.start([sys.executable, '-m', 'apf_base_driver.driver_node', '--ros-args',
+                              '-p', f'port:={link}'], 'driver_node')
+        cmd = kin.Twist2D(0.2, 0.0, 0.0)
+        want = kin.twist_to_step_rates(kin.KinematicsParams(), cmd).rates
+
+        def spin_until(cond: Callable[[], bool], timeout_s: float, what: str,
+                       publish: bool) -> None:
+            deadline = time.monotonic() + timeout_s
+            while time.monotonic() < deadline:
+                if publish:
+                    msg = Twist()
+                    msg.linear.x = cmd.vx
+                    pub.publish(msg)
+                if cond():
+                    return
+                ex.spin_once(timeout_sec=0.05)
+            raise AssertionError(f'timed out after {timeout_s} s waiting for {what}; last '
+                                 f'state {states[-1:]}\n{procs.dump()}\n{mcu.log[-2000:]}')
+
+        spin_until(lambda: bool(states) and states[-1].link_up and states[-1].enabled, 30.0,
+                   'driver_node to say HELLO and ENABLE the board', publish=False)
+        spin_until(lambda: tuple(round(r) for r in states[-1].rate_steps_per_s) == want, 30.0,
+                   f'the firmware to reach the kinematics rates {want}', publish=True)
+        moving = mcu.stats()
+        for i, r in enumerate(want):
+            m = moving['motors'][i]
+            assert m['rising'] > 0 and (m['position'] > 0) == (r > 0), (i, r, m)
+        # driver_node dies without a word: the firmware's watchdog must stop the motors
+        os.killpg(driver.pid, signal.SIGKILL)
+        driver.wait(10)
+
+        def at_rest() -> bool:
+            st = mcu.stats()
+            return st['cycle'] - max(m['last_edge_cycle'] for m in st['motors']) > F_CPU // 5
+        deadline = time.monotonic() + 30.0
+        while not at_rest():
+            assert time.monotonic() < deadline, f'motors still stepping\n{mcu.log[-2000:]}'
+            time.sleep(0.1)
+        pins = mcu.stats()
+        stop_s = (max(m['last_edge_cycle'] for m in pins['motors'])
+                  - pins['uart']['last_rx_cycle']) / F_CPU
+        peak = max(abs(r) for r in want)
+        assert WATCHDOG_MS / 1000 <= stop_s <= WATCHDOG_MS / 1000 + peak / MAX_STEP_ACCEL + 0.01
+        mcu.connect()  # the board is still up: it tells why it stopped
+        s = mcu.request(p.GetStatus()).msg
+        assert isinstance(s, p.Status)
+        assert s.rate == (0, 0, 0, 0) and s.status_flags & p.StatusFlag.WATCHDOG_TRIPPED
+    finally:
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+        mcu.close()

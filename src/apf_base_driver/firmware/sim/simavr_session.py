@@ -46,8 +46,8 @@ def build(board: str = 'uno', extra_cflags: str = '', build_dir: Path = BUILD) -
 class SimMcu:
     """One simulated board: the runner process, its pty and a protocol Decoder."""
 
-    def __init__(self, elf: Path, stats_path: Path, board: str = 'uno',
-                 runner: Path = RUNNER, link: Path | None = None) -> None:
+    def __init__(self, elf: Path, stats_path: Path, *, board: str = 'uno',
+                 runner: Path = RUNNER, link: Path | None = None, connect: bool = True) -> None:
         self.stats_path = stats_path
         args = [str(runner), '-b', board, '-s', str(stats_path)]
         if link is not None:
@@ -56,7 +56,9 @@ class SimMcu:
                                      stderr=subprocess.STDOUT)
         self.log = ''
         self.port_name = self._wait_for_pty(10.0)
-        self.port = serial.Serial(self.port_name, 115200, timeout=0)
+        self.port: serial.Serial | None = None
+        if connect:
+            self.connect()
         self.decoder = p.Decoder()
         self.seq = 0
         self.frames: list[p.Frame] = []  # everything received, in order
@@ -80,8 +82,19 @@ class SimMcu:
         self.proc.kill()
         raise SimError(f'apf_simavr did not open its pty:\n{self.log}')
 
+    def connect(self) -> None:
+        """Open the pty (when another program, e.g. driver_node, is done with it)."""
+        self.port = serial.Serial(self.port_name, 115200, timeout=0)
+        self.port.reset_input_buffer()
+
+    def write_raw(self, data: bytes) -> None:
+        """Put ``data`` on the line as it is (garbage, corrupted frames)."""
+        assert self.port is not None, 'connect() first'
+        self.port.write(data)
+
     def send(self, msg: p.Message) -> int:
         """Send ``msg``; return the SEQ it went with."""
+        assert self.port is not None, 'connect() first'
         seq = self.seq
         self.port.write(p.encode(msg, seq))
         self.seq = (seq + 1) & 0xFF
@@ -90,6 +103,7 @@ class SimMcu:
     def pump(self, duration_s: float = 0.0) -> list[p.Frame]:
         """Read for ``duration_s`` (at least once); return and record the frames received."""
         out: list[p.Frame] = []
+        assert self.port is not None, 'connect() first'
         deadline = time.monotonic() + duration_s
         while True:
             data = self.port.read(4096)
@@ -152,7 +166,8 @@ class SimMcu:
 
     def close(self) -> dict[str, Any]:
         """Stop the simulator (SIGTERM); return its final statistics."""
-        self.port.close()
+        if self.port is not None:
+            self.port.close()
         if self.proc.poll() is None:
             self.proc.terminate()
             try:
