@@ -13,7 +13,9 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml') + glob('config/*.xml')),
+        ('share/' + package_name + '/worlds', glob('worlds/*.yaml')),
     ],
+    package_data={package_name: ['py.typed']},
     install_requires=['setuptools'],
     zip_safe=True,
     maintainer='APF robotics',
@@ -24,6 +26,9 @@ setup(
     extras_require={'test': ['pytest']},
     entry_points={
         'console_scripts': [
+            'camera_node = apf_vision.camera_node:main',
+            'detector_node = apf_vision.detector_node:main',
+            'fake_camera_node = apf_vision.fake_camera_node:main',
         ],
     },
 )

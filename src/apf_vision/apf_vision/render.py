@@ -58,8 +58,8 @@ def _floor_texture(world: World, gain: float) -> tuple[np.ndarray, np.ndarray, t
     """Floor image over the arena plus a margin; returns it, world-from-texture H, border colour."""
     a, f = world.arena, world.floor
     x0, y1 = a.x_min - _MARGIN_M, a.y_max + _MARGIN_M
-    w = int(math.ceil((a.x_max - a.x_min + 2 * _MARGIN_M) / _TEXTURE_RES_M))
-    h = int(math.ceil((a.y_max - a.y_min + 2 * _MARGIN_M) / _TEXTURE_RES_M))
+    w = math.ceil((a.x_max - a.x_min + 2 * _MARGIN_M) / _TEXTURE_RES_M)
+    h = math.ceil((a.y_max - a.y_min + 2 * _MARGIN_M) / _TEXTURE_RES_M)
     xs = x0 + (np.arange(w) + 0.5) * _TEXTURE_RES_M
     ys = y1 - (np.arange(h) + 0.5) * _TEXTURE_RES_M
     base = np.array(_scaled(f.color_bgr, gain), dtype=np.float32)
@@ -128,7 +128,7 @@ class Renderer:
         self._cos, self._sin = np.cos(circle), np.sin(circle)
 
     def render(self, robot: Pose2D) -> np.ndarray:
-        """The camera image (H×W×3 uint8, BGR) with the robot's base_link at world pose ``robot``."""
+        """The camera image (H×W×3 uint8, BGR) with base_link at world pose ``robot``."""
         c, s = math.cos(robot.yaw), math.sin(robot.yaw)
         base_from_world = np.array([[c, s, -(c * robot.x + s * robot.y)],
                                     [-s, c, s * robot.x - c * robot.y],

@@ -1,4 +1,4 @@
-"""The world file of docs/CONTRACTS.md: arena, start pose, red target, green obstacles, floor, light.
+"""The world file of docs/CONTRACTS.md: arena, start, red target, green obstacles, floor, light.
 
 Pure: YAML text or a path in, frozen dataclasses out. Every error names the key that is wrong.
 """
@@ -135,7 +135,8 @@ def parse_world(data: Any) -> World:
     target = None if top.get('target') is None else _cylinder(top['target'], 'target')
     raw_obstacles = top.get('obstacles') or []
     if not isinstance(raw_obstacles, list):
-        raise WorldError(f'obstacles: expected a list of [x, y, radius, height], got {raw_obstacles!r}')
+        raise WorldError('obstacles: expected a list of [x, y, radius, height], got '
+                         f'{raw_obstacles!r}')
     obstacles = tuple(_cylinder(o, f'obstacles[{i}]') for i, o in enumerate(raw_obstacles))
     f = _mapping(top.get('floor') or {}, 'floor')
     color = _seq(f.get('color_bgr', [150, 150, 150]), 'floor.color_bgr', 3)

@@ -5,7 +5,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from apf_vision.camera_model import (
     CameraModel,
     CameraModelError,

@@ -5,7 +5,6 @@ import math
 
 import numpy as np
 import pytest
-
 from apf_vision.camera_model import CameraModel
 from apf_vision.detector import Detection, Detector, DetectorParams, Fit
 from apf_vision.render import Renderer, RenderOptions
@@ -30,7 +29,8 @@ def hull_bbox(model: CameraModel, c: list[float]) -> tuple[float, float, float, 
     """Image bounding box of a cylinder [x, y, r, h] in base_link."""
     a = np.linspace(0, 2 * math.pi, 64, endpoint=False)
     ring = np.column_stack((c[0] + c[2] * np.cos(a), c[1] + c[2] * np.sin(a)))
-    pts = np.vstack((np.column_stack((ring, np.zeros(64))), np.column_stack((ring, np.full(64, c[3])))))
+    pts = np.vstack((np.column_stack((ring, np.zeros(64))),
+                     np.column_stack((ring, np.full(64, c[3])))))
     uv, z = model.project_base(pts)
     assert (z > 0).all()
     return uv[:, 0].min(), uv[:, 1].min(), uv[:, 0].max(), uv[:, 1].max()

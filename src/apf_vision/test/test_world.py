@@ -4,10 +4,9 @@ import math
 from pathlib import Path
 
 import pytest
+from apf_vision.world import Pose2D, WorldError, load_world, objects_in_base, parse_world
 from hypothesis import given
 from hypothesis import strategies as st
-
-from apf_vision.world import Pose2D, WorldError, load_world, objects_in_base, parse_world
 
 GOOD = """
 arena: {x_min: 0.0, x_max: 3.0, y_min: 0.0, y_max: 2.0}
@@ -42,7 +41,8 @@ def test_shipped_worlds_load() -> None:
     ('arena: {x_min: 0, x_max: 1, y_min: 0, y_max: 1}', r'start: missing'),
     ('arena: {x_min: 0, x_max: 1, y_min: 0}\nstart: [0, 0, 0]', r'arena\.y_max: missing'),
     ('arena: {x_min: 2, x_max: 1, y_min: 0, y_max: 1}\nstart: [0, 0, 0]', r'x_min < x_max'),
-    ('arena: {x_min: 0, x_max: 1, y_min: 0, y_max: 1}\nstart: [0, 0]', r'start: expected a list of 3'),
+    ('arena: {x_min: 0, x_max: 1, y_min: 0, y_max: 1}\nstart: [0, 0]',
+     r'start: expected a list of 3'),
     ('arena: {x_min: 0, x_max: 1, y_min: 0, y_max: 1}\nstart: [0, 0, 0]\n'
      'obstacles: [[1, 1, -0.1, 0.2]]', r'obstacles\[0\]\[2\] \(radius\): must be > 0'),
     ('arena: {x_min: 0, x_max: 1, y_min: 0, y_max: 1}\nstart: [0, 0, 0]\n'
@@ -84,10 +84,11 @@ def test_objects_in_base_of_start_pose() -> None:
 finite = st.floats(-10, 10, allow_nan=False)
 
 
-@given(finite, finite, st.floats(-4, 4), finite, finite, st.floats(-4, 4))
-def test_compose_then_inverse_recovers_point(x: float, y: float, yaw: float, ox: float,
-                                             oy: float, oyaw: float) -> None:
-    a = Pose2D(x, y, yaw)
-    b = a.compose(Pose2D(ox, oy, oyaw))
-    assert a.inverse_apply(b.x, b.y) == pytest.approx((ox, oy), abs=1e-9)
-    assert math.cos(b.yaw - yaw - oyaw) == pytest.approx(1.0)
+poses = st.builds(Pose2D, finite, finite, st.floats(-4, 4))
+
+
+@given(poses, poses)
+def test_compose_then_inverse_recovers_point(a: Pose2D, o: Pose2D) -> None:
+    b = a.compose(o)
+    assert a.inverse_apply(b.x, b.y) == pytest.approx((o.x, o.y), abs=1e-9)
+    assert math.cos(b.yaw - a.yaw - o.yaw) == pytest.approx(1.0)
