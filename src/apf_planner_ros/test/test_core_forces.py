@@ -5,9 +5,6 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
-
 from apf_planner_ros.core.api import ApfParams, Method
 from apf_planner_ros.core.forces import (
     ObstacleError,
@@ -16,6 +13,8 @@ from apf_planner_ros.core.forces import (
     compute_forces_loop,
     compute_forces_rows,
 )
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 PAPER = ApfParams(xi=0.01, eta=100.0, rho0=30.0, kappa=80.0, alpha=0.5, beta=-0.5)
 

@@ -5,15 +5,14 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
-
 from apf_planner_ros.core.motion import (
     KinematicLimits,
     MotionState,
     desired_velocity,
     step_motion,
 )
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 finite = st.floats(-10.0, 10.0)
 
@@ -21,7 +20,7 @@ finite = st.floats(-10.0, 10.0)
 @settings(max_examples=200, deadline=None)
 @given(vx=finite, vy=finite, dx=finite, dy=finite, vmax=st.floats(0.05, 5.0),
        amax=st.floats(0.05, 20.0), dt=st.floats(0.001, 0.5))
-def test_limits_hold(vx: float, vy: float, dx: float, dy: float, vmax: float, amax: float,
+def test_limits_hold(vx: float, vy: float, dx: float, dy: float, *, vmax: float, amax: float,
                      dt: float) -> None:
     limits = KinematicLimits(vmax, amax, dt)
     v0 = np.array([vx, vy])

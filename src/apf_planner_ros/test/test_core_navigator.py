@@ -5,7 +5,6 @@ import math
 
 import numpy as np
 import pytest
-
 from apf_planner_ros.core.api import ApfParams, Method, NavState
 from apf_planner_ros.core.navigator import StuckDetector, make_navigator
 from apf_planner_ros.core.simulator import SimConfig, SimStatus, simulate

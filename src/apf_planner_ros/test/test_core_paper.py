@@ -7,7 +7,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from apf_planner_ros.core.api import Method
 from apf_planner_ros.core.scenario import Scenario, load_scenario, rotated, with_overrides
 from apf_planner_ros.core.simulator import SimResult, SimStatus, simulate

@@ -162,7 +162,8 @@ class RobustNavigator:
         """One step: field towards the current sub-goal, always through the safety filter."""
         p = np.asarray(position, dtype=np.float64)
         g = np.asarray(goal, dtype=np.float64)
-        if obstacles is not self._obs_in:          # validate each new array once
+        fresh = obstacles is not self._obs_in
+        if fresh:                                   # validate (and compare) each new array once
             self._obs = as_obstacles(obstacles).copy()
             self._radii = self._obs[:, 2] + self.params.robot_radius
             self._obs_in = obstacles
@@ -183,7 +184,7 @@ class RobustNavigator:
             self._reversals.clear()
             if not self._plan(p, g, obs, f'{stuck.value} detected'):
                 return self._out(forces, _ZERO, *self._terminal_or_default())
-        elif self._needs_plan(p, g, obs) and not self._plan(p, g, obs, 'new plan'):
+        elif self._needs_plan(p, g, obs, fresh) and not self._plan(p, g, obs, 'new plan'):
             return self._out(forces, _ZERO, *self._terminal_or_default())
 
         direction = self._safety_filter(p, obs, self._desired(p, d_goal, obs, forces))
@@ -235,13 +236,19 @@ class RobustNavigator:
             rep = rep - opposing * a
         return _unit(self.params.xi * d_goal * a + rep)
 
-    def _needs_plan(self, p: Vec2, g: Vec2, obs: ObstacleArray) -> bool:
-        """Re-plan when obstacles or the goal changed, or the sub-goal went out of sight."""
+    def _needs_plan(self, p: Vec2, g: Vec2, obs: ObstacleArray, fresh: bool) -> bool:
+        """Re-plan when obstacles or the goal changed, or the sub-goal went out of sight.
+
+        Obstacles count as changed when their number changes or one moves by more than a
+        quarter of the margin (detection noise below that keeps the plan).
+        """
         old = self._plan_obstacles
-        if old is None or not self._path or old.shape != obs.shape or self._plan_goal is None \
-                or math.hypot(*(self._plan_goal - g)) > 0.25 * self.margin:
+        if old is None or not self._path or self._plan_goal is None \
+                or math.hypot(self._plan_goal[0] - g[0], self._plan_goal[1] - g[1]) \
+                > 0.25 * self.margin:
             return True
-        if obs.size and float(np.max(np.abs(old - obs))) > 0.25 * self.margin:
+        if fresh and (old.shape != obs.shape or (
+                obs.size and float(np.max(np.abs(old - obs))) > 0.25 * self.margin)):
             return True
         return segment_min_clearance(p, self._path[0], obs[:, :2], self._radii) <= 0.0
 
