@@ -26,6 +26,7 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 from rclpy.duration import Duration
+from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -395,7 +396,7 @@ def main(args: list[str] | None = None) -> None:
     try:
         node = PlannerNode()
         rclpy.spin(node)
-    except ParamError as exc:
+    except (ParamError, InvalidParameterValueException) as exc:
         rclpy.logging.get_logger('planner_node').fatal(f'invalid parameters: {exc}')
         raise SystemExit(2) from exc
     except (KeyboardInterrupt, ExternalShutdownException):

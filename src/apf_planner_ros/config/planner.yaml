@@ -2,6 +2,7 @@
 # Body 0.32 x 0.36 m -> robot_radius_m 0.24 (half the diagonal); influence 0.8 m as in the
 # paper's real experiment. xi/eta are the paper's (0.01, 100 at rho0 = 30 units) scaled to
 # metres: eta/xi scales with length^4, kappa with length (80 units -> 2.13 m).
+# Camera view model (fov/range/offset) must match the detector: ~60 deg, 0.4-2.5 m.
 # Load with: planner_node --ros-args --params-file config/planner.yaml
 planner_node:
   ros__parameters:
@@ -24,6 +25,7 @@ planner_node:
     heading_gain: 2.0
     slow_down_radius_m: 0.4
     blind_speed_factor: 0.6
+    guard_margin_m: 0.03
     goal_tolerance_m: 0.05
     stop_at_target_surface: true
     input_timeout_s: 0.5

@@ -86,7 +86,8 @@ def test_params_defaults_valid_and_specs_cover_every_field() -> None:
 
 
 @pytest.mark.parametrize(('changes', 'match'), [
-    ({'alpha': 0.3, 'beta': 0.3}, 'alpha == beta'),
+    ({'alpha': 0.3, 'beta': 0.3, 'method': 'sun'}, 'alpha == beta'),
+    ({'alpha': 0.3, 'beta': 0.3, 'component_scaling': True}, 'alpha == beta'),
     ({'max_speed_mps': -1.0}, r'max_speed_mps: -1.0 outside'),
     ({'method': 'magic'}, 'not one of'),
     ({'drive_mode': 'tank'}, 'not one of'),
@@ -107,3 +108,16 @@ def test_from_mapping_accepts_int_for_float_and_keeps_base() -> None:
     p = PlannerParams.from_mapping({'rate_hz': 30}, base=base)
     assert p.rate_hz == 30.0 and isinstance(p.rate_hz, float)
     assert p.max_speed_mps == 0.1
+
+
+def test_config_yaml_is_complete_and_valid() -> None:
+    import pathlib
+
+    import yaml
+
+    path = pathlib.Path(__file__).resolve().parents[1] / 'config' / 'planner.yaml'
+    values = yaml.safe_load(path.read_text())['planner_node']['ros__parameters']
+    assert set(values) == {s.name for s in param_specs()}
+    p = PlannerParams.from_mapping(values)
+    assert p.influence_radius_m == 0.8
+    assert p.robot_radius_m == 0.24

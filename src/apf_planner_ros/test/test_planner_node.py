@@ -300,6 +300,7 @@ def test_runtime_parameter_changes_take_effect(graph: Any) -> None:
 def test_invalid_parameters_refused_with_reason(graph: Any) -> None:
     planner, rig, spin = graph
     wait_state(spin, rig, PlannerState.MOVING)
+    assert all(r.successful for r in set_params(spin, rig, method='sun'))
     (r,) = set_params(spin, rig, beta=0.5)  # alpha is 0.5: the paper forbids alpha == beta
     assert not r.successful
     assert 'alpha == beta' in r.reason
@@ -314,7 +315,7 @@ def test_invalid_parameters_refused_with_reason(graph: Any) -> None:
     spin(fut.done, what='get_parameters')
     values = fut.result().values
     assert (values[0].double_value, values[1].double_value, values[2].string_value) == \
-        (-0.5, 0.25, 'robust')
+        (-0.5, 0.25, 'sun')
     assert planner._params.beta == -0.5
     assert state_of(rig) == PlannerState.MOVING
 

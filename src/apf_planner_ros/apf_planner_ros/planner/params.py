@@ -133,7 +133,7 @@ class PlannerParams:
                 errs.append(f'{f.name}: {value!r} is not one of {", ".join(choices)}')
         if errs:
             return errs
-        if self.alpha == self.beta and self.method in ('sun', 'robust'):
+        if self.alpha == self.beta and (self.method == 'sun' or self.component_scaling):
             errs.append(f'alpha == beta ({self.alpha}): the component scaling cannot turn the '
                         'repulsion; choose different values')
         if self.min_speed_mps > self.max_speed_mps:

@@ -1,0 +1,117 @@
+"""Benchmark of one planner control tick: ``python -m apf_planner_ros.planner.bench_tick``.
+
+Per tick, as the node does it: one odometry message, one detections message with every obstacle
+(a 360° camera: the worst case for association, N detections × N tracks), and the tick itself
+(forgetting/visibility, navigator step, command shaping and guard). The robot drives the
+closed loop with the core's kinematic model through seeded random obstacles, so the navigator
+re-plans as it would on the robot. Prints a table of milliseconds per tick.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from collections.abc import Sequence
+
+import numpy as np
+
+from apf_planner_ros.core.motion import KinematicLimits, MotionState, step_motion
+from apf_planner_ros.planner.controller import Controller
+from apf_planner_ros.planner.params import PlannerParams
+from apf_planner_ros.planner.sim_world import CameraModel, Cylinder, SimWorld, detect
+from apf_planner_ros.planner.world_model import Pose2D, wrap_angle
+
+
+def random_world(n: int, rng: np.random.Generator) -> SimWorld:
+    """``n`` obstacles in a 6 × 4 m field, none within 0.5 m of the start or the target."""
+    start, target = Pose2D(0.3, 2.0, 0.0), Cylinder(5.7, 2.0, 0.05)
+    obs: list[Cylinder] = []
+    while len(obs) < n:
+        x, y = rng.uniform(0.8, 5.2), rng.uniform(0.3, 3.7)
+        if all(math.hypot(x - o.x, y - o.y) > 0.25 for o in obs) and \
+                math.hypot(x - target.x, y - target.y) > 0.5:
+            obs.append(Cylinder(float(x), float(y), 0.06))
+    return SimWorld(start, target, tuple(obs), (0.0, 6.0, 0.0, 4.0))
+
+
+def bench(n_obstacles: int, method: str, ticks: int, seed: int) -> dict[str, float]:
+    """Time ``ticks`` ticks: p50/p99/max [ms] of fuse, tick, total (wall) and CPU time."""
+    rng = np.random.default_rng(seed)
+    world = random_world(n_obstacles, rng)
+    params = PlannerParams(method=method, memory_s=1e3, camera_max_range_m=50.0)
+    cam = CameraModel(fov_rad=2.0 * math.pi, min_range_m=0.0, max_range_m=50.0)
+    ctl = Controller(params)
+    dt = params.period_s
+    limits = KinematicLimits(params.max_speed_mps * 1.5, params.max_accel_mps2 * 1.5, dt)
+    motion = MotionState(np.array([world.start.x, world.start.y]), np.zeros(2))
+    yaw = world.start.yaw
+    fuse, tick, total, cpu, tracked = [], [], [], [], []
+    for k in range(ticks):
+        t = k * dt
+        pose_w = Pose2D(float(motion.position[0]), float(motion.position[1]), yaw)
+        dets = detect(world, pose_w, cam)
+        c0 = time.thread_time()
+        t0 = time.perf_counter()
+        ctl.on_odometry(t, t, world.odom_pose(pose_w))
+        ctl.on_detections(t, t, dets)
+        t1 = time.perf_counter()
+        d = ctl.tick(t)
+        t2 = time.perf_counter()
+        cpu.append(time.thread_time() - c0)
+        fuse.append(t1 - t0)
+        tick.append(t2 - t1)
+        total.append(t2 - t0)
+        tracked.append(d.obstacles_tracked)
+        c, s = math.cos(yaw), math.sin(yaw)
+        cmd = d.command
+        motion = step_motion(motion, np.array([c * cmd.vx - s * cmd.vy, s * cmd.vx + c * cmd.vy]),
+                             limits)
+        yaw = wrap_angle(yaw + cmd.wz * dt)
+        if d.state.name in ('REACHED', 'TRAPPED'):
+            ctl = Controller(params)   # start a new run from where it is: keep ticking
+            motion = MotionState(np.array([world.start.x, world.start.y]), np.zeros(2))
+            yaw = world.start.yaw
+    ms = {name: 1e3 * np.asarray(v) for name, v in
+          (('fuse', fuse), ('tick', tick), ('total', total), ('cpu', cpu))}
+    out = {'tracked': float(np.median(tracked))}
+    for name, v in ms.items():
+        out[f'{name}_p50'] = float(np.percentile(v, 50))
+        out[f'{name}_p99'] = float(np.percentile(v, 99))
+        out[f'{name}_max'] = float(v.max())
+    return out
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Print the table; exit status 1 if the 20-obstacle CPU p99 exceeds ``--budget-ms``."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--ticks', type=int, default=600, help='ticks per row (default 600)')
+    ap.add_argument('--obstacles', type=int, nargs='+', default=[0, 5, 10, 20, 50])
+    ap.add_argument('--methods', nargs='+', default=['robust', 'sun'])
+    ap.add_argument('--seed', type=int, default=1)
+    ap.add_argument('--budget-ms', type=float, default=1.0)
+    args = ap.parse_args(argv)
+    print(f'planner tick benchmark: {args.ticks} ticks per row, python {sys.version.split()[0]},'
+          ' one core; fuse = odometry + detections into the world model, tick = visibility/'
+          'forgetting + navigator + command')
+    print('| method | obstacles | tracked | fuse p50 ms | tick p50 ms | total p50 ms '
+          '| total p99 ms | total max ms | CPU p50 ms | CPU p99 ms |')
+    print('|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|')
+    worst = 0.0
+    for method in args.methods:
+        for n in args.obstacles:
+            r = bench(n, method, args.ticks, args.seed)
+            print(f"| {method} | {n} | {r['tracked']:.0f} | {r['fuse_p50']:.3f} | "
+                  f"{r['tick_p50']:.3f} | {r['total_p50']:.3f} | {r['total_p99']:.3f} | "
+                  f"{r['total_max']:.3f} | {r['cpu_p50']:.3f} | {r['cpu_p99']:.3f} |", flush=True)
+            if n == 20:
+                worst = max(worst, r['cpu_p99'])
+    if worst:
+        verdict = 'OK' if worst <= args.budget_ms else 'OVER BUDGET'
+        print(f'20 obstacles: worst CPU p99 {worst:.3f} ms vs budget {args.budget_ms} ms: '
+              f'{verdict} (wall-clock p99/max include preemption by other processes)')
+    return 0 if worst <= args.budget_ms else 1
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
