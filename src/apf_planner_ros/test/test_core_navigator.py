@@ -122,3 +122,20 @@ def test_make_navigator_validates() -> None:
     with pytest.raises(ValueError):
         make_navigator('astar', PAPER)
     assert make_navigator(Method.SUN, PAPER).method is Method.SUN
+
+
+def test_robust_backs_out_of_a_late_detection_overlapping_the_robot() -> None:
+    # A detection that overlaps the robot must not stop it for good: back out, then go on.
+    nav = make_navigator('robust', PAPER, step_hint=0.5)
+    p, g = np.array([0.0, 0.0]), np.array([40.0, 0.0])
+    obs = np.array([[1.0, 0.5, 1.5]])
+    first = nav.step(p, g, obs)
+    assert first.state is NavState.RECOVERING and 'backing out' in first.detail
+    assert first.direction @ (p - obs[0, :2]) > 0.0
+    for _ in range(400):
+        out = nav.step(p, g, obs)
+        assert out.state not in (NavState.LOCAL_MINIMUM, NavState.OSCILLATION)
+        p = p + 0.5 * out.direction
+        if np.hypot(*(g - p)) <= 0.5:
+            break
+    assert np.hypot(*(g - p)) <= 0.5

@@ -183,16 +183,16 @@ class RobustNavigator:
             self._detector.reset()
             self._reversals.clear()
             if not self._plan(p, g, obs, f'{stuck.value} detected'):
-                return self._out(forces, _ZERO, *self._terminal_or_default())
+                return self._fail(p, obs, forces)
         elif self._needs_plan(p, g, obs, fresh) and not self._plan(p, g, obs, 'new plan'):
-            return self._out(forces, _ZERO, *self._terminal_or_default())
+            return self._fail(p, obs, forces)
 
         direction = self._safety_filter(p, obs, self._desired(p, d_goal, obs, forces))
         if not direction.any():   # wedged: recover at once, without the field's push
             self._recovering = True
             self._margin_level = min(self._margin_level + 1, 3)
             if not self._plan(p, g, obs, 'no admissible direction'):
-                return self._out(forces, _ZERO, *self._terminal_or_default())
+                return self._fail(p, obs, forces)
             direction = self._safety_filter(p, obs, self._desired(p, d_goal, obs, forces))
         if self._last_dir is not None:
             self._reversals.append(bool(direction @ self._last_dir < -0.5))
@@ -208,8 +208,27 @@ class RobustNavigator:
                           'recovering': 1.0 if self._recovering else 0.0,
                           'waypoints': float(len(self._path))})
 
-    def _terminal_or_default(self) -> tuple[NavState, str]:
-        return self._terminal or (NavState.LOCAL_MINIMUM, 'no collision-free path')
+    def _fail(self, p: Vec2, obs: ObstacleArray, forces: Forces) -> NavOutput:
+        """No plan: back out, or stop for good.
+
+        Backs out when the robot overlaps an obstacle (a late or noisy detection); otherwise the
+        goal is enclosed or inside an obstacle and the navigator stops (``LOCAL_MINIMUM``).
+        """
+        if obs.shape[0]:
+            diff = p - obs[:, :2]
+            dist = np.hypot(diff[:, 0], diff[:, 1])
+            inside = dist - self._radii <= 0.0
+            if inside.any():
+                self._terminal = None
+                away = _unit((diff[inside] / np.maximum(dist[inside], 1e-300)[:, None]).sum(0))
+                if away.any():
+                    self._recovering = True
+                    self._path = []
+                    return self._out(forces, away, NavState.RECOVERING,
+                                     'overlapping an obstacle: backing out')
+        state, detail = self._terminal or (NavState.LOCAL_MINIMUM, 'no collision-free path')
+        self._terminal = (state, detail)
+        return self._out(forces, _ZERO, state, detail)
 
     def _reversing(self) -> NavState | None:
         """Oscillation seen early: at least 4 of the last 12 steps turned by more than 120°."""
