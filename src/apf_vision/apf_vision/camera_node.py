@@ -8,11 +8,13 @@ from __future__ import annotations
 
 import math
 import time
+from typing import Any
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import CameraInfo, Image
@@ -43,8 +45,8 @@ SPECS = (
 class CameraNode(Node):
     """Reads frames from a FrameSource and publishes them with their camera_info."""
 
-    def __init__(self, source: FrameSource | None = None) -> None:
-        super().__init__('camera_node')
+    def __init__(self, source: FrameSource | None = None, **kwargs: Any) -> None:
+        super().__init__('camera_node', **kwargs)
         declare(self, SPECS)
         v = merged(self, SPECS)
         self._source = source or OpenCvSource(str(v['device']), int(v['width']),
@@ -67,7 +69,7 @@ class CameraNode(Node):
         self.create_timer(1.0 / float(v['fps']), self._tick)
         self.create_timer(1.0, self._diagnose)
 
-    def _load_calibration(self, v: dict[str, object]) -> Intrinsics | None:
+    def _load_calibration(self, v: dict[str, Any]) -> Intrinsics | None:
         if not v['camera_info_url']:
             return None
         return load_camera_info_url(str(v['camera_info_url']))
@@ -158,6 +160,9 @@ def main(args: list[str] | None = None) -> None:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except _rclpy.RCLError:
+        if rclpy.ok():
+            raise  # else: a publish raced the SIGTERM shutdown, which is not an error
     finally:
         if node is not None:
             node.destroy_node()

@@ -15,6 +15,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import CameraInfo, Image
@@ -82,8 +83,8 @@ def detector_params(v: dict[str, Any]) -> DetectorParams:
 class DetectorNode(Node):
     """HSV detector of the red target and green obstacles, metric on the floor."""
 
-    def __init__(self) -> None:
-        super().__init__('detector_node')
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('detector_node', **kwargs)
         declare(self, SPECS)
         v = merged(self, SPECS)
         self._params = detector_params(v)
@@ -194,6 +195,9 @@ def main(args: list[str] | None = None) -> None:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except _rclpy.RCLError:
+        if rclpy.ok():
+            raise  # else: a publish raced the SIGTERM shutdown, which is not an error
     finally:
         if node is not None:
             node.destroy_node()

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 import time
 from pathlib import Path
+from typing import Any
 
 import rclpy
 from ament_index_python.packages import get_package_share_directory
@@ -17,6 +18,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import CameraInfo, Image
@@ -50,8 +52,8 @@ SPECS = (
 class FakeCameraNode(Node):
     """Renders the world file from the pose on /odom and publishes it as a camera would."""
 
-    def __init__(self) -> None:
-        super().__init__('fake_camera_node')
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('fake_camera_node', **kwargs)
         declare(self, SPECS)
         self._renderer, self._start = self._build(merged(self, SPECS))
         self._frame_id = str(self.get_parameter('frame_id').value)
@@ -71,7 +73,7 @@ class FakeCameraNode(Node):
         self.get_logger().info(
             f'rendering {intr.width}x{intr.height} at {self.get_parameter("fps").value} fps')
 
-    def _build(self, v: dict[str, object]) -> tuple[Renderer, Pose2D]:
+    def _build(self, v: dict[str, Any]) -> tuple[Renderer, Pose2D]:
         """Renderer from merged parameter values; raises WorldError/CameraModelError/ValueError."""
         path = str(v['world_file']) or str(
             Path(get_package_share_directory('apf_vision')) / 'worlds' / 'default.yaml')
@@ -79,10 +81,10 @@ class FakeCameraNode(Node):
         if v['camera_info_url']:
             intr = load_camera_info_url(str(v['camera_info_url']))
         else:
-            intr = pinhole_from_fov(int(v['width']), int(v['height']),  # type: ignore[call-overload]
-                                    math.radians(float(v['hfov_deg'])))  # type: ignore[arg-type]
-        opts = RenderOptions(float(v['noise_sigma']), float(v['brightness']),  # type: ignore[arg-type]
-                             int(v['blur_ksize']), int(v['seed']))  # type: ignore[call-overload]
+            intr = pinhole_from_fov(int(v['width']), int(v['height']),
+                                    math.radians(float(v['hfov_deg'])))
+        opts = RenderOptions(float(v['noise_sigma']), float(v['brightness']),
+                             int(v['blur_ksize']), int(v['seed']))
         return Renderer(CameraModel(intr, mounting_from(v)), world, opts), world.start
 
     def _on_set(self, params: list[Parameter]) -> SetParametersResult:
@@ -137,6 +139,9 @@ def main(args: list[str] | None = None) -> None:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except _rclpy.RCLError:
+        if rclpy.ok():
+            raise  # else: a publish raced the SIGTERM shutdown, which is not an error
     finally:
         if node is not None:
             node.destroy_node()

@@ -1,0 +1,289 @@
+"""Node tests: the three nodes in a real rclpy graph inside this process."""
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+import rclpy
+from apf_vision.camera_node import CameraNode
+from apf_vision.detector_node import DetectorNode
+from apf_vision.fake_camera_node import FakeCameraNode
+from apf_vision.render import Renderer
+from apf_vision.ros_convert import camera_info_msg, image_msg
+from apf_vision.scenes import default_camera, polar, scene
+from apf_vision.world import Pose2D, load_world
+from diagnostic_msgs.msg import DiagnosticArray
+from nav_msgs.msg import Odometry
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import CameraInfo, Image
+
+from apf_msgs.msg import DetectedObject, Detections
+
+MODEL = default_camera()
+WORLDS = Path(__file__).resolve().parents[1] / 'worlds'
+
+
+class Graph:
+    """An rclpy context with an executor and a helper node for test pubs/subs."""
+
+    def __init__(self) -> None:
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.probe = Node('probe', context=self.context)
+        self.executor.add_node(self.probe)
+
+    def add(self, node: Node) -> Node:
+        self.executor.add_node(node)
+        return node
+
+    def spin_until(self, cond: Callable[[], bool], timeout_s: float, what: str) -> None:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if cond():
+                return
+            self.executor.spin_once(timeout_sec=0.02)
+        raise AssertionError(f'timed out after {timeout_s} s waiting for {what}')
+
+    def collect(self, msg_type: type, topic: str, qos: object = 10) -> list:
+        box: list = []
+        self.probe.create_subscription(msg_type, topic, box.append, qos)
+        return box
+
+    def close(self) -> None:
+        for n in self.executor.get_nodes():
+            self.executor.remove_node(n)
+            n.destroy_node()
+        self.executor.shutdown()
+        rclpy.shutdown(context=self.context)
+
+
+@pytest.fixture
+def graph() -> Iterator[Graph]:
+    g = Graph()
+    try:
+        yield g
+    finally:
+        g.close()
+
+
+def odom(x: float, y: float, yaw: float, stamp_s: int) -> Odometry:
+    m = Odometry()
+    m.header.frame_id = 'odom'
+    m.header.stamp.sec = stamp_s
+    m.pose.pose.position.x, m.pose.pose.position.y = x, y
+    m.pose.pose.orientation.z, m.pose.pose.orientation.w = math.sin(yaw / 2), math.cos(yaw / 2)
+    return m
+
+
+# -- fake camera ---------------------------------------------------------------------------
+def test_fake_camera_renders_start_pose_before_odom_then_follows_odom(graph: Graph) -> None:
+    graph.add(FakeCameraNode(context=graph.context, parameter_overrides=[
+        Parameter('world_file', value=str(WORLDS / 'default.yaml')),
+        Parameter('fps', value=30.0)]))
+    images = graph.collect(Image, 'camera/image_raw', qos_profile_sensor_data)
+    infos = graph.collect(CameraInfo, 'camera/camera_info', qos_profile_sensor_data)
+    graph.spin_until(lambda: len(images) >= 2 and len(infos) >= 2, 10.0, 'first images')
+    img = images[-1]
+    assert (img.width, img.height, img.encoding, img.step) == (640, 480, 'bgr8', 1920)
+    assert len(img.data) == 640 * 480 * 3
+    assert img.header.frame_id == 'camera_optical'
+    assert infos[-1].k[0] == pytest.approx(MODEL.intrinsics.k[0])
+    now = graph.probe.get_clock().now().nanoseconds * 1e-9
+    assert abs(img.header.stamp.sec + img.header.stamp.nanosec * 1e-9 - now) < 5.0
+    # Before any /odom the robot is drawn at the world's start pose.
+    world = load_world(WORLDS / 'default.yaml')
+    ref = Renderer(MODEL, world)
+    pixels = np.frombuffer(img.data, np.uint8).reshape(480, 640, 3)
+    assert np.array_equal(pixels, ref.render(world.start))
+    # Then from start ∘ odom, stamped with the odometry's stamp.
+    pub = graph.probe.create_publisher(Odometry, 'odom', 10)
+    graph.spin_until(lambda: pub.get_subscription_count() > 0, 5.0, 'odom subscriber')
+    pub.publish(odom(0.4, 0.1, 0.3, stamp_s=1234))
+    graph.spin_until(lambda: images[-1].header.stamp.sec == 1234 and
+                     infos[-1].header.stamp.sec == 1234, 5.0, 'frame of the odom pose')
+    pixels = np.frombuffer(images[-1].data, np.uint8).reshape(480, 640, 3)
+    moved = world.start.compose(Pose2D(0.4, 0.1, 0.3))
+    assert np.array_equal(pixels, ref.render(moved))
+    assert not np.array_equal(pixels, ref.render(world.start))
+
+
+def test_fake_camera_rejects_bad_world_file_param(graph: Graph, tmp_path: Path) -> None:
+    node = graph.add(FakeCameraNode(context=graph.context))
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('arena: {x_min: 0}\nstart: [0, 0, 0]\n')
+    res = node.set_parameters([Parameter('world_file', value=str(bad))])[0]
+    assert not res.successful and 'arena.x_max' in res.reason
+    res = node.set_parameters([Parameter('blur_ksize', value=4)])[0]
+    assert not res.successful and 'odd' in res.reason
+    assert node.set_parameters([Parameter('noise_sigma', value=5.0)])[0].successful
+    assert node.set_parameters([Parameter('fps', value=300.0)])[0].successful is False
+
+
+# -- detector ------------------------------------------------------------------------------
+TARGET = [*polar(1.2, -0.2, MODEL), 0.05, 0.2]
+OBSTACLE = [*polar(0.9, 0.25, MODEL), 0.07, 0.2]
+
+
+def frame() -> np.ndarray:
+    return Renderer(MODEL, scene(TARGET, [OBSTACLE])).render(Pose2D(0, 0, 0))
+
+
+class DetectorHarness:
+    def __init__(self, graph: Graph, **overrides: object) -> None:
+        self.graph = graph
+        self.node = graph.add(DetectorNode(context=graph.context, parameter_overrides=[
+            Parameter(k, value=v) for k, v in overrides.items()]))
+        self.dets = graph.collect(Detections, 'apf/detections')
+        self.diags = graph.collect(DiagnosticArray, '/diagnostics')
+        p = graph.probe
+        self.pub_img = p.create_publisher(Image, 'camera/image_raw', qos_profile_sensor_data)
+        self.pub_info = p.create_publisher(CameraInfo, 'camera/camera_info',
+                                           qos_profile_sensor_data)
+        graph.spin_until(lambda: self.pub_img.get_subscription_count() > 0 and
+                         self.pub_info.get_subscription_count() > 0, 5.0, 'detector subs')
+
+    def send(self, msg: Image, sec: int) -> Detections | None:
+        """Publish camera_info and an image stamped ``sec``; the matching Detections or None."""
+        msg.header.stamp.sec = sec
+        self.pub_info.publish(camera_info_msg(MODEL.intrinsics, 'camera_optical',
+                                              msg.header.stamp))
+        deadline = time.monotonic() + 3.0
+        while time.monotonic() < deadline:
+            self.pub_img.publish(msg)
+            try:
+                self.graph.spin_until(lambda: any(d.header.stamp.sec == sec for d in self.dets),
+                                      0.3, 'detections')
+            except AssertionError:
+                continue
+            return next(d for d in self.dets if d.header.stamp.sec == sec)
+        return None
+
+
+def assert_scene(d: Detections) -> None:
+    assert d.header.frame_id == 'base_link'
+    kinds = sorted(o.kind for o in d.objects)
+    assert kinds == [DetectedObject.TARGET, DetectedObject.OBSTACLE]
+    for o in d.objects:
+        want = TARGET if o.kind == DetectedObject.TARGET else OBSTACLE
+        assert math.hypot(o.position.x - want[0], o.position.y - want[1]) < 0.04
+        assert o.radius == pytest.approx(want[2], rel=0.2)
+        assert 0.5 < o.confidence <= 1.0 and not o.truncated
+
+
+def test_detector_bgr8_gives_objects_in_base_link_with_image_stamp(graph: Graph) -> None:
+    h = DetectorHarness(graph)
+    d = h.send(image_msg(frame(), 'camera_optical', h.node.get_clock().now().to_msg()), 101)
+    assert d is not None
+    assert_scene(d)
+
+
+def test_detector_rgb8_keeps_red_red(graph: Graph) -> None:
+    h = DetectorHarness(graph)
+    rgb = cv2.cvtColor(frame(), cv2.COLOR_BGR2RGB)
+    msg = image_msg(rgb, 'camera_optical', h.node.get_clock().now().to_msg())
+    msg.encoding = 'rgb8'
+    d = h.send(msg, 102)
+    assert d is not None
+    assert_scene(d)
+    # The classic bug, for contrast: RGB bytes labelled bgr8 turn red blue → no target.
+    msg.encoding = 'bgr8'
+    wrong = h.send(msg, 103)
+    assert wrong is not None
+    assert DetectedObject.TARGET not in [o.kind for o in wrong.objects]
+
+
+@pytest.mark.parametrize('breakage', ['mono8', 'short_data', 'bad_step'])
+def test_detector_rejects_bad_images_and_stays_alive(graph: Graph, breakage: str) -> None:
+    h = DetectorHarness(graph)
+    good = image_msg(frame(), 'camera_optical', h.node.get_clock().now().to_msg())
+    bad = image_msg(frame(), 'camera_optical', good.header.stamp)
+    if breakage == 'mono8':
+        gray = cv2.cvtColor(frame(), cv2.COLOR_BGR2GRAY)
+        bad.encoding, bad.step, bad.data = 'mono8', 640, gray.tobytes()
+    elif breakage == 'short_data':
+        bad.data = bytes(frame().tobytes()[:-10])
+    else:
+        bad.step = 1000
+    assert h.send(bad, 201) is None
+    graph.spin_until(lambda: any(s.level == b'\x01' and 'image rejected' in s.message
+                                 for a in h.diags for s in a.status), 5.0, 'WARN diagnostic')
+    d = h.send(good, 202)  # still alive and working
+    assert d is not None
+    assert_scene(d)
+
+
+def test_detector_parameters_live_and_validated(graph: Graph) -> None:
+    h = DetectorHarness(graph)
+    node = h.node
+    res = node.set_parameters([Parameter('min_radius_m', value=0.2)])[0]
+    assert not res.successful and 'min_radius_m' in res.reason
+    res = node.set_parameters([Parameter('green_hue_min', value=90)])[0]  # > green_hue_max
+    assert not res.successful and 'hue' in res.reason
+    assert not node.set_parameters([Parameter('red_sat_min', value=300)])[0].successful
+    msg = image_msg(frame(), 'camera_optical', node.get_clock().now().to_msg())
+    assert node.set_parameters([Parameter('max_range_m', value=1.2)])[0].successful
+    d = h.send(msg, 301)
+    assert d is not None
+    assert [o.kind for o in d.objects] == [DetectedObject.OBSTACLE]  # target is 1.36 m away
+    assert node.set_parameters([Parameter('max_range_m', value=6.0)])[0].successful
+    d = h.send(msg, 302)
+    assert d is not None
+    assert_scene(d)
+
+
+def test_detector_without_camera_info_reports_error(graph: Graph) -> None:
+    node = graph.add(DetectorNode(context=graph.context))
+    diags = graph.collect(DiagnosticArray, '/diagnostics')
+    pub = graph.probe.create_publisher(Image, 'camera/image_raw', qos_profile_sensor_data)
+    graph.spin_until(lambda: pub.get_subscription_count() > 0, 5.0, 'subscriber')
+    pub.publish(image_msg(frame(), 'camera_optical', node.get_clock().now().to_msg()))
+    graph.spin_until(lambda: any(s.level == b'\x02' and 'camera_info' in s.message
+                                 for a in diags for s in a.status), 5.0, 'ERROR diagnostic')
+
+
+# -- camera driver -------------------------------------------------------------------------
+def test_camera_node_streams_a_video_and_reopens_after_it_ends(graph: Graph,
+                                                              tmp_path: Path) -> None:
+    video = tmp_path / 'clip.avi'
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*'MJPG'), 30.0, (640, 480))
+    assert writer.isOpened()
+    for _ in range(10):
+        writer.write(frame())
+    writer.release()
+    graph.add(CameraNode(context=graph.context, parameter_overrides=[
+        Parameter('device', value=str(video)), Parameter('fps', value=60.0),
+        Parameter('reopen_period_s', value=0.1)]))
+    images = graph.collect(Image, 'camera/image_raw', qos_profile_sensor_data)
+    infos = graph.collect(CameraInfo, 'camera/camera_info', qos_profile_sensor_data)
+    diags = graph.collect(DiagnosticArray, '/diagnostics')
+
+    def reconnects() -> int:
+        vals = [int(kv.value) for a in diags for s in a.status for kv in s.values
+                if kv.key == 'reconnects']
+        return max(vals, default=0)
+
+    graph.spin_until(lambda: len(images) > 15 and reconnects() >= 1, 15.0,
+                     'frames across the end of the file and a reopen')
+    assert images[0].encoding == 'bgr8' and (images[0].width, images[0].height) == (640, 480)
+    assert infos[0].k[0] == pytest.approx(MODEL.intrinsics.k[0], rel=1e-6)  # uncalibrated 60°
+    # The frames are the video's (lossy MJPG): the detector still sees the scene in them.
+    data = np.frombuffer(images[-1].data, np.uint8).reshape(480, 640, 3)
+    assert np.abs(data.astype(int) - frame().astype(int)).mean() < 6.0
+
+
+def test_camera_node_survives_a_missing_device(graph: Graph) -> None:
+    graph.add(CameraNode(context=graph.context, parameter_overrides=[
+        Parameter('device', value='/nonexistent/video9'), Parameter('reopen_period_s', value=0.1)]))
+    diags = graph.collect(DiagnosticArray, '/diagnostics')
+    graph.spin_until(lambda: any(s.level == b'\x02' for a in diags for s in a.status), 5.0,
+                     'ERROR diagnostic for a camera that cannot be opened')
