@@ -2,7 +2,8 @@
 
 Usage: bag_probe.py LOG.jsonl TOPIC:TYPE[:best_effort] ... [--count N] [--timeout S]
 
-Logs one JSON line per message {"topic", "t_ns" (CLOCK_MONOTONIC at the callback), "cdr" (hex)}.
+Logs one JSON line per message {"topic", "t_ns" (CLOCK_MONOTONIC at the callback), "src_ns" (the
+DDS source timestamp: when the publisher wrote it), "cdr" (hex)}.
 Prints "ready" once every subscription exists; exits 0 after N messages in total, 3 on timeout.
 """
 from __future__ import annotations
@@ -31,10 +32,11 @@ def main() -> int:
     got = 0
 
     def make_cb(topic: str):
-        def cb(data: bytes) -> None:
+        def cb(data: bytes, info: dict) -> None:
             nonlocal got
             t_ns = time.monotonic_ns()
-            out.write(json.dumps({'topic': topic, 't_ns': t_ns, 'cdr': data.hex()}) + '\n')
+            out.write(json.dumps({'topic': topic, 't_ns': t_ns, 'src_ns': info['source_timestamp'],
+                                  'cdr': data.hex()}) + '\n')
             got += 1
         return cb
 

@@ -169,7 +169,7 @@ class Player:
                     if due_s <= now_s:
                         break
                     wake_s = min(due_s, next_clock_s) if self.clock_pub is not None else due_s
-                    if self.stop.wait(max(0.0, wake_s - now_s)):
+                    if self.stop.wait(wake_s - now_s):
                         return
             elif self.stop.is_set():
                 return
