@@ -16,6 +16,7 @@ planner_node:
     alpha: 0.5
     beta: -0.5
     component_scaling: false
+    apf_frame_yaw_rad: 0.0
     robot_radius_m: 0.24
     max_speed_mps: 0.25
     min_speed_mps: 0.03

@@ -6,6 +6,7 @@ one zero command, no collision (robot circle never touches an obstacle circle).
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import pytest
@@ -87,3 +88,16 @@ def test_sun_is_trapped_on_the_axis_and_stops() -> None:
     r = run_closed_loop(world, p, seed=1)
     assert r.state == PlannerState.TRAPPED
     assert r.min_clearance_m > 0.0
+    assert r.path[-1] == pytest.approx(r.path[-5])  # it stopped
+
+
+@pytest.mark.parametrize('name', ['fig9', 'axis_x'])
+def test_sun_escapes_when_alpha_beta_act_on_a_diagonal_frame(name: str) -> None:
+    """The paper's Fig. 9: the collinear case on the diagonal of the α, β frame is escaped."""
+    world = WORLDS[name]
+    p = PlannerParams(method='sun', apf_frame_yaw_rad=math.pi / 4)
+    r = run_closed_loop(world, p, seed=1)
+    assert_arrived(r, p, world)
+    # Control: sun_gauss (eq. 8 only, no component scaling) stays trapped there.
+    r2 = run_closed_loop(world, dataclasses.replace(p, method='sun_gauss'), seed=1)
+    assert r2.state == PlannerState.TRAPPED

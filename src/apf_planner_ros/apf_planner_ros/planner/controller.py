@@ -180,6 +180,31 @@ class Controller:
         return Decision(d.state, self._last_cmd, publish, d.detail, d.forces, d.direction,
                         d.pose, d.target, d.distance_to_goal_m, d.obstacles_tracked)
 
+    def _step_navigator(self, position: np.ndarray, goal: np.ndarray,
+                        obstacles: np.ndarray) -> NavOutput:
+        """Step the navigator in the APF frame (odom rotated by ``apf_frame_yaw_rad``).
+
+        Only ``sun`` (and ``component_scaling``) depend on the frame: α, β scale world-frame
+        components. In odom the robot starts facing the target, so every start–obstacle–target
+        line lies on the x axis, the one case those scalings cannot break (the default 0 keeps
+        the paper-literal behaviour); 45° puts it on the diagonal, as in the paper's Fig. 9.
+        Forces and direction come back in odom.
+        """
+        th = self.params.apf_frame_yaw_rad
+        if th == 0.0:
+            return self._navigator.step(position, goal, obstacles)
+        c, s = math.cos(th), math.sin(th)
+        to_apf = np.array([[c, s], [-s, c]])      # odom → APF frame
+        obs = obstacles.copy()
+        if obs.shape[0]:
+            obs[:, :2] = obstacles[:, :2] @ to_apf.T
+        out = self._navigator.step(to_apf @ position, to_apf @ goal, obs)
+        back = to_apf.T
+        f = out.forces
+        return NavOutput(Forces(back @ f.attractive, back @ f.repulsive, back @ f.total),
+                         back @ np.asarray(out.direction, dtype=np.float64), out.state,
+                         out.detail, out.extra)
+
     def _navigation_goal(self, pose: Pose2D, target: TrackedObject,
                          obstacles: np.ndarray) -> np.ndarray:
         """Point the navigator drives to: the target's centre, or a reachable stand-off point.
@@ -279,7 +304,7 @@ class Controller:
             self._navigator.reset()
         obstacles = self.world.obstacle_array()
         nav_goal = self._navigation_goal(pose, target, obstacles)
-        out: NavOutput = self._navigator.step(np.array([pose.x, pose.y]), nav_goal, obstacles)
+        out = self._step_navigator(np.array([pose.x, pose.y]), nav_goal, obstacles)
         direction = np.asarray(out.direction, dtype=np.float64)
         if not (np.all(np.isfinite(direction)) and np.all(np.isfinite(out.forces.total))):
             self.report_fault(now_s, f'non-finite force from the core: {out.forces}')

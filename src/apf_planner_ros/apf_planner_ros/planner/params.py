@@ -48,6 +48,9 @@ class PlannerParams:
     beta: float = _p(-0.5, 'Repulsion Y component scale beta of eq. 10 (must differ from alpha).',
                      -1.0, 1.0)
     component_scaling: bool = _p(False, 'Apply alpha, beta to khatib/krogh/sfeir too.')
+    apf_frame_yaw_rad: float = _p(0.0, 'Yaw of the frame in which alpha/beta scale the '
+                                  'repulsion components, relative to odom (sun and '
+                                  'component_scaling only) [rad].', -3.1416, 3.1416)
     robot_radius_m: float = _p(0.24, 'Radius of the circle around the robot body [m] '
                                '(0.32 x 0.36 m body -> 0.24).', 0.0, 2.0)
 

@@ -129,3 +129,40 @@ def run_closed_loop(world: SimWorld, params: PlannerParams, camera: CameraModel 
     final = math.hypot(world.target.x - motion.position[0], world.target.y - motion.position[1])
     return LoopResult(last_state, detail, t, np.asarray(path), min_clear, final, zeros_after,
                       cmds_after, states)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m apf_planner_ros.planner.sim_loop``: the scaled paper worlds, closed loop."""
+    import argparse  # noqa: PLC0415
+
+    from apf_planner_ros.planner.sim_world import scaled_paper_worlds  # noqa: PLC0415
+
+    ap = argparse.ArgumentParser(description='Planner closed loop in the scaled paper worlds.')
+    ap.add_argument('--methods', nargs='+', default=['robust'])
+    ap.add_argument('--drive-modes', nargs='+', default=['holonomic', 'differential'])
+    ap.add_argument('--seed', type=int, default=7)
+    ap.add_argument('--noise-m', type=float, default=0.01, help='detection position noise σ [m]')
+    ap.add_argument('--latency-s', type=float, default=0.06)
+    args = ap.parse_args(argv)
+    worlds = scaled_paper_worlds()
+    print('| world | method | drive | result | time s | path m | min clearance m | final m |')
+    print('|---|---|---|---|---:|---:|---:|---:|')
+    failures = 0
+    for name, world in worlds.items():
+        for method in args.methods:
+            for drive in args.drive_modes:
+                p = PlannerParams(method=method, drive_mode=drive)
+                cam = CameraModel(fov_rad=p.camera_fov_rad, min_range_m=p.camera_min_range_m,
+                                  max_range_m=p.camera_max_range_m, camera_x_m=p.camera_x_m,
+                                  position_noise_m=args.noise_m)
+                r = run_closed_loop(world, p, cam, seed=args.seed, latency_s=args.latency_s)
+                ok = r.state == PlannerState.REACHED and r.min_clearance_m > 0.0
+                failures += not ok
+                print(f'| {name} | {method} | {drive} | {r.state.name} | {r.time_s:.1f} | '
+                      f'{r.path_length_m:.2f} | {r.min_clearance_m:.3f} | '
+                      f'{r.final_distance_m:.3f} |')
+    return 1 if failures else 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
