@@ -1,0 +1,132 @@
+"""fake_camera_node → detector_node as separate processes over real DDS: the world's objects come
+back in base_link for the pose set on /odom (world = start ∘ odom)."""
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import rclpy
+from apf_vision.scenes import default_camera
+from apf_vision.world import Cylinder, Pose2D, load_world, objects_in_base
+from nav_msgs.msg import Odometry
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+
+from apf_msgs.msg import DetectedObject, Detections
+
+REPO = Path(__file__).resolve().parents[1]
+BIN = REPO / 'install' / 'apf_vision' / 'lib' / 'apf_vision'
+MODEL = default_camera()
+WORLD = """
+arena: {x_min: 0.0, x_max: 4.0, y_min: 0.0, y_max: 3.0}
+start: [0.5, 0.5, 0.6]
+target: [3.0, 2.2, 0.05, 0.20]
+obstacles:
+  - [1.6, 1.0, 0.07, 0.20]
+  - [2.0, 1.9, 0.06, 0.20]
+  - [0.2, 2.8, 0.06, 0.20]
+floor: {color_bgr: [150, 150, 150], texture: checker, tile_m: 0.25}
+lighting: {brightness: 1.0}
+"""
+
+
+def bbox(c_x: float, c_y: float, r: float, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """Image bounding box (min uv, max uv) and optical depths of a cylinder in base_link."""
+    a = np.linspace(0, 2 * math.pi, 48, endpoint=False)
+    ring = np.column_stack((c_x + r * np.cos(a), c_y + r * np.sin(a)))
+    pts = np.vstack((np.column_stack((ring, np.zeros(48))),
+                     np.column_stack((ring, np.full(48, h)))))
+    uv, z = MODEL.project_base(pts)
+    if (z <= 0).any():
+        return np.full(2, -np.inf), np.full(2, np.inf)
+    return uv.min(axis=0), uv.max(axis=0)
+
+
+def cam_range(c: Cylinder) -> float:
+    return math.hypot(c.x - MODEL.mounting.x_m, c.y - MODEL.mounting.y_m)
+
+
+def unobstructed(c: Cylinder, others: list[Cylinder]) -> bool:
+    """Fully inside the image, 0.4–2.5 m from the camera, not overlapping any nearer object."""
+    if not 0.4 <= cam_range(c) <= 2.5:
+        return False
+    lo, hi = bbox(c.x, c.y, c.radius, c.height)
+    if not ((lo > 3).all() and hi[0] < 636 and hi[1] < 476):
+        return False
+    for o in others:
+        if o is c or cam_range(o) > cam_range(c):
+            continue
+        olo, ohi = bbox(o.x, o.y, o.radius, o.height)
+        if (olo < hi + 3).all() and (lo < ohi + 3).all():
+            return False
+    return True
+
+
+def odom_msg(pose: Pose2D, sec: int) -> Odometry:
+    m = Odometry()
+    m.header.frame_id, m.child_frame_id = 'odom', 'base_link'
+    m.header.stamp.sec = sec
+    m.pose.pose.position.x, m.pose.pose.position.y = pose.x, pose.y
+    m.pose.pose.orientation.z = math.sin(pose.yaw / 2)
+    m.pose.pose.orientation.w = math.cos(pose.yaw / 2)
+    return m
+
+
+def test_fake_camera_to_detector_round_trip(procs, ros_env, tmp_path: Path) -> None:
+    world_file = tmp_path / 'world.yaml'
+    world_file.write_text(WORLD)
+    world = load_world(world_file)
+    procs.start([BIN / 'fake_camera_node', '--ros-args', '-p', f'world_file:={world_file}',
+                 '-p', 'fps:=15.0', '-p', 'noise_sigma:=3.0', '-p', 'seed:=7'], 'fake_camera')
+    procs.start([BIN / 'detector_node'], 'detector')
+
+    context = Context()
+    rclpy.init(context=context, domain_id=int(ros_env['ROS_DOMAIN_ID']))
+    node = Node('roundtrip_probe', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    got: list[Detections] = []
+    node.create_subscription(Detections, 'apf/detections', got.append, 10)
+    pub = node.create_publisher(Odometry, 'odom', 10)
+    try:
+        # Poses in odom; each is published with its own stamp, which comes back on the detections.
+        for sec, odom_pose in ((1001, Pose2D(0.0, 0.0, 0.0)), (1002, Pose2D(0.6, 0.2, 0.15)),
+                               (1003, Pose2D(0.9, 0.8, -0.3))):
+            robot = world.start.compose(odom_pose)
+            in_base = objects_in_base(world, robot)
+            cylinders = [c for _, c in in_base]
+            expected = [(is_t, c) for is_t, c in in_base if unobstructed(c, cylinders)]
+            assert expected, 'test pose sees nothing'
+            deadline = time.monotonic() + 20.0
+            match = None
+            while time.monotonic() < deadline and match is None:
+                pub.publish(odom_msg(odom_pose, sec))
+                executor.spin_once(timeout_sec=0.05)
+                match = next((d for d in got if d.header.stamp.sec == sec), None)
+            assert match is not None, f'no detections for the pose stamped {sec}\n{procs.dump()}'
+            assert match.header.frame_id == 'base_link'
+            # Every object fully in view 0.4–2.5 m ahead is found, accurately ...
+            for is_target, c in expected:
+                kind = DetectedObject.TARGET if is_target else DetectedObject.OBSTACLE
+                rng = math.hypot(c.x - MODEL.mounting.x_m, c.y - MODEL.mounting.y_m)
+                best = min((o for o in match.objects if o.kind == kind),
+                           key=lambda o, c=c: math.hypot(o.position.x - c.x, o.position.y - c.y))
+                err = math.hypot(best.position.x - c.x, best.position.y - c.y)
+                assert err <= max(0.03, 0.03 * rng), (sec, c, best.position, err)
+                assert abs(best.radius - c.radius) <= 0.2 * c.radius
+                assert best.confidence >= 0.5
+            # ... and nothing is reported that is not in the world (farther or cut-off objects
+            # may be reported too, roughly where they are).
+            for o in match.objects:
+                kind_is_target = o.kind == DetectedObject.TARGET
+                near = min(math.hypot(o.position.x - c.x, o.position.y - c.y)
+                           for is_t, c in in_base if is_t == kind_is_target)
+                assert near <= max(0.1, 0.05 * math.hypot(o.position.x, o.position.y)), o
+    finally:
+        executor.remove_node(node)
+        node.destroy_node()
+        executor.shutdown()
+        rclpy.shutdown(context=context)
