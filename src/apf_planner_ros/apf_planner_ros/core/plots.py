@@ -63,13 +63,16 @@ def repulsive_potential(method: Method, xs: np.ndarray, ys: np.ndarray, scenario
     d2 = (xs - gx) ** 2 + (ys - gy) ** 2
     k2 = params.kappa**2
     phi = np.zeros_like(xs)
-    mag = np.zeros_like(xs)
+    fx = np.zeros_like(xs)
+    fy = np.zeros_like(xs)
     for ox, oy, r in scenario.obstacles:
-        rho = np.maximum(np.hypot(xs - ox, ys - oy) - r - params.robot_radius,
-                         clearance_floor(params) * 1e6)
+        dist = np.maximum(np.hypot(xs - ox, ys - oy), 1e-12)
+        rho = np.maximum(dist - r - params.robot_radius, clearance_floor(params) * 1e6)
         excess = np.maximum(1.0 / rho - 1.0 / params.rho0, 0.0)
         phi += 0.5 * params.eta * excess**2
-        mag += params.eta * excess / rho**2
+        mag = params.eta * excess / rho**2
+        fx += mag * (xs - ox) / dist
+        fy += mag * (ys - oy) / dist
     if method is Method.KHATIB:
         return phi
     if method is Method.KROGH:
@@ -77,9 +80,9 @@ def repulsive_potential(method: Method, xs: np.ndarray, ys: np.ndarray, scenario
     if method is Method.SFEIR:
         return phi * (1.0 - np.exp(-d2 / k2))
     gauss = 1.0 - np.exp(-d2 / k2)
-    if method is Method.SUN:
-        return mag * gauss * math.hypot(1.0 + params.alpha, 1.0 + params.beta) / math.sqrt(2.0)
-    return mag * gauss
+    if method is Method.SUN:   # eq. 9-10: world-frame components scaled
+        return gauss * np.hypot((1.0 + params.alpha) * fx, (1.0 + params.beta) * fy)
+    return gauss * np.hypot(fx, fy)
 
 
 def plot_fields(scenario: Scenario, methods: Sequence[Method], out: str | Path,
