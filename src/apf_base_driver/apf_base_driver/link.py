@@ -5,6 +5,7 @@ pseudo-terminal made by ``mock_mcu``, or :class:`SimLink` (the simulator in this
 """
 from __future__ import annotations
 
+import select
 import time
 from collections.abc import Callable
 from typing import Protocol
@@ -71,13 +72,11 @@ class SerialLink:
         """Block up to ``timeout_s`` for the first byte, then return all that is buffered."""
         ser = self._port()
         try:
-            ser.timeout = max(0.0, timeout_s)
-            first = ser.read(1)
-            if not first:
+            # select() rather than pyserial's timeout: setting ser.timeout re-runs tcsetattr.
+            if not select.select([ser.fileno()], [], [], max(0.0, timeout_s))[0]:
                 return b''
-            ser.timeout = 0
-            return first + ser.read(ser.in_waiting or 0)
-        except (serial.SerialException, OSError, TypeError) as exc:
+            return bytes(ser.read(ser.in_waiting or 1))
+        except (serial.SerialException, OSError, TypeError, ValueError) as exc:
             # pyserial reports an unplugged device (and a pty whose master closed) as
             # "device reports readiness to read but returned no data" or EIO.
             raise LinkError(f'read from {self.port!r} failed: {exc}') from exc

@@ -97,6 +97,7 @@ class McuSim:
         self.enabled = False
         self.estop = False
         self.watchdog_tripped = False
+        self.watchdog_trip_t: float | None = None  # when it last tripped [s, sim clock]
         self.rate_clamped = False
         self.last_rx_seq = 0
         self.frames_rx = 0
@@ -143,6 +144,7 @@ class McuSim:
             self._physics(max(self._t, t_next))
             if not self.watchdog_tripped and wd_t <= self._t:
                 self.watchdog_tripped = True
+                self.watchdog_trip_t = wd_t
                 self._ch.target = [0.0] * 4  # ramp to rest
             if self._next_status_t <= self._t:
                 self._send(self.status())

@@ -145,7 +145,8 @@ class MockMcu:
         self.t0 = time.monotonic()
         self.sim = McuSim(McuConfig(args.max_step_rate, args.max_step_accel, args.watchdog_ms),
                           t0_s=self.t0, geometry=geometry, on_set_rates=self._on_set_rates)
-        self.frame_log: TextIO | None = open(args.log_frames, 'a') if args.log_frames else None
+        self.frame_log: TextIO | None = open(args.log_frames, 'a', buffering=1) if args.log_frames \
+            else None
         self._wall_minus_mono = time.time() - time.monotonic()
         self.last_set_rates: dict[str, Any] | None = None
         self.set_rates_count = 0
@@ -178,6 +179,8 @@ class MockMcu:
             'set_rates_rx': self.set_rates_count, 'last_set_rates': self.last_set_rates,
             'truth': None if s.truth is None else [s.truth.x, s.truth.y, s.truth.yaw],
             'disconnects': self.disconnects,
+            'watchdog_tripped_at': None if self.sim.watchdog_trip_t is None
+            else self.sim.watchdog_trip_t + self._wall_minus_mono,
         }
 
     def run(self) -> None:

@@ -44,6 +44,11 @@
 #define DIR_SETUP_US 2U /* [us] */
 #endif
 
+/* 1: the AVR hardware watchdog resets the chip when the main loop stops for 120 ms. */
+#ifndef HW_WATCHDOG
+#define HW_WATCHDOG 1
+#endif
+
 /* Bit i set: motor i's DIR pin is inverted (a mirrored motor), so + still means forward. */
 #ifndef DIR_INVERT_MASK
 #define DIR_INVERT_MASK 0x00U

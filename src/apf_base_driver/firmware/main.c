@@ -8,6 +8,7 @@
 #include <avr/interrupt.h>
 #include <avr/io.h>
 #include <avr/sleep.h>
+#include <avr/wdt.h>
 #include <util/atomic.h>
 
 #include "config.h"
@@ -39,6 +40,14 @@ static struct apf_decoder s_dec;
 static struct apf_controller s_ctl;
 static struct apf_frame s_frame;
 
+/* A watchdog reset leaves the WDT running: stop it before anything else (avr-libc FAQ). */
+void wdt_off_at_reset(void) __attribute__((naked, used, section(".init3")));
+void wdt_off_at_reset(void)
+{
+    MCUSR = 0;
+    wdt_disable();
+}
+
 int main(void)
 {
     /* Timer0 CTC, /64: 16 MHz / 64 / 250 = 1 kHz. */
@@ -53,12 +62,17 @@ int main(void)
     const struct apf_limits lim = {MAX_STEP_RATE, MAX_STEP_ACCEL, WATCHDOG_MS};
     apf_ctl_init(&s_ctl, &lim, &s_dec, 0);
     set_sleep_mode(SLEEP_MODE_IDLE);
+#if HW_WATCHDOG
+    /* The AVR's own watchdog: a hung main loop resets the chip (pins float, pulses stop). */
+    wdt_enable(WDTO_120MS);
+#endif
     sei();
 
     uint8_t last_ms8 = 0;
     for (;;) {
         uint8_t b;
         bool busy = false;
+        wdt_reset();
         while (uart_read(&b)) {
             busy = true;
             apf_decoder_push(&s_dec, b);

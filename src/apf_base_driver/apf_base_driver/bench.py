@@ -1,0 +1,212 @@
+"""``python -m apf_base_driver.bench``: link latency, frame sizes, command-rate limit, CPU costs.
+
+Starts ``mock_mcu`` (UART modelled at ``--baud``, see mock_mcu.py) on a pty and talks to it with
+the driver's own :class:`SerialLink` and codec, so the numbers include pyserial, the pty and the
+modelled wire time. Prints markdown tables.
+"""
+from __future__ import annotations
+
+import argparse
+import statistics
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+from apf_base_driver import kinematics as kin
+from apf_base_driver import protocol as p
+from apf_base_driver.driver_core import DriverCore
+from apf_base_driver.link import SerialLink, SimLink
+
+
+def _pct(xs: list[float], q: float) -> float:
+    s = sorted(xs)
+    return s[min(len(s) - 1, round(q * (len(s) - 1)))]
+
+
+class Client:
+    """A minimal host: sends frames, waits for the ACK of a given SEQ."""
+
+    def __init__(self, port: str) -> None:
+        self.link = SerialLink(port)
+        self.dec = p.Decoder()
+        self.seq = 0
+        self.acks: dict[int, float] = {}
+
+    def send(self, msg: p.Message) -> int:
+        """Send ``msg``; return its SEQ."""
+        seq = self.seq
+        self.seq = (self.seq + 1) & 0xFF
+        self.link.write(p.encode(msg, seq))
+        return seq
+
+    def pump(self, timeout_s: float) -> None:
+        """Read what arrives within ``timeout_s``; note ACK/NAK times."""
+        data = self.link.read(timeout_s)
+        t = time.perf_counter()
+        for f in self.dec.feed(data):
+            if isinstance(f.msg, p.Ack | p.Nak):
+                self.acks[f.msg.seq] = t
+
+    def wait_ack(self, seq: int, timeout_s: float = 1.0) -> float | None:
+        """Time the ACK of ``seq`` arrived, or None."""
+        end = time.perf_counter() + timeout_s
+        while seq not in self.acks and time.perf_counter() < end:
+            self.pump(max(0.0, end - time.perf_counter()))
+        return self.acks.pop(seq, None)
+
+
+@contextmanager
+def mock(baud: int, latency_ms: float) -> Iterator[str]:
+    """Run mock_mcu; yield its pty path."""
+    proc = subprocess.Popen([sys.executable, '-m', 'apf_base_driver.mock_mcu', '--baud',
+                             str(baud), '--latency-ms', str(latency_ms), '--max-step-rate',
+                             '100000'], stdout=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout is not None
+        path = proc.stdout.readline().strip()
+        # Keep reading the state lines: a full pipe would block the mock.
+        threading.Thread(target=proc.stdout.read, daemon=True).start()
+        yield path
+    finally:
+        proc.terminate()
+        proc.wait()
+
+
+def round_trip(port: str, n: int) -> list[float]:
+    """SET_RATES → its ACK, one at a time, at 50 Hz like the driver [s]."""
+    c = Client(port)
+    c.wait_ack(c.send(p.Enable(1)))
+    rtts = []
+    for i in range(n):
+        t0 = time.perf_counter()
+        t_ack = c.wait_ack(c.send(p.SetRates((i, -i, 2 * i, 0))))
+        if t_ack is not None:
+            rtts.append(t_ack - t0)
+        time.sleep(max(0.0, 0.02 - (time.perf_counter() - t0)))
+    c.link.close()
+    return rtts
+
+
+def rate_sweep(port: str, rates_hz: list[float], seconds: float) -> list[tuple[float, ...]]:
+    """Stream SET_RATES at each rate; (rate, ACKed/s, p50, p99 round trip [ms], lost)."""
+    c = Client(port)
+    c.wait_ack(c.send(p.Enable(1)))
+    rows: list[tuple[float, ...]] = []
+    for hz in rates_hz:
+        sent: dict[int, float] = {}
+        rtts: list[float] = []
+        period = 1.0 / hz
+        t_start = time.perf_counter()
+        n = int(hz * seconds)
+        for i in range(n):
+            due = t_start + i * period
+            while time.perf_counter() < due:
+                c.pump(max(0.0, due - time.perf_counter()))
+            seq = c.send(p.SetRates((i, 0, 0, 0)))
+            sent[seq] = time.perf_counter()
+            for s in [s for s in sent if s in c.acks]:
+                rtts.append(c.acks.pop(s) - sent.pop(s))
+        end = time.perf_counter() + 0.5
+        while sent and time.perf_counter() < end:
+            c.pump(0.01)
+            for s in [s for s in sent if s in c.acks]:
+                rtts.append(c.acks.pop(s) - sent.pop(s))
+        elapsed = time.perf_counter() - t_start
+        rows.append((hz, len(rtts) / elapsed, _pct(rtts, 0.5) * 1e3 if rtts else float('nan'),
+                     _pct(rtts, 0.99) * 1e3 if rtts else float('nan'), float(len(sent))))
+        time.sleep(0.3)  # let the modelled line drain
+    c.link.close()
+    return rows
+
+
+def cpu_costs() -> list[tuple[str, float]]:
+    """Per-call costs of the pure parts [µs]."""
+    k = kin.KinematicsParams()
+    out = []
+    n = 20000
+    t = time.perf_counter()
+    for i in range(n):
+        kin.twist_to_step_rates(k, kin.Twist2D(0.2, 0.01 * (i % 7), 0.3))
+    out.append(('twist_to_step_rates', (time.perf_counter() - t) / n * 1e6))
+    frame = p.encode(p.Status((1, 2, 3, 4), (5, 6, 7, 8), 1, 0, 3, 99), 7)
+    dec = p.Decoder()
+    t = time.perf_counter()
+    for _ in range(n):
+        dec.feed(frame)
+    out.append(('Decoder.feed (one 46-byte STATUS)', (time.perf_counter() - t) / n * 1e6))
+    t = time.perf_counter()
+    for i in range(n):
+        p.encode(p.SetRates((i, -i, i, -i)), i & 0xFF)
+    out.append(('encode SET_RATES', (time.perf_counter() - t) / n * 1e6))
+    clock = [0.0]
+    link = SimLink(clock=lambda: clock[0], sleep=lambda s: None)
+    core = DriverCore(lambda: link, k)
+    for _ in range(100):
+        clock[0] += 0.02
+        core.set_command(kin.Twist2D(0.2, 0, 0.1), clock[0])
+        core.tick(clock[0])
+    m = 2000
+    t = time.perf_counter()
+    for _ in range(m):
+        clock[0] += 0.02
+        core.set_command(kin.Twist2D(0.2, 0, 0.1), clock[0])
+        core.tick(clock[0])
+    out.append(('DriverCore.tick incl. in-process sim', (time.perf_counter() - t) / m * 1e6))
+    return out
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Run the benchmark and print the tables."""
+    ap = argparse.ArgumentParser(prog='python -m apf_base_driver.bench', description=__doc__)
+    ap.add_argument('--baud', type=int, default=115200)
+    ap.add_argument('--latency-ms', type=float, default=0.0, help='extra one-way USB latency')
+    ap.add_argument('-n', type=int, default=300, help='round trips to time')
+    ap.add_argument('--sweep-s', type=float, default=1.0, help='seconds per sweep rate')
+    args = ap.parse_args(argv)
+
+    byte_ms = 10.0 / args.baud * 1e3
+    print(f'## Frame sizes ({args.baud} baud, 8N1: {byte_ms * 1e3:.1f} µs per byte)\n')
+    print('| message | bytes | wire time [ms] |\n|---|---|---|')
+    for t in p.MsgType:
+        size = p.PAYLOAD_SIZE[t] + p.OVERHEAD
+        print(f'| {t.name} | {size} | {size * byte_ms:.2f} |')
+    bps = args.baud / 10.0
+    sr = p.PAYLOAD_SIZE[p.MsgType.SET_RATES] + p.OVERHEAD
+    st = p.PAYLOAD_SIZE[p.MsgType.STATUS] + p.OVERHEAD
+    ack = p.PAYLOAD_SIZE[p.MsgType.ACK] + p.OVERHEAD
+    print(f'\nAt 50 Hz: host → MCU {50 * sr} B/s ({50 * sr / bps:.0%} of the line), '
+          f'MCU → host {50 * (st + ack)} B/s ({50 * (st + ack) / bps:.0%}).')
+    down = bps / sr
+    up = (bps - 50 * st) / ack
+    print(f'Theoretical SET_RATES limit: host → MCU {down:.0f}/s, ACK return path {up:.0f}/s '
+          f'→ {min(down, up):.0f}/s.\n')
+
+    with mock(args.baud, args.latency_ms) as port:
+        rtts = round_trip(port, args.n)
+        print(f'## SET_RATES → ACK round trip over the pty ({len(rtts)} of {args.n} at 50 Hz, '
+              f'extra latency {args.latency_ms} ms each way)\n')
+        print('| p50 [ms] | p99 [ms] | max [ms] | wire time alone [ms] |\n|---|---|---|---|')
+        print(f'| {statistics.median(rtts) * 1e3:.2f} | {_pct(rtts, 0.99) * 1e3:.2f} | '
+              f'{max(rtts) * 1e3:.2f} | {(sr + ack) * byte_ms + 2 * args.latency_ms:.2f} |\n')
+        rows = rate_sweep(port, [50, 100, 200, 400, 500, 550, 700], args.sweep_s)
+    print('## Command-rate sweep (SET_RATES streamed, ACKs counted)\n')
+    print('| sent [Hz] | ACKed [Hz] | p50 RTT [ms] | p99 RTT [ms] | unACKed |')
+    print('|---|---|---|---|---|')
+    best = 0.0
+    for hz, acked, p50, p99, lost in rows:
+        print(f'| {hz:.0f} | {acked:.0f} | {p50:.1f} | {p99:.1f} | {lost:.0f} |')
+        if acked >= 0.95 * hz and p99 < 20.0:
+            best = max(best, hz)
+    print(f'\nMax sustainable (≥ 95 % ACKed, p99 < 20 ms): {best:.0f} Hz '
+          f'(theory {min(down, up):.0f} Hz).\n')
+    print('## CPU per call (this machine)\n')
+    print('| operation | µs |\n|---|---|')
+    for name, us in cpu_costs():
+        print(f'| {name} | {us:.1f} |')
+
+
+if __name__ == '__main__':
+    main()

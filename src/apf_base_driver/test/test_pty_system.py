@@ -1,0 +1,317 @@
+"""driver_node and mock_mcu as separate processes over a real pseudo-terminal and real DDS.
+
+What a user would check on the robot: the wheels get the rates the kinematics say, odometry
+matches the true motion, the base stops when commands stop, when the driver dies, and the link
+survives noise and unplugging. Waits are bounded and condition-based.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+import rclpy
+from geometry_msgs.msg import Twist
+from nav_msgs.msg import Odometry
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+from apf_base_driver import kinematics as kin
+from apf_base_driver.config import kinematics_from_params, load_ros_params
+from apf_msgs.msg import StepperState
+
+PKG = Path(__file__).resolve().parents[1]
+CONFIG = PKG / 'config' / 'driver.yaml'
+KIN = kinematics_from_params(load_ros_params(CONFIG))
+
+
+class MockProc:
+    """``mock_mcu`` with its stdout parsed by a thread: the pty path, state lines, events."""
+
+    def __init__(self, tmp: Path, *extra: str) -> None:
+        self.link = str(tmp / 'apf_base')
+        self.frames_path = tmp / 'frames.jsonl'
+        self.proc = subprocess.Popen(
+            [sys.executable, '-m', 'apf_base_driver.mock_mcu', '--link', self.link,
+             '--geometry', str(CONFIG), '--log-frames', str(self.frames_path), *extra],
+            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+        assert self.proc.stdout is not None
+        self.path = self.proc.stdout.readline().strip()
+        assert self.path.startswith('/dev/'), self.path
+        self.states: list[dict[str, Any]] = []
+        self.events: list[dict[str, Any]] = []
+        self.other: list[str] = []
+        self._thread = threading.Thread(target=self._read, daemon=True)
+        self._thread.start()
+
+    def _read(self) -> None:
+        assert self.proc.stdout is not None
+        for line in self.proc.stdout:
+            try:
+                obj = json.loads(line)
+            except json.JSONDecodeError:
+                self.other.append(line)
+                continue
+            (self.events if 'event' in obj else self.states).append(obj)
+
+    @property
+    def state(self) -> dict[str, Any]:
+        return self.states[-1]
+
+    def frames(self) -> list[dict[str, Any]]:
+        return [json.loads(x) for x in self.frames_path.read_text().splitlines() if x]
+
+    def stop(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGTERM)
+            try:
+                self.proc.wait(5)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+
+
+class Graph:
+    """The test's own ROS node: publishes /cmd_vel, records /odom and /base/state."""
+
+    def __init__(self) -> None:
+        self.node = rclpy.create_node('pty_system_test')
+        self.ex = SingleThreadedExecutor()
+        self.ex.add_node(self.node)
+        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self.pub = self.node.create_publisher(Twist, '/cmd_vel', QoSProfile(
+            depth=1, reliability=ReliabilityPolicy.RELIABLE))
+        self.odom: list[Odometry] = []
+        self.states: list[StepperState] = []
+        self.node.create_subscription(Odometry, '/odom', self.odom.append, reliable)
+        self.node.create_subscription(StepperState, '/base/state', self.states.append, reliable)
+        self.last_pub_wall = 0.0
+
+    def spin_until(self, cond: Callable[[], bool], timeout_s: float, what: str,
+                   cmd: kin.Twist2D | None = None, logs: Callable[[], str] = str) -> None:
+        deadline = time.monotonic() + timeout_s
+        next_pub = 0.0
+        while time.monotonic() < deadline:
+            if cmd is not None and time.monotonic() >= next_pub:
+                self.publish(cmd)
+                next_pub = time.monotonic() + 0.05  # 20 Hz, like a planner
+            if cond():
+                return
+            self.ex.spin_once(timeout_sec=0.01)
+        raise AssertionError(f'timed out after {timeout_s} s waiting for {what}\n{logs()}')
+
+    def drive(self, cmd: kin.Twist2D, duration_s: float) -> None:
+        self.spin_until(lambda: False, 0.0, '') if duration_s <= 0 else None
+        end = time.monotonic() + duration_s
+        try:
+            self.spin_until(lambda: time.monotonic() >= end, duration_s + 1.0, 'drive', cmd)
+        except AssertionError:
+            pass
+
+    def publish(self, cmd: kin.Twist2D) -> None:
+        msg = Twist()
+        msg.linear.x, msg.linear.y, msg.angular.z = cmd.vx, cmd.vy, cmd.wz
+        self.pub.publish(msg)
+        self.last_pub_wall = time.time()
+
+    def pose(self) -> kin.Pose2D:
+        o = self.odom[-1].pose.pose
+        return kin.Pose2D(o.position.x, o.position.y,
+                          2.0 * math.atan2(o.orientation.z, o.orientation.w))
+
+    def close(self) -> None:
+        self.ex.shutdown()
+        self.node.destroy_node()
+
+
+@pytest.fixture(scope='module')
+def ros() -> Iterator[None]:
+    rclpy.init()
+    try:
+        yield
+    finally:
+        rclpy.try_shutdown()
+
+
+@pytest.fixture
+def graph(ros: None) -> Iterator[Graph]:
+    g = Graph()
+    try:
+        yield g
+    finally:
+        g.close()
+
+
+class Rig:
+    def __init__(self, tmp: Path, graph: Graph) -> None:
+        self.tmp = tmp
+        self.graph = graph
+        self.mock: MockProc | None = None
+        self.driver: subprocess.Popen[bytes] | None = None
+        self.driver_log = tmp / 'driver.log'
+
+    def start_mock(self, *extra: str) -> MockProc:
+        self.mock = MockProc(self.tmp, *extra)
+        return self.mock
+
+    def start_driver(self, port: str, *params: str) -> subprocess.Popen[bytes]:
+        with self.driver_log.open('wb') as out:
+            self.driver = subprocess.Popen(
+                [sys.executable, '-m', 'apf_base_driver.driver_node', '--ros-args',
+                 '-p', f'port:={port}', *[x for p in params for x in ('-p', p)]],
+                stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
+        return self.driver
+
+    def logs(self) -> str:
+        mock = '' if self.mock is None else (
+            f'mock states: {self.mock.states[-1:]} events: {self.mock.events} '
+            f'other: {"".join(self.mock.other)[-2000:]}')
+        return (f'--- driver ---\n{self.driver_log.read_text(errors="replace")[-3000:]}\n'
+                f'--- mock ---\n{mock}')
+
+    def wait_link_up(self, timeout_s: float = 20.0) -> None:
+        g = self.graph
+        self.graph.spin_until(lambda: bool(g.states) and g.states[-1].link_up
+                              and g.pub.get_subscription_count() > 0, timeout_s,
+                              'driver link up and /cmd_vel matched', logs=self.logs)
+
+    def stop(self) -> None:
+        if self.driver is not None and self.driver.poll() is None:
+            os.killpg(self.driver.pid, signal.SIGTERM)
+            try:
+                self.driver.wait(10)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.driver.pid, signal.SIGKILL)
+                self.driver.wait()
+        if self.mock is not None:
+            self.mock.stop()
+
+
+@pytest.fixture
+def rig(tmp_path: Path, graph: Graph) -> Iterator[Rig]:
+    r = Rig(tmp_path, graph)
+    try:
+        yield r
+    finally:
+        r.stop()
+
+
+def test_cmd_vel_gives_kinematic_rates_and_stops_after_cmd_timeout(rig: Rig) -> None:
+    mock = rig.start_mock()
+    rig.start_driver(mock.link, 'cmd_timeout_s:=0.5')
+    rig.wait_link_up()
+    cmd = kin.Twist2D(0.2, -0.1, 0.3)
+    want = list(kin.twist_to_step_rates(KIN, cmd).rates)
+    rig.graph.spin_until(lambda: mock.state['target'] == want and mock.state['rate'] == want,
+                         5.0, f'mock rates {want}', cmd, rig.logs)
+    last_cmd = rig.graph.last_pub_wall
+    rig.graph.spin_until(lambda: mock.state['target'] == [0, 0, 0, 0], 3.0, 'rates zero',
+                         logs=rig.logs)
+    first_zero = next(f for f in mock.frames() if f['t'] > last_cmd and f['rates'] == [0] * 4)
+    # The driver's /cmd_vel watchdog: zero within cmd_timeout_s + 0.1 s of the last command.
+    assert first_zero['t'] - last_cmd <= 0.5 + 0.1
+    assert first_zero['t'] - last_cmd >= 0.45  # and not before the timeout
+
+
+def test_odometry_follows_a_commanded_square_within_1_percent(rig: Rig) -> None:
+    mock = rig.start_mock()
+    rig.start_driver(mock.link)
+    rig.wait_link_up()
+    g = rig.graph
+    path_m = 0.0
+    for _ in range(4):
+        for cmd, dur, dist in ((kin.Twist2D(0.25, 0, 0), 1.6, 0.4),
+                               (kin.Twist2D(0, 0, math.pi / 2), 1.0, 0.0)):
+            g.drive(cmd, dur)
+            g.drive(kin.Twist2D(), 0.1)
+            # At rest (rates zero, odom caught up) the odometry must equal the true pose.
+            g.spin_until(lambda: mock.state['rate'] == [0, 0, 0, 0]
+                         and bool(g.odom) and abs(g.odom[-1].twist.twist.linear.x) < 1e-9
+                         and abs(g.odom[-1].twist.twist.angular.z) < 1e-9,
+                         3.0, 'robot at rest', kin.Twist2D(), rig.logs)
+            g.drive(kin.Twist2D(), 0.15)
+            path_m += dist
+            truth = mock.state['truth']
+            odo = g.pose()
+            err = math.hypot(odo.x - truth[0], odo.y - truth[1])
+            assert err <= 0.01 * max(path_m, 0.4), (odo, truth)
+            assert abs(math.remainder(odo.yaw - truth[2], 2 * math.pi)) <= 0.01 * 2 * math.pi
+    # And it was a square: back near the start (open-loop timing, so a loose bound).
+    end = g.pose()
+    assert math.hypot(end.x, end.y) < 0.1 * 0.4
+
+
+def test_sigkill_driver_mock_watchdog_stops_within_300ms(rig: Rig) -> None:
+    mock = rig.start_mock()
+    drv = rig.start_driver(mock.link)
+    rig.wait_link_up()
+    cmd = kin.Twist2D(0.2, 0, 0)
+    want = list(kin.twist_to_step_rates(KIN, cmd).rates)
+    rig.graph.spin_until(lambda: mock.state['rate'] == want, 5.0, 'moving', cmd, rig.logs)
+    t_kill = time.time()
+    os.killpg(drv.pid, signal.SIGKILL)
+    drv.wait()
+    rig.graph.spin_until(lambda: mock.state['watchdog_tripped'] and mock.state['rate'] == [0] * 4,
+                         3.0, 'mock watchdog stop', logs=rig.logs)
+    tripped_at = mock.state['watchdog_tripped_at']
+    assert tripped_at - t_kill <= 0.3 + 0.01  # targets zero within 0.3 s of the kill
+    last_frame = mock.frames()[-1]['t']
+    assert tripped_at - last_frame == pytest.approx(0.3, abs=0.01)
+
+
+def test_unplug_replug_link_back_within_1s_without_restart(rig: Rig) -> None:
+    g = rig.graph
+    link = str(rig.tmp / 'apf_base')
+    # The driver starts first: the port does not exist yet, and it must keep retrying.
+    drv = rig.start_driver(link)
+    g.spin_until(lambda: bool(g.states) and not g.states[-1].link_up, 20.0,
+                 'driver up with link down', logs=rig.logs)
+    mock = rig.start_mock('--disconnect-after-s', '4', '--reconnect-after-s', '1.5')
+    rig.wait_link_up(5.0)
+    cmd = kin.Twist2D(0.1, 0.1, 0)
+    want = list(kin.twist_to_step_rates(KIN, cmd).rates)
+    g.spin_until(lambda: bool(mock.events), 8.0, 'unplug', cmd, rig.logs)
+    g.spin_until(lambda: not g.states[-1].link_up, 2.0, 'link_up false', cmd, rig.logs)
+    g.spin_until(lambda: len(mock.events) >= 2, 5.0, 'replug', cmd, rig.logs)
+    back = mock.events[1]
+    assert back['event'] == 'reconnected'
+    g.spin_until(lambda: g.states[-1].link_up, 3.0, 'link back', cmd, rig.logs)
+    assert time.time() - back['t'] <= 1.0
+    g.spin_until(lambda: mock.state['target'] == want and mock.state['enabled'], 2.0,
+                 'motion resumed', cmd, rig.logs)
+    assert drv.poll() is None  # same process, no restart
+    assert g.states[-1].reconnects == 1
+
+
+def test_one_percent_corrupted_bytes_for_60s(rig: Rig) -> None:
+    mock = rig.start_mock('--corrupt-rate', '0.01', '--seed', '6')
+    rig.start_driver(mock.link)
+    rig.wait_link_up()
+    g = rig.graph
+    a, b = kin.Twist2D(0.2, 0.05, 0.1), kin.Twist2D(-0.1, 0.15, -0.2)
+    allowed = {tuple(kin.twist_to_step_rates(KIN, t).rates) for t in (a, b, kin.Twist2D())}
+    t0 = time.time()
+    pos0 = list(mock.state['position'])
+    g.drive(a, 30.0)
+    pos_mid = list(mock.state['position'])
+    g.drive(b, 30.0)
+    frames = [f for f in mock.frames() if f['t'] >= t0]
+    applied = [tuple(f['rates']) for f in frames if f['applied']]
+    # No corrupted command was ever applied: every applied frame is one the driver sent.
+    assert set(applied) <= allowed, set(applied) - allowed
+    # Motion continued: most frames got through, the wheels moved in both phases, link held.
+    assert len(applied) > 0.6 * 50 * 60
+    assert mock.state['crc_errors'] > 100  # the noise was real
+    assert all(x != y for x, y in zip(pos0, pos_mid, strict=True))
+    assert all(x != y for x, y in zip(pos_mid, mock.state['position'], strict=True))
+    assert g.states[-1].link_up and g.states[-1].reconnects == 0
+    assert g.states[-1].crc_errors > 100
