@@ -119,6 +119,7 @@ class PlannerNode(Node):
         self._counts = {'detections': 0, 'odom': 0, 'rejected': 0, 'commands': 0, 'ticks': 0}
         self._rates_at = (time.monotonic(), 0, 0)
         self._ticks_since_markers = 0
+        self._last_tick_s = -math.inf
 
         self._cmd_pub = self.create_publisher(Twist, 'cmd_vel', _reliable(QOS_CMD))
         self._status_pub = self.create_publisher(PlannerStatus, 'apf/status',
@@ -195,6 +196,9 @@ class PlannerNode(Node):
         if report.rejected:
             self._counts['rejected'] += len(report.rejected)
             self.get_logger().warning('; '.join(report.rejected), throttle_duration_sec=1.0)
+        if self._params.react_to_detections:
+            # Act on what the camera saw now rather than up to one timer period later.
+            self._on_tick(from_timer=False)
 
     def _on_pause(self, _req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
         self._controller.pause()
@@ -212,10 +216,14 @@ class PlannerNode(Node):
     # ------------------------------------------------------------------ the loop
     def _tick_now(self) -> None:
         """Run a tick immediately (a fault or pause must not wait for the timer)."""
-        self._on_tick()
+        self._on_tick(from_timer=False)
 
-    def _on_tick(self) -> None:
+    def _on_tick(self, from_timer: bool = True) -> None:
         now = self._now_s()
+        if from_timer and self._params.react_to_detections and \
+                now - self._last_tick_s < 0.5 * self._params.period_s:
+            return  # a detection just ticked: keep the tick spacing near the period
+        self._last_tick_s = now
         t0 = time.perf_counter()
         try:
             d = self._controller.tick(now)

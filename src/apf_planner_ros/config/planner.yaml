@@ -7,6 +7,7 @@
 planner_node:
   ros__parameters:
     rate_hz: 20.0
+    react_to_detections: true
     method: 'robust'
     drive_mode: 'holonomic'
     xi: 1.0

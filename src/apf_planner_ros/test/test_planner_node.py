@@ -387,3 +387,21 @@ def test_sigterm_sends_zero_command(tmp_path: Any) -> None:
         ex.shutdown()
         rig.destroy_node()
         rclpy.try_shutdown()
+
+
+def test_detections_trigger_a_tick_without_waiting_for_the_timer(graph: Any) -> None:
+    """react_to_detections: with a 2 Hz timer, commands still follow the 15 Hz detections."""
+    _planner, rig, spin = graph
+    wait_state(spin, rig, PlannerState.MOVING)
+    assert all(r.successful for r in set_params(spin, rig, input_timeout_s=1.0))
+    assert all(r.successful for r in set_params(spin, rig, rate_hz=2.0))
+    n = len(rig.cmds)
+    t0 = time.monotonic()
+    spin(lambda: time.monotonic() - t0 > 1.0, what='1 s')
+    from_det = len(rig.cmds) - n
+    assert from_det >= 8, f'{from_det} commands in 1 s: ticks did not follow the detections'
+    assert all(r.successful for r in set_params(spin, rig, react_to_detections=False))
+    n = len(rig.cmds)
+    t0 = time.monotonic()
+    spin(lambda: time.monotonic() - t0 > 1.0, what='1 s')
+    assert len(rig.cmds) - n <= 4, 'with react_to_detections off, only the 2 Hz timer ticks'
