@@ -2,7 +2,8 @@
 
 Usage::
 
-    python -m apf_planner_ros.bench [--scenes N] [--seed S] [--jobs J] [--json] [--micro]
+    python -m apf_planner_ros.bench [--scenes N] [--seed S] [--jobs J] [--method M ...] [--json]
+        [--micro] [--kinematic] [--no-progress]
 
 Scenes (paper units, see ``make_scene``): half *general*, half *collinear* (one obstacle exactly
 on the start–goal line, random orientation). Per subset and method: success, collision, local
@@ -48,6 +49,10 @@ class BenchConfig:
     step: float = 0.5
     goal_tolerance: float = 0.5
     steps_per_length: float = 4.0   # max_steps = this × distance / step
+    mode: str = 'paper'             # or 'kinematic' (max_speed, max_accel, dt below)
+    max_speed: float = 5.0
+    max_accel: float = 10.0
+    dt: float = 0.1
     xi: float = 0.01
     eta: float = 100.0
     rho0: float = 10.0
@@ -117,7 +122,8 @@ def run_scene(args: tuple[int, int, BenchConfig, tuple[str, ...]]) -> list[dict[
     params = cfg.params()
     length = float(np.hypot(*(scene.goal - scene.start)))
     sim = SimConfig(step=cfg.step, goal_tolerance=cfg.goal_tolerance,
-                    max_steps=math.ceil(cfg.steps_per_length * length / cfg.step))
+                    max_steps=math.ceil(cfg.steps_per_length * length / cfg.step),
+                    mode=cfg.mode, max_speed=cfg.max_speed, max_accel=cfg.max_accel, dt=cfg.dt)
     rows = []
     for method in methods:
         res = simulate(method, scene.start, scene.goal, scene.obstacles, params, config=sim)
@@ -255,6 +261,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--json', action='store_true', help='print JSON instead of tables')
     parser.add_argument('--micro', action='store_true', help='add the force micro-benchmark')
     parser.add_argument('--no-progress', action='store_true', help='no progress bar on stderr')
+    parser.add_argument('--kinematic', action='store_true',
+                        help='kinematic motion (speed 5, accel 10, dt 0.1) instead of fixed steps')
     args = parser.parse_args(argv)
     if args.scenes < 1 or args.jobs < 1:
         print('error: --scenes and --jobs must be >= 1', file=sys.stderr)
@@ -264,7 +272,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if name not in {m.value for m in Method}:
             print(f'error: --method {name}: unknown', file=sys.stderr)
             return 2
-    cfg = BenchConfig()
+    cfg = BenchConfig(mode='kinematic', steps_per_length=6.0) if args.kinematic \
+        else BenchConfig()
     rows, wall = run(args.scenes, args.seed, args.jobs, methods, cfg,
                      progress=not args.no_progress)
     summary = summarise(rows, methods)
@@ -274,8 +283,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                           'wall_s': wall, 'config': asdict(cfg), 'subsets': summary,
                           'micro': micro}, indent=1))
         return 0
-    print(f'{args.scenes} scenes, seed {args.seed}, {len(methods)} methods, {args.jobs} jobs: '
-          f'{wall:.1f} s wall')
+    print(f'{args.scenes} scenes, seed {args.seed}, {len(methods)} methods, {args.jobs} jobs, '
+          f'{cfg.mode} mode: {wall:.1f} s wall')
     print(_format(summary))
     if micro:
         print('\nforce evaluation (method sun, every obstacle inside rho0), µs per call')
