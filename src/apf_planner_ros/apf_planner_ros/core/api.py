@@ -7,7 +7,7 @@ Usage (one run)::
 
     nav = make_navigator('robust', ApfParams(...))
     out = nav.step(position, goal, obstacles)      # every control tick / simulation step
-    direction = out.forces.total                   # command along this vector (any magnitude)
+    direction = out.direction                      # unit vector to command (zeros: stop)
 """
 from __future__ import annotations
 
@@ -113,4 +113,6 @@ class Navigator(Protocol):
 #   apf_planner_ros.core.forces.compute_forces(method: Method, position, goal, obstacles,
 #                                              params: ApfParams) -> Forces
 #   apf_planner_ros.core.navigator.make_navigator(method: Method | str, params: ApfParams,
-#                                                 step_hint: float = ...) -> Navigator
+#                                                 step_hint: float | None = None,
+#                                                 window: int = 40) -> Navigator
+#   (step_hint: distance travelled per step() call; default rho0 / 60. See docs/core.md.)

@@ -14,8 +14,8 @@
      obstacle) with the influence distance ρ0 replaced by the margin — a barrier around the
      plan rather than a field that pushes the robot off it — and with its component against
      the attraction removed: it pushes sideways, never backwards, so the forces cannot cancel
-     away from the goal. The world-frame α, β of
-     ``sun`` are not used: they cannot turn a repulsion that is parallel to an axis.
+     away from the goal. The world-frame α, β of ``sun`` are not used: they cannot turn a
+     repulsion that is parallel to an axis.
   2. *Watchdog and recovery*: the ``StuckDetector`` (as for the paper models) plus a faster
      reversal counter flag a local minimum or an oscillation; the navigator then re-plans with
      a halved margin and follows the sub-goals without the repulsion (state ``RECOVERING``)
@@ -262,9 +262,10 @@ class RobustNavigator:
         quarter of the margin (detection noise below that keeps the plan).
         """
         old = self._plan_obstacles
-        if old is None or not self._path or self._plan_goal is None \
-                or math.hypot(self._plan_goal[0] - g[0], self._plan_goal[1] - g[1]) \
-                > 0.25 * self.margin:
+        if old is None or not self._path or self._plan_goal is None:
+            return True
+        if math.hypot(self._plan_goal[0] - g[0], self._plan_goal[1] - g[1]) > 0.25 * self.margin:
+            self._margin_level = 0              # a new goal: full margin again
             return True
         if fresh and (old.shape != obs.shape or (
                 obs.size and float(np.max(np.abs(old - obs))) > 0.25 * self.margin)):
