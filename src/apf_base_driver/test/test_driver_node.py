@@ -1,0 +1,130 @@
+"""driver_node in one process with a real rclpy graph, on the in-process simulator (port: mock)."""
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Iterator
+
+import pytest
+import rclpy
+from geometry_msgs.msg import Twist
+from nav_msgs.msg import Odometry
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from std_srvs.srv import Trigger
+
+from apf_base_driver.driver_node import DriverNode
+from apf_msgs.msg import StepperState
+
+
+class Harness:
+    def __init__(self) -> None:
+        self.driver = DriverNode(parameter_overrides=[Parameter('port', value='mock')])
+        self.driver.trigger_configure()
+        self.driver.trigger_activate()
+        self.node = rclpy.create_node('driver_node_test')
+        self.ex = SingleThreadedExecutor()
+        self.ex.add_node(self.driver)
+        self.ex.add_node(self.node)
+        rel = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self.pub = self.node.create_publisher(Twist, '/cmd_vel', QoSProfile(
+            depth=1, reliability=ReliabilityPolicy.RELIABLE))
+        self.odom: list[Odometry] = []
+        self.state: list[StepperState] = []
+        self.node.create_subscription(Odometry, '/odom', self.odom.append, rel)
+        self.node.create_subscription(StepperState, '/base/state', self.state.append, rel)
+
+    def until(self, cond: Callable[[], bool], timeout_s: float, what: str,
+              cmd: tuple[float, float, float] | None = None) -> None:
+        end = time.monotonic() + timeout_s
+        next_pub = 0.0
+        while time.monotonic() < end:
+            if cmd is not None and time.monotonic() >= next_pub:
+                m = Twist()
+                m.linear.x, m.linear.y, m.angular.z = cmd
+                self.pub.publish(m)
+                next_pub = time.monotonic() + 0.05
+            if cond():
+                return
+            self.ex.spin_once(timeout_sec=0.01)
+        raise AssertionError(f'timed out after {timeout_s} s waiting for {what}')
+
+    def call(self, name: str) -> Trigger.Response:
+        cli = self.node.create_client(Trigger, name)
+        self.until(cli.service_is_ready, 5.0, f'service {name}')
+        fut = cli.call_async(Trigger.Request())
+        self.until(fut.done, 5.0, f'{name} response')
+        res = fut.result()
+        assert res is not None
+        return res
+
+    def close(self) -> None:
+        self.driver.stop_motors()
+        self.ex.shutdown()
+        self.driver.destroy_node()
+        self.node.destroy_node()
+
+
+@pytest.fixture
+def h() -> Iterator[Harness]:
+    rclpy.init()
+    harness = Harness()
+    try:
+        yield harness
+    finally:
+        harness.close()
+        rclpy.try_shutdown()
+
+
+def test_drives_forward_and_publishes_odom_state_with_frames(h: Harness) -> None:
+    h.until(lambda: bool(h.state) and h.state[-1].link_up, 5.0, 'link up')
+    h.until(lambda: bool(h.odom) and h.odom[-1].pose.pose.position.x > 0.05, 5.0, 'moved 5 cm',
+            cmd=(0.2, 0.0, 0.0))
+    o = h.odom[-1]
+    assert (o.header.frame_id, o.child_frame_id) == ('odom', 'base_link')
+    assert abs(o.pose.pose.position.y) < 1e-3
+    assert o.pose.covariance[0] > 0 and o.pose.covariance[35] > 0
+    assert o.twist.twist.linear.x == pytest.approx(0.2, abs=0.01)
+    assert h.state[-1].enabled and not h.state[-1].estop
+    assert max(abs(r) for r in h.state[-1].commanded_steps_per_s) > 0
+
+
+def test_nan_command_stops_and_node_survives(h: Harness) -> None:
+    h.until(lambda: bool(h.odom) and h.odom[-1].twist.twist.linear.x > 0.19, 5.0, 'moving',
+            cmd=(0.2, 0.0, 0.0))
+    h.until(lambda: h.state[-1].commanded_steps_per_s.tolist() == [0.0] * 4, 2.0, 'zero',
+            cmd=(math.nan, 0.0, 0.0))
+    h.until(lambda: h.odom[-1].twist.twist.linear.x == 0.0, 3.0, 'stopped',
+            cmd=(math.nan, 0.0, 0.0))
+    h.until(lambda: h.odom[-1].twist.twist.linear.x > 0.1, 5.0, 'moving again',
+            cmd=(0.2, 0.0, 0.0))
+
+
+def test_estop_service_latches_until_clear(h: Harness) -> None:
+    h.until(lambda: bool(h.state) and h.state[-1].link_up, 5.0, 'link up')
+    res = h.call('/driver_node/estop')
+    assert res.success
+    h.until(lambda: h.state[-1].estop and not h.state[-1].enabled, 2.0, 'estop reported',
+            cmd=(0.2, 0.0, 0.0))
+    assert h.state[-1].link_up
+    h.until(lambda: h.state[-1].rate_steps_per_s.tolist() == [0.0] * 4, 1.0, 'rates zero',
+            cmd=(0.2, 0.0, 0.0))
+    assert h.call('/driver_node/clear_estop').success
+    h.until(lambda: not h.state[-1].estop and max(h.state[-1].rate_steps_per_s) > 0, 3.0,
+            'moving after clear', cmd=(0.2, 0.0, 0.0))
+
+
+def test_parameters_validated_together_and_live(h: Harness) -> None:
+    bad = h.driver.set_parameters([Parameter('wheel_order', value=['front_left'] * 4)])
+    assert not bad[0].successful and 'wheel_order' in bad[0].reason
+    bad = h.driver.set_parameters([Parameter('drive', value='tank')])
+    assert not bad[0].successful and 'drive' in bad[0].reason
+    ok = h.driver.set_parameters([Parameter('max_step_rate', value=1000.0)])
+    assert ok[0].successful
+    h.until(lambda: bool(h.state) and h.state[-1].link_up
+            and max(abs(r) for r in h.state[-1].commanded_steps_per_s) > 0, 5.0, 'commanding',
+            cmd=(0.5, 0.0, 0.0))
+    assert max(abs(r) for r in h.state[-1].commanded_steps_per_s) == 1000.0
+    ro = h.driver.set_parameters([Parameter('port', value='/dev/null')])
+    assert not ro[0].successful
