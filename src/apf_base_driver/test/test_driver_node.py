@@ -7,6 +7,7 @@ from collections.abc import Callable, Iterator
 
 import pytest
 import rclpy
+from apf_base_driver.driver_node import DriverNode
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
@@ -14,7 +15,6 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 
-from apf_base_driver.driver_node import DriverNode
 from apf_msgs.msg import StepperState
 
 
