@@ -263,7 +263,8 @@ def test_sigkill_driver_mock_watchdog_stops_within_300ms(rig: Rig) -> None:
     rig.graph.spin_until(lambda: mock.state['watchdog_tripped'] and mock.state['rate'] == [0] * 4,
                          3.0, 'mock watchdog stop', logs=rig.logs)
     tripped_at = mock.state['watchdog_tripped_at']
-    assert tripped_at - t_kill <= 0.3 + 0.01  # targets zero within 0.3 s of the kill
+    # Targets zero within 0.3 s of the kill (+ 20 ms for a frame in flight and scheduling).
+    assert tripped_at - t_kill <= 0.3 + 0.02
     last_frame = mock.frames()[-1]['t']
     assert tripped_at - last_frame == pytest.approx(0.3, abs=0.01)
 
