@@ -192,7 +192,8 @@ def test_pushes_away_from_obstacle_and_keeps_target_in_view(graph: Any) -> None:
     # The paper's field (sun_gauss: eq. 8) pushes away too, and the status shows the repulsion.
     assert all(r.successful for r in set_params(spin, rig, method='sun_gauss'))
     spin(lambda: rig.statuses[-1][1].method == 'sun_gauss', what='method switched')
-    spin(lambda: rig.cmds[-1][1].linear.y < -0.02, what='sideways push of the field')
+    last = moving_cmds(rig, 10, spin)[-1]
+    assert last.linear.y < 0.0 and last.linear.x > 0.0
     status = rig.statuses[-1][1]
     assert status.repulsive.y < 0.0 and status.repulsive.x < 0.0
     assert status.total.x > 0.0
