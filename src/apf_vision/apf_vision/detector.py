@@ -15,6 +15,7 @@ import enum
 import math
 from dataclasses import dataclass, field
 
+import cv2
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
@@ -276,8 +277,10 @@ class Detector:
                 bottom_ok = False
         gl = good_l if good_l.any() else np.ones_like(good_l)
         gr = good_r if good_r.any() else np.ones_like(good_r)
-        a_left = float(self._azimuth(np.column_stack((u_left[gl] - 0.5, v_rows[gl]))).max())
-        a_right = float(self._azimuth(np.column_stack((u_right[gr] + 0.5, v_rows[gr]))).min())
+        n_l = int(gl.sum())
+        az = self._azimuth(np.column_stack((np.concatenate((u_left[gl] - 0.5, u_right[gr] + 0.5)),
+                                            np.concatenate((v_rows[gl], v_rows[gr])))))
+        a_left, a_right = float(az[:n_l].max()), float(az[n_l:].min())
         truncated = not (left_ok and right_ok and bottom_ok)
         arc = fl[arc_ok]
         centre: tuple[float, float] | None = None
@@ -316,10 +319,10 @@ class Detector:
         if math.hypot(x, y) > p.max_range_m or fx <= 0.0:
             return None
         conf = self._confidence(area, arc, (fx, ly), r, fit)
-        ys, xs = np.nonzero(sub)
+        mom = cv2.moments(sub.view(np.uint8), binaryImage=True)
         return Detection(blob.colour, float(x), float(y), float(r), conf,
-                         float(xs.mean() + blob.x0 + seg.c0), float(ys.mean() + blob.y0), area,
-                         truncated, fit)
+                         mom['m10'] / mom['m00'] + blob.x0 + seg.c0,
+                         mom['m01'] / mom['m00'] + blob.y0, area, truncated, fit)
 
     @staticmethod
     def _hidden(u: np.ndarray, v: np.ndarray, others: list[Blob], blob: Blob) -> np.ndarray:

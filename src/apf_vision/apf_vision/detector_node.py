@@ -49,7 +49,7 @@ SPECS = (
     Spec('open_ksize', 3, 'Morphological opening kernel [px] (removes specks), 0 = off', 0, 15),
     Spec('close_ksize', 3, 'Morphological closing kernel [px] (fills holes), 0 = off', 0, 15),
     Spec('min_area_px', 40, 'Smallest blob kept [px^2]', 1, 1000000),
-    Spec('downscale', 2, 'Coarse pass on an image this many times smaller (1 = off)', 1, 4),
+    Spec('downscale', 4, 'Coarse pass on an image this many times smaller (1 = off)', 1, 4),
     Spec('min_radius_m', 0.01, 'Smallest plausible object radius [m]', 0.001, 2.0),
     Spec('max_radius_m', 0.5, 'Largest plausible object radius [m]', 0.001, 5.0),
     Spec('default_radius_m', 0.06, 'Radius assumed when it cannot be measured [m]', 0.001, 5.0),

@@ -112,6 +112,7 @@ class Renderer:
             for _ in range(_NOISE_BANK):
                 n = self._rng.standard_normal((intr.height, intr.width, 3), dtype=np.float32)
                 n *= self.options.noise_sigma
+                n = np.rint(n)  # round, not truncate: truncation would shrink sigma
                 self._noise.append((np.clip(n, 0, 255).astype(np.uint8),
                                     np.clip(-n, 0, 255).astype(np.uint8)))
         self._distort_maps: tuple[np.ndarray, np.ndarray] | None = None

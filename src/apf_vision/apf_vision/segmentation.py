@@ -76,7 +76,7 @@ class SegmentationParams:
     open_ksize: int = 3
     close_ksize: int = 3
     min_area_px: int = 40
-    downscale: int = 2
+    downscale: int = 4
 
     def __post_init__(self) -> None:
         if not self.red or not self.green:

@@ -1,0 +1,171 @@
+"""Benchmark of the vision stack: ``python -m apf_vision.bench [--quick] [--no-nodes]``.
+
+Prints (1) detector core ms/frame at 640×480 and 1280×720 on one OpenCV thread, (2) renderer
+ms/frame, (3) node throughput: fake_camera_node → detector_node as separate processes over DDS,
+detections received per second by this process at requested camera rates.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import random
+import shutil
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from apf_vision.detector import Detector
+from apf_vision.render import Renderer, RenderOptions
+from apf_vision.scenes import default_camera, polar, scene
+from apf_vision.world import Pose2D, World
+
+HARD = RenderOptions(noise_sigma=5.0, blur_ksize=3, brightness=0.8, seed=1)
+
+
+def _scenes(model: object) -> dict[str, World]:
+    m = default_camera()
+    return {
+        'empty floor': scene(),
+        '1 target + 1 obstacle': scene([*polar(2.0, -0.15, m), 0.05, 0.2],
+                                       [[*polar(1.0, 0.2, m), 0.07, 0.2]]),
+        '1 target + 4 obstacles': scene(
+            [*polar(2.3, 0.05, m), 0.05, 0.2],
+            [[*polar(0.8, 0.3, m), 0.08, 0.2], [*polar(1.2, -0.25, m), 0.06, 0.2],
+             [*polar(1.6, 0.1, m), 0.07, 0.2], [*polar(1.9, -0.05, m), 0.06, 0.2]]),
+    }
+
+
+def _time_ms(fn: object, repeat: int) -> float:
+    """Median CPU time of this thread per ``fn()`` [ms].
+
+    CPU time, not wall time: on a shared machine wall time mostly measures the other processes.
+    """
+    assert callable(fn)
+    fn()
+    samples = []
+    for _ in range(repeat):
+        t0 = time.thread_time()
+        fn()
+        samples.append(time.thread_time() - t0)
+    return 1e3 * float(np.median(samples))
+
+
+def bench_cores(repeat: int) -> list[tuple[str, str, str, float, float]]:
+    """Rows (resolution, scene, options, detector ms, renderer ms)."""
+    rows = []
+    for w, h in ((640, 480), (1280, 720)):
+        hfov = math.radians(60.0)
+        model = default_camera(w, h, hfov)
+        det = Detector(model)
+        for name, world in _scenes(model).items():
+            for opt_name, opt in (('clean', RenderOptions()), ('noise5+blur3+0.8', HARD)):
+                r = Renderer(model, world, opt)
+                img = r.render(Pose2D(0.0, 0.0, 0.0))
+                rows.append((f'{w}x{h}', name, opt_name, _time_ms(lambda d=det, i=img: d.detect(i),
+                                                                  repeat),
+                             _time_ms(lambda r=r: r.render(Pose2D(0.0, 0.0, 0.0)), repeat)))
+    return rows
+
+
+def _exe(name: str) -> list[str]:
+    found = shutil.which(name)
+    if found:
+        return [found]
+    here = Path(sys.prefix)
+    for prefix in [*os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep), str(here)]:
+        p = Path(prefix) / 'lib' / 'apf_vision' / name
+        if p.exists():
+            return [str(p)]
+    return [sys.executable, '-m', f'apf_vision.{name}']
+
+
+def bench_nodes(rates: list[float], seconds: float) -> list[tuple[float, float, float]]:
+    """Rows (requested camera fps, images/s seen, detections/s seen) over real DDS."""
+    import rclpy  # noqa: PLC0415  (only the node part of the benchmark needs ROS)
+    from rclpy.context import Context  # noqa: PLC0415
+    from rclpy.executors import SingleThreadedExecutor  # noqa: PLC0415
+    from rclpy.qos import qos_profile_sensor_data  # noqa: PLC0415
+    from sensor_msgs.msg import Image  # noqa: PLC0415
+
+    from apf_msgs.msg import Detections  # noqa: PLC0415
+
+    domain = int(os.environ.get('APF_BENCH_DOMAIN_ID', random.randint(150, 199)))
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    rows = []
+    for fps in rates:
+        procs = [subprocess.Popen([*_exe('fake_camera_node'), '--ros-args', '-p', f'fps:={fps}'],
+                                  env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                  start_new_session=True),
+                 subprocess.Popen([*_exe('detector_node')], env=env, stdout=subprocess.DEVNULL,
+                                  stderr=subprocess.DEVNULL, start_new_session=True)]
+        ctx = Context()
+        rclpy.init(context=ctx, domain_id=domain)
+        node = rclpy.create_node('vision_bench', context=ctx)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        counts = {'img': 0, 'det': 0}
+
+        def count(key: str, counts: dict[str, int] = counts) -> Callable[[object], None]:
+            def cb(_msg: object) -> None:
+                counts[key] += 1
+            return cb
+
+        node.create_subscription(Image, 'camera/image_raw', count('img'),
+                                 qos_profile_sensor_data)
+        node.create_subscription(Detections, 'apf/detections', count('det'), 10)
+        try:
+            deadline = time.monotonic() + 20.0
+            while counts['det'] < 5 and time.monotonic() < deadline:
+                ex.spin_once(timeout_sec=0.05)
+            counts['img'] = counts['det'] = 0
+            t0 = time.monotonic()
+            while time.monotonic() - t0 < seconds:
+                ex.spin_once(timeout_sec=0.05)
+            dt = time.monotonic() - t0
+            rows.append((fps, counts['img'] / dt, counts['det'] / dt))
+        finally:
+            ex.remove_node(node)
+            node.destroy_node()
+            ex.shutdown()
+            rclpy.shutdown(context=ctx)
+            for p in procs:
+                p.terminate()
+            for p in procs:
+                try:
+                    p.wait(5)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+    return rows
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Run the benchmark and print the tables."""
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument('--quick', action='store_true', help='fewer repetitions')
+    ap.add_argument('--no-nodes', action='store_true', help='skip the DDS throughput part')
+    args = ap.parse_args(argv)
+    cv2.setNumThreads(1)
+    repeat = 30 if args.quick else 200
+    print(f'# apf_vision benchmark (OpenCV {cv2.__version__}, 1 OpenCV thread, median thread CPU '
+          f'time of '
+          f'{repeat}; {os.cpu_count()} CPUs, load {os.getloadavg()[0]:.1f})')
+    print('\n| resolution | scene | image | detector [ms/frame] | renderer [ms/frame] |')
+    print('|---|---|---|---|---|')
+    for res, name, opt, det_ms, ren_ms in bench_cores(repeat):
+        print(f'| {res} | {name} | {opt} | {det_ms:.2f} | {ren_ms:.2f} |')
+    if args.no_nodes:
+        return
+    print('\n| camera fps requested | images/s received | detections/s received |')
+    print('|---|---|---|')
+    for fps, img_hz, det_hz in bench_nodes([15.0, 30.0, 60.0], 3.0 if args.quick else 5.0):
+        print(f'| {fps:.0f} | {img_hz:.1f} | {det_hz:.1f} |')
+
+
+if __name__ == '__main__':
+    main()
