@@ -143,7 +143,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--seed', type=int, default=7)
     ap.add_argument('--noise-m', type=float, default=0.01, help='detection position noise σ [m]')
     ap.add_argument('--latency-s', type=float, default=0.06)
+    ap.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
+                    help='override a planner parameter, e.g. --set apf_frame_yaw_rad=0.785')
     args = ap.parse_args(argv)
+    import yaml  # noqa: PLC0415
+
+    overrides = {k: yaml.safe_load(v) for k, v in (a.split('=', 1) for a in args.set)}
     worlds = scaled_paper_worlds()
     print('| world | method | drive | result | time s | path m | min clearance m | final m |')
     print('|---|---|---|---|---:|---:|---:|---:|')
@@ -151,7 +156,8 @@ def main(argv: list[str] | None = None) -> int:
     for name, world in worlds.items():
         for method in args.methods:
             for drive in args.drive_modes:
-                p = PlannerParams(method=method, drive_mode=drive)
+                p = PlannerParams.from_mapping(
+                    {**overrides, 'method': method, 'drive_mode': drive})
                 cam = CameraModel(fov_rad=p.camera_fov_rad, min_range_m=p.camera_min_range_m,
                                   max_range_m=p.camera_max_range_m, camera_x_m=p.camera_x_m,
                                   position_noise_m=args.noise_m)
