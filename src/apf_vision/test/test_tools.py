@@ -93,3 +93,16 @@ def test_image_codec_round_trip_padding_and_errors() -> None:
         decode('bgr8', w, h, step, data[:-1])
     with pytest.raises(ImageFormatError, match='step'):
         decode('bgr8', w, h, 100, data)
+
+
+@pytest.mark.parametrize('name', ['detector', 'fake_camera', 'camera'])
+def test_shipped_param_files_match_the_declared_defaults(name: str) -> None:
+    import importlib
+
+    module = importlib.import_module(f'apf_vision.{name}_node')
+    path = Path(__file__).resolve().parents[1] / 'config' / f'{name}.yaml'
+    values = yaml.safe_load(path.read_text())[f'{name}_node']['ros__parameters']
+    defaults = {s.name: s.default for s in module.SPECS}
+    assert set(values) <= set(defaults), set(values) - set(defaults)
+    for k, v in values.items():
+        assert v == defaults[k], k

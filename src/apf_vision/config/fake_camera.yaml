@@ -1,0 +1,18 @@
+# fake_camera_node defaults; world_file '' = share/apf_vision/worlds/default.yaml.
+fake_camera_node:
+  ros__parameters:
+    world_file: ''
+    fps: 15.0
+    width: 640
+    height: 480
+    hfov_deg: 60.0
+    camera_info_url: ''
+    camera_x_m: 0.16
+    camera_y_m: 0.0
+    camera_height_m: 0.25
+    camera_pitch_rad: 0.35
+    camera_yaw_rad: 0.0
+    noise_sigma: 0.0          # try 5.0 for a hard test
+    brightness: 1.0           # 0.7 .. 1.3
+    blur_ksize: 0             # 3 for a slightly soft image
+    seed: 0
