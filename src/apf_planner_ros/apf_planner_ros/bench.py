@@ -175,8 +175,12 @@ def _mean(values: Sequence[object]) -> float:
     return sum(vals) / len(vals) if vals else math.nan
 
 
-def micro_benchmark(repeat: int = 5) -> list[dict[str, float]]:
-    """µs per force evaluation (``sun``), all obstacles inside ρ0: vectorised vs loops."""
+def micro_benchmark(repeat: int = 7) -> list[dict[str, float]]:
+    """µs per force evaluation (``sun``), all obstacles inside ρ0: vectorised vs loops.
+
+    Best of ``repeat`` runs of the process's CPU time (``time.process_time``), so time spent
+    descheduled on a shared machine is not counted.
+    """
     params = ApfParams()
     rng = np.random.default_rng(0)
     position, goal = np.array([50.0, 50.0]), np.array([90.0, 80.0])
@@ -192,7 +196,7 @@ def micro_benchmark(repeat: int = 5) -> list[dict[str, float]]:
                                  ('loop_rows_us', compute_forces_rows, max(10, 500 // n))):
             best = min(timeit.repeat(
                 lambda f=fn, o=obs: f(Method.SUN, position, goal, o, params),  # type: ignore[misc]
-                number=number, repeat=repeat))
+                number=number, repeat=repeat, timer=time.process_time))
             row[name] = best / number * 1e6
         row['speedup_vs_loop_math'] = row['loop_math_us'] / row['vectorised_us']
         row['speedup_vs_loop_rows'] = row['loop_rows_us'] / row['vectorised_us']

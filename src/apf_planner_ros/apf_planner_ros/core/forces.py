@@ -117,35 +117,48 @@ def compute_forces(method: Method | str, position: Vec2, goal: Vec2, obstacles: 
     """
     if not isinstance(method, Method):
         method = Method(method)
-    p = np.asarray(position, dtype=np.float64)
-    to_goal = np.asarray(goal, dtype=np.float64) - p
+    p = position if type(position) is np.ndarray and position.dtype == np.float64 \
+        else np.asarray(position, dtype=np.float64)
     obs = obstacles if (type(obstacles) is np.ndarray and obstacles.dtype == np.float64
                         and obstacles.ndim == 2 and obstacles.shape[1] == 3) \
         else as_obstacles(obstacles)
-    attractive = params.xi * to_goal
+    # 2-vectors in Python floats: cheaper than numpy calls on arrays of two elements.
+    tx, ty = float(goal[0]) - float(p[0]), float(goal[1]) - float(p[1])
     f_kh, phi = khatib_sums(p, obs, params)
-    repulsive = _combine(method, f_kh, phi, to_goal, params)
-    return Forces(attractive=attractive, repulsive=repulsive, total=attractive + repulsive)
+    return _forces(method, f_kh, phi, (tx, ty), params)
 
 
-def _combine(method: Method, f_kh: Vec2, phi: float, to_goal: Vec2, params: ApfParams) -> Vec2:
-    """Turn the Khatib sums into a model's repulsive force (scalar factors only)."""
-    if phi == 0.0 and not f_kh.any():
-        return np.zeros(2)
-    d2 = float(to_goal @ to_goal)
+def _combine(method: Method, f_kh: tuple[float, float], phi: float, to_goal: tuple[float, float],
+             params: ApfParams) -> tuple[float, float]:
+    """Turn the Khatib sums (F_kh, Φ) into a model's repulsive force; ``to_goal`` = g − p."""
+    fx, fy = f_kh
+    tx, ty = to_goal
+    if phi == 0.0 and fx == 0.0 and fy == 0.0:
+        return 0.0, 0.0
+    d2 = tx * tx + ty * ty
     k2 = params.kappa * params.kappa
     if method is Method.KHATIB:
-        rep = f_kh
+        rx, ry = fx, fy
     elif method is Method.KROGH:
-        rep = d2 * f_kh + (2.0 * phi) * to_goal
+        rx, ry = d2 * fx + 2.0 * phi * tx, d2 * fy + 2.0 * phi * ty
     elif method is Method.SFEIR:
         e = math.exp(-d2 / k2)
-        rep = (1.0 - e) * f_kh + (phi * e * 2.0 / k2) * to_goal
+        c = phi * e * 2.0 / k2
+        rx, ry = (1.0 - e) * fx + c * tx, (1.0 - e) * fy + c * ty
     else:  # SUN_GAUSS, SUN, ROBUST share eq. 8
-        rep = (1.0 - math.exp(-d2 / k2)) * f_kh
+        gauss = 1.0 - math.exp(-d2 / k2)
+        rx, ry = gauss * fx, gauss * fy
     if method is Method.SUN or (params.component_scaling and method in _SCALABLE):
-        rep = rep * np.array([1.0 + params.alpha, 1.0 + params.beta])
-    return rep
+        rx, ry = rx * (1.0 + params.alpha), ry * (1.0 + params.beta)
+    return rx, ry
+
+
+def _forces(method: Method, f_kh: Vec2, phi: float, to_goal: tuple[float, float],
+            params: ApfParams) -> Forces:
+    rx, ry = _combine(method, (float(f_kh[0]), float(f_kh[1])), phi, to_goal, params)
+    ax, ay = params.xi * to_goal[0], params.xi * to_goal[1]
+    return Forces(attractive=np.array((ax, ay)), repulsive=np.array((rx, ry)),
+                  total=np.array((ax + rx, ay + ry)))
 
 
 def compute_forces_loop(method: Method | str, position: Vec2, goal: Vec2,
@@ -174,10 +187,7 @@ def compute_forces_loop(method: Method | str, position: Vec2, goal: Vec2,
             fx += mag * dx / dist
             fy += mag * dy / dist
         phi += 0.5 * params.eta * excess * excess
-    to_goal = np.array([gx - px, gy - py])
-    rep = _combine(method, np.array([fx, fy]), phi, to_goal, params)
-    attractive = params.xi * to_goal
-    return Forces(attractive=attractive, repulsive=rep, total=attractive + rep)
+    return _forces(method, np.array([fx, fy]), phi, (gx - px, gy - py), params)
 
 
 def compute_forces_rows(method: Method | str, position: Vec2, goal: Vec2,
@@ -204,6 +214,4 @@ def compute_forces_rows(method: Method | str, position: Vec2, goal: Vec2,
             f_kh = f_kh + params.eta * excess * inv * inv * diff / dist
         phi += 0.5 * params.eta * excess * excess
     to_goal = np.asarray(goal, dtype=np.float64) - p
-    rep = _combine(method, f_kh, float(phi), to_goal, params)
-    attractive = params.xi * to_goal
-    return Forces(attractive=attractive, repulsive=rep, total=attractive + rep)
+    return _forces(method, f_kh, float(phi), (float(to_goal[0]), float(to_goal[1])), params)
