@@ -39,7 +39,7 @@ planner_node:
     smoothing: 0.35
     obstacle_forget_s: 1.0
     memory_s: 30.0
-    camera_x_m: 0.12
+    camera_x_m: 0.16
     camera_fov_rad: 1.05
     camera_min_range_m: 0.4
     camera_max_range_m: 2.5

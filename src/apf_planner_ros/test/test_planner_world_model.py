@@ -77,6 +77,7 @@ def test_detection_outside_history_is_rejected_with_reason() -> None:
     wm.add_odometry(10.0, Pose2D(0.0, 0.0, 0.0))
     r = wm.add_detections(5.0, [Detection(ObjectKind.OBSTACLE, 1.0, 0.0, 0.06)])
     assert 'cannot place' in r.rejected[0]
+    assert not r.placed
     assert len(wm) == 0
 
 
@@ -199,3 +200,19 @@ def test_sim_world_odom_world_round_trip_and_yaml_errors() -> None:
     assert world.world_pose(Pose2D(0.0, 0.0, 0.0)) == Pose2D(0.3, 0.3, pytest.approx(0.785))
     with pytest.raises(ValueError, match='missing key'):
         SimWorld.from_mapping({'start': [0.0, 0.0, 0.0]})
+
+
+def test_unplaceable_detections_do_not_count_as_fresh_input() -> None:
+    """A camera whose stamps cannot be matched to odometry must not keep the robot driving."""
+    from apf_planner_ros.planner.controller import Controller, PlannerState
+
+    p = PlannerParams(input_timeout_s=0.3)
+    ctl = Controller(p)
+    for k in range(20):
+        t = 100.0 + 0.05 * k
+        ctl.on_odometry(t, t, Pose2D(0.0, 0.0, 0.0))
+        # Stamped 50 s in the past (a camera with the wrong clock): never placed.
+        ctl.on_detections(t, t - 50.0, [Detection(ObjectKind.TARGET, 2.0, 0.0, 0.05)])
+        d = ctl.tick(t)
+    assert d.state == PlannerState.STOPPED
+    assert d.detail.startswith('waiting for detections (cannot place detections: stamp')

@@ -97,6 +97,7 @@ class Controller:
         self._navigator = self._make_navigator(params)
         self._odom_recv_s: float | None = None
         self._det_recv_s: float | None = None
+        self._det_unplaced = ''  # why the last unplaceable detections message was dropped
         self._last_tick_s: float | None = None
         self._last_cmd = ZERO
         self._prev_state: PlannerState | None = None
@@ -152,9 +153,10 @@ class Controller:
                       detections: Sequence[Detection]) -> DetectionReport:
         """Fuse one detections message; it counts as fresh input only if it could be placed."""
         report = self.world.add_detections(stamp_s, detections)
-        if report.accepted or not report.rejected or \
-                not report.rejected[0].startswith('cannot place'):
+        if report.placed:
             self._det_recv_s = recv_s
+        else:
+            self._det_unplaced = report.rejected[0]
         return report
 
     def report_fault(self, now_s: float, detail: str) -> None:
@@ -262,11 +264,14 @@ class Controller:
         if now_s - self._odom_recv_s > p.input_timeout_s:
             return self._stop(PlannerState.STOPPED, f'odometry stale: none for '
                               f'{now_s - self._odom_recv_s:.2f} s > {p.input_timeout_s} s')
+        unplaced = f' ({self._det_unplaced})' if self._det_unplaced else ''
         if self._det_recv_s is None:
-            return self._stop(PlannerState.STOPPED, 'waiting for detections')
+            return self._stop(PlannerState.STOPPED, f'waiting for detections{unplaced}')
         if now_s - self._det_recv_s > p.input_timeout_s:
             return self._stop(PlannerState.STOPPED, f'detections stale: none for '
-                              f'{now_s - self._det_recv_s:.2f} s > {p.input_timeout_s} s')
+                              f'{now_s - self._det_recv_s:.2f} s > {p.input_timeout_s} s'
+                              f'{unplaced}')
+        self._det_unplaced = ''
         latest = self.world.poses.latest()
         assert latest is not None  # odometry was received
         world_t, pose = latest

@@ -95,7 +95,7 @@ class PlannerParams:
     obstacle_forget_s: float = _p(1.0, 'A track in the camera view not seen for this long is '
                                   'dropped [s].', 0.05, 60.0)
     memory_s: float = _p(30.0, 'A track out of the camera view is kept this long [s].', 0.1, 3600.0)
-    camera_x_m: float = _p(0.12, 'Camera position ahead of base_link (for the view model) [m].',
+    camera_x_m: float = _p(0.16, 'Camera position ahead of base_link (for the view model) [m].',
                            -1.0, 1.0)
     camera_fov_rad: float = _p(1.05, 'Horizontal field of view of the camera [rad].', 0.1, 6.28)
     camera_min_range_m: float = _p(0.4, 'Nearest floor distance the camera sees [m].', 0.0, 10.0)

@@ -39,7 +39,7 @@ class CameraModel:
     fov_rad: float = 1.05          # horizontal field of view [rad] (~60°)
     min_range_m: float = 0.4       # nearest visible floor distance from the camera [m]
     max_range_m: float = 2.5       # farthest reported distance [m]
-    camera_x_m: float = 0.12       # camera ahead of base_link [m]
+    camera_x_m: float = 0.16       # camera ahead of base_link [m] (apf_vision's default)
     camera_height_m: float = 0.25  # lens above the floor [m]
     position_noise_m: float = 0.0  # σ of Gaussian noise on reported positions [m]
 

@@ -129,10 +129,17 @@ class Detection:
 
 @dataclass(frozen=True)
 class DetectionReport:
-    """What happened to one detections message."""
+    """What happened to one detections message.
+
+    Attributes:
+        accepted: objects fused into the tracks.
+        rejected: why objects (or the whole message) were not used.
+        placed: False when no pose was known at the message's stamp (nothing was used).
+    """
 
     accepted: int
     rejected: tuple[str, ...] = ()
+    placed: bool = True
 
 
 @dataclass(frozen=True)
@@ -219,7 +226,7 @@ class WorldModel:
             where = 'no odometry yet' if latest is None else \
                 f'stamp {stamp_s:.3f} s vs odometry {latest[0]:.3f} s'
             return DetectionReport(0, (f'cannot place detections: {where} (outside the '
-                                       f'{p.pose_history_s} s pose history)',))
+                                       f'{p.pose_history_s} s pose history)',), placed=False)
         rejected: list[str] = []
         best_target: Detection | None = None
         accepted = 0
