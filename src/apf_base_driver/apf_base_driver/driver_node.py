@@ -29,7 +29,9 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.lifecycle import LifecycleState, TransitionCallbackReturn
 from rclpy.lifecycle import Node as LifecycleNode
 from rclpy.parameter import Parameter
+from rclpy.service import Service
 from rclpy.signals import SignalHandlerOptions
+from rclpy.subscription import Subscription
 from std_srvs.srv import Trigger
 
 from apf_base_driver import kinematics as kin
@@ -107,6 +109,7 @@ class DriverNode(LifecycleNode):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.core: DriverCore | None = None
         self._timer: Any = None
+        self._entities: list[Any] = []
         self._last_diag = 0.0
         self._warned_at: dict[str, float] = {}
 
@@ -135,9 +138,12 @@ class DriverNode(LifecycleNode):
         self._pub_odom = self.create_publisher(Odometry, '/odom', qos.odom())
         self._pub_state = self.create_publisher(StepperState, '/base/state', qos.state())
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.state())
-        self.create_subscription(Twist, '/cmd_vel', self._on_cmd_vel, qos.cmd_vel())
-        self.create_service(Trigger, '~/estop', self._on_estop)
-        self.create_service(Trigger, '~/clear_estop', self._on_clear_estop)
+        self._entities = [
+            self._pub_odom, self._pub_state, self._pub_diag,
+            self.create_subscription(Twist, '/cmd_vel', self._on_cmd_vel, qos.cmd_vel()),
+            self.create_service(Trigger, '~/estop', self._on_estop),
+            self.create_service(Trigger, '~/clear_estop', self._on_clear_estop),
+        ]
         self.get_logger().info(f'configured: port {port!r}, {kinematics.drive.value}, '
                                f'{kinematics.max_wheel_speed_mps:.2f} m/s wheel speed limit')
         return TransitionCallbackReturn.SUCCESS
@@ -154,6 +160,20 @@ class DriverNode(LifecycleNode):
             self.destroy_timer(self._timer)
             self._timer = None
         return super().on_deactivate(state)
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Forget the core and the ROS interfaces (configure builds them again)."""
+        self.stop_motors()
+        for entity in self._entities:
+            if isinstance(entity, Service):
+                self.destroy_service(entity)
+            elif isinstance(entity, Subscription):
+                self.destroy_subscription(entity)
+            else:
+                self.destroy_publisher(entity)
+        self._entities = []
+        self.core = None
+        return TransitionCallbackReturn.SUCCESS
 
     def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Zero, then ESTOP."""

@@ -128,3 +128,18 @@ def test_parameters_validated_together_and_live(h: Harness) -> None:
     assert max(abs(r) for r in h.state[-1].commanded_steps_per_s) == 1000.0
     ro = h.driver.set_parameters([Parameter('port', value='/dev/null')])
     assert not ro[0].successful
+
+
+def test_lifecycle_deactivate_stops_and_reactivate_resumes(h: Harness) -> None:
+    h.until(lambda: bool(h.state) and h.state[-1].link_up
+            and max(h.state[-1].rate_steps_per_s) > 0, 5.0, 'moving', cmd=(0.2, 0.0, 0.0))
+    h.driver.trigger_deactivate()
+    core = h.driver.core
+    assert core is not None and not core.link_up
+    h.driver.trigger_cleanup()
+    assert h.driver.core is None
+    h.driver.trigger_configure()
+    h.driver.trigger_activate()
+    n = len(h.state)
+    h.until(lambda: len(h.state) > n and h.state[-1].link_up
+            and max(h.state[-1].rate_steps_per_s) > 0, 5.0, 'moving again', cmd=(0.2, 0.0, 0.0))
