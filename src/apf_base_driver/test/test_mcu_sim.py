@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import pytest
 from apf_base_driver.mcu_sim import McuConfig, McuSim, SetRatesEvent
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from apf_base_driver import protocol as p
 
@@ -128,3 +130,25 @@ def test_corrupted_frame_never_applied_and_counted() -> None:
     assert sim.status().crc_errors == 1
     h.send(p.SetRates((5, 6, 7, 8)), 0.02)
     assert events == [SetRatesEvent(0.02, 1, (5, 6, 7, 8), True)]
+
+
+@settings(max_examples=150)
+@given(st.lists(st.tuples(st.tuples(*[st.integers(-5000, 5000)] * 4), st.binary(max_size=12),
+                          st.integers(-1, 200)), min_size=1, max_size=8))
+def test_only_rates_of_intact_frames_are_ever_applied(
+        items: list[tuple[tuple[int, int, int, int], bytes, int]]) -> None:
+    # Frames interleaved with garbage, some with one flipped bit (index >= frame length: intact).
+    events: list[SetRatesEvent] = []
+    sim = McuSim(on_set_rates=events.append)
+    Host(sim).send(p.Enable(1), 0.0)
+    intact = set()
+    stream = bytearray()
+    for seq, (rates, junk, flip_at) in enumerate(items):
+        raw = bytearray(p.encode(p.SetRates(rates), seq))
+        if 0 <= flip_at < len(raw) * 8:
+            raw[flip_at // 8] ^= 1 << (flip_at % 8)
+        else:
+            intact.add(rates)
+        stream += junk + raw
+    sim.receive(bytes(stream), 0.01)
+    assert {e.rates for e in events if e.applied} <= intact
