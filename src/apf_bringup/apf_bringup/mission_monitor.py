@@ -39,8 +39,8 @@ def _float_param(description: str, lo: float, hi: float) -> ParameterDescriptor:
 class MissionMonitor(Node):
     """Feeds odometry and planner status into a :class:`MissionTracker`; ends the run."""
 
-    def __init__(self) -> None:
-        super().__init__('mission_monitor')
+    def __init__(self, parameter_overrides: list[Parameter] | None = None) -> None:
+        super().__init__('mission_monitor', parameter_overrides=parameter_overrides)
         self.declare_parameter('world_file', '', ParameterDescriptor(
             description='World file (docs/CONTRACTS.md) the simulation runs', read_only=True))
         self.declare_parameter('output_dir', '', ParameterDescriptor(

@@ -1,0 +1,131 @@
+"""Mission bookkeeping: ground-truth pose, clearance of the rectangular footprint, outcomes."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+from apf_bringup.mission import (
+    Footprint,
+    MissionTracker,
+    Outcome,
+    footprint_corners,
+    rectangle_clearance,
+)
+from apf_vision.world import Pose2D, load_world, parse_world
+
+WORLDS = Path(__file__).resolve().parents[1] / 'worlds'
+FP = Footprint(0.32, 0.36)
+
+
+def world(start: list[float], obstacles: list[list[float]]) -> MissionTracker:
+    w = parse_world({'arena': {'x_min': 0.0, 'x_max': 3.0, 'y_min': 0.0, 'y_max': 2.0},
+                     'start': start, 'target': [2.0, 1.0, 0.05, 0.2], 'obstacles': obstacles})
+    return MissionTracker(w, FP, 'test')
+
+
+def test_rectangle_clearance_sides_corners_inside() -> None:
+    p = Pose2D(1.0, 1.0, 0.0)
+    assert rectangle_clearance(p, FP, 1.5, 1.0, 0.05) == pytest.approx(0.5 - 0.16 - 0.05)
+    assert rectangle_clearance(p, FP, 1.0, 1.5, 0.05) == pytest.approx(0.5 - 0.18 - 0.05)
+    corner = math.hypot(0.1, 0.1)
+    assert rectangle_clearance(p, FP, 1.26, 1.28, 0.0) == pytest.approx(corner)
+    assert rectangle_clearance(p, FP, 1.0, 1.0, 0.05) < 0.0
+    # Turned 90°: length now along world y.
+    q = Pose2D(1.0, 1.0, math.pi / 2)
+    assert rectangle_clearance(q, FP, 1.0, 1.5, 0.05) == pytest.approx(0.5 - 0.16 - 0.05)
+
+
+def test_world_is_start_composed_with_odom() -> None:
+    t = world([0.5, 0.5, math.pi / 2], [])
+    t.on_odom(0.0, 0.0, 0.0, 0.0)
+    t.on_odom(1.0, 1.0, 0.0, 0.0)       # 1 m forward in odom = +y in the world
+    assert (t.pose.x, t.pose.y) == pytest.approx((0.5, 1.5))
+    assert t.path_length_m == pytest.approx(1.0)
+    assert t.summary().min_clearance_m is None
+
+
+def test_reached_without_collision_is_success() -> None:
+    t = world([0.5, 1.0, 0.0], [[1.2, 1.6, 0.05, 0.2]])
+    forces = ((1.0, 0.0), (0.0, -0.1), (1.0, -0.1))
+    t.on_status(0.0, 1, 'robust', '', forces)
+    for i in range(11):
+        t.on_odom(0.1 * i, 0.1 * i, 0.0, 0.0)
+    t.on_status(1.2, 2, 'robust', 'arrived', forces)
+    s = t.summary()
+    assert t.outcome is Outcome.REACHED and s.success
+    assert s.time_s == pytest.approx(1.2)
+    assert s.path_length_m == pytest.approx(1.0)
+    # Closest at x = 1.2 (odom 0.7): obstacle 0.6 m to the left of the centre.
+    assert s.min_clearance_m == pytest.approx(0.6 - 0.18 - 0.05, abs=1e-3)
+    assert s.final_distance_m == pytest.approx(0.5)
+    assert s.states_seen == ['MOVING', 'REACHED']
+
+
+def test_collision_ends_the_run_and_fails() -> None:
+    t = world([0.5, 1.0, 0.0], [[1.0, 1.0, 0.05, 0.2]])
+    t.on_odom(0.0, 0.0, 0.0, 0.0)
+    t.on_odom(0.5, 0.3, 0.0, 0.0)       # front edge at 0.96 m: touches the obstacle at 0.95
+    assert t.outcome is Outcome.COLLISION
+    t.on_status(1.0, 2, 'robust', '', ((0, 0), (0, 0), (0, 0)))
+    assert t.outcome is Outcome.COLLISION and not t.summary().success
+
+
+def test_leaving_the_arena_fails() -> None:
+    t = world([0.3, 1.0, 0.0], [])
+    t.on_odom(0.0, -0.2, 0.0, 0.0)
+    assert t.outcome is Outcome.LEFT_ARENA
+
+
+@pytest.mark.parametrize(('state', 'outcome'), [(3, Outcome.TRAPPED), (6, Outcome.FAULT)])
+def test_terminal_planner_states(state: int, outcome: Outcome) -> None:
+    t = world([0.5, 1.0, 0.0], [])
+    t.on_status(0.0, 4, 'sun', 'lost', ((0, 0), (0, 0), (0, 0)))
+    assert t.outcome is Outcome.RUNNING
+    t.on_status(1.0, state, 'sun', 'stuck', ((0, 0), (0, 0), (0, 0)))
+    assert t.outcome is outcome and not t.summary().success
+
+
+def test_forces_are_rotated_into_the_world() -> None:
+    t = world([0.5, 1.0, math.pi / 2], [])
+    t.on_status(0.0, 1, 'robust', '', ((1.0, 0.0), (0.0, 0.0), (1.0, 0.0)))
+    assert t.forces[0].total == pytest.approx((0.0, 1.0))
+
+
+def test_timeout() -> None:
+    t = world([0.5, 1.0, 0.0], [])
+    t.on_timeout(5.0)
+    assert t.outcome is Outcome.TIMEOUT and not t.summary().success
+
+
+@pytest.mark.parametrize('name', ['fig4', 'fig9', 'fig10', 'collinear_axis', 'cluttered'])
+def test_shipped_worlds_are_valid_and_feasible(name: str) -> None:
+    """Start pose clear and inside the arena, target in the camera's view (60°, 0.4-2.5 m)."""
+    w = load_world(WORLDS / f'{name}.yaml')
+    t = MissionTracker(w, FP, name)
+    assert t.inside_arena(w.start)
+    assert t.clearance(w.start) > 0.2
+    assert w.target is not None
+    bx, by = w.start.inverse_apply(w.target.x, w.target.y)
+    assert 0.4 < math.hypot(bx, by) < 2.5
+    assert abs(math.atan2(by, bx)) < math.radians(30)
+    for o in w.obstacles:
+        a = w.arena
+        assert a.x_min < o.x - o.radius and o.x + o.radius < a.x_max
+        assert a.y_min < o.y - o.radius and o.y + o.radius < a.y_max
+    corners = footprint_corners(w.start, FP)
+    assert len(corners) == 4
+
+
+def test_paper_scale() -> None:
+    """The paper scenes keep the paper's geometry at 0.8/30 m per unit."""
+    s = 0.8 / 30
+    w9 = load_world(WORLDS / 'fig9.yaml')
+    sx, sy = w9.start.x, w9.start.y
+    assert w9.target is not None
+    assert (w9.target.x - sx, w9.target.y - sy) == pytest.approx((50 * s, 50 * s), abs=2e-3)
+    (o,) = w9.obstacles
+    assert (o.x - sx, o.y - sy) == pytest.approx((40 * s, 40 * s), abs=2e-3)
+    w4 = load_world(WORLDS / 'fig4.yaml')
+    assert (w4.obstacles[0].x - sx, w4.obstacles[0].y - sy) == pytest.approx(
+        (38 * s, 40 * s), abs=2e-3)

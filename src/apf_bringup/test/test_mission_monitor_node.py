@@ -1,0 +1,85 @@
+"""mission_monitor in a real rclpy graph: odometry and planner status in, summary files out."""
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import pytest
+import rclpy
+from apf_bringup.mission_monitor import MissionMonitor
+from nav_msgs.msg import Odometry
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+
+from apf_msgs.msg import PlannerStatus
+
+WORLD = Path(__file__).resolve().parents[1] / 'worlds' / 'collinear_axis.yaml'
+
+
+@pytest.fixture
+def ros() -> Iterator[None]:
+    rclpy.init()
+    try:
+        yield
+    finally:
+        rclpy.try_shutdown()
+
+
+def run_until(executor: SingleThreadedExecutor, cond: Callable[[], bool], timeout_s: float) -> None:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline and not cond():
+        executor.spin_once(timeout_sec=0.05)
+
+
+def test_monitor_reports_reached(ros: None, tmp_path: Path) -> None:
+    overrides = [Parameter('world_file', value=str(WORLD)),
+                 Parameter('output_dir', value=str(tmp_path)),
+                 Parameter('settle_s', value=0.2)]
+    monitor = MissionMonitor(overrides)
+    source = rclpy.create_node('fake_stack')
+    odom_pub = source.create_publisher(Odometry, 'odom', 10)
+    status_pub = source.create_publisher(PlannerStatus, 'apf/status', 10)
+    ex = SingleThreadedExecutor()
+    ex.add_node(monitor)
+    ex.add_node(source)
+    try:
+        run_until(ex, lambda: odom_pub.get_subscription_count() > 0
+                  and status_pub.get_subscription_count() > 0, 10.0)
+        x = 0.0
+        state = PlannerStatus.MOVING
+        deadline = time.monotonic() + 15.0
+        while not monitor.done and time.monotonic() < deadline:
+            o = Odometry()
+            o.pose.pose.position.x = x
+            o.pose.pose.orientation.w = 1.0
+            odom_pub.publish(o)
+            s = PlannerStatus()
+            s.state = state
+            s.method = 'robust'
+            s.total.x = 1.0
+            status_pub.publish(s)
+            x = min(x + 0.05, 1.0)
+            if x >= 1.0:
+                state = PlannerStatus.REACHED
+            run_until(ex, lambda: False, 0.02)
+        assert monitor.done and monitor.exit_code == 0
+    finally:
+        ex.shutdown()
+        monitor.destroy_node()
+        source.destroy_node()
+    summary = json.loads((tmp_path / 'summary.json').read_text())
+    assert summary['outcome'] == 'REACHED' and summary['success']
+    assert summary['path_length_m'] == pytest.approx(1.0, abs=0.06)
+    # collinear_axis: start (0.35, 1.0), obstacle at x = 1.859; robot front at 0.35 + 1.0 + 0.16.
+    assert summary['min_clearance_m'] == pytest.approx(1.859 - 0.05 - 1.51, abs=1e-3)
+    track = json.loads((tmp_path / 'track.json').read_text())
+    assert track['path'] and track['forces']
+
+
+def test_monitor_bad_world_file(ros: None, tmp_path: Path) -> None:
+    from apf_vision.world import WorldError
+
+    with pytest.raises(WorldError, match='cannot read world file'):
+        MissionMonitor([Parameter('world_file', value=str(tmp_path / 'none.yaml'))])
