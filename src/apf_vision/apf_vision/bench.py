@@ -1,8 +1,9 @@
 """Benchmark of the vision stack: ``python -m apf_vision.bench [--quick] [--no-nodes]``.
 
 Prints (1) detector core ms/frame at 640×480 and 1280×720 on one OpenCV thread, (2) renderer
-ms/frame, (3) node throughput: fake_camera_node → detector_node as separate processes over DDS,
-detections received per second by this process at requested camera rates.
+ms/frame, (3) detector accuracy on seeded random rendered scenes, (4) node throughput:
+fake_camera_node → detector_node as separate processes over DDS, images and detections received
+per second by this process at requested camera rates.
 """
 from __future__ import annotations
 
@@ -20,6 +21,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from apf_vision.camera_model import CameraModel
 from apf_vision.detector import Detector
 from apf_vision.render import Renderer, RenderOptions
 from apf_vision.scenes import default_camera, polar, scene
@@ -28,7 +30,7 @@ from apf_vision.world import Pose2D, World
 HARD = RenderOptions(noise_sigma=5.0, blur_ksize=3, brightness=0.8, seed=1)
 
 
-def _scenes(model: object) -> dict[str, World]:
+def _scenes(model: CameraModel) -> dict[str, World]:
     m = default_camera()
     return {
         'empty floor': scene(),
@@ -71,6 +73,78 @@ def bench_cores(repeat: int) -> list[tuple[str, str, str, float, float]]:
                                                                   repeat),
                              _time_ms(lambda r=r: r.render(Pose2D(0.0, 0.0, 0.0)), repeat)))
     return rows
+
+
+CONDITIONS = {
+    'clean': RenderOptions(),
+    'brightness x0.7': RenderOptions(brightness=0.7),
+    'brightness x1.3': RenderOptions(brightness=1.3),
+    'noise sigma 5': RenderOptions(noise_sigma=5.0, seed=3),
+    'blur 3x3': RenderOptions(blur_ksize=3),
+    'x0.7 + noise 5 + blur 3': RenderOptions(brightness=0.7, noise_sigma=5.0, blur_ksize=3, seed=4),
+    'x1.3 + noise 5 + blur 3': RenderOptions(brightness=1.3, noise_sigma=5.0, blur_ksize=3, seed=5),
+}
+
+
+def bench_accuracy(n: int) -> list[tuple[str, int, float, float, float, float, int]]:
+    """Detector accuracy on ``n`` seeded random scenes per image condition.
+
+    Each scene has one fully visible target and one obstacle 0.4–2.5 m from the camera. Rows:
+    (condition, objects, median and max position error as a fraction of the tolerance
+    max(3 cm, 3 % of range), median and max relative radius error, misses).
+    """
+    model = default_camera()
+    det = Detector(model)
+    rng = np.random.default_rng(0)
+    scenes: list[list[list[float]]] = []
+    while len(scenes) < n:
+        objs = []
+        for side in (-1.0, 1.0):
+            r = rng.uniform(0.03, 0.12)
+            d = rng.uniform(0.4, 2.5)
+            objs.append([*polar(d, side * rng.uniform(0.02, math.radians(26)), model), r,
+                         rng.uniform(0.1, 0.22), d])
+        if all(_fully_visible(model, o) for o in objs) and _apart(model, objs):
+            scenes.append(objs)
+    rows = []
+    for name, opt in CONDITIONS.items():
+        pos, rad, misses = [], [], 0
+        for objs in scenes:
+            world = scene(objs[0][:4], [objs[1][:4]])
+            dets = det.detect(Renderer(model, world, opt).render(Pose2D(0, 0, 0))).detections
+            for colour, o in enumerate(objs):
+                same = [x for x in dets if x.colour == colour]
+                if not same:
+                    misses += 1
+                    continue
+                errs = [math.hypot(x.x_m - o[0], x.y_m - o[1]) for x in same]
+                best = same[int(np.argmin(errs))]
+                err = min(errs)
+                pos.append(err / max(0.03, 0.03 * o[4]))
+                rad.append(abs(best.radius_m - o[2]) / o[2])
+        rows.append((name, 2 * n, float(np.median(pos)), float(np.max(pos)),
+                     float(np.median(rad)), float(np.max(rad)), misses))
+    return rows
+
+
+def _bbox(model: CameraModel, o: list[float]) -> tuple[float, float, float, float]:
+    a = np.linspace(0, 2 * math.pi, 48, endpoint=False)
+    ring = np.column_stack((o[0] + o[2] * np.cos(a), o[1] + o[2] * np.sin(a)))
+    pts = np.vstack((np.column_stack((ring, np.zeros(48))),
+                     np.column_stack((ring, np.full(48, o[3])))))
+    uv, _ = model.project_base(pts)
+    return uv[:, 0].min(), uv[:, 1].min(), uv[:, 0].max(), uv[:, 1].max()
+
+
+def _fully_visible(model: CameraModel, o: list[float]) -> bool:
+    u0, v0, u1, v1 = _bbox(model, o)
+    return u0 > 3 and v0 > 3 and u1 < model.intrinsics.width - 4 and \
+        v1 < model.intrinsics.height - 4
+
+
+def _apart(model: CameraModel, objs: list[list[float]]) -> bool:
+    a, b = _bbox(model, objs[0]), _bbox(model, objs[1])
+    return a[0] > b[2] + 4 or b[0] > a[2] + 4
 
 
 def _exe(name: str) -> list[str]:
@@ -159,6 +233,12 @@ def main(argv: list[str] | None = None) -> None:
     print('|---|---|---|---|---|')
     for res, name, opt, det_ms, ren_ms in bench_cores(repeat):
         print(f'| {res} | {name} | {opt} | {det_ms:.2f} | {ren_ms:.2f} |')
+    print('\n| condition | objects | position error / tolerance, median | max | '
+          'radius error, median | max | missed |')
+    print('|---|---|---|---|---|---|---|')
+    for name, n, pm, px, rm, rx, miss in bench_accuracy(20 if args.quick else 100):
+        print(f'| {name} | {n} | {pm:.2f} | {px:.2f} | {100 * rm:.1f} % | {100 * rx:.1f} % | '
+              f'{miss} |')
     if args.no_nodes:
         return
     print('\n| camera fps requested | images/s received | detections/s received |')
