@@ -32,7 +32,7 @@ planner_node:
     stop_at_target_surface: true
     input_timeout_s: 0.5
     target_timeout_s: 2.0
-    min_confidence: 0.3
+    min_confidence: 0.1
     pose_history_s: 2.0
     max_pose_extrapolation_s: 0.15
     association_gate_m: 0.25

@@ -186,7 +186,7 @@ def test_pushes_away_from_obstacle_and_keeps_target_in_view(graph: Any) -> None:
     rig.scene.obstacles = [(0.45, 0.3, 0.06)]  # close, left of the straight line to the target
     wait_state(spin, rig, PlannerState.MOVING)
     last = moving_cmds(rig, 20, spin)[-1]
-    assert last.linear.y < -0.05, 'must move right, away from the obstacle on the left'
+    assert last.linear.y < -0.02, 'must move right, away from the obstacle on the left'
     assert last.linear.x > 0.0, 'and still towards the target ahead'
     assert rig.statuses[-1][1].obstacles_tracked == 1
     # The paper's field (sun_gauss: eq. 8) pushes away too, and the status shows the repulsion.

@@ -81,7 +81,8 @@ class PlannerParams:
                                 0.01, 10.0)
     target_timeout_s: float = _p(2.0, 'Target not seen for this long while it should be in view '
                                  '-> TARGET_LOST [s].', 0.05, 60.0)
-    min_confidence: float = _p(0.3, 'Detections below this confidence are ignored.', 0.0, 1.0)
+    min_confidence: float = _p(0.1, 'Detections below this confidence are ignored (a target '
+                               'partly hidden behind an obstacle comes with ~0.2).', 0.0, 1.0)
     pose_history_s: float = _p(2.0, 'Odometry history kept to place late detections [s].',
                                0.1, 30.0)
     max_pose_extrapolation_s: float = _p(0.15, 'Detections stamped up to this much after the '
@@ -91,7 +92,7 @@ class PlannerParams:
     association_gate_m: float = _p(0.25, 'A detection within this distance of a track updates it '
                                    '[m].', 0.01, 2.0)
     smoothing: float = _p(0.35, 'Weight of a new detection in the exponential smoothing of a track '
-                          '(1 = no smoothing).', 0.01, 1.0)
+                          '(1 = no smoothing), scaled by its confidence.', 0.01, 1.0)
     obstacle_forget_s: float = _p(1.0, 'A track in the camera view not seen for this long is '
                                   'dropped [s].', 0.05, 60.0)
     memory_s: float = _p(30.0, 'A track out of the camera view is kept this long [s].', 0.1, 3600.0)

@@ -187,6 +187,11 @@ class _Track:
                              self.hits, self.in_view, self.unseen_in_view_s(now))
 
 
+def _weight(p: PlannerParams, det: Detection) -> float:
+    """Smoothing weight of one detection: less for weak or truncated blobs."""
+    return p.smoothing * min(1.0, max(det.confidence, 0.2)) * (0.5 if det.truncated else 1.0)
+
+
 class WorldModel:
     """Tracked obstacles and the target in odom, fed with odometry and detections."""
 
@@ -257,7 +262,7 @@ class WorldModel:
             d = math.hypot(tr.x - wx, tr.y - wy)
             if d <= best_d:
                 best, best_d = tr, d
-        w = p.smoothing * (0.5 if det.truncated else 1.0)
+        w = _weight(p, det)
         if best is None:
             self._obstacles.append(_Track(self._next_id, wx, wy, det.radius_m, t))
             self._next_id += 1
@@ -270,7 +275,7 @@ class WorldModel:
         wx, wy = pose.to_world(det.x_m, det.y_m)
         tr = self._target
         if tr is not None and math.hypot(tr.x - wx, tr.y - wy) <= p.association_gate_m:
-            tr.update(wx, wy, det.radius_m, t, w=p.smoothing * (0.5 if det.truncated else 1.0),
+            tr.update(wx, wy, det.radius_m, t, w=_weight(p, det),
                       update_radius=not det.truncated)
         else:  # first sighting, or the target was moved: follow the new one
             self._target = _Track(self._next_id, wx, wy, det.radius_m, t)
