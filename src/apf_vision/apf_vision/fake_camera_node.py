@@ -101,7 +101,12 @@ class FakeCameraNode(Node):
         return SetParametersResult(successful=True)
 
     def _on_odom(self, msg: Odometry) -> None:
-        self._odom_pose = pose_from_odom(msg)
+        pose = pose_from_odom(msg)
+        if not all(math.isfinite(c) for c in (pose.x, pose.y, pose.yaw)):
+            self.get_logger().warning('odom pose is not finite: ignored, keeping the last pose',
+                                      throttle_duration_sec=2.0)
+            return
+        self._odom_pose = pose
         self._odom_stamp = msg.header.stamp
 
     def _tick(self) -> None:

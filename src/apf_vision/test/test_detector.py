@@ -216,3 +216,28 @@ def test_params_limits() -> None:
 def test_wrong_image_size_is_an_error() -> None:
     with pytest.raises(ValueError, match='camera_info'):
         DETECTOR.detect(np.zeros((240, 320, 3), np.uint8))
+
+
+@pytest.mark.parametrize('seed', range(40))
+def test_random_clutter_never_raises_and_stays_sane(seed: int) -> None:
+    """Arbitrary red/green shapes, noise and borders: no exception, finite plausible output."""
+    rng = np.random.default_rng(seed)
+    img = rng.integers(0, 256, (480, 640, 3), dtype=np.uint8) // 4 + 100
+    import cv2
+
+    for _ in range(rng.integers(1, 12)):
+        colour = [(30, 30, 200), (40, 170, 40)][int(rng.integers(2))]
+        centre = (int(rng.integers(-50, 690)), int(rng.integers(-50, 530)))
+        axes = (int(rng.integers(2, 200)), int(rng.integers(2, 200)))
+        cv2.ellipse(img, centre, axes, float(rng.uniform(0, 180)), 0, 360, colour, -1)
+        if rng.random() < 0.3:
+            pt = (int(rng.integers(0, 640)), int(rng.integers(0, 480)))
+            cv2.rectangle(img, pt, (pt[0] + int(rng.integers(1, 300)),
+                                    pt[1] + int(rng.integers(1, 300))), colour, -1)
+    frame = DETECTOR.detect(img)
+    p = DETECTOR.params
+    for d in frame.detections:
+        assert all(math.isfinite(v) for v in (d.x_m, d.y_m, d.radius_m, d.confidence))
+        assert p.min_radius_m <= d.radius_m <= p.max_radius_m
+        assert 0.0 <= d.confidence <= 1.0
+        assert d.x_m > MODEL.mounting.x_m and math.hypot(d.x_m, d.y_m) <= p.max_range_m

@@ -287,3 +287,18 @@ def test_camera_node_survives_a_missing_device(graph: Graph) -> None:
     diags = graph.collect(DiagnosticArray, '/diagnostics')
     graph.spin_until(lambda: any(s.level == b'\x02' for a in diags for s in a.status), 5.0,
                      'ERROR diagnostic for a camera that cannot be opened')
+
+
+def test_fake_camera_ignores_non_finite_odom(graph: Graph) -> None:
+    graph.add(FakeCameraNode(context=graph.context, parameter_overrides=[
+        Parameter('world_file', value=str(WORLDS / 'default.yaml')),
+        Parameter('fps', value=30.0)]))
+    images = graph.collect(Image, 'camera/image_raw', qos_profile_sensor_data)
+    pub = graph.probe.create_publisher(Odometry, 'odom', 10)
+    graph.spin_until(lambda: pub.get_subscription_count() > 0, 5.0, 'odom subscriber')
+    pub.publish(odom(0.2, 0.0, 0.0, stamp_s=77))
+    graph.spin_until(lambda: bool(images) and images[-1].header.stamp.sec == 77, 5.0, 'pose 77')
+    pub.publish(odom(float('nan'), 0.0, 0.0, stamp_s=78))
+    n = len(images)
+    graph.spin_until(lambda: len(images) > n + 5, 5.0, 'frames after a NaN pose')
+    assert all(m.header.stamp.sec == 77 for m in images[n:])  # kept the last good pose
