@@ -119,5 +119,6 @@ def test_config_yaml_is_complete_and_valid() -> None:
     values = yaml.safe_load(path.read_text())['planner_node']['ros__parameters']
     assert set(values) == {s.name for s in param_specs()}
     p = PlannerParams.from_mapping(values)
+    assert p == PlannerParams(), 'config/planner.yaml drifted from the PlannerParams defaults'
     assert p.influence_radius_m == 0.8
     assert p.robot_radius_m == 0.24
