@@ -13,16 +13,19 @@
      sight). Repulsion is eq. 8 (Gaussian-attenuated, so the goal stays reachable beside an
      obstacle) with the influence distance ρ0 replaced by the margin — a barrier around the
      plan rather than a field that pushes the robot off it — and with its component against
-     the attraction removed: it pushes sideways, never backwards, so the forces cannot cancel
-     away from the goal. The world-frame α, β of ``sun`` are not used: they cannot turn a
-     repulsion that is parallel to an axis.
+     the attraction removed and its size capped at the attraction's: it pushes sideways (at
+     most 45°), never backwards, so the forces cannot cancel away from the goal. The
+     world-frame α, β of ``sun`` are not used: they cannot turn a repulsion that is parallel
+     to an axis.
   2. *Watchdog and recovery*: the ``StuckDetector`` (as for the paper models) plus a faster
      reversal counter flag a local minimum or an oscillation; the navigator then re-plans with
      a halved margin and follows the sub-goals without the repulsion (state ``RECOVERING``)
      until it has passed a sub-goal. It stops (``LOCAL_MINIMUM``) only when no collision-free
      path exists.
-  3. *Safety filter*: any component of the direction towards an obstacle closer than
-     ``2·step_hint`` is projected out; if no admissible direction remains, it recovers.
+  3. *Safety filter*: the approach speed towards an obstacle closer than ``safety``
+     (``2·step_hint``, or the caller's ``stop_distance``) is limited, to zero below half of it,
+     and with inertia the observed motion is braked; if no admissible direction remains, it
+     recovers.
 """
 from __future__ import annotations
 
@@ -91,6 +94,14 @@ def _unit(v: Vec2) -> Vec2:
     return v / n if n > 1e-300 else _ZERO
 
 
+def _rotate_onto(d: Vec2, n: Vec2, allow: float) -> Vec2:
+    """The unit vector nearest to unit ``d`` with ``v·n = −allow`` (on the constraint's edge)."""
+    tangent = d - float(d @ n) * n
+    if math.hypot(tangent[0], tangent[1]) < 1e-9:        # head-on: go round counter-clockwise
+        tangent = np.array([-n[1], n[0]])
+    return -allow * n + math.sqrt(max(1.0 - allow * allow, 0.0)) * _unit(tangent)
+
+
 class ApfNavigator:
     """A paper model: move along the unit total force; stop when stuck."""
 
@@ -127,11 +138,15 @@ class RobustNavigator:
 
     method = Method.ROBUST
 
-    def __init__(self, params: ApfParams, step_hint: float, window: int = 40) -> None:
+    def __init__(self, params: ApfParams, step_hint: float, window: int = 40,
+                 stop_distance: float | None = None) -> None:
         self.params = params
         self.step_hint = step_hint
         self.margin = max(2.0 * step_hint, 0.1 * params.rho0)   # planned clearance
-        self.safety = 2.0 * step_hint                            # no inward motion below this
+        # No inward motion below this clearance: two steps, or the caller's stopping distance
+        # (v²/2a + one period) when the robot cannot stop within two steps.
+        self.safety = max(2.0 * step_hint, stop_distance or 0.0)
+        self._inertia = stop_distance is not None     # brake against the observed motion
         # The repulsion acts inside the planned clearance only: a barrier that keeps the robot
         # on its plan instead of a field that pushes it off into another homotopy class.
         self.field_params = dataclasses.replace(params, rho0=self.margin)
@@ -155,6 +170,8 @@ class RobustNavigator:
         self._recoveries = 0
         self._replans = 0
         self._last_dir: Vec2 | None = None
+        self._last_pos: Vec2 | None = None
+        self._recover_from: Vec2 = _ZERO
         self._terminal: tuple[NavState, str] | None = None
 
     # ----------------------------------------------------------------------------------------
@@ -179,6 +196,7 @@ class RobustNavigator:
         if stuck is not None:
             self._recoveries += 1
             self._recovering = True
+            self._recover_from = p
             self._margin_level = min(self._margin_level + 1, 3)
             self._detector.reset()
             self._reversals.clear()
@@ -187,13 +205,17 @@ class RobustNavigator:
         elif self._needs_plan(p, g, obs, fresh) and not self._plan(p, g, obs, 'new plan'):
             return self._fail(p, obs, forces)
 
-        direction = self._safety_filter(p, obs, self._desired(p, d_goal, obs, forces))
+        motion = p - self._last_pos if self._last_pos is not None else _ZERO
+        self._last_pos = p
+        direction = self._safety_filter(p, obs, self._desired(p, d_goal, obs, forces), motion)
         if not direction.any():   # wedged: recover at once, without the field's push
             self._recovering = True
+            self._recover_from = p
             self._margin_level = min(self._margin_level + 1, 3)
             if not self._plan(p, g, obs, 'no admissible direction'):
                 return self._fail(p, obs, forces)
-            direction = self._safety_filter(p, obs, self._desired(p, d_goal, obs, forces))
+            direction = self._safety_filter(p, obs, self._desired(p, d_goal, obs, forces),
+                                            motion)
         if self._last_dir is not None:
             self._reversals.append(bool(direction @ self._last_dir < -0.5))
         self._last_dir = direction
@@ -223,6 +245,7 @@ class RobustNavigator:
                 away = _unit((diff[inside] / np.maximum(dist[inside], 1e-300)[:, None]).sum(0))
                 if away.any():
                     self._recovering = True
+                    self._recover_from = p
                     self._path = []
                     return self._out(forces, away, NavState.RECOVERING,
                                      'overlapping an obstacle: backing out')
@@ -243,7 +266,9 @@ class RobustNavigator:
             if math.hypot(wp[0] - p[0], wp[1] - p[1]) < self.step_hint or segment_min_clearance(
                     p, self._path[1], obs[:, :2], self._radii) > 0.5 * self._plan_margin:
                 self._path.pop(0)
-                self._recovering = False        # progress along the plan: recovery is over
+                if math.hypot(p[0] - self._recover_from[0], p[1] - self._recover_from[1]) \
+                        > self.margin:
+                    self._recovering = False    # moved on along the plan: recovery is over
             else:
                 break
         a = _unit(self._path[0] - p)
@@ -253,7 +278,13 @@ class RobustNavigator:
         opposing = float(rep @ a)
         if opposing < 0.0:
             rep = rep - opposing * a
-        return _unit(self.params.xi * d_goal * a + rep)
+        # Cap the push at the attraction's magnitude (a deflection of at most 45°): between
+        # two close obstacles an uncapped barrier would bounce the robot from side to side.
+        attraction = self.params.xi * d_goal
+        size = math.hypot(rep[0], rep[1])
+        if size > attraction:
+            rep = rep * (attraction / size)
+        return _unit(attraction * a + rep)
 
     def _needs_plan(self, p: Vec2, g: Vec2, obs: ObstacleArray, fresh: bool) -> bool:
         """Re-plan when obstacles or the goal changed, or the sub-goal went out of sight.
@@ -272,26 +303,53 @@ class RobustNavigator:
             return True
         return segment_min_clearance(p, self._path[0], obs[:, :2], self._radii) <= 0.0
 
-    def _safety_filter(self, p: Vec2, obs: ObstacleArray, direction: Vec2) -> Vec2:
-        """Layer 3: remove motion towards obstacles closer than ``safety``; zero if impossible."""
+    def _safety_filter(self, p: Vec2, obs: ObstacleArray, direction: Vec2, motion: Vec2) \
+            -> Vec2:
+        """Layer 3: limit motion towards obstacles closer than ``safety``; zero if impossible.
+
+        Constraint per near obstacle, with outward normal n and clearance c:
+        ``d·n ≥ −γ``, ``γ = clip((c − hard) / (safety − hard), 0, 1)``, ``hard = safety / 2``:
+        no approach at all below ``hard``, a growing allowance up to ``safety`` (in paper mode a
+        fixed step then never closes a clearance below one step). With a ``stop_distance``
+        (a robot with inertia), ``motion`` — the last observed displacement — counts too:
+        while it still carries the robot towards a near obstacle, the direction gets an outward
+        component in proportion, so the robot brakes instead of sliding in. When projecting the
+        direction onto the constraints fails, the best admissible of the two tangents of the
+        nearest obstacle and the escape direction (away from all near obstacles) is used.
+        """
         if not obs.shape[0] or not direction.any():
             return direction
         diff = p - obs[:, :2]
         dist = np.hypot(diff[:, 0], diff[:, 1])
-        near = (dist - obs[:, 2] - self.params.robot_radius) < self.safety
+        clear = dist - self._radii
+        near = clear < self.safety
         if not near.any():
             return direction
         normals = diff[near] / np.maximum(dist[near], 1e-300)[:, None]
-        d = direction.copy()
-        for _ in range(4):
-            dots = normals @ d
-            k = int(np.argmin(dots))
-            if dots[k] >= 0.0:
+        hard = 0.5 * self.safety
+        allow = np.clip((clear[near] - hard) / (self.safety - hard), 0.0, 1.0)
+        d = direction
+        if self._inertia:
+            inward = np.clip(-(normals @ motion) / self.step_hint, 0.0, 1.0)
+            d = _unit(direction + 2.0 * (inward @ normals))
+        for _ in range(6):
+            slack = normals @ d + allow
+            k = int(np.argmin(slack))
+            if slack[k] >= 0.0:
                 break
-            d = d - dots[k] * normals[k]
-        if np.min(normals @ d) < -1e-9 or math.hypot(d[0], d[1]) < 1e-6:
-            return _ZERO
-        return _unit(d)
+            d = _rotate_onto(d, normals[k], float(allow[k]))
+        if d.any() and float(np.min(normals @ d + allow)) >= -1e-9:
+            return d
+        k = int(np.argmin(clear[near]))
+        tangent = np.array([-normals[k, 1], normals[k, 0]])
+        escape = _unit((normals / np.maximum(clear[near], 1e-9)[:, None]).sum(axis=0))
+        best, score = _ZERO, -math.inf
+        for cand in (tangent, -tangent, escape):
+            if cand.any() and float(np.min(normals @ cand + allow)) >= -1e-9:
+                value = float(cand @ direction)
+                if value > score:
+                    best, score = cand, value
+        return best
 
     def _plan(self, p: Vec2, g: Vec2, obs: ObstacleArray, reason: str) -> bool:
         """Visibility-graph sub-goals around the circles inflated by a margin.
@@ -312,7 +370,7 @@ class RobustNavigator:
             margin = min(self.margin / 2.0**level, 0.9 * room)
             if margin <= 0.0:
                 break
-            path = shortest_path(p, g, obs, rr + margin, sides=12)
+            path = shortest_path(p, g, obs, rr + margin, sides=16)
             if path is not None:
                 break
         self._replans += 1
@@ -327,7 +385,8 @@ class RobustNavigator:
 
 
 def make_navigator(method: Method | str, params: ApfParams, step_hint: float | None = None,
-                   window: int = 40) -> ApfNavigator | RobustNavigator:
+                   window: int = 40, stop_distance: float | None = None) \
+        -> ApfNavigator | RobustNavigator:
     """Create the navigator of a model.
 
     Args:
@@ -336,6 +395,9 @@ def make_navigator(method: Method | str, params: ApfParams, step_hint: float | N
         step_hint: expected distance travelled per ``step`` call (the simulator's fixed step,
             or max speed × control period on the robot); default ``rho0 / 60``.
         window: steps without progress before a local minimum / oscillation is declared.
+        stop_distance: (robust) distance the robot needs to stop, e.g. v²/(2a) + v·period;
+            default 2·step_hint. Below this clearance robust allows no motion towards an
+            obstacle.
 
     Returns:
         A fresh navigator (state lives only in this object).
@@ -345,5 +407,5 @@ def make_navigator(method: Method | str, params: ApfParams, step_hint: float | N
     if hint <= 0.0:
         raise ValueError(f'step_hint must be > 0, got {hint}')
     if method is Method.ROBUST:
-        return RobustNavigator(params, hint, window)
+        return RobustNavigator(params, hint, window, stop_distance)
     return ApfNavigator(method, params, hint, window)

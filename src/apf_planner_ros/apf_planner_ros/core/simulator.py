@@ -69,6 +69,13 @@ class SimConfig:
                              f'{self.max_steps}, {self.window}')
 
     @property
+    def stop_distance(self) -> float | None:
+        """Distance needed to stop from full speed (kinematic mode): v²/(2a) + v·dt."""
+        if self.mode == 'paper':
+            return None
+        return self.max_speed**2 / (2.0 * self.max_accel) + self.max_speed * self.dt
+
+    @property
     def step_hint(self) -> float:
         """Distance per step the navigator should expect."""
         return self.step if self.mode == 'paper' else self.max_speed * self.dt
@@ -146,7 +153,8 @@ def simulate(method: Method | str, start: Vec2, goal: Vec2, obstacles: ObstacleA
     method = Method(method)
     obs = as_obstacles(obstacles)
     g = np.asarray(goal, dtype=np.float64)
-    nav = make_navigator(method, params, step_hint=config.step_hint, window=config.window)
+    nav = make_navigator(method, params, step_hint=config.step_hint, window=config.window,
+                         stop_distance=config.stop_distance)
     centres, radii = obs[:, :2], obs[:, 2] + params.robot_radius
     limits = KinematicLimits(config.max_speed, config.max_accel, config.dt) \
         if config.mode == 'kinematic' else None
