@@ -139,3 +139,19 @@ def test_robust_backs_out_of_a_late_detection_overlapping_the_robot() -> None:
         if np.hypot(*(g - p)) <= 0.5:
             break
     assert np.hypot(*(g - p)) <= 0.5
+
+
+def test_robust_kinematic_with_inertia_never_collides() -> None:
+    # Speed 5, accel 10: stopping takes 2.5 steps of 0.5. Scene 748 of seed 1 once made the
+    # robot slide into an obstacle in a narrow gap before the stop distance was used.
+    from apf_planner_ros.bench import BenchConfig, make_scene
+
+    cfg = BenchConfig()
+    sim = SimConfig(mode='kinematic', max_speed=5.0, max_accel=10.0, dt=0.1, max_steps=1500)
+    assert sim.stop_distance == pytest.approx(1.75)
+    for i in [748, 23, *range(100, 112)]:
+        scene = make_scene(1, i, cfg)
+        res = simulate(Method.ROBUST, scene.start, scene.goal, scene.obstacles, cfg.params(),
+                       config=sim)
+        assert res.reached, (i, res.status, res.detail)
+        assert res.min_clearance > 0.0, i
