@@ -35,6 +35,8 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument('--include-hidden-topics', action='store_true',
                    help='also record hidden topics (a name component starting with _)')
     r.add_argument('-s', '--storage', choices=('mcap', 'sqlite3'), default='mcap')
+    r.add_argument('--storage-preset-profile', choices=('none', 'zstd_fast', 'zstd_small'),
+                   default='none', help='MCAP only: zstd-compress the chunks (as ros2 bag)')
     r.add_argument('-b', '--max-bag-size', type=int, default=0, metavar='BYTES',
                    help='start a new storage file after this many bytes (0 = never)')
     r.add_argument('-d', '--max-bag-duration', type=float, default=0.0, metavar='S',
@@ -81,7 +83,8 @@ def _record(ns: argparse.Namespace, ros_args: list[str]) -> int:
         out=ns.output, topics=None if ns.all else tuple(topics), exclude_regex=ns.exclude_regex,
         include_hidden=ns.include_hidden_topics, storage=ns.storage,
         split=SplitPolicy(ns.max_bag_size, round(ns.max_bag_duration * NS_PER_S)),
-        discovery_period_s=ns.polling_interval, qos_depth=ns.qos_depth)
+        discovery_period_s=ns.polling_interval, qos_depth=ns.qos_depth,
+        compress=ns.storage_preset_profile != 'none')
     return run_record(opts, ros_args)
 
 

@@ -38,6 +38,7 @@ class RecordOptions:
         split: When to start a new storage file.
         discovery_period_s: How often the graph is scanned for new topics [s].
         qos_depth: Depth of the recorder's subscriptions (messages queued per topic).
+        compress: zstd-compress MCAP chunks.
     """
 
     out: Path
@@ -48,6 +49,7 @@ class RecordOptions:
     split: SplitPolicy = field(default_factory=SplitPolicy)
     discovery_period_s: float = 0.1
     qos_depth: int = 100
+    compress: bool = False
 
 
 def message_class(msgtype: str) -> type:
@@ -136,7 +138,7 @@ class Recorder(Node):
 
 def run_record(opts: RecordOptions, args: list[str] | None = None) -> int:
     """Record until SIGINT or SIGTERM; returns the exit status."""
-    writer = SplitBagWriter(opts.out, opts.storage, opts.split)
+    writer = SplitBagWriter(opts.out, opts.storage, opts.split, compress=opts.compress)
     stop: list[int] = []
 
     def on_signal(signum: int, _frame: FrameType | None) -> None:

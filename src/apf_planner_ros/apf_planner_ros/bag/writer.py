@@ -14,7 +14,7 @@ from pathlib import Path
 
 import yaml
 from rosbags.interfaces import Connection, Qos
-from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 
 from .core import SplitPolicy, merge_metadata
 from .errors import BagError
@@ -45,15 +45,28 @@ class WriteStats:
 class SplitBagWriter:
     """Writes messages of registered topics into a (possibly split) rosbag2 directory."""
 
-    def __init__(self, out: Path, storage: str = 'mcap', split: SplitPolicy | None = None,
-                 registry: TypeRegistry | None = None, version: int = 9) -> None:
+    def __init__(self, out: Path, storage: str = 'mcap', split: SplitPolicy | None = None, *,
+                 registry: TypeRegistry | None = None, version: int = 9,
+                 compress: bool = False) -> None:
         """Create the bag directory.
 
+        Args:
+            out: Bag directory to create.
+            storage: ``mcap`` or ``sqlite3``.
+            split: When to start a new storage file.
+            registry: Message definitions (a fresh Jazzy typestore by default).
+            version: rosbag2 metadata version (8 or 9; Jazzy writes 9).
+            compress: zstd-compress MCAP chunks (``ros2 bag record --storage-preset-profile
+                zstd_fast``); readers decompress transparently, metadata.yaml is unchanged.
+
         Raises:
-            BagError: ``out`` exists already, or the storage id is unknown.
+            BagError: ``out`` exists already, the storage id is unknown, or compression was asked
+                of sqlite3.
         """
         if storage not in STORAGES:
             raise BagError(f'unknown storage {storage!r}: use mcap or sqlite3')
+        if compress and storage != 'mcap':
+            raise BagError('chunk compression (zstd) is only available with --storage mcap')
         if out.exists():
             raise BagError(f'{out} exists already: choose a new output directory')
         out.mkdir(parents=True)
@@ -62,6 +75,7 @@ class SplitBagWriter:
         self.split = split or SplitPolicy()
         self.registry = registry or TypeRegistry()
         self.version = version
+        self.compress = compress
         self.topics: dict[str, _Topic] = {}
         self.stats = WriteStats()
         self._segments: list[dict[str, object]] = []
@@ -90,6 +104,8 @@ class SplitBagWriter:
         scratch = self.out / f'{self.out.name}_{self._index}'
         writer = Writer(scratch, version=self.version,  # type: ignore[arg-type]
                         storage_plugin=STORAGES[self.storage])
+        if self.compress:
+            writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         writer.open()
         for topic in self.topics.values():
             self._add_connection(writer, topic)
