@@ -1,3 +1,5 @@
-# Parameters of the simulated robot (sim.launch.yaml). Values that differ from each node's defaults.
-/**:
-  ros__parameters: {}
+# Parameters of the simulated robot (sim.launch.yaml), on top of each package's config/ defaults.
+# Keys are /**/<node> so they also apply under a namespace (namespace:=robot1).
+/**/planner_node:
+  ros__parameters:
+    camera_x_m: 0.16          # the fake camera / detector mounting (apf_vision/config)

@@ -13,21 +13,25 @@ launch:
 
 - executable:
     name: bag_play
-    cmd: python3 -m apf_planner_ros.bag play $(var bag) --topics /camera/image_raw /camera/camera_info /odom
+    cmd: python3 -m apf_planner_ros.bag play $(var bag) --clock --topics /camera/image_raw /camera/camera_info /odom
 - node:
     pkg: apf_vision
     exec: detector_node
-    name: detector
+    name: detector_node
     namespace: $(var namespace)
     param:
+    - {from: $(find-pkg-share apf_vision)/config/detector.yaml}
     - {from: $(var params_file)}
+    - {name: use_sim_time, value: true}
 - node:
     pkg: apf_planner_ros
     exec: planner_node
-    name: planner
+    name: planner_node
     namespace: $(var namespace)
     param:
+    - {from: $(find-pkg-share apf_planner_ros)/config/planner.yaml}
     - {from: $(var params_file)}
     - {name: method, value: $(var method)}
+    - {name: use_sim_time, value: true}
     remap:
     - {from: cmd_vel, to: /replay/cmd_vel}

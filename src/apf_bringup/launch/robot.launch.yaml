@@ -1,9 +1,10 @@
 # The real robot: USB camera, detector, APF planner, and the base driver on the microcontroller's
 # serial port.
-#   ros2 launch apf_bringup robot.launch.yaml port:=/dev/ttyACM0 method:=robust
-#   python -m apf_bringup.launch robot port:=/dev/ttyACM0                      (here)
+#   ros2 launch apf_bringup robot.launch.yaml port:=/dev/apf_base method:=robust
+#   python -m apf_bringup.launch robot port:=/dev/ttyACM0                     (here)
 launch:
-- arg: {name: port, default: /dev/ttyACM0, description: Serial port of the microcontroller}
+- arg: {name: port, default: /dev/apf_base,
+        description: Serial port of the microcontroller (udev symlink, see apf_base_driver)}
 - arg: {name: method, default: robust,
         description: 'APF force model: khatib, krogh, sfeir, sun_gauss, sun, robust'}
 - arg: {name: namespace, default: '', description: ROS namespace of every node (e.g. robot1)}
@@ -13,30 +14,34 @@ launch:
 - node:
     pkg: apf_vision
     exec: camera_node
-    name: camera
+    name: camera_node
     namespace: $(var namespace)
     param:
+    - {from: $(find-pkg-share apf_vision)/config/camera.yaml}
     - {from: $(var params_file)}
 - node:
     pkg: apf_vision
     exec: detector_node
-    name: detector
+    name: detector_node
     namespace: $(var namespace)
     param:
+    - {from: $(find-pkg-share apf_vision)/config/detector.yaml}
     - {from: $(var params_file)}
 - node:
     pkg: apf_planner_ros
     exec: planner_node
-    name: planner
+    name: planner_node
     namespace: $(var namespace)
     param:
+    - {from: $(find-pkg-share apf_planner_ros)/config/planner.yaml}
     - {from: $(var params_file)}
     - {name: method, value: $(var method)}
 - node:
     pkg: apf_base_driver
     exec: driver_node
-    name: driver
+    name: driver_node
     namespace: $(var namespace)
     param:
+    - {from: $(find-pkg-share apf_base_driver)/config/driver.yaml}
     - {from: $(var params_file)}
     - {name: port, value: $(var port)}

@@ -4,7 +4,7 @@
 #   ros2 launch apf_bringup sim.launch.yaml world:=$(ros2 pkg prefix apf_bringup)/share/apf_bringup/worlds/fig9.yaml method:=robust
 #   python -m apf_bringup.launch sim world:=... method:=sun        (here, without ros2 launch)
 launch:
-- arg: {name: world, default: $(find-pkg-share apf_bringup)/worlds/fig4.yaml,
+- arg: {name: world, default: $(find-pkg-share apf_bringup)/worlds/fig10.yaml,
         description: World file (docs/CONTRACTS.md) the fake camera renders}
 - arg: {name: method, default: robust,
         description: 'APF force model: khatib, krogh, sfeir, sun_gauss, sun, robust'}
@@ -12,42 +12,46 @@ launch:
 - arg: {name: mcu_link, default: /tmp/apf_mock_mcu,
         description: Fixed path of the mock MCU's pty (a symlink the mock creates)}
 - arg: {name: port, default: $(var mcu_link), description: Serial port the driver opens}
-- arg: {name: mcu_corrupt, default: '0.0',
-        description: Probability that the mock MCU corrupts each byte it sends or receives}
+- arg: {name: mcu_corrupt_rate, default: '0.0',
+        description: Probability per byte that the mock MCU flips a bit (both directions)}
 - arg: {name: params_file, default: $(find-pkg-share apf_bringup)/config/sim.yaml,
         description: Parameters of all nodes for the simulation}
 
 - executable:
     name: mock_mcu
-    cmd: $(find-pkg-prefix apf_base_driver)/lib/apf_base_driver/mock_mcu --link $(var mcu_link) --corrupt $(var mcu_corrupt)
+    cmd: $(find-pkg-prefix apf_base_driver)/lib/apf_base_driver/mock_mcu --link $(var mcu_link) --corrupt-rate $(var mcu_corrupt_rate)
 - node:
     pkg: apf_vision
     exec: fake_camera_node
-    name: fake_camera
+    name: fake_camera_node
     namespace: $(var namespace)
     param:
+    - {from: $(find-pkg-share apf_vision)/config/fake_camera.yaml}
     - {from: $(var params_file)}
     - {name: world_file, value: $(var world)}
 - node:
     pkg: apf_vision
     exec: detector_node
-    name: detector
+    name: detector_node
     namespace: $(var namespace)
     param:
+    - {from: $(find-pkg-share apf_vision)/config/detector.yaml}
     - {from: $(var params_file)}
 - node:
     pkg: apf_planner_ros
     exec: planner_node
-    name: planner
+    name: planner_node
     namespace: $(var namespace)
     param:
+    - {from: $(find-pkg-share apf_planner_ros)/config/planner.yaml}
     - {from: $(var params_file)}
     - {name: method, value: $(var method)}
 - node:
     pkg: apf_base_driver
     exec: driver_node
-    name: driver
+    name: driver_node
     namespace: $(var namespace)
     param:
+    - {from: $(find-pkg-share apf_base_driver)/config/driver.yaml}
     - {from: $(var params_file)}
     - {name: port, value: $(var port)}

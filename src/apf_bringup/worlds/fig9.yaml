@@ -6,7 +6,7 @@
 # and the start-goal line lies at 20 deg in odom (= the frame the planner computes forces in).
 arena: {x_min: 0.0, x_max: 3.0, y_min: 0.0, y_max: 2.0}
 start: [0.30, 0.25, 0.436]
-target: [1.633, 1.583, 0.05, 0.20]
+target: [1.633, 1.583, 0.10, 0.30]    # red cylinder 0.20 m wide, 0.30 m tall: visible past an obstacle in line
 obstacles:
   - [1.367, 1.317, 0.05, 0.20]   # paper (40,40), on the start-goal line
 floor: {color_bgr: [150, 150, 150], texture: checker, tile_m: 0.25}
