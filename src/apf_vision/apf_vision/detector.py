@@ -17,7 +17,6 @@ from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
-from numpy.lib.stride_tricks import sliding_window_view
 
 from apf_vision.camera_model import CameraModel
 from apf_vision.segmentation import Blob, Colour, SegmentationParams, segment
@@ -216,7 +215,10 @@ class Detector:
         m = 4
         if n > 2 * m + 1:
             centre = np.arange(m, n - m)
-            local_min = v[centre] <= sliding_window_view(v, 2 * m + 1).min(axis=1)
+            # Running minimum over 2m+1 columns (an erosion, in C).
+            run_min = cv2.erode(v.astype(np.float32)[None, :],
+                                np.ones((1, 2 * m + 1), np.uint8)).ravel()
+            local_min = v[centre] <= run_min[centre]
             pre_v = np.maximum.accumulate(v)[centre - 1]
             suf_v = np.maximum.accumulate(v[::-1])[::-1][centre + 1]
             pre_r = np.minimum.accumulate(rng)[centre - 1]
@@ -319,10 +321,13 @@ class Detector:
         if math.hypot(x, y) > p.max_range_m or fx <= 0.0:
             return None
         conf = self._confidence(area, arc, (fx, ly), r, fit)
-        mom = cv2.moments(sub.view(np.uint8), binaryImage=True)
-        return Detection(blob.colour, float(x), float(y), float(r), conf,
-                         mom['m10'] / mom['m00'] + blob.x0 + seg.c0,
-                         mom['m01'] / mom['m00'] + blob.y0, area, truncated, fit)
+        # Centroid from the per-row extents' midpoints weighted by run length (exact for convex
+        # rows, and rows of a cylinder's silhouette are convex).
+        run = (right - left + 1).astype(np.float64)
+        u_c = float(((u_left + u_right) * run).sum() / (2.0 * run.sum()))
+        v_c = float((v_rows * run).sum() / run.sum())
+        return Detection(blob.colour, float(x), float(y), float(r), conf, u_c, v_c, area,
+                         truncated, fit)
 
     @staticmethod
     def _hidden(u: np.ndarray, v: np.ndarray, others: list[Blob], blob: Blob) -> np.ndarray:
@@ -367,7 +372,8 @@ class Detector:
             resid = np.abs(np.hypot(arc[:, 0] - centre[0], arc[:, 1] - centre[1]) - r)
             rng = math.hypot(*centre)
             tol = max(0.01, 0.5 * r, 0.02 * rng)
-            shape = math.exp(-((float(np.median(resid)) / tol) ** 2))
+            k = len(resid) // 2
+            shape = math.exp(-((float(np.partition(resid, k)[k]) / tol) ** 2))
         else:
             shape = 0.5
         kind = {Fit.FULL: 1.0, Fit.ONE_SIDE: 0.7, Fit.RADIUS_PRIOR: 0.35}[fit]
