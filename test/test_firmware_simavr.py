@@ -225,9 +225,16 @@ def test_driver_node_drives_the_simulated_board_and_its_death_trips_the_watchdog
         monkeypatch: pytest.MonkeyPatch) -> None:
     """driver_node on the firmware's pty, as on a real board: /cmd_vel moves the STEP pins."""
     link = tmp_path / 'apf_base'
-    mcu = SimMcu(elf, tmp_path / 'stats.json', link=link, connect=False)
     monkeypatch.setenv('ROS_DOMAIN_ID', ros_env['ROS_DOMAIN_ID'])
-    rclpy.init()
+    with SimMcu(elf, tmp_path / 'stats.json', link=link, connect=False) as mcu:
+        rclpy.init()
+        try:
+            run_driver_node_against(mcu, link, procs)
+        finally:
+            rclpy.try_shutdown()
+
+
+def run_driver_node_against(mcu: SimMcu, link: Path, procs: ProcessGroup) -> None:
     node = rclpy.create_node('firmware_simavr_test')
     ex = SingleThreadedExecutor()
     ex.add_node(node)
@@ -287,5 +294,3 @@ def test_driver_node_drives_the_simulated_board_and_its_death_trips_the_watchdog
     finally:
         ex.shutdown()
         node.destroy_node()
-        rclpy.try_shutdown()
-        mcu.close()

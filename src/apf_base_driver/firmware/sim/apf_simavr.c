@@ -28,6 +28,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/prctl.h>
 #include <termios.h>
 #include <time.h>
 #include <unistd.h>
@@ -252,6 +253,11 @@ static void connect_pin(struct pin p, avr_irq_notify_t fn, intptr_t param)
 
 int main(int argc, char **argv)
 {
+    /* Never outlive the test or bench that started us. */
+    prctl(PR_SET_PDEATHSIG, SIGTERM);
+    if (getppid() == 1) {
+        return 1;
+    }
     const struct board *bd = &boards[0];
     uint32_t freq = 16000000u;
     const char *link = NULL;

@@ -21,6 +21,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
@@ -41,28 +42,31 @@ def drive_to(m: SimMcu, rates: tuple[int, int, int, int], timeout_s: float = 60.
     raise RuntimeError(f'rates {rates} not reached; last STATUS {m.statuses[-1:]}')
 
 
-def capacity(tick_hz: int, tmp: Path) -> dict[str, float | int | bool]:
+def capacity(tick_hz: int, tmp: Path) -> dict[str, Any]:
     """Run all four motors at STEP_TICK_HZ / 2 for one simulated second."""
     elf = build('uno', f'-DSTEP_TICK_HZ={tick_hz}UL -DMAX_STEP_ACCEL=80000UL',
                 BUILD / f'bench_{tick_hz}')
-    m = SimMcu(elf, tmp / f'stats_{tick_hz}.json')
-    try:
+    r = tick_hz // 2
+    rates = (r, -r, r, -r)
+    with SimMcu(elf, tmp / f'stats_{tick_hz}.json') as m:
         m.request(p.Enable(1))
-        r = tick_hz // 2
-        rates = (r, -r, r, -r)
-        a = drive_to(m, rates)
+        try:
+            a = drive_to(m, rates)
+        except RuntimeError:
+            return {'tick_hz': tick_hz, 'commanded': 4 * r, 'sustained': False}
         sa, wall_a = m.stats(), time.monotonic()
         n_frames = len(m.frames)
         sent_seqs = []
+        deadline = wall_a + 120.0
         while m.statuses[-1].uptime_ms < a.uptime_ms + 1000:
+            if time.monotonic() > deadline:  # main loop starved: STATUS stopped
+                return {'tick_hz': tick_hz, 'commanded': 4 * r, 'sustained': False}
             sent_seqs.append(m.send(p.SetRates(rates)))
             m.pump(0.02)
         sb, wall_b = m.stats(), time.monotonic()
         m.pump(0.1)
         acked = {f.msg.seq for f in m.frames[n_frames:] if isinstance(f.msg, p.Ack)}
         ups = [s.uptime_ms for s in m.statuses if s.uptime_ms >= a.uptime_ms]
-    finally:
-        m.close()
     dc = sb['cycle'] - sa['cycle']
     edges = sum(mb['rising'] - ma['rising'] for ma, mb in zip(sa['motors'], sb['motors'],
                                                                strict=True))
@@ -85,8 +89,7 @@ def capacity(tick_hz: int, tmp: Path) -> dict[str, float | int | bool]:
 
 def watchdog_stop(rate: int, tmp: Path) -> dict[str, float]:
     """Silence at ``rate`` on all motors (default firmware): watchdog stop time [s]."""
-    m = SimMcu(build('uno'), tmp / f'stats_wd_{rate}.json')
-    try:
+    with SimMcu(build('uno'), tmp / f'stats_wd_{rate}.json') as m:
         hello = m.request(p.Hello()).msg
         assert isinstance(hello, p.HelloReply)
         m.request(p.Enable(1))
@@ -96,8 +99,6 @@ def watchdog_stop(rate: int, tmp: Path) -> dict[str, float]:
         assert isinstance(tripped.msg, p.Status)
         m.pump(0.3)
         st = m.stats()
-    finally:
-        m.close()
     last_step = max(mo['last_edge_cycle'] for mo in st['motors'])
     return {'rate': rate, 'stop_s': (last_step - st['uart']['last_rx_cycle']) / F_CPU,
             'expected_s': hello.watchdog_ms / 1000 + rate / hello.max_step_accel}
@@ -117,6 +118,10 @@ def main() -> None:
         print('|---|---|---|---|---|---|---|---|---|---|---|')
         for tick in args.ticks:
             c = capacity(tick, tmp)
+            if 'measured' not in c:
+                print(f"| {tick} | {c['commanded']} | - | - | - | - | STATUS stopped | - | - | "
+                      'NO (main loop starved) | - |', flush=True)
+                continue
             print(f"| {c['tick_hz']} | {c['commanded']} | {c['measured']:.0f} | "
                   f"{100 * c['isr_load']:.1f} % | {c['isr_avg']:.0f} / {c['isr_max']} | "
                   f"{100 * c['idle']:.1f} % | {c['status_gap_min']}..{c['status_gap_max']} | "

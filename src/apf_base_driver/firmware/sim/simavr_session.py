@@ -55,15 +55,24 @@ class SimMcu:
         self.proc = subprocess.Popen([*args, str(elf)], stdout=subprocess.PIPE,
                                      stderr=subprocess.STDOUT)
         self.log = ''
-        self.port_name = self._wait_for_pty(10.0)
         self.port: serial.Serial | None = None
-        if connect:
-            self.connect()
+        try:
+            self.port_name = self._wait_for_pty(10.0)
+            if connect:
+                self.connect()
+        except BaseException:
+            self.close()
+            raise
         self.decoder = p.Decoder()
         self.seq = 0
         self.frames: list[p.Frame] = []  # everything received, in order
         self.statuses: list[p.Status] = []
-        self.sent_at_uptime: dict[int, int] = {}
+
+    def __enter__(self) -> SimMcu:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
     def _wait_for_pty(self, timeout_s: float) -> str:
         assert self.proc.stdout is not None
@@ -165,9 +174,10 @@ class SimMcu:
         return data
 
     def close(self) -> dict[str, Any]:
-        """Stop the simulator (SIGTERM); return its final statistics."""
+        """Stop the simulator (SIGTERM); return its final statistics. Safe to call twice."""
         if self.port is not None:
             self.port.close()
+            self.port = None
         if self.proc.poll() is None:
             self.proc.terminate()
             try:
@@ -175,8 +185,10 @@ class SimMcu:
             except subprocess.TimeoutExpired:
                 self.proc.kill()
                 self.proc.wait()
-        assert self.proc.stdout is not None
-        self.log += self.proc.stdout.read().decode(errors='replace')
-        self.proc.stdout.close()
+        if self.proc.stdout is not None and not self.proc.stdout.closed:
+            self.log += self.proc.stdout.read().decode(errors='replace')
+            self.proc.stdout.close()
+        if not self.stats_path.exists():
+            return {}
         data: dict[str, Any] = json.loads(self.stats_path.read_text())
         return data
