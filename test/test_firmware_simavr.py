@@ -294,3 +294,23 @@ def run_driver_node_against(mcu: SimMcu, link: Path, procs: ProcessGroup) -> Non
     finally:
         ex.shutdown()
         node.destroy_node()
+
+
+def test_mega2560_build_steps_on_its_cnc_shield_pins(tmp_path: Path) -> None:
+    """The second target: the same firmware on an ATmega2560, CNC Shield V3 on Mega pins."""
+    elf = build('mega2560')
+    with SimMcu(elf, tmp_path / 'stats.json', board='mega2560') as m:
+        reply = m.request(p.Hello()).msg
+        assert reply == p.HelloReply(1, 4, MAX_STEP_RATE, MAX_STEP_ACCEL, WATCHDOG_MS)
+        ack(m, p.Enable(1))
+        assert m.stats()['enable_level'] == 0
+        target: Rates = (1500, -1500, 750, -3000)
+        drive_until(m, target, lambda s: s.rate == target, 'the ramp to reach the targets')
+        drive_until(m, (0, 0, 0, 0), lambda s: s.rate == (0, 0, 0, 0), 'the ramp down')
+        m.drive((0, 0, 0, 0), 0.1)
+        final = m.request(p.GetStatus()).msg
+        assert isinstance(final, p.Status)
+        pins = m.stats()
+    for i, r in enumerate(target):
+        assert pins['motors'][i]['position'] == final.position[i] != 0
+        assert (final.position[i] > 0) == (r > 0)
