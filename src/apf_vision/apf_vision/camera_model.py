@@ -224,3 +224,30 @@ class CameraModel:
         k = self.intrinsics.k
         m = self.mounting
         return k[5] - k[4] * math.tan(m.pitch_rad)
+
+
+def cylinder_from_silhouette(azimuth_left_rad: float, azimuth_right_rad: float,
+                             f_min_m: float) -> tuple[float, float, float] | None:
+    """A vertical cylinder from its two silhouette azimuths and its nearest forward distance.
+
+    All in the camera's horizontal heading frame (origin under the optical centre, f along the
+    camera heading, l to the left). Every silhouette edge of a vertical cylinder lies in a vertical
+    plane through the camera, so it has one azimuth; the edges give the bearing β and half-angle δ
+    (sin δ = r / d), and the lowest image row of the blob is the base point nearest along the
+    heading, ``f_min = d cos β − r``.
+
+    Args:
+        azimuth_left_rad: azimuth of the left edge (left positive) [rad].
+        azimuth_right_rad: azimuth of the right edge [rad], smaller than the left one.
+        f_min_m: forward distance of the nearest base point [m].
+
+    Returns:
+        ``(f, l, r)``: centre and radius [m], or None when the inputs admit no cylinder.
+    """
+    beta = (azimuth_left_rad + azimuth_right_rad) / 2.0
+    delta = (azimuth_left_rad - azimuth_right_rad) / 2.0
+    denom = math.cos(beta) - math.sin(delta)
+    if delta <= 0.0 or denom <= 1e-6 or f_min_m <= 0.0:
+        return None
+    d = f_min_m / denom
+    return d * math.cos(beta), d * math.sin(beta), d * math.sin(delta)

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from apf_vision.camera_model import CameraModel
+from apf_vision.camera_model import CameraModel, cylinder_from_silhouette
 from apf_vision.segmentation import Blob, Colour, SegmentationParams, segment
 
 
@@ -287,12 +287,9 @@ class Detector:
         arc = fl[arc_ok]
         centre: tuple[float, float] | None = None
         if left_ok and right_ok and bottom_ok:
-            beta, delta = (a_left + a_right) / 2, (a_left - a_right) / 2
-            denom = math.cos(beta) - math.sin(delta)
-            if denom > 1e-6 and delta > 0:
-                d = f_min / denom
-                r = d * math.sin(delta)
-                centre, fit = (d * math.cos(beta), d * math.sin(beta)), Fit.FULL
+            found = cylinder_from_silhouette(a_left, a_right, f_min)
+            if found is not None:
+                centre, r, fit = (found[0], found[1]), found[2], Fit.FULL
         elif bottom_ok and (left_ok or right_ok) and len(arc) >= 3:
             centre, r = self._one_side_fit(arc, f_min, a_left if left_ok else a_right, left_ok)
             fit = Fit.ONE_SIDE

@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+import cv2
 import rclpy
 from ament_index_python.packages import get_package_share_directory
 from builtin_interfaces.msg import Time
@@ -46,6 +47,7 @@ SPECS = (
     Spec('blur_ksize', 0, 'Gaussian blur kernel [px], odd; 0 = off', 0, 31),
     Spec('seed', 0, 'Seed of the image noise', 0, 2**31 - 1),
     Spec('frame_id', 'camera_optical', 'frame_id of the images', read_only=True),
+    Spec('num_threads', 1, 'OpenCV threads (1 leaves the other cores to the stack)', 1, 16),
 )
 
 
@@ -55,6 +57,7 @@ class FakeCameraNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('fake_camera_node', **kwargs)
         declare(self, SPECS)
+        cv2.setNumThreads(int(self.get_parameter('num_threads').value))
         self._renderer, self._start = self._build(merged(self, SPECS))
         self._frame_id = str(self.get_parameter('frame_id').value)
         self._odom_pose: Pose2D | None = None
@@ -94,6 +97,8 @@ class FakeCameraNode(Node):
             return SetParametersResult(successful=False, reason=str(err))
         self._renderer, self._start = renderer, start
         for p in params:
+            if p.name == 'num_threads':
+                cv2.setNumThreads(int(p.value))
             if p.name == 'fps':
                 self._timer.cancel()
                 self.destroy_timer(self._timer)

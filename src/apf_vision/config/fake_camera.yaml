@@ -16,3 +16,4 @@ fake_camera_node:
     brightness: 1.0           # 0.7 .. 1.3
     blur_ksize: 0             # 3 for a slightly soft image
     seed: 0
+    num_threads: 1

@@ -10,6 +10,7 @@ from apf_vision.camera_model import (
     CameraModelError,
     Intrinsics,
     Mounting,
+    cylinder_from_silhouette,
     load_camera_info_yaml,
     pinhole_from_fov,
 )
@@ -97,3 +98,12 @@ def test_bad_mounting() -> None:
         Mounting(height_m=0.0)
     with pytest.raises(CameraModelError, match='pitch'):
         Mounting(pitch_rad=2.0)
+
+
+@pytest.mark.parametrize(('f', 'lat', 'r'), [(1.0, 0.0, 0.05), (2.0, -0.6, 0.1), (0.4, 0.2, 0.12)])
+def test_cylinder_from_exact_silhouette(f: float, lat: float, r: float) -> None:
+    d = math.hypot(f, lat)
+    beta, delta = math.atan2(lat, f), math.asin(r / d)
+    got = cylinder_from_silhouette(beta + delta, beta - delta, f - r)
+    assert got == pytest.approx((f, lat, r))
+    assert cylinder_from_silhouette(beta - delta, beta + delta, f - r) is None
