@@ -89,3 +89,19 @@ def test_micro_benchmark_rows() -> None:
     assert [r['obstacles'] for r in rows] == [1.0, 10.0, 100.0]
     for r in rows:
         assert r['vectorised_us'] > 0 and r['loop_math_us'] > 0 and r['loop_rows_us'] > 0
+
+
+def test_circles_python_path_matches_numpy() -> None:
+    from apf_planner_ros.core.geometry import Circles, segment_min_clearance
+
+    rng = np.random.default_rng(4)
+    for n in (1, 5, 12, 30):
+        centres, radii = rng.uniform(-10, 10, (n, 2)), rng.uniform(0, 3, n)
+        circles = Circles(centres, radii)
+        assert (circles.rows is None) == (n > 12)
+        for _ in range(20):
+            a, b = rng.uniform(-12, 12, 2), rng.uniform(-12, 12, 2)
+            want = segment_min_clearance(a, b, centres, radii)
+            assert circles.segment_min_clearance(a, b) == pytest.approx(want, abs=1e-12)
+        assert circles.segment_min_clearance(a, a) == pytest.approx(
+            segment_min_clearance(a, a, centres, radii), abs=1e-12)

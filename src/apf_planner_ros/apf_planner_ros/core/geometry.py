@@ -50,6 +50,36 @@ def segment_min_clearance(a: Vec2, b: Vec2, centres: np.ndarray, radii: np.ndarr
     return float((np.hypot(rel[:, 0], rel[:, 1]) - radii).min())
 
 
+class Circles:
+    """Circles prepared for fast per-step segment tests (radii already inflated).
+
+    Below ``small`` circles a plain Python loop beats numpy's per-call overhead.
+    """
+
+    def __init__(self, centres: np.ndarray, radii: np.ndarray, small: int = 12) -> None:
+        self.centres = centres
+        self.radii = radii
+        self.rows: list[tuple[float, float, float]] | None = (
+            [(float(x), float(y), float(r)) for (x, y), r in zip(centres, radii, strict=True)]
+            if len(radii) <= small else None)
+
+    def segment_min_clearance(self, a: Vec2, b: Vec2) -> float:
+        """Same as the module function ``segment_min_clearance``."""
+        if self.rows is None:
+            return segment_min_clearance(a, b, self.centres, self.radii)
+        ax, ay = float(a[0]), float(a[1])
+        abx, aby = float(b[0]) - ax, float(b[1]) - ay
+        length2 = abx * abx + aby * aby
+        best = math.inf
+        for cx, cy, r in self.rows:
+            rx, ry = cx - ax, cy - ay
+            if length2 > 0.0:
+                t = min(max((rx * abx + ry * aby) / length2, 0.0), 1.0)
+                rx, ry = rx - t * abx, ry - t * aby
+            best = min(best, math.hypot(rx, ry) - r)
+        return best
+
+
 def _pairwise_blocked(points: np.ndarray, centres: np.ndarray, radii: np.ndarray) -> np.ndarray:
     """(M, M) bool: the segment between points i and j enters a circle (strictly)."""
     m = len(points)

@@ -37,7 +37,7 @@ import numpy as np
 
 from .api import ApfParams, Forces, Method, NavOutput, NavState, ObstacleArray, Vec2
 from .forces import as_obstacles, compute_forces
-from .geometry import segment_min_clearance, shortest_path
+from .geometry import Circles, shortest_path
 
 _ZERO = np.zeros(2)
 
@@ -155,6 +155,7 @@ class RobustNavigator:
         self._obs_in: object = None
         self._obs: ObstacleArray = np.zeros((0, 3))
         self._radii: np.ndarray = np.zeros(0)
+        self._circles = Circles(np.zeros((0, 2)), np.zeros(0))
         self.reset()
 
     def reset(self) -> None:
@@ -183,6 +184,7 @@ class RobustNavigator:
         if fresh:                                   # validate (and compare) each new array once
             self._obs = as_obstacles(obstacles).copy()
             self._radii = self._obs[:, 2] + self.params.robot_radius
+            self._circles = Circles(self._obs[:, :2], self._radii)
             self._obs_in = obstacles
         obs = self._obs
         forces = compute_forces(Method.ROBUST, p, g, obs, self.field_params)
@@ -263,8 +265,9 @@ class RobustNavigator:
         """Layer 1: attraction ξ·d towards the sub-goal, plus the repulsion's sideways part."""
         while len(self._path) > 1:
             wp = self._path[0]
-            if math.hypot(wp[0] - p[0], wp[1] - p[1]) < self.step_hint or segment_min_clearance(
-                    p, self._path[1], obs[:, :2], self._radii) > 0.5 * self._plan_margin:
+            if math.hypot(wp[0] - p[0], wp[1] - p[1]) < self.step_hint or \
+                    self._circles.segment_min_clearance(p, self._path[1]) \
+                    > 0.5 * self._plan_margin:
                 self._path.pop(0)
                 if math.hypot(p[0] - self._recover_from[0], p[1] - self._recover_from[1]) \
                         > self.margin:
@@ -301,7 +304,7 @@ class RobustNavigator:
         if fresh and (old.shape != obs.shape or (
                 obs.size and float(np.max(np.abs(old - obs))) > 0.25 * self.margin)):
             return True
-        return segment_min_clearance(p, self._path[0], obs[:, :2], self._radii) <= 0.0
+        return self._circles.segment_min_clearance(p, self._path[0]) <= 0.0
 
     def _safety_filter(self, p: Vec2, obs: ObstacleArray, direction: Vec2, motion: Vec2) \
             -> Vec2:

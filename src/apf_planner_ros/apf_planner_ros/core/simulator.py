@@ -18,7 +18,7 @@ import numpy as np
 
 from .api import ApfParams, Method, NavState, ObstacleArray, Vec2
 from .forces import as_obstacles
-from .geometry import clearances, segment_min_clearance
+from .geometry import Circles, clearances
 from .motion import KinematicLimits, MotionState, desired_velocity, step_motion
 from .navigator import make_navigator
 
@@ -155,7 +155,7 @@ def simulate(method: Method | str, start: Vec2, goal: Vec2, obstacles: ObstacleA
     g = np.asarray(goal, dtype=np.float64)
     nav = make_navigator(method, params, step_hint=config.step_hint, window=config.window,
                          stop_distance=config.stop_distance)
-    centres, radii = obs[:, :2], obs[:, 2] + params.robot_radius
+    circles = Circles(obs[:, :2], obs[:, 2] + params.robot_radius)
     limits = KinematicLimits(config.max_speed, config.max_accel, config.dt) \
         if config.mode == 'kinematic' else None
     state = MotionState(np.asarray(start, dtype=np.float64).copy(), np.zeros(2))
@@ -181,7 +181,7 @@ def simulate(method: Method | str, start: Vec2, goal: Vec2, obstacles: ObstacleA
                 state = step_motion(
                     state, desired_velocity(out.direction, math.hypot(*(g - p)), limits), limits)
                 new_p = state.position
-            min_clear = min(min_clear, segment_min_clearance(p, new_p, centres, radii))
+            min_clear = min(min_clear, circles.segment_min_clearance(p, new_p))
             p = new_p
             path.append(p)
             if min_clear <= 0.0:
