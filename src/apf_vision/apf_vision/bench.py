@@ -15,7 +15,6 @@ import shutil
 import subprocess
 import sys
 import time
-from collections.abc import Callable
 from pathlib import Path
 
 import cv2
@@ -159,13 +158,19 @@ def _exe(name: str) -> list[str]:
     return [sys.executable, '-m', f'apf_vision.{name}']
 
 
-def bench_nodes(rates: list[float], seconds: float) -> list[tuple[float, float, float]]:
-    """Rows (requested camera fps, images/s seen, detections/s seen) over real DDS."""
+def bench_nodes(rates: list[float], seconds: float) -> list[tuple[float, float, float, float,
+                                                                    float, float]]:
+    """Throughput of fake_camera_node → detector_node as separate processes over real DDS.
+
+    This process subscribes only to the (small) detections and /diagnostics, so it does not
+    compete for the images. Rows: (requested fps, camera frames/s and detector frames/s from the
+    nodes' diagnostics, detections/s received here, detector ms/frame and fake camera render
+    ms/frame from the diagnostics).
+    """
     import rclpy  # noqa: PLC0415  (only the node part of the benchmark needs ROS)
+    from diagnostic_msgs.msg import DiagnosticArray  # noqa: PLC0415
     from rclpy.context import Context  # noqa: PLC0415
     from rclpy.executors import SingleThreadedExecutor  # noqa: PLC0415
-    from rclpy.qos import qos_profile_sensor_data  # noqa: PLC0415
-    from sensor_msgs.msg import Image  # noqa: PLC0415
 
     from apf_msgs.msg import Detections  # noqa: PLC0415
 
@@ -183,26 +188,40 @@ def bench_nodes(rates: list[float], seconds: float) -> list[tuple[float, float, 
         node = rclpy.create_node('vision_bench', context=ctx)
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
-        counts = {'img': 0, 'det': 0}
+        counts = {'det': 0}
+        diag: dict[str, dict[str, list[float]]] = {'fake_camera_node': {}, 'detector_node': {}}
 
-        def count(key: str, counts: dict[str, int] = counts) -> Callable[[object], None]:
-            def cb(_msg: object) -> None:
-                counts[key] += 1
-            return cb
+        def on_det(_msg: object, counts: dict[str, int] = counts) -> None:
+            counts['det'] += 1
 
-        node.create_subscription(Image, 'camera/image_raw', count('img'),
-                                 qos_profile_sensor_data)
-        node.create_subscription(Detections, 'apf/detections', count('det'), 10)
+        def on_diag(msg: DiagnosticArray,
+                    diag: dict[str, dict[str, list[float]]] = diag) -> None:
+            for st in msg.status:
+                if st.hardware_id in diag:
+                    for kv in st.values:
+                        diag[st.hardware_id].setdefault(kv.key, []).append(float(kv.value))
+
+        node.create_subscription(Detections, 'apf/detections', on_det, 10)
+        node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
         try:
             deadline = time.monotonic() + 20.0
             while counts['det'] < 5 and time.monotonic() < deadline:
                 ex.spin_once(timeout_sec=0.05)
-            counts['img'] = counts['det'] = 0
+            counts['det'] = 0
+            for d in diag.values():
+                d.clear()
             t0 = time.monotonic()
             while time.monotonic() - t0 < seconds:
                 ex.spin_once(timeout_sec=0.05)
             dt = time.monotonic() - t0
-            rows.append((fps, counts['img'] / dt, counts['det'] / dt))
+
+            def med(node_name: str, key: str) -> float:
+                vals = diag[node_name].get(key, [])
+                return float(np.median(vals)) if vals else float('nan')
+
+            rows.append((fps, med('fake_camera_node', 'rate_hz'), med('detector_node', 'rate_hz'),
+                         counts['det'] / dt, med('detector_node', 'ms_per_frame'),
+                         med('fake_camera_node', 'render_ms_mean')))
         finally:
             ex.remove_node(node)
             node.destroy_node()
@@ -241,10 +260,13 @@ def main(argv: list[str] | None = None) -> None:
               f'{miss} |')
     if args.no_nodes:
         return
-    print('\n| camera fps requested | images/s received | detections/s received |')
-    print('|---|---|---|')
-    for fps, img_hz, det_hz in bench_nodes([15.0, 30.0, 60.0], 3.0 if args.quick else 5.0):
-        print(f'| {fps:.0f} | {img_hz:.1f} | {det_hz:.1f} |')
+    print('\n| camera fps requested | camera frames/s | detector frames/s | detections/s '
+          'received | detector node ms/frame | render ms/frame |')
+    print('|---|---|---|---|---|---|')
+    for fps, cam_hz, det_hz, got_hz, det_ms, ren_ms in bench_nodes(
+            [15.0, 30.0, 60.0], 4.0 if args.quick else 8.0):
+        print(f'| {fps:.0f} | {cam_hz:.1f} | {det_hz:.1f} | {got_hz:.1f} | {det_ms:.2f} | '
+              f'{ren_ms:.2f} |')
 
 
 if __name__ == '__main__':
