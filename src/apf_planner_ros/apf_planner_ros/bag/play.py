@@ -17,6 +17,7 @@ from pathlib import Path
 from types import FrameType
 
 import rclpy
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -30,6 +31,8 @@ from .core import NS_PER_S, PlaybackTiming, playback_qos, select_topics
 from .errors import BagError, UnknownTypeError
 from .qos import to_rclpy_qos
 from .record import message_class
+
+ACK_TIMEOUT_S = 2.0  # longest wait for reliable subscribers to acknowledge [s]
 
 # /clock like rclcpp::ClockQoS, which is what ros2 bag play and the time sources use.
 CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
@@ -90,6 +93,7 @@ class Player:
         self.stop = stop
         self.stats = PlayStats()
         self.publishers: dict[str, Publisher] = {}
+        self._unacked: dict[str, int] = {}
         self.clock_pub = (node.create_publisher(Clock, '/clock', CLOCK_QOS)
                           if opts.clock_hz > 0 else None)
 
@@ -116,6 +120,9 @@ class Player:
                 self._play_once(reader, conns, timing)
                 if not self.opts.loop:
                     break
+        # Reliable messages still in flight would be lost when the process exits right away.
+        for pub in self.publishers.values():
+            pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
         return self.stats
 
     def _create_publishers(self, conns: list[Connection]) -> None:
@@ -175,10 +182,31 @@ class Player:
                 return
             elif self.clock_pub is not None:
                 self._publish_clock(stamp_ns)
-            self.publishers[conn.topic].publish(bytes(data))
+            pub = self.publishers[conn.topic]
+            pub.publish(bytes(data))
             self.stats.published += 1
+            if fast:
+                self._flow_control(pub)
             if not fast:
                 self.stats.lateness_s.append(time.monotonic() - t0 - due_s)
+
+    def _flow_control(self, pub: Publisher) -> None:
+        """As fast as possible, but not faster than reliable subscribers take the messages.
+
+        A KEEP_LAST writer overwrites what its readers have not acknowledged yet, so after half
+        the history depth the player waits for the acknowledgements (bounded; a subscriber that
+        stays stuck gets the usual KEEP_LAST behaviour).
+        """
+        if pub.qos_profile.reliability != ReliabilityPolicy.RELIABLE:
+            return
+        n = self._unacked.get(pub.topic_name, 0) + 1
+        if n >= max(1, pub.qos_profile.depth // 2):
+            if not pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S)):
+                self.node.get_logger().warning(
+                    f'{pub.topic_name}: a subscriber did not acknowledge within '
+                    f'{ACK_TIMEOUT_S} s; it may miss messages', throttle_duration_sec=5.0)
+            n = 0
+        self._unacked[pub.topic_name] = n
 
     def _publish_clock(self, bag_ns: int) -> None:
         assert self.clock_pub is not None
