@@ -3,3 +3,6 @@
 /**/planner_node:
   ros__parameters:
     camera_x_m: 0.16          # the fake camera / detector mounting (apf_vision/config)
+/**/driver_node:
+  ros__parameters:
+    cmd_timeout_s: 0.3        # a dead planner (6 missed 20 Hz commands) stops the motors < 0.5 s

@@ -4,7 +4,7 @@
 #   python -m apf_bringup.launch robot port:=/dev/ttyACM0                     (here)
 launch:
 - arg: {name: port, default: /dev/apf_base,
-        description: Serial port of the microcontroller (udev symlink, see apf_base_driver)}
+        description: 'Serial port of the microcontroller (udev symlink, see apf_base_driver)'}
 - arg: {name: method, default: robust,
         description: 'APF force model: khatib, krogh, sfeir, sun_gauss, sun, robust'}
 - arg: {name: namespace, default: '', description: ROS namespace of every node (e.g. robot1)}

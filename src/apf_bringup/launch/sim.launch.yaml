@@ -14,12 +14,14 @@ launch:
 - arg: {name: port, default: $(var mcu_link), description: Serial port the driver opens}
 - arg: {name: mcu_corrupt_rate, default: '0.0',
         description: Probability per byte that the mock MCU flips a bit (both directions)}
+- arg: {name: mcu_frame_log, default: /dev/null,
+        description: File the mock MCU appends one JSON line per SET_RATES received to}
 - arg: {name: params_file, default: $(find-pkg-share apf_bringup)/config/sim.yaml,
         description: Parameters of all nodes for the simulation}
 
 - executable:
     name: mock_mcu
-    cmd: $(find-pkg-prefix apf_base_driver)/lib/apf_base_driver/mock_mcu --link $(var mcu_link) --corrupt-rate $(var mcu_corrupt_rate)
+    cmd: $(find-pkg-prefix apf_base_driver)/lib/apf_base_driver/mock_mcu --link $(var mcu_link) --corrupt-rate $(var mcu_corrupt_rate) --log-frames $(var mcu_frame_log)
 - node:
     pkg: apf_vision
     exec: fake_camera_node

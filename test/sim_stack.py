@@ -1,0 +1,124 @@
+"""The simulated robot as the integration tests start it: ``sim.launch.yaml`` through the runner.
+
+What is tested is what a robot launches: the same launch file, the same runner, separate processes
+(fake camera, detector, planner, driver, mock MCU on a pty) over real DDS on loopback.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from procs import ProcessGroup
+
+REPO = Path(__file__).resolve().parents[1]
+SHARE = REPO / 'install' / 'apf_bringup' / 'share' / 'apf_bringup'
+MONITOR = REPO / 'install' / 'apf_bringup' / 'lib' / 'apf_bringup' / 'mission_monitor'
+
+
+def world_file(name: str) -> Path:
+    """Path of one of apf_bringup's worlds."""
+    return SHARE / 'worlds' / f'{name}.yaml'
+
+
+@dataclass
+class SimStack:
+    """One launched ``sim``: the runner, its children's pids, the mock MCU's frame log."""
+
+    procs: ProcessGroup
+    world: str
+    runner: subprocess.Popen[bytes]
+    frame_log: Path
+    out_dir: Path
+    monitor: subprocess.Popen[bytes] | None = None
+    pids: dict[str, int] = field(default_factory=dict)
+
+    @classmethod
+    def launch(cls, procs: ProcessGroup, tmp: Path, world: str, method: str = 'robust', *,
+               corrupt_rate: float = 0.0, on_exit: str = 'continue') -> SimStack:
+        """Start ``sim.launch.yaml`` on ``world`` with ``method``; wait until all five started."""
+        frame_log = tmp / 'set_rates.jsonl'
+        runner = procs.start([
+            sys.executable, '-m', 'apf_bringup.launch', 'sim', f'world:={world_file(world)}',
+            f'method:={method}', f'mcu_link:={tmp / "mcu"}', f'mcu_corrupt_rate:={corrupt_rate}',
+            f'mcu_frame_log:={frame_log}', '--on-exit', on_exit, '--sigterm-timeout', '3'],
+            'launch')
+        stack = cls(procs, world, runner, frame_log, tmp / 'mission')
+        procs.wait_for(lambda: len(stack._read_pids()) == 5, 20.0, 'the five processes of sim')
+        return stack
+
+    def _read_pids(self) -> dict[str, int]:
+        for line in self.procs.log(self.runner).splitlines():
+            if line.startswith('[launch] started '):
+                name, rest = line.removeprefix('[launch] started ').split(' pid ', 1)
+                self.pids[name] = int(rest.split(':', 1)[0])
+        return self.pids
+
+    def start_monitor(self, timeout_s: float) -> subprocess.Popen[bytes]:
+        """Start mission_monitor on this world; it exits when the mission ends."""
+        self.monitor = self.procs.start([
+            MONITOR, '--ros-args', '-p', f'world_file:={world_file(self.world)}',
+            '-p', f'output_dir:={self.out_dir}', '-p', f'timeout_s:={timeout_s}'], 'monitor')
+        return self.monitor
+
+    def wait_mission(self, timeout_s: float) -> dict[str, Any]:
+        """Run the monitor until the mission ends; return its summary.json."""
+        mon = self.start_monitor(timeout_s)
+        self.procs.wait_for(lambda: mon.poll() is not None, timeout_s + 25.0,
+                            'mission_monitor to finish')
+        summary = self.out_dir / 'summary.json'
+        assert summary.is_file(), f'no summary (monitor rc {mon.returncode})\n{self.procs.dump()}'
+        return dict(json.loads(summary.read_text()))
+
+    def kill(self, name: str, sig: int = signal.SIGKILL) -> float:
+        """Send ``sig`` to one process of the launch; return the wall time just before it."""
+        t = time.time()
+        os.kill(self.pids[name], sig)
+        return t
+
+    def mcu_states(self) -> list[dict[str, Any]]:
+        """The mock MCU's JSON state lines so far (20 Hz)."""
+        out = []
+        for line in self.procs.log(self.runner).splitlines():
+            if line.startswith('[mock_mcu] {'):
+                try:
+                    out.append(json.loads(line.removeprefix('[mock_mcu] ')))
+                except json.JSONDecodeError:
+                    pass  # a line cut by the process being killed
+        return out
+
+    def set_rates(self) -> list[dict[str, Any]]:
+        """Every SET_RATES frame the mock MCU received: wall time ``t``, ``rates`` [steps/s]."""
+        if not self.frame_log.is_file():
+            return []
+        out = []
+        for line in self.frame_log.read_text().splitlines():
+            try:
+                out.append(json.loads(line))
+            except json.JSONDecodeError:
+                pass
+        return out
+
+    def moving(self) -> bool:
+        """The mock MCU's wheels turn at more than 200 steps/s (the robot is driving)."""
+        states = self.mcu_states()
+        return bool(states) and max(abs(r) for r in states[-1]['rate']) > 200.0
+
+    def first_zero_set_rates_after(self, t: float) -> float | None:
+        """Receive time of the first all-zero SET_RATES after wall time ``t``."""
+        for f in self.set_rates():
+            if f['t'] > t and all(r == 0 for r in f['rates']):
+                return float(f['t'])
+        return None
+
+
+def wheels_at_rest(state: dict[str, Any]) -> bool:
+    """All four step rates zero in one mock MCU state line."""
+    return all(math.isclose(r, 0.0, abs_tol=1e-6) for r in state['rate'])

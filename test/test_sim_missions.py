@@ -1,0 +1,42 @@
+"""The simulated robot reaches the target in the paper's scenes (launched: sim.launch.yaml).
+
+Separate processes over DDS: fake camera → detector → planner → driver → mock MCU (pty), judged by
+mission_monitor from ground truth (world = start ∘ odom) against the world file.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from sim_stack import SimStack
+
+# Simulated missions take 12-20 s (1.9-2.3 m at <= 0.25 m/s); the bound leaves room for a loaded
+# machine without letting a wandering robot pass.
+TIME_BOUND_S = 45.0
+
+
+@pytest.mark.parametrize('world', ['fig4', 'fig9', 'fig10', 'cluttered'])
+def test_robust_reaches_the_target(procs, tmp_path: Path, world: str) -> None:
+    stack = SimStack.launch(procs, tmp_path, world, 'robust')
+    s = stack.wait_mission(TIME_BOUND_S)
+    assert s['outcome'] == 'REACHED', f'{s}\n{procs.dump()}'
+    assert s['success'] and s['min_clearance_m'] > 0.0, s
+    assert s['time_s'] < TIME_BOUND_S, s
+    # Stopped at the target: the planner arrives with its circle 0.05 m from the 0.10 m cylinder
+    # (centre 0.39 m away); the camera's range error adds a few centimetres.
+    assert s['final_distance_m'] < 0.6, s
+    assert s['method'] == 'robust'
+
+
+def test_sun_is_trapped_on_the_axis_and_robust_is_not(procs, tmp_path: Path) -> None:
+    """Axis-aligned collinear scene: Sun's (1+α, 1+β) scaling cannot turn a repulsion along X."""
+    sun = SimStack.launch(procs, tmp_path / 'sun', 'collinear_axis', 'sun')
+    s = sun.wait_mission(TIME_BOUND_S)
+    assert s['outcome'] == 'TRAPPED', f'{s}\n{procs.dump()}'
+    assert s['min_clearance_m'] > 0.0, s        # trapped in front of the obstacle, not on it
+    assert s['final_distance_m'] > 0.6, s
+    procs.stop_all()
+
+    robust = SimStack.launch(procs, tmp_path / 'robust', 'collinear_axis', 'robust')
+    r = robust.wait_mission(TIME_BOUND_S)
+    assert r['outcome'] == 'REACHED' and r['success'], f'{r}\n{procs.dump()}'
