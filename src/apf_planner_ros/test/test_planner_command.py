@@ -7,9 +7,16 @@ import math
 
 import numpy as np
 import pytest
-from apf_planner_ros.planner.command import ZERO, Twist2D, desired_twist, goal_speed, limit_twist
+from apf_planner_ros.planner.command import (
+    ZERO,
+    Twist2D,
+    desired_twist,
+    goal_speed,
+    limit_twist,
+    view_heading,
+)
 from apf_planner_ros.planner.params import ParamError, PlannerParams, param_specs
-from apf_planner_ros.planner.world_model import Pose2D
+from apf_planner_ros.planner.world_model import Pose2D, wrap_angle
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -22,12 +29,29 @@ def test_holonomic_translates_along_force_in_base_link_and_faces_target() -> Non
     t = desired_twist(np.array([1.0, 0.0]), pose, (0.0, 2.0), 5.0, P)
     assert t.vx == pytest.approx(0.0, abs=1e-12)
     assert t.vy < 0.0
-    assert t.wz == pytest.approx(0.0, abs=1e-12)  # target straight ahead already
-    # Direction outside the camera's view: slowed.
+    # Direction outside the camera's view: slowed, and the robot turns right to see where it
+    # goes (the target, 90° away from the travel, cannot be kept in view as well).
     assert abs(t.vy) == pytest.approx(P.max_speed_mps * P.blind_speed_factor)
-    # Target to the left: turn left (positive yaw rate), limited.
-    t = desired_twist(np.array([0.0, 1.0]), Pose2D(0.0, 0.0, 0.0), (0.0, 2.0), 5.0, P)
+    assert t.wz < 0.0
+    # Travel and target 40° apart: heading on the bisector, both in view.
+    t = desired_twist(np.array([1.0, 0.0]), Pose2D(0.0, 0.0, 0.0),
+                      (2.0 * math.cos(0.7), 2.0 * math.sin(0.7)), 5.0, P)
+    assert t.wz == pytest.approx(P.heading_gain * 0.35)
+    assert t.vx == pytest.approx(P.max_speed_mps)  # travel in view: full speed
+    # Standing still (no direction): face the target.
+    t = desired_twist(np.array([0.0, 0.0]), Pose2D(0.0, 0.0, 0.0), (0.0, 2.0), 5.0, P)
     assert t.wz == pytest.approx(P.max_angular_radps)
+
+
+@given(st.floats(-math.pi, math.pi), st.floats(-math.pi, math.pi))
+def test_view_heading_keeps_travel_in_view_and_target_when_possible(travel: float,
+                                                                    target: float) -> None:
+    h = view_heading(travel, target, P)
+    assert h is not None
+    half = 0.5 * P.camera_fov_rad
+    assert abs(wrap_angle(travel - h)) < half
+    if abs(wrap_angle(target - travel)) <= P.camera_fov_rad - 0.2:
+        assert abs(wrap_angle(target - h)) < half
 
 
 def test_differential_turns_first_then_drives() -> None:

@@ -3,9 +3,10 @@
 Two drive modes:
 
 * ``holonomic`` (mecanum): the translation follows the force direction exactly (vx, vy in
-  base_link), and an independent heading controller turns the robot towards the target so the
-  camera (about 60° wide) keeps it in view. Moving outside the camera's view is slowed by
-  ``blind_speed_factor``: the robot cannot see what it drives into there.
+  base_link), and an independent heading controller turns the camera (about 60° wide) so it
+  sees the direction of travel and, when both fit, the target (:func:`view_heading`). Moving
+  outside the camera's view is slowed by ``blind_speed_factor``: the robot cannot see what it
+  drives into there.
 * ``differential``: the robot turns towards the force direction; the forward speed is scaled by
   cos(heading error) and is zero beyond ±90°, so it turns in place first.
 
@@ -48,8 +49,11 @@ class Twist2D:
 
 ZERO = Twist2D()
 
-# Beyond this heading error a differential base turns in place [rad].
+# Beyond this heading error a differential base turns in place [rad] (also capped at half the
+# camera's view, so it only drives where it can see).
 DIFF_MAX_HEADING_ERROR_RAD = math.pi / 4
+# Keep what must be in view this far inside the edge of the camera's view [rad].
+VIEW_MARGIN_RAD = 0.08
 
 
 def _clamp(v: float, lim: float) -> float:
@@ -92,18 +96,41 @@ def desired_twist(direction: npt.NDArray[np.float64], pose: Pose2D,
         # The base can only drive along its heading: the part of that motion off the wanted
         # direction grows with sin(err) and may point at an obstacle the navigator is avoiding,
         # so the speed falls with cos²(err) and is zero beyond ±max_heading_error.
-        v = speed * math.cos(err) ** 2 if abs(err) < DIFF_MAX_HEADING_ERROR_RAD else 0.0
+        limit = min(DIFF_MAX_HEADING_ERROR_RAD, 0.5 * p.camera_fov_rad)
+        v = speed * math.cos(err) ** 2 if abs(err) < limit else 0.0
         return Twist2D(v, 0.0, wz)
-    # Holonomic: translation along the force, heading on the target.
+    # Holonomic: translation along the force; heading so the camera sees both where the robot
+    # goes and the target, and where it goes first when both do not fit in the view.
     tx, ty = target_xy
-    if math.hypot(tx - pose.x, ty - pose.y) > 1e-3:
-        err = wrap_angle(math.atan2(ty - pose.y, tx - pose.x) - pose.yaw)
-    else:
-        err = 0.0
+    travel = math.atan2(uy, ux) if speed > 0.0 else None
+    target = math.atan2(ty - pose.y, tx - pose.x) if math.hypot(tx - pose.x, ty - pose.y) > 1e-3 \
+        else None
+    heading = view_heading(travel, target, p)
+    err = wrap_angle(heading - pose.yaw) if heading is not None else 0.0
     wz = _clamp(p.heading_gain * err, p.max_angular_radps)
     if speed > 0.0 and abs(math.atan2(by, bx)) > 0.5 * p.camera_fov_rad:
         speed *= p.blind_speed_factor
     return Twist2D(speed * bx, speed * by, wz)
+
+
+def view_heading(travel: float | None, target: float | None, params: PlannerParams
+                 ) -> float | None:
+    """Heading [rad, odom] for a holonomic robot with a narrow forward camera.
+
+    The direction of travel must be in view (obstacles are only seen ahead, and an unseen one
+    beside the robot is what it would hit); the target should be. When both fit in the view
+    (less a margin), the heading is their bisector; otherwise the travel direction is kept just
+    inside the view edge on the target's side. Without travel the robot faces the target.
+    """
+    if travel is None:
+        return target
+    if target is None:
+        return travel
+    half = max(0.0, 0.5 * params.camera_fov_rad - VIEW_MARGIN_RAD)
+    diff = wrap_angle(target - travel)
+    if abs(diff) <= 2.0 * half:
+        return wrap_angle(travel + 0.5 * diff)
+    return wrap_angle(travel + math.copysign(half, diff))
 
 
 def limit_twist(desired: Twist2D, previous: Twist2D, dt_s: float,

@@ -36,7 +36,8 @@ from apf_planner_ros.planner.world_model import (
     WorldModel,
 )
 
-NavigatorFactory = Callable[[str, ApfParams, float], Navigator]
+# (method, params, step_hint [m], stop_distance [m]) -> navigator
+NavigatorFactory = Callable[[str, ApfParams, float, float], Navigator]
 
 
 class PlannerState(enum.IntEnum):
@@ -80,10 +81,11 @@ class Decision:
     obstacles_tracked: int = 0
 
 
-def _default_factory(method: str, params: ApfParams, step_hint: float) -> Navigator:
+def _default_factory(method: str, params: ApfParams, step_hint: float,
+                     stop_distance: float) -> Navigator:
     from apf_planner_ros.core.navigator import make_navigator  # noqa: PLC0415 (core lands late)
 
-    return make_navigator(method, params, step_hint=step_hint)
+    return make_navigator(method, params, step_hint=step_hint, stop_distance=stop_distance)
 
 
 class Controller:
@@ -111,15 +113,18 @@ class Controller:
 
     # ------------------------------------------------------------------ configuration
     def _make_navigator(self, p: PlannerParams) -> Navigator:
-        return self._factory(p.method, p.apf(), p.max_speed_mps * p.period_s)
+        # Distance to stop from full speed: braking v²/2a plus one period of reaction [m].
+        stop = p.max_speed_mps ** 2 / (2.0 * p.max_accel_mps2) + p.max_speed_mps * p.period_s
+        return self._factory(p.method, p.apf(), p.max_speed_mps * p.period_s, stop)
 
     def set_params(self, params: PlannerParams) -> None:
         """Use ``params`` from the next tick on; a changed force model restarts the navigator."""
         old = self.params
         self.params = params
         self.world.set_params(params)
-        if (old.method, old.apf(), old.max_speed_mps * old.period_s) != \
-                (params.method, params.apf(), params.max_speed_mps * params.period_s):
+        if (old.method, old.apf(), old.max_speed_mps, old.max_accel_mps2, old.rate_hz) != \
+                (params.method, params.apf(), params.max_speed_mps, params.max_accel_mps2,
+                 params.rate_hz):
             self._navigator = self._make_navigator(params)
             self._trapped = None
 
