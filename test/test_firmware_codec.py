@@ -12,7 +12,7 @@ import json
 import random
 import shutil
 import subprocess
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -115,7 +115,7 @@ def test_stream_vector(cli: CodecCli, vec: dict[str, Any]) -> None:
 def random_msg(rng: random.Random) -> p.Message:
     i32 = lambda: rng.choice([0, 1, -1, 2**31 - 1, -2**31, rng.randint(-2**31, 2**31 - 1)])  # noqa: E731
     u8 = lambda: rng.randrange(256)  # noqa: E731
-    makers = [
+    makers: list[Callable[[], p.Message]] = [
         p.Hello, p.Heartbeat, p.Estop, p.ClearEstop, p.GetStatus,
         lambda: p.SetRates((i32(), i32(), i32(), i32())),
         lambda: p.Enable(u8()),

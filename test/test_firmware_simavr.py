@@ -38,7 +38,7 @@ from simavr_session import SimMcu, build  # noqa: E402
 
 F_CPU = 16_000_000  # [Hz]
 MAX_STEP_RATE = 20_000  # [steps/s], config.h
-MAX_STEP_ACCEL = 8_000  # [steps/s^2], config.h
+MAX_STEP_ACCEL = 4_000  # [steps/s^2], config.h
 WATCHDOG_MS = 300
 MIN_PULSE_CYCLES = 2 * F_CPU // 1_000_000  # 2 us (PROTOCOL.md, DIR_SETUP_US)
 Rates = tuple[int, int, int, int]

@@ -28,7 +28,7 @@
 #endif
 
 #ifndef MAX_STEP_ACCEL
-#define MAX_STEP_ACCEL 8000UL /* [steps/s^2]: 2x config/driver.yaml, so the host ramp governs */
+#define MAX_STEP_ACCEL 4000UL /* [steps/s^2]: the robot's config/driver.yaml max_step_accel */
 #endif
 
 #ifndef WATCHDOG_MS

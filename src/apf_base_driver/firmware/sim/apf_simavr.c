@@ -90,7 +90,7 @@ static uint8_t rxq[8192];
 static size_t rxq_head, rxq_tail; /* host -> AVR */
 static uint8_t txq[65536];
 static size_t txq_len; /* AVR -> host */
-static uint64_t rx_bytes, tx_bytes, tx_dropped;
+static uint64_t rx_bytes, rx_dropped, tx_bytes, tx_dropped;
 static avr_cycle_count_t last_rx_cycle;
 static int uart_xoff;
 static avr_irq_t *uart_in;
@@ -230,12 +230,13 @@ static void write_stats(double wall_elapsed, int realtime)
     fprintf(f, "],\n \"enable_level\": %d, \"enable_changes\": %llu,\n"
                " \"step_isr\": {\"count\": %llu, \"cycles\": %llu, \"max_cycles\": %lld},\n"
                " \"sleep_cycles\": %llu,\n"
-               " \"uart\": {\"rx_bytes\": %llu, \"tx_bytes\": %llu, \"tx_dropped\": %llu, "
+               " \"uart\": {\"rx_bytes\": %llu, \"rx_dropped\": %llu, \"tx_bytes\": %llu, "
+               "\"tx_dropped\": %llu, "
                "\"last_rx_cycle\": %llu}}\n",
             en_level, (unsigned long long)en_changes, (unsigned long long)isr_count,
             (unsigned long long)isr_cycles, (long long)isr_max,
             (unsigned long long)sleep_cycles, (unsigned long long)rx_bytes,
-            (unsigned long long)tx_bytes, (unsigned long long)tx_dropped,
+            (unsigned long long)rx_dropped, (unsigned long long)tx_bytes, (unsigned long long)tx_dropped,
             (unsigned long long)last_rx_cycle);
     fclose(f);
     rename(tmp, stats_path);
@@ -376,17 +377,20 @@ int main(int argc, char **argv)
                 break;
             }
         }
-        /* host -> AVR */
+        /* host -> AVR; like a real line, the host is never held up: bytes the AVR has no room
+         * for (its UART in XOFF long enough to fill this queue) are lost and counted */
         for (;;) {
-            size_t next = (rxq_head + 1) % sizeof(rxq);
-            if (next == rxq_tail) break;
             uint8_t buf[512];
-            size_t room = (rxq_tail + sizeof(rxq) - rxq_head - 1) % sizeof(rxq);
-            ssize_t r = read(master, buf, room < sizeof(buf) ? room : sizeof(buf));
+            ssize_t r = read(master, buf, sizeof(buf));
             if (r <= 0) break;
             for (ssize_t i = 0; i < r; i++) {
+                size_t next = (rxq_head + 1) % sizeof(rxq);
+                if (next == rxq_tail) {
+                    rx_dropped++;
+                    continue;
+                }
                 rxq[rxq_head] = buf[i];
-                rxq_head = (rxq_head + 1) % sizeof(rxq);
+                rxq_head = next;
             }
         }
         /* AVR -> host */

@@ -107,7 +107,7 @@ def watchdog_stop(rate: int, tmp: Path) -> dict[str, float]:
 def main() -> None:
     """Print the tables."""
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-    ap.add_argument('--ticks', type=int, nargs='+', default=[40000, 50000, 64000, 80000],
+    ap.add_argument('--ticks', type=int, nargs='*', default=[40000, 50000, 64000, 80000],
                     help='STEP_TICK_HZ values to build and run [Hz]')
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as d:
@@ -131,7 +131,7 @@ def main() -> None:
         print('| rate per motor [steps/s] | watchdog stop time [s] '
               '| watchdog_ms + rate/accel [s] |')
         print('|---|---|---|')
-        for rate in (4000, 20000):
+        for rate in (1000, 4000):
             w = watchdog_stop(rate, tmp)
             print(f"| {w['rate']} | {w['stop_s']:.3f} | {w['expected_s']:.3f} |", flush=True)
 

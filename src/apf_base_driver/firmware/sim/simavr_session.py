@@ -93,7 +93,7 @@ class SimMcu:
 
     def connect(self) -> None:
         """Open the pty (when another program, e.g. driver_node, is done with it)."""
-        self.port = serial.Serial(self.port_name, 115200, timeout=0)
+        self.port = serial.Serial(self.port_name, 115200, timeout=0, write_timeout=5.0)
         self.port.reset_input_buffer()
 
     def write_raw(self, data: bytes) -> None:
