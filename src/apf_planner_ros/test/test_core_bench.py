@@ -80,6 +80,12 @@ def test_bench_cli_json(capsys: pytest.CaptureFixture[str]) -> None:
     assert out['scenes'] == 4 and set(out['subsets']) == {'general', 'collinear'}
     assert set(out['subsets']['general']) == {'sun', 'robust'}
     assert out['micro'] is None
+    assert out['config']['mode'] == 'paper'
+    assert bench.main(['--scenes', '2', '--jobs', '1', '--json', '--kinematic', '--method',
+                       'robust', '--no-progress']) == 0
+    kin = json.loads(capsys.readouterr().out)
+    assert kin['config']['mode'] == 'kinematic'
+    assert kin['subsets']['general']['robust']['success_pct'] == 100.0
     assert bench.main(['--scenes', '0']) == 2
     assert bench.main(['--method', 'astar']) == 2
 
