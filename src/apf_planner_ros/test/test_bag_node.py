@@ -115,5 +115,10 @@ def test_player_publishes_with_recorded_qos_and_stops_on_request(
         thread.join(10)
     assert not thread.is_alive(), 'the player did not stop when asked'
     assert player.publishers['/sensor'].qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
-    assert got[:rec.received] == sorted(got[:rec.received], key=lambda s: int(s[1:]))
+    # Best effort, as fast as possible: a sample may drop, but each loop is in recorded order.
+    idx = [int(m[1:]) for m in got]
+    wraps = [k for k in range(1, len(idx)) if idx[k] <= idx[k - 1]]
+    assert len(wraps) >= 2, idx
+    for a, b in zip([0, *wraps], [*wraps, len(idx)], strict=True):
+        assert idx[a:b] == sorted(set(idx[a:b])), idx[a:b]
     player_node.destroy_node()

@@ -20,7 +20,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from .core import SplitPolicy, select_topics, subscription_qos
-from .errors import UnknownTypeError
+from .errors import BagError, UnknownTypeError
 from .qos import to_bag_qos, to_rclpy_qos
 from .writer import SplitBagWriter
 
@@ -151,6 +151,7 @@ def run_record(opts: RecordOptions, args: list[str] | None = None) -> int:
     node = Recorder(opts, writer)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
+    failure: OSError | None = None
     try:
         while not stop:
             executor.spin_once(timeout_sec=0.05)
@@ -162,6 +163,8 @@ def run_record(opts: RecordOptions, args: list[str] | None = None) -> int:
             before = node.received
             executor.spin_once(timeout_sec=0.02)
             idle = idle + 1 if node.received == before else 0
+    except OSError as exc:  # disk full, directory removed, ...: finalise what was written
+        failure = exc
     finally:
         path = writer.close()
         received = node.received
@@ -170,6 +173,9 @@ def run_record(opts: RecordOptions, args: list[str] | None = None) -> int:
         rclpy.try_shutdown()
         for s, handler in previous.items():
             signal.signal(s, handler)
+    if failure is not None:
+        raise BagError(f'writing {opts.out} failed after {received} messages ({failure}); '
+                       'what was written before is in the bag')
     print(f'recorded {received} messages on {len(writer.topics)} topics into {path} '
           f'({", ".join(writer.stats.files)})', file=sys.stderr, flush=True)
     return 0

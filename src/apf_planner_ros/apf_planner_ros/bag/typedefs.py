@@ -13,7 +13,13 @@ import re
 from pathlib import Path
 
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
-from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
+from rosbags.typesys import (
+    Stores,
+    TypesysError,
+    get_types_from_idl,
+    get_types_from_msg,
+    get_typestore,
+)
 from rosbags.typesys.store import Typestore
 
 from .errors import UnknownTypeError
@@ -52,7 +58,11 @@ class TypeRegistry:
         pkg, name = _split(msgtype)
         canonical = f'{pkg}/msg/{name}'
         if not self.has(canonical):
-            self._load_package(pkg, wanted=canonical)
+            try:
+                self._load_package(pkg, wanted=canonical)
+            except TypesysError as exc:
+                raise UnknownTypeError(f'cannot parse the installed definitions of package '
+                                       f'{pkg} (needed for {canonical}): {exc}') from None
         if not self.has(canonical):
             raise UnknownTypeError(
                 f'message type {canonical} is unknown: package {pkg} is installed but has no '
