@@ -81,7 +81,7 @@ def cli(tmp_path_factory: pytest.TempPathFactory) -> Iterator[CodecCli]:
         pytest.skip('no host C compiler (cc/gcc): install gcc to test the firmware codec')
     exe = tmp_path_factory.mktemp('codec') / 'codec_cli'
     subprocess.run([cc, '-std=c99', '-O1', '-Wall', '-Wextra', '-Werror', '-pedantic',
-                    '-fsanitize=address,undefined', '-o', str(exe),
+                    '-fsanitize=address,undefined', '-fno-sanitize-recover=all', '-o', str(exe),
                     str(FIRMWARE / 'test' / 'codec_cli.c'), str(FIRMWARE / 'protocol.c')],
                    check=True)
     c = CodecCli(exe)
@@ -160,3 +160,19 @@ def test_random_messages_encode_like_python(cli: CodecCli) -> None:
     for _ in range(300):
         msg, seq = random_msg(rng), rng.randrange(256)
         assert cli.encode(msg, seq) == p.encode(msg, seq), msg
+
+
+def test_controller_behaviour_host_unit_tests(tmp_path: Path) -> None:
+    """firmware/controller.c (replies, ramps, watchdog, clamping, ESTOP) with a fake HAL."""
+    cc = shutil.which('cc') or shutil.which('gcc')
+    if cc is None:
+        pytest.skip('no host C compiler (cc/gcc): install gcc to test the firmware controller')
+    exe = tmp_path / 'controller_test'
+    subprocess.run([cc, '-std=c99', '-O1', '-Wall', '-Wextra', '-Werror', '-pedantic',
+                    '-fsanitize=address,undefined', '-fno-sanitize-recover=all', '-o', str(exe),
+                    str(FIRMWARE / 'test' / 'controller_test.c'),
+                    str(FIRMWARE / 'controller.c'), str(FIRMWARE / 'protocol.c')], check=True)
+    res = subprocess.run([str(exe)], capture_output=True, text=True, check=False)
+    assert res.returncode == 0, res.stdout + res.stderr
+    passed, failed = (int(w) for w in res.stdout.split()[::2][:2])
+    assert failed == 0 and passed >= 40, res.stdout
