@@ -1,0 +1,283 @@
+"""End-to-end latency of the stack, in separate processes over DDS and the (pty) serial line.
+
+Two measurements, both on the wall clock of this machine:
+
+1. **frame stamp → detections** (``fake_camera_node`` → ``detector_node`` → this process): for every
+   ``/apf/detections`` message, receive time minus its header stamp (= the image's stamp).
+2. **detections → serial frame** (this process → ``planner_node`` → ``driver_node`` → ``mock_mcu``):
+   this process publishes the target's detection at ``(1.5, +0.1)`` m in base_link (15 Hz, stamped
+   at publication) with a constant ``/odom``, waits until the SET_RATES frames the mock MCU receives
+   are constant, then moves the target to ``(1.5, -0.1)`` m. The latency of one trial is the mock's
+   receive time of the first SET_RATES whose rates differ from the settled ones, minus the stamp of
+   the first moved detection: it contains DDS, the planner's timer phase and tick, the driver's
+   timer phase, pyserial, the pty and the modelled 115200-baud wire time.
+
+The driver's own /odom is remapped away (``/bench/driver_odom``) so the robot's pose, and hence the
+settled command, stays constant between trials.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import rclpy
+import ros_domain
+from nav_msgs.msg import Odometry
+from rclpy.executors import SingleThreadedExecutor
+
+from apf_msgs.msg import DetectedObject, Detections
+
+REPO = Path(__file__).resolve().parents[1]
+INSTALL = REPO / 'install'
+
+
+@dataclass(frozen=True)
+class Stats:
+    """Percentiles of one latency [ms]."""
+
+    n: int
+    p50_ms: float
+    p99_ms: float
+    max_ms: float
+
+
+def stats(xs_s: list[float]) -> Stats:
+    """p50/p99/max of latencies given in seconds, in milliseconds."""
+    if not xs_s:
+        return Stats(0, float('nan'), float('nan'), float('nan'))
+    s = sorted(x * 1e3 for x in xs_s)
+    return Stats(len(s), statistics.median(s), s[min(len(s) - 1, round(0.99 * (len(s) - 1)))],
+                 s[-1])
+
+
+def _exe(pkg: str, name: str) -> str:
+    return str(INSTALL / pkg / 'lib' / pkg / name)
+
+
+def _cfg(pkg: str, name: str) -> str:
+    return str(INSTALL / pkg / 'share' / pkg / 'config' / name)
+
+
+class Procs:
+    """Background processes of one measurement, stopped with SIGTERM (then SIGKILL)."""
+
+    def __init__(self, env: dict[str, str], log_dir: Path) -> None:
+        self.env, self.log_dir = env, log_dir
+        self.procs: list[subprocess.Popen[bytes]] = []
+
+    def start(self, cmd: list[str], name: str) -> subprocess.Popen[bytes]:
+        """Start ``cmd`` with output to ``<log_dir>/<name>.log``."""
+        with (self.log_dir / f'{name}.log').open('wb') as f:
+            p = subprocess.Popen(cmd, env=self.env, stdout=f, stderr=subprocess.STDOUT,
+                                 start_new_session=True)
+        self.procs.append(p)
+        return p
+
+    def stop(self) -> None:
+        """Stop every process, newest first."""
+        for p in reversed(self.procs):
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGTERM)
+        for p in reversed(self.procs):
+            try:
+                p.wait(5.0)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)
+                p.wait()
+
+
+def camera_to_detections(env: dict[str, str], log_dir: Path, seconds: float) -> list[float]:
+    """Latencies [s] from image stamp to detections received, fake camera + detector running."""
+    world = INSTALL / 'apf_bringup' / 'share' / 'apf_bringup' / 'worlds' / 'fig4.yaml'
+    procs = Procs(env, log_dir)
+    lat: list[float] = []
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=int(env['ROS_DOMAIN_ID']))
+    node = rclpy.create_node('bench_detections', context=ctx)
+    try:
+        procs.start([_exe('apf_vision', 'fake_camera_node'), '--ros-args', '--params-file',
+                     _cfg('apf_vision', 'fake_camera.yaml'), '-p', f'world_file:={world}'],
+                    'fake_camera')
+        procs.start([_exe('apf_vision', 'detector_node'), '--ros-args', '--params-file',
+                     _cfg('apf_vision', 'detector.yaml'), '-p', 'publish_debug_image:=false'],
+                    'detector')
+
+        def on_det(msg: Detections) -> None:
+            now = time.time()
+            st = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            lat.append(now - st)
+
+        node.create_subscription(Detections, 'apf/detections', on_det, 10)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        deadline = time.monotonic() + 30.0
+        while not lat and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.1)
+        lat.clear()                      # the first frames include discovery and warm-up
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.1)
+        ex.shutdown()
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+        procs.stop()
+    return lat
+
+
+def detections_to_serial(env: dict[str, str], log_dir: Path, trials: int,
+                         settle_s: float) -> list[float]:
+    """Latencies [s] from a moved detection's stamp to the first changed SET_RATES frame."""
+    frames = log_dir / 'set_rates.jsonl'
+    link = log_dir / 'mcu'
+    procs = Procs(env, log_dir)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=int(env['ROS_DOMAIN_ID']))
+    node = rclpy.create_node('bench_e2e', context=ctx)
+    out: list[float] = []
+    try:
+        procs.start([_exe('apf_base_driver', 'mock_mcu'), '--link', str(link),
+                     '--log-frames', str(frames)], 'mock_mcu')
+        sim_yaml = str(INSTALL / 'apf_bringup' / 'share' / 'apf_bringup' / 'config' / 'sim.yaml')
+        procs.start([_exe('apf_planner_ros', 'planner_node'), '--ros-args', '--params-file',
+                     _cfg('apf_planner_ros', 'planner.yaml'), '--params-file', sim_yaml],
+                    'planner')
+        procs.start([_exe('apf_base_driver', 'driver_node'), '--ros-args', '--params-file',
+                     _cfg('apf_base_driver', 'driver.yaml'), '--params-file', sim_yaml,
+                     '-p', f'port:={link}', '-r', '/odom:=/bench/driver_odom'], 'driver')
+        det_pub = node.create_publisher(Detections, 'apf/detections', 5)
+        odom_pub = node.create_publisher(Odometry, 'odom', 10)
+        target_y = [0.1]
+        lock = threading.Lock()
+        first_moved_stamp: list[float | None] = [None]
+
+        def publish_detection() -> None:
+            now = time.time()
+            msg = Detections()
+            msg.header.frame_id = 'base_link'
+            msg.header.stamp.sec, msg.header.stamp.nanosec = int(now), int((now % 1.0) * 1e9)
+            obj = DetectedObject()
+            obj.kind = DetectedObject.TARGET
+            with lock:
+                obj.position.x, obj.position.y = 1.5, target_y[0]
+                if first_moved_stamp[0] is None and target_y[0] < 0.0:
+                    first_moved_stamp[0] = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            obj.radius, obj.confidence = 0.1, 1.0
+            msg.objects.append(obj)
+            det_pub.publish(msg)
+
+        def publish_odom() -> None:
+            now = time.time()
+            o = Odometry()
+            o.header.frame_id, o.child_frame_id = 'odom', 'base_link'
+            o.header.stamp.sec, o.header.stamp.nanosec = int(now), int((now % 1.0) * 1e9)
+            o.pose.pose.orientation.w = 1.0
+            odom_pub.publish(o)
+
+        node.create_timer(1.0 / 15.0, publish_detection)
+        node.create_timer(0.02, publish_odom)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        spin = threading.Thread(target=ex.spin, daemon=True)
+        spin.start()
+
+        def read_frames() -> list[dict[str, Any]]:
+            if not frames.is_file():
+                return []
+            rows = []
+            for line in frames.read_text().splitlines():
+                try:
+                    rows.append(json.loads(line))
+                except json.JSONDecodeError:
+                    pass
+            return rows
+
+        def settled(after_t: float) -> list[int] | None:
+            """The rates once the last 10 frames after ``after_t`` are identical and non-zero."""
+            rows = [r for r in read_frames() if float(r['t']) > after_t]
+            last = [r['rates'] for r in rows[-10:]]
+            if len(last) == 10 and all(x == last[0] for x in last) and any(last[0]):
+                return list(last[0])
+            return None
+
+        t_phase = time.time()
+        deadline = time.monotonic() + 30.0      # discovery, HELLO, ramp-up
+        for _ in range(trials):
+            base = None
+            while base is None and time.monotonic() < deadline:
+                time.sleep(0.05)
+                base = settled(t_phase)
+            if base is None:
+                break
+            with lock:
+                first_moved_stamp[0] = None
+                target_y[0] = -0.1
+            got = None
+            end = time.monotonic() + 2.0
+            while got is None and time.monotonic() < end:
+                time.sleep(0.02)
+                stamp = first_moved_stamp[0]
+                if stamp is None:
+                    continue
+                for r in read_frames():
+                    if float(r['t']) > stamp and any(
+                            abs(a - b) > 20 for a, b in zip(r['rates'], base, strict=True)):
+                        got = float(r['t']) - stamp
+                        break
+            if got is not None:
+                out.append(got)
+            # Back to +0.1 (not measured: its first detection has no marker), then settle.
+            time.sleep(settle_s / 2)
+            with lock:
+                target_y[0] = 0.1
+            t_phase = time.time() + settle_s / 2
+            deadline = time.monotonic() + settle_s + 5.0
+        ex.shutdown()
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+        procs.stop()
+    return out
+
+
+def main() -> int:
+    """Print the two latencies as a markdown table (and JSON with ``--json``)."""
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument('--trials', type=int, default=30)
+    ap.add_argument('--settle', type=float, default=1.2, help='seconds per trial (default 1.2)')
+    ap.add_argument('--camera-s', type=float, default=8.0)
+    ap.add_argument('--json', action='store_true')
+    ns = ap.parse_args()
+    domain = ros_domain.reserve()
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain.domain_id), PYTHONUNBUFFERED='1',
+               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    try:
+        with tempfile.TemporaryDirectory(prefix='apf-bench-') as tmp:
+            cam = stats(camera_to_detections(env, Path(tmp), ns.camera_s))
+            ser = stats(detections_to_serial(env, Path(tmp), ns.trials, ns.settle))
+    finally:
+        domain.release()
+    if ns.json:
+        print(json.dumps({'camera_to_detections': cam.__dict__,
+                          'detections_to_serial': ser.__dict__}))
+        return 0
+    print('| latency | n | p50 [ms] | p99 [ms] | max [ms] |\n|---|---|---|---|---|')
+    for name, s in (('frame stamp → /apf/detections received', cam),
+                    ('detection stamp → SET_RATES at the MCU', ser)):
+        print(f'| {name} | {s.n} | {s.p50_ms:.1f} | {s.p99_ms:.1f} | {s.max_ms:.1f} |')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
