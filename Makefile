@@ -30,7 +30,7 @@ test: build firmware
 
 ## demo: the simulated mission (WORLD=... METHOD=... to choose)
 demo: build
-	tools/demo.sh
+	WORLD='$(WORLD)' METHOD='$(METHOD)' tools/demo.sh
 
 ## bench: the stack's benchmark table
 bench: build
