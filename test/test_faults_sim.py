@@ -54,6 +54,7 @@ def test_planner_killed_driver_stops_motors_within_half_a_second(procs, tmp_path
                    'a zero SET_RATES after the planner died')
     t_zero = stack.first_zero_set_rates_after(t_kill)
     assert t_zero is not None
+    print(f'planner SIGKILL -> zero SET_RATES at the MCU: {t_zero - t_kill:.3f} s')
     assert t_zero - t_kill <= 0.5, f'driver stopped the motors {t_zero - t_kill:.3f} s after'
     # And the wheels come to rest (ramp at max_step_accel), the driver still alive.
     procs.wait_for(lambda: wheels_at_rest(stack.mcu_states()[-1]), 3.0, 'wheels at rest')
@@ -80,6 +81,7 @@ def test_driver_killed_mcu_stops_within_0_3_s(procs, tmp_path: Path, sig: int) -
     procs.wait_for(lambda: stopped_at() is not None, 3.0, 'the mock MCU to stop the motors')
     t_stop = stopped_at()
     assert t_stop is not None
+    print(f'driver {signal.Signals(sig).name} -> MCU stops: {t_stop - t_kill:.3f} s')
     assert t_stop - t_kill <= 0.3, f'mock MCU stopped {t_stop - t_kill:.3f} s after the kill'
     procs.wait_for(lambda: wheels_at_rest(stack.mcu_states()[-1]), 3.0, 'wheels at rest')
 
@@ -95,6 +97,7 @@ def test_camera_dead_planner_stops_the_robot(procs, tmp_path: Path,
                    'STOPPED or TARGET_LOST after the camera died')
     t_state, state, detail = next((t, s, d) for t, s, d in status_probe
                                   if t > t_kill and s in stop_states)
+    print(f'camera SIGKILL -> planner state {state} ({detail}): {t_state - t_kill:.3f} s')
     assert t_state - t_kill < 1.5, (state, detail)
     assert 'stale' in detail or state == PlannerStatus.TARGET_LOST, detail
     procs.wait_for(lambda: stack.first_zero_set_rates_after(t_kill) is not None, 3.0,

@@ -19,6 +19,7 @@ TIME_BOUND_S = 45.0
 def test_robust_reaches_the_target(procs, tmp_path: Path, world: str) -> None:
     stack = SimStack.launch(procs, tmp_path, world, 'robust')
     s = stack.wait_mission(TIME_BOUND_S)
+    print(f'{world}: {s}')
     assert s['outcome'] == 'REACHED', f'{s}\n{procs.dump()}'
     assert s['success'] and s['min_clearance_m'] > 0.0, s
     assert s['time_s'] < TIME_BOUND_S, s
