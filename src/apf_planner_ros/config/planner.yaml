@@ -35,7 +35,7 @@ planner_node:
     min_confidence: 0.1
     pose_history_s: 2.0
     max_pose_extrapolation_s: 0.15
-    association_gate_m: 0.25
+    association_gate_m: 0.15
     smoothing: 0.35
     obstacle_forget_s: 1.0
     memory_s: 30.0

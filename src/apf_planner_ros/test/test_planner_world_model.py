@@ -216,3 +216,18 @@ def test_unplaceable_detections_do_not_count_as_fresh_input() -> None:
         d = ctl.tick(t)
     assert d.state == PlannerState.STOPPED
     assert d.detail.startswith('waiting for detections (cannot place detections: stamp')
+
+
+def test_two_close_obstacles_stay_two_tracks() -> None:
+    """Closer together than the gate, seen in the same frames: never merged into one."""
+    rng = np.random.default_rng(4)
+    wm = WorldModel(PlannerParams(association_gate_m=0.25))
+    wm.add_odometry(0.0, Pose2D(0.0, 0.0, 0.0))
+    for _ in range(40):
+        n = rng.normal(0.0, 0.01, 4)
+        wm.add_detections(0.0, [Detection(ObjectKind.OBSTACLE, 1.5 + n[0], 0.0 + n[1], 0.06),
+                                Detection(ObjectKind.OBSTACLE, 1.5 + n[2], 0.14 + n[3], 0.06)])
+    obs = sorted(wm.obstacles(), key=lambda o: o.y_m)
+    assert len(obs) == 2
+    assert obs[0].y_m == pytest.approx(0.0, abs=0.02)
+    assert obs[1].y_m == pytest.approx(0.14, abs=0.02)

@@ -89,7 +89,7 @@ class PlannerParams:
                                          'newest odometry use the newest pose [s].', 0.0, 1.0)
 
     # World model.
-    association_gate_m: float = _p(0.25, 'A detection within this distance of a track updates it '
+    association_gate_m: float = _p(0.15, 'A detection within this distance of a track updates it '
                                    '[m].', 0.01, 2.0)
     smoothing: float = _p(0.35, 'Weight of a new detection in the exponential smoothing of a track '
                           '(1 = no smoothing), scaled by its confidence.', 0.01, 1.0)

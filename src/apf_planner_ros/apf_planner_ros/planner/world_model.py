@@ -235,6 +235,7 @@ class WorldModel:
         rejected: list[str] = []
         best_target: Detection | None = None
         accepted = 0
+        frame: list[Detection] = []
         for det in detections:
             if not det.is_finite():
                 rejected.append(f'non-finite detection ignored: {det}')
@@ -249,25 +250,44 @@ class WorldModel:
                 if best_target is None or det.confidence > best_target.confidence:
                     best_target = det
             else:
-                self._fuse_obstacle(pose, stamp_s, det)
+                frame.append(det)
+        if frame:
+            self._fuse_obstacles(pose, stamp_s, frame)
         if best_target is not None:
             self._fuse_target(pose, stamp_s, best_target)
         return DetectionReport(accepted, tuple(rejected))
 
-    def _fuse_obstacle(self, pose: Pose2D, t: float, det: Detection) -> None:
+    def _fuse_obstacles(self, pose: Pose2D, t: float, dets: Sequence[Detection]) -> None:
+        """Associate one frame's obstacles to tracks: each track takes at most one detection.
+
+        Greedy by distance within ``association_gate_m``, so two obstacles closer together than
+        the gate stay two tracks (merging them would put one "average" obstacle where neither
+        is); a detection left without a track starts one.
+        """
         p = self.params
-        wx, wy = pose.to_world(det.x_m, det.y_m)
-        best, best_d = None, p.association_gate_m
-        for tr in self._obstacles:
-            d = math.hypot(tr.x - wx, tr.y - wy)
-            if d <= best_d:
-                best, best_d = tr, d
-        w = _weight(p, det)
-        if best is None:
-            self._obstacles.append(_Track(self._next_id, wx, wy, det.radius_m, t))
-            self._next_id += 1
-        else:
-            best.update(wx, wy, det.radius_m, t, w=w, update_radius=not det.truncated)
+        world = [pose.to_world(d.x_m, d.y_m) for d in dets]
+        pairs: list[tuple[float, int, int]] = []
+        for i, (wx, wy) in enumerate(world):
+            for j, tr in enumerate(self._obstacles):
+                dist = math.hypot(tr.x - wx, tr.y - wy)
+                if dist <= p.association_gate_m:
+                    pairs.append((dist, i, j))
+        pairs.sort()
+        det_done: set[int] = set()
+        trk_done: set[int] = set()
+        tracks = self._obstacles
+        for _, i, j in pairs:
+            if i in det_done or j in trk_done:
+                continue
+            det_done.add(i)
+            trk_done.add(j)
+            d = dets[i]
+            tracks[j].update(*world[i], d.radius_m, t, w=_weight(p, d),
+                             update_radius=not d.truncated)
+        for i, d in enumerate(dets):
+            if i not in det_done:
+                tracks.append(_Track(self._next_id, *world[i], d.radius_m, t))
+                self._next_id += 1
         self._array_dirty = True
 
     def _fuse_target(self, pose: Pose2D, t: float, det: Detection) -> None:
