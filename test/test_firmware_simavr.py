@@ -110,11 +110,20 @@ def test_commanded_rates_make_the_expected_steps_and_pulses(mcu: SimMcu) -> None
     assert mcu.stats()['enable_level'] == 0  # ~EN low: drivers energised
     target: Rates = (1000, -2000, 3000, 4000)
     a = drive_until(mcu, target, lambda s: s.rate == target, 'the ramp to reach the targets')
-    pins_a = mcu.stats()
+    pins_a = mcu.stats(signal.SIGUSR2)  # step periods measured from here, at constant speed
     mcu.drive(target, 0.6)
     b = drive_until(mcu, target, lambda s: s.uptime_ms >= a.uptime_ms + 400, '400 ms at speed')
     pins_b = mcu.stats()
     assert b.rate == target
+    tick = F_CPU // 40_000  # [cycles] step timer period
+    for i, r in enumerate(target):
+        # pulse timing on the pin: every period is F/r rounded to the 25 us tick grid (plus the
+        # few cycles other interrupts may delay the step interrupt)
+        m = pins_b['motors'][i]
+        ideal = F_CPU / abs(r)
+        assert m['periods'] > 0.3 * abs(r), m
+        assert ideal - tick - 64 <= m['min_period_cycles'] <= ideal, (i, m)
+        assert ideal <= m['max_period_cycles'] <= ideal + tick + 64, (i, m)
     dt_s = (b.uptime_ms - a.uptime_ms) / 1000.0
     for i, r in enumerate(target):
         # STATUS counters: exactly rate * time, to a step and the 1 ms clock resolution

@@ -11,7 +11,8 @@
  *     -r  run as fast as possible instead of in real time
  *
  * Prints "PTY /dev/pts/N" on stdout once the port is ready. SIGTERM/SIGINT end it (the stats
- * file is written last); SIGUSR1 writes the stats file at once.
+ * file is written last); SIGUSR1 writes the stats file at once; SIGUSR2 restarts the step-period
+ * (rising edge to rising edge) minimum/maximum.
  *
  * The pty bridge is this program's own, single-threaded one rather than simavr's uart_pty part,
  * which (Debian's simavr 1.6) feeds the UART from its own thread without a lock. Bytes from the
@@ -74,6 +75,8 @@ struct motor_stats {
     avr_cycle_count_t last_rise, last_fall, last_dir_change;
     int64_t min_high, min_low, min_dir_setup; /* [cycles], -1 = not seen */
     avr_cycle_count_t first_edge, last_edge;
+    int64_t min_period, max_period; /* rising to rising [cycles] since the last SIGUSR2 */
+    uint64_t periods;
 };
 
 static avr_t *avr;
@@ -96,7 +99,8 @@ static int uart_xoff;
 static avr_irq_t *uart_in;
 static avr_cycle_count_t byte_cycles;
 
-static volatile sig_atomic_t g_stop, g_dump;
+static volatile sig_atomic_t g_stop, g_dump, g_period_reset;
+static avr_cycle_count_t period_epoch; /* step periods are measured from edges after this */
 static const char *stats_path;
 static const char *board_name;
 
@@ -104,6 +108,8 @@ static void on_signal(int sig)
 {
     if (sig == SIGUSR1) {
         g_dump = 1;
+    } else if (sig == SIGUSR2) {
+        g_period_reset = 1;
     } else {
         g_stop = 1;
     }
@@ -125,6 +131,12 @@ static void on_step(struct avr_irq_t *irq, uint32_t value, void *param)
         if (m->last_dir_change && (m->rising == 0 || m->last_dir_change > m->last_rise)) {
             int64_t setup = (int64_t)(now - m->last_dir_change);
             if (m->min_dir_setup < 0 || setup < m->min_dir_setup) m->min_dir_setup = setup;
+        }
+        if (m->rising > 0 && m->last_rise >= period_epoch) {
+            int64_t period = (int64_t)(now - m->last_rise);
+            if (m->periods == 0 || period < m->min_period) m->min_period = period;
+            if (m->periods == 0 || period > m->max_period) m->max_period = period;
+            m->periods++;
         }
         if (m->rising == 0) m->first_edge = now;
         m->rising++;
@@ -222,10 +234,14 @@ static void write_stats(double wall_elapsed, int realtime)
         struct motor_stats *m = &mot[i];
         fprintf(f, "%s\n  {\"rising\": %llu, \"position\": %lld, \"min_high_cycles\": %lld, "
                    "\"min_low_cycles\": %lld, \"min_dir_setup_cycles\": %lld, "
-                   "\"first_edge_cycle\": %llu, \"last_edge_cycle\": %llu, \"dir\": %d}",
+                   "\"first_edge_cycle\": %llu, \"last_edge_cycle\": %llu, \"dir\": %d, "
+                   "\"periods\": %llu, \"min_period_cycles\": %lld, "
+                   "\"max_period_cycles\": %lld}",
                 i ? "," : "", (unsigned long long)m->rising, (long long)m->position,
                 (long long)m->min_high, (long long)m->min_low, (long long)m->min_dir_setup,
-                (unsigned long long)m->first_edge, (unsigned long long)m->last_edge, m->dir);
+                (unsigned long long)m->first_edge, (unsigned long long)m->last_edge, m->dir,
+                (unsigned long long)m->periods, (long long)(m->periods ? m->min_period : -1),
+                (long long)(m->periods ? m->max_period : -1));
     }
     fprintf(f, "],\n \"enable_level\": %d, \"enable_changes\": %llu,\n"
                " \"step_isr\": {\"count\": %llu, \"cycles\": %llu, \"max_cycles\": %lld},\n"
@@ -352,6 +368,7 @@ int main(int argc, char **argv)
     sigaction(SIGTERM, &sa, NULL);
     sigaction(SIGINT, &sa, NULL);
     sigaction(SIGUSR1, &sa, NULL);
+    sigaction(SIGUSR2, &sa, NULL);
 
     byte_cycles = (avr_cycle_count_t)freq * 10u / BAUD;
     avr_cycle_timer_register(avr, byte_cycles, feed_uart, NULL);
@@ -400,6 +417,12 @@ int main(int argc, char **argv)
                 memmove(txq, txq + w, txq_len - (size_t)w);
                 txq_len -= (size_t)w;
             }
+        }
+        if (g_period_reset) {
+            g_period_reset = 0;
+            period_epoch = avr->cycle;
+            for (int i = 0; i < NMOTORS; i++) mot[i].periods = 0;
+            write_stats(wall_s() - t0, realtime); /* so the caller sees it was done */
         }
         if (g_dump || avr->cycle >= next_stats) {
             g_dump = 0;

@@ -160,11 +160,14 @@ class SimMcu:
             self.send(p.SetRates(rates))
             self.pump(period_s)
 
-    def stats(self) -> dict[str, Any]:
-        """The runner's latest statistics (pins, interrupt load, UART; in CPU cycles)."""
+    def stats(self, sig: int = signal.SIGUSR1) -> dict[str, Any]:
+        """The runner's latest statistics (pins, interrupt load, UART; in CPU cycles).
+
+        ``sig=signal.SIGUSR2`` also restarts the step-period minimum/maximum.
+        """
         before = self.stats_path.stat().st_mtime_ns if self.stats_path.exists() else 0
         if self.proc.poll() is None:
-            os.kill(self.proc.pid, signal.SIGUSR1)
+            os.kill(self.proc.pid, sig)
             deadline = time.monotonic() + 5.0
             while time.monotonic() < deadline:
                 if self.stats_path.exists() and self.stats_path.stat().st_mtime_ns != before:
