@@ -93,3 +93,33 @@ def test_robust_path_is_nearly_straight_on_the_collinear_cases() -> None:
         res = run(scn, 'robust')
         straight = float(np.hypot(*(scn.goal - scn.start)))
         assert res.path_length < 1.03 * straight, name
+
+
+def scaled(scn: Scenario, k: float) -> Scenario:
+    """The scene in other units: lengths × k, eta × k⁴ so every force scales by k."""
+    obstacles = scn.obstacles * k
+    params = dataclasses.replace(scn.params, eta=scn.params.eta * k**4, rho0=scn.params.rho0 * k,
+                                 kappa=scn.params.kappa * k,
+                                 robot_radius=scn.params.robot_radius * k)
+    sim = dataclasses.replace(scn.sim, step=scn.sim.step * k,
+                              goal_tolerance=scn.sim.goal_tolerance * k)
+    return dataclasses.replace(scn, start=scn.start * k, goal=scn.goal * k, obstacles=obstacles,
+                               params=params, sim=sim)
+
+
+@pytest.mark.parametrize('k', [0.02, 0.5, 40.0])
+def test_scale_free_same_run_in_other_units(k: float) -> None:
+    from apf_planner_ros.bench import BenchConfig, make_scene
+
+    cfg = BenchConfig()
+    scenes = [scenario('paper_fig4'), scenario('paper_fig10')]
+    for i in (0, 1, 6, 7):
+        s = make_scene(5, i, cfg)
+        scenes.append(Scenario(f'bench{i}', s.start, s.goal, s.obstacles, cfg.params(),
+                               scenario('paper_fig9').sim))
+    for scn in scenes:
+        for method in ('robust', 'sfeir'):
+            base, other = run(scn, method), run(scaled(scn, k), method)
+            assert other.status is base.status, (scn.name, method)
+            assert other.steps == base.steps, (scn.name, method)
+            assert other.path_length == pytest.approx(k * base.path_length, rel=1e-6)

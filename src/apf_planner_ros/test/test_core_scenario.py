@@ -5,7 +5,14 @@ import json
 from pathlib import Path
 
 import pytest
-from apf_planner_ros.core.scenario import ScenarioError, load_scenario, with_overrides
+from apf_planner_ros.core.scenario import (
+    ScenarioError,
+    load_scenario,
+    scenario_from_dict,
+    with_overrides,
+)
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from apf_planner_ros import sim
 
@@ -116,3 +123,36 @@ def test_cli_errors_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
     assert '--method astar: unknown' in capsys.readouterr().err
     assert sim.main([str(SCENARIOS / 'paper_fig4.yaml'), '--set', 'xi']) == 2
     assert 'expected key=value' in capsys.readouterr().err
+
+
+values = st.recursive(
+    st.none() | st.booleans() | st.integers(-5, 5) | st.floats(allow_nan=True)
+    | st.text(max_size=3),
+    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=4), inner,
+                                                                max_size=3),
+    max_leaves=8)
+
+
+@settings(max_examples=300, deadline=None)
+@given(data=st.dictionaries(
+    st.sampled_from(['start', 'goal', 'obstacles', 'params', 'sim', 'name', 'other']), values,
+    max_size=6))
+def test_parser_raises_only_scenario_error(data: dict[str, object]) -> None:
+    try:
+        scn = scenario_from_dict(data)
+    except ScenarioError as exc:
+        assert str(exc)                      # always a message naming the problem
+    else:
+        assert scn.start.shape == (2,) and scn.obstacles.shape[1] == 3
+
+
+@settings(max_examples=100, deadline=None)
+@given(key=st.sampled_from(['xi', 'eta', 'rho0', 'kappa', 'alpha', 'beta', 'robot_radius',
+                            'step', 'goal_tolerance', 'max_steps', 'mode', 'max_speed']),
+       value=values)
+def test_any_override_is_valid_or_named(key: str, value: object) -> None:
+    scn = load_scenario(SCENARIOS / 'paper_fig9.yaml')
+    try:
+        with_overrides(scn, {key: value})
+    except ScenarioError as exc:
+        assert key in str(exc)
