@@ -44,8 +44,8 @@ $(BUILD)/$(1)/apf_firmware.hex: $(BUILD)/$(1)/apf_firmware.elf
 	@read -r text data bss <<< "$$$$($(SIZE) -B $$< | awk 'NR==2 {print $$$$1, $$$$2, $$$$3}')"; \
 	flash=$$$$((text + data)); ram=$$$$((data + bss)); \
 	printf '%-9s %-11s flash %6d / %6d bytes (%4.1f %%)   RAM %5d / %5d bytes (%4.1f %%)\n' \
-	  $(1) $($(1)_MCU) $$$$flash $($(1)_FLASH) $$$$(echo "100*$$$$flash/$($(1)_FLASH)" | bc -l) \
-	  $$$$ram $($(1)_RAM) $$$$(echo "100*$$$$ram/$($(1)_RAM)" | bc -l); \
+	  $(1) $($(1)_MCU) $$$$flash $($(1)_FLASH) $$$$(awk "BEGIN {print 100*$$$$flash/$($(1)_FLASH)}") \
+	  $$$$ram $($(1)_RAM) $$$$(awk "BEGIN {print 100*$$$$ram/$($(1)_RAM)}"); \
 	if [ $$$$flash -gt $($(1)_FLASH) ]; then echo "error: $(1): flash over the limit" >&2; rm -f $$@; exit 1; fi; \
 	if [ $$$$((ram + $(STACK_RESERVE))) -gt $($(1)_RAM) ]; then \
 	  echo "error: $(1): RAM use leaves less than $(STACK_RESERVE) bytes of stack" >&2; rm -f $$@; exit 1; fi
