@@ -15,7 +15,7 @@ import json
 import math
 import sys
 import time
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 
 import rclpy
@@ -57,7 +57,6 @@ class MissionMonitor(Node):
             'Footprint width along y [m]', 0.01, 2.0))
         self.timeout_s = float(self.get_parameter('timeout_s').value)
         self.settle_s = float(self.get_parameter('settle_s').value)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
 
         world_file = str(self.get_parameter('world_file').value)
         world = load_world(world_file)     # WorldError: main() reports it and exits 2
@@ -66,6 +65,7 @@ class MissionMonitor(Node):
         self.tracker = MissionTracker(world, fp, Path(world_file).stem)
         out = str(self.get_parameter('output_dir').value)
         self.output_dir = Path(out) if out else None
+        self.add_on_set_parameters_callback(self._on_set_parameters)
         self.t0 = time.monotonic()
         self.t_first_odom: float | None = None
         self.done = False
@@ -82,6 +82,10 @@ class MissionMonitor(Node):
                 self.timeout_s = float(p.value)
             elif p.name == 'settle_s':
                 self.settle_s = float(p.value)
+            elif p.name == 'robot_length_m':
+                self.tracker.footprint = replace(self.tracker.footprint, length_m=float(p.value))
+            elif p.name == 'robot_width_m':
+                self.tracker.footprint = replace(self.tracker.footprint, width_m=float(p.value))
         return SetParametersResult(successful=True)
 
     def _now(self) -> float:

@@ -65,6 +65,8 @@ def test_monitor_reports_reached(ros: None, tmp_path: Path) -> None:
                 state = PlannerStatus.REACHED
             run_until(ex, lambda: False, 0.02)
         assert monitor.done and monitor.exit_code == 0
+        result = monitor.set_parameters([Parameter('robot_width_m', value=0.5)])
+        assert result[0].successful and monitor.tracker.footprint.width_m == 0.5
     finally:
         ex.shutdown()
         monitor.destroy_node()

@@ -10,8 +10,9 @@ from pathlib import Path
 
 import pytest
 from apf_bringup.errors import LaunchFileError
+from apf_bringup.substitutions import Context
 
-from apf_bringup.launch import parse_launch_arguments
+from apf_bringup.launch import parse_launch_arguments, resolve_launch_file
 
 PY = sys.executable
 
@@ -120,3 +121,21 @@ def test_parse_launch_arguments() -> None:
     assert parse_launch_arguments(['a:=1', 'b:=x:=y', 'c:=']) == {'a': '1', 'b': 'x:=y', 'c': ''}
     with pytest.raises(LaunchFileError, match='NAME:=VALUE'):
         parse_launch_arguments(['a=1'])
+
+
+def test_resolve_launch_file(tmp_path: Path) -> None:
+    share = tmp_path / 'share'
+    for pkg in ('apf_bringup', 'other'):
+        (share.parent / pkg / 'share' / pkg / 'launch').mkdir(parents=True)
+        (share.parent / pkg / 'share' / pkg / 'launch' / 'sim.launch.yaml').write_text('launch: []')
+    ctx = Context(package_prefix=lambda p: str(tmp_path / p))
+    sim = tmp_path / 'apf_bringup' / 'share' / 'apf_bringup' / 'launch' / 'sim.launch.yaml'
+    assert resolve_launch_file(['sim', 'a:=1'], ctx) == (sim, ['a:=1'])
+    assert resolve_launch_file(['sim.launch.yaml'], ctx) == (sim, [])
+    other = tmp_path / 'other' / 'share' / 'other' / 'launch' / 'sim.launch.yaml'
+    assert resolve_launch_file(['other', 'sim.launch.yaml', 'b:=2'], ctx) == (other, ['b:=2'])
+    assert resolve_launch_file([str(other)], ctx) == (other, [])
+    with pytest.raises(LaunchFileError, match="no launch file 'nope'"):
+        resolve_launch_file(['nope'], ctx)
+    with pytest.raises(LaunchFileError, match=r"'other' has no launch file 'x\.launch\.yaml'"):
+        resolve_launch_file(['other', 'x.launch.yaml'], ctx)
