@@ -155,3 +155,16 @@ def test_robust_kinematic_with_inertia_never_collides() -> None:
                        config=sim)
         assert res.reached, (i, res.status, res.detail)
         assert res.min_clearance > 0.0, i
+
+
+def test_robust_goal_inside_an_obstacle_stops_at_once() -> None:
+    nav = make_navigator('robust', PAPER, step_hint=0.5)
+    out = nav.step(np.array([0.0, 0.0]), np.array([30.0, 0.0]), np.array([[31.0, 0.0, 3.0]]))
+    assert out.state is NavState.LOCAL_MINIMUM and not out.direction.any()
+    assert 'no collision-free path' in out.detail
+    # the same scene stays terminal; when the (spurious) obstacle vanishes it goes on
+    again = nav.step(np.array([0.0, 0.0]), np.array([30.0, 0.0]), np.array([[31.0, 0.0, 3.0]]))
+    assert again.state is NavState.LOCAL_MINIMUM
+    moving = nav.step(np.array([0.0, 0.0]), np.array([30.0, 0.0]), np.zeros((0, 3)))
+    assert moving.state is NavState.MOVING
+    np.testing.assert_allclose(moving.direction, [1.0, 0.0])

@@ -21,7 +21,7 @@
      reversal counter flag a local minimum or an oscillation; the navigator then re-plans with
      a halved margin and follows the sub-goals without the repulsion (state ``RECOVERING``)
      until it has passed a sub-goal. It stops (``LOCAL_MINIMUM``) only when no collision-free
-     path exists.
+     path exists, and tries again when the obstacles or the goal change.
   3. *Safety filter*: the approach speed towards an obstacle closer than ``safety``
      (``2·step_hint``, or the caller's ``stop_distance``) is limited, to zero below half of it,
      and with inertia the observed motion is braked; if no admissible direction remains, it
@@ -189,6 +189,10 @@ class RobustNavigator:
         obs = self._obs
         forces = compute_forces(Method.ROBUST, p, g, obs, self.field_params)
         d_goal = math.hypot(g[0] - p[0], g[1] - p[1])
+        if self._terminal is not None and self._scene_changed(g, obs):
+            self._terminal = None                   # new obstacles or goal: try again
+            self._path = []
+            self._detector.reset()
         if self._terminal is not None:
             return self._out(forces, _ZERO, *self._terminal)
         if d_goal <= 1e-9 * self.params.rho0:
@@ -254,6 +258,15 @@ class RobustNavigator:
         state, detail = self._terminal or (NavState.LOCAL_MINIMUM, 'no collision-free path')
         self._terminal = (state, detail)
         return self._out(forces, _ZERO, state, detail)
+
+    def _scene_changed(self, g: Vec2, obs: ObstacleArray) -> bool:
+        """Goal or obstacles differ (by more than margin/4) from those of the last plan."""
+        old, goal = self._plan_obstacles, self._plan_goal
+        if old is None or goal is None or old.shape != obs.shape:
+            return True
+        if math.hypot(goal[0] - g[0], goal[1] - g[1]) > 0.25 * self.margin:
+            return True
+        return bool(obs.size) and float(np.max(np.abs(old - obs))) > 0.25 * self.margin
 
     def _reversing(self) -> NavState | None:
         """Oscillation seen early: at least 4 of the last 12 steps turned by more than 120°."""
@@ -377,13 +390,13 @@ class RobustNavigator:
             if path is not None:
                 break
         self._replans += 1
+        self._plan_obstacles = obs.copy()
+        self._plan_goal = g.copy()
         if path is None:
             self._terminal = (NavState.LOCAL_MINIMUM, f'{reason}; no collision-free path to goal')
             return False
         self._path = list(path.waypoints)
         self._plan_margin = margin
-        self._plan_obstacles = obs.copy()
-        self._plan_goal = g.copy()
         return True
 
 
