@@ -26,6 +26,7 @@ planner_node:
     max_angular_accel_radps2: 4.0
     heading_gain: 2.0
     slow_down_radius_m: 0.4
+    travel_view_offset_rad: 0.2
     blind_speed_factor: 0.6
     guard_margin_m: 0.03
     goal_tolerance_m: 0.05

@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import numpy as np
 import pytest
 from apf_planner_ros.planner.controller import Controller, Decision, PlannerState
 from apf_planner_ros.planner.params import PlannerParams
@@ -17,6 +18,7 @@ from apf_planner_ros.planner.sim_world import (
     CameraModel,
     Cylinder,
     SimWorld,
+    random_arena_world,
     scaled_paper_worlds,
 )
 from apf_planner_ros.planner.world_model import Pose2D
@@ -101,3 +103,26 @@ def test_sun_escapes_when_alpha_beta_act_on_a_diagonal_frame(name: str) -> None:
     # Control: sun_gauss (eq. 8 only, no component scaling) stays trapped there.
     r2 = run_closed_loop(world, dataclasses.replace(p, method='sun_gauss'), seed=1)
     assert r2.state == PlannerState.TRAPPED
+
+
+@pytest.mark.parametrize('drive_mode', ['holonomic', 'differential'])
+def test_random_arena_scenes(drive_mode: str) -> None:
+    """25 seeded random scenes: never hits an obstacle it knows of, reaches nearly always.
+
+    An obstacle that was never in the camera's view (beside the start, outside the 60° wedge,
+    or in the 0.4 m blind zone in front of the lens) cannot be avoided: counted, bounded.
+    """
+    rng = np.random.default_rng(11)
+    p = PlannerParams(drive_mode=drive_mode)
+    reached = unseen_hits = 0
+    for k in range(25):
+        world = random_arena_world(rng)
+        r = run_closed_loop(world, p, CameraModel(position_noise_m=0.01), seed=k)
+        if r.min_clearance_m <= 0.0:
+            assert not r.closest_obstacle[1], f'scene {k}: hit a tracked obstacle'
+            unseen_hits += 1
+        else:
+            reached += r.state == PlannerState.REACHED
+            assert r.state == PlannerState.REACHED, (k, r.state, r.detail)
+    assert reached >= 23
+    assert unseen_hits <= 2

@@ -33,10 +33,15 @@ def test_holonomic_translates_along_force_in_base_link_and_faces_target() -> Non
     # goes (the target, 90° away from the travel, cannot be kept in view as well).
     assert abs(t.vy) == pytest.approx(P.max_speed_mps * P.blind_speed_factor)
     assert t.wz < 0.0
-    # Travel and target 40° apart: heading on the bisector, both in view.
+    # Target 40° off the travel: turn towards it by what it takes to see it, at most
+    # travel_view_offset_rad; the travel stays near the middle of the view.
     t = desired_twist(np.array([1.0, 0.0]), Pose2D(0.0, 0.0, 0.0),
                       (2.0 * math.cos(0.7), 2.0 * math.sin(0.7)), 5.0, P)
-    assert t.wz == pytest.approx(P.heading_gain * 0.35)
+    assert t.wz == pytest.approx(P.heading_gain * P.travel_view_offset_rad)
+    # Target 20° off: already in view, no turn.
+    t = desired_twist(np.array([1.0, 0.0]), Pose2D(0.0, 0.0, 0.0),
+                      (2.0 * math.cos(0.35), 2.0 * math.sin(0.35)), 5.0, P)
+    assert t.wz == 0.0
     assert t.vx == pytest.approx(P.max_speed_mps)  # travel in view: full speed
     # Standing still (no direction): face the target.
     t = desired_twist(np.array([0.0, 0.0]), Pose2D(0.0, 0.0, 0.0), (0.0, 2.0), 5.0, P)
@@ -49,8 +54,8 @@ def test_view_heading_keeps_travel_in_view_and_target_when_possible(travel: floa
     h = view_heading(travel, target, P)
     assert h is not None
     half = 0.5 * P.camera_fov_rad
-    assert abs(wrap_angle(travel - h)) < half
-    if abs(wrap_angle(target - travel)) <= P.camera_fov_rad - 0.2:
+    assert abs(wrap_angle(travel - h)) <= P.travel_view_offset_rad + 1e-9
+    if abs(wrap_angle(target - travel)) <= half - 0.1 + P.travel_view_offset_rad:
         assert abs(wrap_angle(target - h)) < half
 
 

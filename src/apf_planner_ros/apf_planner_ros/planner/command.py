@@ -117,10 +117,12 @@ def view_heading(travel: float | None, target: float | None, params: PlannerPara
                  ) -> float | None:
     """Heading [rad, odom] for a holonomic robot with a narrow forward camera.
 
-    The direction of travel must be in view (obstacles are only seen ahead, and an unseen one
-    beside the robot is what it would hit); the target should be. When both fit in the view
-    (less a margin), the heading is their bisector; otherwise the travel direction is kept just
-    inside the view edge on the target's side. Without travel the robot faces the target.
+    The direction of travel comes first: it stays within ``travel_view_offset_rad`` of the
+    camera axis, so the corridor the robot's body sweeps is in view (obstacles are only seen
+    ahead; an unseen one beside the robot is what it would hit). Within that, the heading turns
+    just enough towards the target to keep it inside the view (less a margin); a target that
+    does not fit is held in the world model meanwhile. Without travel the robot faces the
+    target.
     """
     if travel is None:
         return target
@@ -128,9 +130,8 @@ def view_heading(travel: float | None, target: float | None, params: PlannerPara
         return travel
     half = max(0.0, 0.5 * params.camera_fov_rad - VIEW_MARGIN_RAD)
     diff = wrap_angle(target - travel)
-    if abs(diff) <= 2.0 * half:
-        return wrap_angle(travel + 0.5 * diff)
-    return wrap_angle(travel + math.copysign(half, diff))
+    turn = min(max(0.0, abs(diff) - half), params.travel_view_offset_rad)
+    return wrap_angle(travel + math.copysign(turn, diff))
 
 
 def limit_twist(desired: Twist2D, previous: Twist2D, dt_s: float,

@@ -66,6 +66,9 @@ class PlannerParams:
     heading_gain: float = _p(2.0, 'Proportional gain of the heading controller [1/s].', 0.0, 50.0)
     slow_down_radius_m: float = _p(0.4, 'Distance before arrival where speed ramps down [m].',
                                    0.0, 10.0)
+    travel_view_offset_rad: float = _p(0.2, 'Holonomic: largest angle between the camera axis and '
+                                       'the direction of travel, used to keep the target in '
+                                       'view [rad].', 0.0, 1.0)
     blind_speed_factor: float = _p(0.6, 'Speed scale when moving in a direction outside the '
                                    "camera's field of view (holonomic).", 0.0, 1.0)
     guard_margin_m: float = _p(0.03, 'The braking guard stops the robot this far from an '

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -32,6 +33,8 @@ class LoopResult:
         path: world positions (M, 2) at every tick [m].
         min_clearance_m: smallest robot-circle to obstacle-circle distance [m] (< 0: collision).
         final_distance_m: robot centre to target centre at the end [m].
+        closest_obstacle: index of the obstacle the robot came closest to (-1: none) and
+            whether the world model ever held a track within 0.1 m of it.
         zero_commands_after_arrival: zero commands published once ``REACHED`` (should be 1).
         commands_after_arrival: all commands published once ``REACHED``.
         states: the state sequence with the time each began, in order.
@@ -43,6 +46,8 @@ class LoopResult:
     path: np.ndarray
     min_clearance_m: float
     final_distance_m: float
+    # (index of the obstacle that came closest, whether the world model ever tracked it)
+    closest_obstacle: tuple[int, bool]
     zero_commands_after_arrival: int
     commands_after_arrival: int
     states: list[tuple[float, PlannerState]] = field(default_factory=list)
@@ -84,6 +89,8 @@ def run_closed_loop(world: SimWorld, params: PlannerParams, camera: CameraModel 
     path = [motion.position.copy()]
     states: list[tuple[float, PlannerState]] = []
     min_clear = math.inf
+    closest = -1
+    ever_tracked: set[int] = set()
     end_at = math.inf
     zeros_after = cmds_after = 0
     t = 0.0
@@ -101,6 +108,10 @@ def run_closed_loop(world: SimWorld, params: PlannerParams, camera: CameraModel 
             in_flight.remove(item)
             ctl.on_detections(t, item[1], item[2])
         d = ctl.tick(t)
+        for ob in ctl.world.obstacles():
+            ox, oy = world.start.to_world(ob.x_m, ob.y_m)
+            ever_tracked.update(i for i, o in enumerate(world.obstacles)
+                                if math.hypot(o.x - ox, o.y - oy) < 0.1)
         if on_tick is not None:
             on_tick(t, ctl, d)
         if not states or states[-1][1] != d.state:
@@ -123,12 +134,15 @@ def run_closed_loop(world: SimWorld, params: PlannerParams, camera: CameraModel 
         motion = step_motion(motion, vel_cmd, limits)
         yaw = wrap_angle(yaw + held.wz * dt)
         path.append(motion.position.copy())
-        min_clear = min(min_clear, world.min_clearance(
-            Pose2D(float(motion.position[0]), float(motion.position[1]), yaw),
-            params.robot_radius_m))
+        if world.obstacles:
+            gaps = [math.hypot(o.x - motion.position[0], o.y - motion.position[1]) - o.radius
+                    - params.robot_radius_m for o in world.obstacles]
+            i_min = min(range(len(gaps)), key=gaps.__getitem__)
+            if gaps[i_min] < min_clear:
+                min_clear, closest = gaps[i_min], i_min
     final = math.hypot(world.target.x - motion.position[0], world.target.y - motion.position[1])
-    return LoopResult(last_state, detail, t, np.asarray(path), min_clear, final, zeros_after,
-                      cmds_after, states)
+    return LoopResult(last_state, detail, t, np.asarray(path), min_clear, final,
+                      (closest, closest in ever_tracked), zeros_after, cmds_after, states)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -143,12 +157,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--seed', type=int, default=7)
     ap.add_argument('--noise-m', type=float, default=0.01, help='detection position noise σ [m]')
     ap.add_argument('--latency-s', type=float, default=0.06)
+    ap.add_argument('--random', type=int, default=0, metavar='N',
+                    help='instead: N seeded random arena scenes (sim_world.random_arena_world)')
     ap.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
                     help='override a planner parameter, e.g. --set apf_frame_yaw_rad=0.785')
     args = ap.parse_args(argv)
     import yaml  # noqa: PLC0415
 
     overrides = {k: yaml.safe_load(v) for k, v in (a.split('=', 1) for a in args.set)}
+    if args.random:
+        return _random_summary(args, overrides)
     worlds = scaled_paper_worlds()
     print('| world | method | drive | result | time s | path m | min clearance m | final m |')
     print('|---|---|---|---|---:|---:|---:|---:|')
@@ -168,6 +186,40 @@ def main(argv: list[str] | None = None) -> int:
                       f'{r.path_length_m:.2f} | {r.min_clearance_m:.3f} | '
                       f'{r.final_distance_m:.3f} |')
     return 1 if failures else 0
+
+
+def _random_summary(args: Any, overrides: dict[str, Any]) -> int:
+    from apf_planner_ros.planner.sim_world import random_arena_world  # noqa: PLC0415
+
+    print('| method | drive | scenes | reached | collision, obstacle tracked | '
+          'collision, obstacle never seen | other end | mean time s |')
+    print('|---|---|---:|---:|---:|---:|---:|---:|')
+    bad = 0
+    for method in args.methods:
+        for drive in args.drive_modes:
+            rng = np.random.default_rng(args.seed)
+            counts = {'reached': 0, 'tracked': 0, 'unseen': 0, 'other': 0}
+            times = []
+            for k in range(args.random):
+                world = random_arena_world(rng)
+                p = PlannerParams.from_mapping(
+                    {**overrides, 'method': method, 'drive_mode': drive})
+                cam = CameraModel(fov_rad=p.camera_fov_rad, min_range_m=p.camera_min_range_m,
+                                  max_range_m=p.camera_max_range_m, camera_x_m=p.camera_x_m,
+                                  position_noise_m=args.noise_m)
+                r = run_closed_loop(world, p, cam, seed=k, latency_s=args.latency_s)
+                if r.min_clearance_m <= 0.0:
+                    counts['tracked' if r.closest_obstacle[1] else 'unseen'] += 1
+                elif r.state == PlannerState.REACHED:
+                    counts['reached'] += 1
+                    times.append(r.time_s)
+                else:
+                    counts['other'] += 1
+            bad += counts['tracked']
+            mean_t = float(np.mean(times)) if times else math.nan
+            print(f"| {method} | {drive} | {args.random} | {counts['reached']} | "
+                  f"{counts['tracked']} | {counts['unseen']} | {counts['other']} | {mean_t:.1f} |")
+    return 1 if bad else 0
 
 
 if __name__ == '__main__':

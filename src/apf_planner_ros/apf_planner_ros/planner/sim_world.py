@@ -174,3 +174,25 @@ def scaled_paper_worlds(scale_m: float = 0.8 / 30.0, origin: tuple[float, float]
         'axis_y': SimWorld(Pose2D(1.5, 0.25, math.pi / 2), Cylinder(1.5, 1.8, 0.05),
                            (Cylinder(1.5, 1.0, 0.06),)),
     }
+
+
+def random_arena_world(rng: np.random.Generator, min_obstacles: int = 2,
+                       max_obstacles: int = 6) -> SimWorld:
+    """A seeded random scene in the 3 × 2 m arena.
+
+    Start in the left strip (x 0.35–0.6 m), facing the target in the right strip (x 2.3–2.65 m);
+    ``min_obstacles``–``max_obstacles`` cylinders (radius 0.06 m) in x 0.9–2.2 m, at least 0.8 m
+    from the start, 0.2 m from the target and 0.2 m apart (centres). Obstacles can be out of the
+    camera's view at the start and never come into it before the robot is beside them.
+    """
+    sx, sy = rng.uniform(0.35, 0.6), rng.uniform(0.35, 1.65)
+    tx, ty = rng.uniform(2.3, 2.65), rng.uniform(0.35, 1.65)
+    want = int(rng.integers(min_obstacles, max_obstacles + 1))
+    obs: list[Cylinder] = []
+    while len(obs) < want:
+        x, y = rng.uniform(0.9, 2.2), rng.uniform(0.2, 1.8)
+        if math.hypot(x - sx, y - sy) > 0.8 and math.hypot(x - tx, y - ty) > 0.2 and \
+                all(math.hypot(x - o.x, y - o.y) > 0.2 for o in obs):
+            obs.append(Cylinder(float(x), float(y), 0.06))
+    return SimWorld(Pose2D(float(sx), float(sy), math.atan2(ty - sy, tx - sx)),
+                    Cylinder(float(tx), float(ty), 0.05), tuple(obs))
