@@ -369,8 +369,11 @@ class Detector:
             resid = np.abs(np.hypot(arc[:, 0] - centre[0], arc[:, 1] - centre[1]) - r)
             rng = math.hypot(*centre)
             tol = max(0.01, 0.5 * r, 0.02 * rng)
-            k = len(resid) // 2
-            shape = math.exp(-((float(np.partition(resid, k)[k]) / tol) ** 2))
+            k = len(resid) // 2  # the median, via partition (np.median's overhead is large here)
+            part = np.partition(resid, [k - 1, k]) if len(resid) % 2 == 0 else \
+                np.partition(resid, k)
+            med = float(part[k]) if len(resid) % 2 else 0.5 * float(part[k - 1] + part[k])
+            shape = math.exp(-((med / tol) ** 2))
         else:
             shape = 0.5
         kind = {Fit.FULL: 1.0, Fit.ONE_SIDE: 0.7, Fit.RADIUS_PRIOR: 0.35}[fit]
