@@ -215,7 +215,8 @@ def bench_nodes(rates: list[float], seconds: float) -> list[tuple[float, float, 
                 ex.spin_once(timeout_sec=0.05)
             dt = time.monotonic() - t0
 
-            def med(node_name: str, key: str) -> float:
+            def med(node_name: str, key: str,
+                    diag: dict[str, dict[str, list[float]]] = diag) -> float:
                 vals = diag[node_name].get(key, [])
                 return float(np.median(vals)) if vals else float('nan')
 
