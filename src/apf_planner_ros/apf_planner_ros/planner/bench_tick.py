@@ -95,15 +95,16 @@ def main(argv: Sequence[str] | None = None) -> int:
           ' one core; fuse = odometry + detections into the world model, tick = visibility/'
           'forgetting + navigator + command')
     print('| method | obstacles | tracked | fuse p50 ms | tick p50 ms | total p50 ms '
-          '| total p99 ms | total max ms | CPU p50 ms | CPU p99 ms |')
-    print('|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|')
+          '| total p99 ms | total max ms | CPU p50 ms | CPU p99 ms | CPU max ms |')
+    print('|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|')
     worst = 0.0
     for method in args.methods:
         for n in args.obstacles:
             r = bench(n, method, args.ticks, args.seed)
             print(f"| {method} | {n} | {r['tracked']:.0f} | {r['fuse_p50']:.3f} | "
                   f"{r['tick_p50']:.3f} | {r['total_p50']:.3f} | {r['total_p99']:.3f} | "
-                  f"{r['total_max']:.3f} | {r['cpu_p50']:.3f} | {r['cpu_p99']:.3f} |", flush=True)
+                  f"{r['total_max']:.3f} | {r['cpu_p50']:.3f} | {r['cpu_p99']:.3f} | "
+                  f"{r['cpu_max']:.3f} |", flush=True)
             if n == 20:
                 worst = max(worst, r['cpu_p99'])
     if worst:

@@ -266,17 +266,17 @@ class WorldModel:
         """
         p = self.params
         world = [pose.to_world(d.x_m, d.y_m) for d in dets]
-        pairs: list[tuple[float, int, int]] = []
-        for i, (wx, wy) in enumerate(world):
-            for j, tr in enumerate(self._obstacles):
-                dist = math.hypot(tr.x - wx, tr.y - wy)
-                if dist <= p.association_gate_m:
-                    pairs.append((dist, i, j))
-        pairs.sort()
+        tracks = self._obstacles
+        pairs: list[tuple[int, int]] = []
+        if tracks:
+            dxy = np.array(world)[:, None, :] - np.array([(t.x, t.y) for t in tracks])[None]
+            dist = np.hypot(dxy[..., 0], dxy[..., 1])
+            ii, jj = np.nonzero(dist <= p.association_gate_m)
+            order = np.argsort(dist[ii, jj], kind='stable')
+            pairs = list(zip(ii[order].tolist(), jj[order].tolist(), strict=True))
         det_done: set[int] = set()
         trk_done: set[int] = set()
-        tracks = self._obstacles
-        for _, i, j in pairs:
+        for i, j in pairs:
             if i in det_done or j in trk_done:
                 continue
             det_done.add(i)
