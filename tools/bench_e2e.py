@@ -136,8 +136,8 @@ def camera_to_detections(env: dict[str, str], log_dir: Path, seconds: float) -> 
     return lat
 
 
-def detections_to_serial(env: dict[str, str], log_dir: Path, trials: int,
-                         settle_s: float) -> list[float]:
+def detections_to_serial(env: dict[str, str], log_dir: Path, trials: int, settle_s: float,
+                         rates: tuple[float, float] | None = None) -> list[float]:
     """Latencies [s] from a moved detection's stamp to the first changed SET_RATES frame."""
     frames = log_dir / 'set_rates.jsonl'
     link = log_dir / 'mcu'
@@ -150,12 +150,15 @@ def detections_to_serial(env: dict[str, str], log_dir: Path, trials: int,
         procs.start([_exe('apf_base_driver', 'mock_mcu'), '--link', str(link),
                      '--log-frames', str(frames)], 'mock_mcu')
         sim_yaml = str(INSTALL / 'apf_bringup' / 'share' / 'apf_bringup' / 'config' / 'sim.yaml')
+        planner_rate = ['-p', f'rate_hz:={rates[0]}'] if rates else []
+        driver_rate = ['-p', f'send_rate_hz:={rates[1]}'] if rates else []
         procs.start([_exe('apf_planner_ros', 'planner_node'), '--ros-args', '--params-file',
-                     _cfg('apf_planner_ros', 'planner.yaml'), '--params-file', sim_yaml],
-                    'planner')
+                     _cfg('apf_planner_ros', 'planner.yaml'), '--params-file', sim_yaml,
+                     *planner_rate], 'planner')
         procs.start([_exe('apf_base_driver', 'driver_node'), '--ros-args', '--params-file',
                      _cfg('apf_base_driver', 'driver.yaml'), '--params-file', sim_yaml,
-                     '-p', f'port:={link}', '-r', '/odom:=/bench/driver_odom'], 'driver')
+                     '-p', f'port:={link}', '-r', '/odom:=/bench/driver_odom', *driver_rate],
+                    'driver')
         det_pub = node.create_publisher(Detections, 'apf/detections', 5)
         odom_pub = node.create_publisher(Odometry, 'odom', 10)
         target_y = [0.1]
@@ -258,14 +261,18 @@ def main() -> int:
     ap.add_argument('--settle', type=float, default=1.2, help='seconds per trial (default 1.2)')
     ap.add_argument('--camera-s', type=float, default=8.0)
     ap.add_argument('--json', action='store_true')
+    ap.add_argument('--rates', type=float, nargs=2, metavar=('PLANNER_HZ', 'DRIVER_HZ'),
+                    help='override planner rate_hz and driver send_rate_hz (default: configs)')
+    ap.add_argument('--no-camera', action='store_true', help='skip measurement 1')
     ns = ap.parse_args()
     domain = ros_domain.reserve()
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain.domain_id), PYTHONUNBUFFERED='1',
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     try:
         with tempfile.TemporaryDirectory(prefix='apf-bench-') as tmp:
-            cam = stats(camera_to_detections(env, Path(tmp), ns.camera_s))
-            ser = stats(detections_to_serial(env, Path(tmp), ns.trials, ns.settle))
+            cam = stats([] if ns.no_camera else camera_to_detections(env, Path(tmp), ns.camera_s))
+            ser = stats(detections_to_serial(env, Path(tmp), ns.trials, ns.settle,
+                                             tuple(ns.rates) if ns.rates else None))
     finally:
         domain.release()
     if ns.json:
