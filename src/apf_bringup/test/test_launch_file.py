@@ -203,3 +203,25 @@ def test_shipped_launch_files_parse(monkeypatch: pytest.MonkeyPatch) -> None:
         assert plan.processes, f.name
         for p in plan.processes:
             assert p.cmd[0], f.name
+
+
+def test_sim_namespace_reaches_every_node() -> None:
+    """namespace:=robot1 puts every node of sim.launch.yaml in /robot1; the mock MCU is no node."""
+    from apf_bringup.substitutions import ament_package_prefix
+
+    try:
+        ament_package_prefix('apf_bringup')
+    except LaunchFileError:
+        pytest.skip('apf_bringup is not built into the ament index')
+    sim = Path(__file__).resolve().parents[1] / 'launch' / 'sim.launch.yaml'
+    plan = read_launch_file(sim, {'namespace': 'robot1', 'method': 'sun'}, Context())
+    nodes = [p for p in plan.processes if p.kind == 'node']
+    assert [p.name for p in nodes] == ['fake_camera_node', 'detector_node', 'planner_node',
+                                       'driver_node']
+    for p in nodes:
+        assert '__ns:=/robot1' in p.cmd, p.cmd
+        assert p.cmd.index('--params-file') < p.cmd.index('-p'), 'files first, inline last'
+    planner = next(p for p in nodes if p.name == 'planner_node')
+    assert 'method:=sun' in planner.cmd
+    (mcu,) = [p for p in plan.processes if p.kind == 'executable']
+    assert mcu.name == 'mock_mcu' and '--ros-args' not in mcu.cmd
