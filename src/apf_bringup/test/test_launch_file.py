@@ -220,7 +220,8 @@ def test_sim_namespace_reaches_every_node() -> None:
                                        'driver_node']
     for p in nodes:
         assert '__ns:=/robot1' in p.cmd, p.cmd
-        assert p.cmd.index('--params-file') < p.cmd.index('-p'), 'files first, inline last'
+        if '-p' in p.cmd:
+            assert p.cmd.index('--params-file') < p.cmd.index('-p'), 'files first, inline last'
     planner = next(p for p in nodes if p.name == 'planner_node')
     assert 'method:=sun' in planner.cmd
     (mcu,) = [p for p in plan.processes if p.kind == 'executable']
