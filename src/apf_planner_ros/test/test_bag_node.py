@@ -8,7 +8,8 @@ from pathlib import Path
 
 import pytest
 import rclpy
-from apf_planner_ros.bag.play import Player, PlayOptions
+from apf_planner_ros.bag.errors import TruncatedBagError
+from apf_planner_ros.bag.play import Player, PlayOptions, prefetch
 from apf_planner_ros.bag.record import Recorder, RecordOptions
 from apf_planner_ros.bag.writer import SplitBagWriter
 from rclpy.executors import SingleThreadedExecutor
@@ -122,3 +123,23 @@ def test_player_publishes_with_recorded_qos_and_stops_on_request(
     for a, b in zip([0, *wraps], [*wraps, len(idx)], strict=True):
         assert idx[a:b] == sorted(set(idx[a:b])), idx[a:b]
     player_node.destroy_node()
+
+
+def test_prefetch_keeps_order_reraises_and_stops() -> None:
+    stop = threading.Event()
+    assert list(prefetch(iter(range(500)), 8, stop)) == list(range(500))
+
+    def failing() -> Iterator[int]:
+        yield 1
+        raise TruncatedBagError('cut short')
+
+    it = prefetch(failing(), 8, stop)
+    assert next(it) == 1
+    with pytest.raises(TruncatedBagError, match='cut short'):
+        next(it)
+    endless = prefetch(iter(lambda: 0, 1), 4, stop)  # never ends by itself
+    assert next(endless) == 0
+    stop.set()
+    t0 = time.monotonic()
+    rest = list(endless)  # returns once stopped (after what was already queued, at most 4)
+    assert len(rest) <= 5 and time.monotonic() - t0 < 2.0

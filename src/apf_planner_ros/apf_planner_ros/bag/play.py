@@ -6,15 +6,17 @@ time, so nodes started with ``use_sim_time:=true`` run on it.
 """
 from __future__ import annotations
 
+import queue
 import signal
 import statistics
 import sys
 import threading
 import time
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import FrameType
+from typing import TypeVar
 
 import rclpy
 from rclpy.duration import Duration
@@ -32,7 +34,10 @@ from .errors import BagError, UnknownTypeError
 from .qos import to_rclpy_qos
 from .record import message_class
 
+READ_AHEAD = 64  # messages read ahead of playback
 ACK_TIMEOUT_S = 2.0  # longest wait for reliable subscribers to acknowledge [s]
+
+T = TypeVar('T')
 
 # /clock like rclcpp::ClockQoS, which is what ros2 bag play and the time sources use.
 CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
@@ -82,6 +87,58 @@ class PlayStats:
         return (f'played {self.published} messages; publish lateness median '
                 f'{statistics.median(ms):.2f} ms, p99 {ms[int(0.99 * (len(ms) - 1))]:.2f} ms, '
                 f'max {ms[-1]:.2f} ms')
+
+
+_END = object()
+
+
+def prefetch(items: Iterator[T], maxsize: int, stop: threading.Event) -> Iterator[T]:
+    """Iterate ``items`` in a background thread, up to ``maxsize`` ahead of the consumer.
+
+    Reading a bag is bursty (a 1 MB MCAP chunk is decompressed and parsed at once: up to ~10 ms
+    here); read ahead, those bursts do not delay a message that is due. Exceptions of the reader
+    are re-raised in the consumer.
+    """
+    q: queue.Queue[object] = queue.Queue(maxsize)
+    done = threading.Event()
+
+    def put(item: object) -> bool:
+        while not (stop.is_set() or done.is_set()):
+            try:
+                q.put(item, timeout=0.1)
+                return True
+            except queue.Full:
+                continue
+        return False
+
+    def run() -> None:
+        try:
+            for item in items:
+                if not put(item):
+                    return
+            put(_END)
+        except BaseException as exc:  # re-raised in the consumer
+            put(exc)
+
+    thread = threading.Thread(target=run, name='bag_read_ahead', daemon=True)
+    thread.start()
+    try:
+        while True:
+            try:
+                item = q.get(timeout=0.1)
+            except queue.Empty:
+                if stop.is_set():
+                    return
+                continue
+            if item is _END:
+                return
+            if isinstance(item, BaseException):
+                raise item
+            yield item  # type: ignore[misc]
+    finally:
+        # The reader must be idle before the bag is read again (next loop) or closed.
+        done.set()
+        thread.join()
 
 
 class Player:
@@ -163,7 +220,8 @@ class Player:
         t0 = time.monotonic()
         next_clock_s = 0.0
         fast = timing.rate <= 0.0
-        for conn, stamp_ns, data in messages(reader, conns, timing.start_ns):
+        for conn, stamp_ns, data in prefetch(messages(reader, conns, timing.start_ns),
+                                             READ_AHEAD, self.stop):
             due_s = timing.due_s(stamp_ns)
             if not fast:
                 while True:
@@ -224,6 +282,9 @@ def run_play(opts: PlayOptions, args: list[str] | None = None) -> int:
 
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    # The read-ahead thread holds the GIL while it parses a chunk; a due message must not wait
+    # the default 5 ms switch interval for it.
+    sys.setswitchinterval(0.0005)
     node = rclpy.create_node('apf_bag_player')
     try:
         stats = Player(node, opts, stop).run()
