@@ -302,3 +302,44 @@ def test_fake_camera_ignores_non_finite_odom(graph: Graph) -> None:
     n = len(images)
     graph.spin_until(lambda: len(images) > n + 5, 5.0, 'frames after a NaN pose')
     assert all(m.header.stamp.sec == 77 for m in images[n:])  # kept the last good pose
+
+
+def test_detector_debug_image_only_while_subscribed(graph: Graph) -> None:
+    h = DetectorHarness(graph)
+    msg = image_msg(frame(), 'camera_optical', h.node.get_clock().now().to_msg())
+    assert h.send(msg, 401) is not None
+    debug = graph.collect(Image, 'apf/debug_image', qos_profile_sensor_data)
+    graph.spin_until(lambda: h.node._pub_debug.get_subscription_count() > 0, 5.0, 'debug sub')
+    deadline = time.monotonic() + 5.0
+    while not debug and time.monotonic() < deadline:
+        h.send(msg, 402)
+        graph.executor.spin_once(timeout_sec=0.05)
+    assert debug, 'no debug image while subscribed'
+    d = debug[-1]
+    assert (d.width, d.height, d.encoding) == (640, 480, 'bgr8')
+    pixels = np.frombuffer(d.data, np.uint8).reshape(480, 640, 3)
+    assert not np.array_equal(pixels, frame())  # tinted and annotated
+    assert h.node.set_parameters([Parameter('publish_debug_image', value=False)])[0].successful
+    n = len(debug)
+    for sec in (403, 404, 405):
+        assert h.send(msg, sec) is not None
+    graph.spin_until(lambda: True, 0.5, 'settle')
+    assert len(debug) == n
+
+
+def test_camera_node_scales_a_calibration_to_the_frame_size(graph: Graph, tmp_path: Path) -> None:
+    video = tmp_path / 'small.avi'
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*'MJPG'), 30.0, (320, 240))
+    for _ in range(5):
+        writer.write(cv2.resize(frame(), (320, 240)))
+    writer.release()
+    cal = Path(__file__).resolve().parents[1] / 'config' / 'camera_info_640x480.yaml'
+    graph.add(CameraNode(context=graph.context, parameter_overrides=[
+        Parameter('device', value=str(video)), Parameter('fps', value=30.0),
+        Parameter('camera_info_url', value=f'file://{cal}')]))
+    infos = graph.collect(CameraInfo, 'camera/camera_info', qos_profile_sensor_data)
+    graph.spin_until(lambda: bool(infos), 10.0, 'camera_info')
+    info = infos[-1]
+    assert (info.width, info.height) == (320, 240)
+    assert info.k[0] == pytest.approx(554.256 / 2, rel=1e-4)
+    assert info.k[2] == pytest.approx(159.5, abs=1e-6)
