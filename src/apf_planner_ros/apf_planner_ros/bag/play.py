@@ -12,6 +12,7 @@ import statistics
 import sys
 import threading
 import time
+from collections import deque
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -77,7 +78,7 @@ class PlayStats:
     """What a run of ``play`` did; lateness = publish time minus due time [s]."""
 
     published: int = 0
-    lateness_s: list[float] = field(default_factory=list)
+    lateness_s: deque[float] = field(default_factory=lambda: deque(maxlen=100_000))  # latest
 
     def line(self) -> str:
         """One-line summary for the log."""
@@ -178,8 +179,9 @@ class Player:
                 if not self.opts.loop:
                     break
         # Reliable messages still in flight would be lost when the process exits right away.
+        deadline = time.monotonic() + ACK_TIMEOUT_S
         for pub in self.publishers.values():
-            pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
+            pub.wait_for_all_acked(Duration(seconds=max(0.0, deadline - time.monotonic())))
         return self.stats
 
     def _create_publishers(self, conns: list[Connection]) -> None:
