@@ -406,3 +406,22 @@ def test_detections_trigger_a_tick_without_waiting_for_the_timer(graph: Any) -> 
     t0 = time.monotonic()
     spin(lambda: time.monotonic() - t0 > 1.0, what='1 s')
     assert len(rig.cmds) - n <= 4, 'with react_to_detections off, only the 2 Hz timer ticks'
+
+
+def test_internal_error_stops_robot_and_node_survives(graph: Any) -> None:
+    """A core exception in a tick: zero command, FAULT with the reason, and recovery after."""
+    planner, rig, spin = graph
+    wait_state(spin, rig, PlannerState.MOVING)
+    nav = planner._controller._navigator
+    real_step = nav.step
+
+    def broken(*_args: Any) -> Any:
+        raise FloatingPointError('injected')
+
+    nav.step = broken
+    wait_state(spin, rig, PlannerState.FAULT)
+    assert 'injected' in rig.statuses[-1][1].detail
+    c = rig.cmds[-1][1]
+    assert c.linear.x == c.linear.y == c.angular.z == 0.0
+    nav.step = real_step
+    wait_state(spin, rig, PlannerState.MOVING)
