@@ -8,6 +8,7 @@ from apf_planner_ros.bag.core import (
     PlaybackTiming,
     SplitPolicy,
     merge_metadata,
+    parse_qos_overrides,
     parse_remap,
     playback_qos,
     qos_time_from_ns,
@@ -157,3 +158,28 @@ def test_merge_metadata_of_an_empty_recording() -> None:
     merged = merge_metadata([_segment('b_0.mcap', 0, 0, {'/a': 0})], 'jazzy')
     assert merged['message_count'] == 0
     assert merged['duration'] == {'nanoseconds': 0}
+
+
+def test_qos_overrides_parse_and_apply() -> None:
+    ov = parse_qos_overrides({'camera/image_raw': {'reliability': 'best_effort', 'depth': 3},
+                              '/state': {'durability': 'TRANSIENT_LOCAL',
+                                         'history': 'keep_last'}})
+    base = qos(QosReliability.RELIABLE, depth=10, history=QosHistory.KEEP_LAST)
+    img = ov['/camera/image_raw'].apply(base)
+    assert (img.reliability, img.depth, img.durability) == (QosReliability.BEST_EFFORT, 3,
+                                                            QosDurability.VOLATILE)
+    assert ov['/state'].apply(base).durability == QosDurability.TRANSIENT_LOCAL
+    assert ov['/state'].apply(base).depth == 10  # not overridden: kept
+    assert parse_qos_overrides(None) == {}
+
+
+@pytest.mark.parametrize(('doc', 'match'), [
+    ([1, 2], 'expected a mapping of topic names'),
+    ({'/a': 'reliable'}, r'/a: expected a mapping of QoS fields'),
+    ({'/a': {'reliability': 'sometimes'}}, 'reliability must be one of reliable, best_effort'),
+    ({'/a': {'depth': 0}}, 'depth must be an integer >= 1'),
+    ({'/a': {'deadline': 1}}, "unknown QoS key 'deadline'"),
+])
+def test_bad_qos_overrides_name_topic_and_key(doc: object, match: str) -> None:
+    with pytest.raises(InvalidArgumentError, match=match):
+        parse_qos_overrides(doc, 'o.yaml')

@@ -212,3 +212,7 @@ def test_bad_arguments_are_one_clear_line(tmp_path: Path) -> None:
     _assert_one_line_error(_cli('play', str(bag), '--topics', '/nope'), 'has no topic /nope')
     _assert_one_line_error(_cli('info', str(tmp_path / 'absent')), 'does not exist')
     _assert_one_line_error(_cli('record', '-o', str(tmp_path / 'x')), 'nothing to record')
+    bad = tmp_path / 'qos.yaml'
+    bad.write_text('/odom: {reliability: maybe}\n')
+    _assert_one_line_error(_cli('play', str(bag), '--qos-profile-overrides-path', str(bad)),
+                           str(bad), '/odom: reliability must be one of')

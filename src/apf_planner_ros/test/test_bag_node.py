@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 import rclpy
+from apf_planner_ros.bag.core import parse_qos_overrides
 from apf_planner_ros.bag.errors import TruncatedBagError
 from apf_planner_ros.bag.play import Player, PlayOptions, prefetch
 from apf_planner_ros.bag.record import Recorder, RecordOptions
@@ -104,9 +105,10 @@ def test_player_publishes_with_recorded_qos_and_stops_on_request(
     ros.add_node(listener)
     player_node = Node('player')
     stop = threading.Event()
-    player = Player(player_node, PlayOptions(tmp_path / 'bag', rate=0.0, loop=True,
-                                             remaps={'/sensor': '/replayed'},
-                                             wait_for_subscribers_s=10, delay_s=0.3), stop)
+    player = Player(player_node, PlayOptions(
+        tmp_path / 'bag', rate=0.0, loop=True, remaps={'/sensor': '/replayed'},
+        wait_for_subscribers_s=10, delay_s=0.3,
+        qos_overrides=parse_qos_overrides({'/sensor': {'depth': 7}})), stop)
     thread = threading.Thread(target=player.run)
     thread.start()
     try:
@@ -115,7 +117,9 @@ def test_player_publishes_with_recorded_qos_and_stops_on_request(
         stop.set()
         thread.join(10)
     assert not thread.is_alive(), 'the player did not stop when asked'
-    assert player.publishers['/sensor'].qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
+    profile = player.publishers['/sensor'].qos_profile
+    assert profile.reliability == ReliabilityPolicy.BEST_EFFORT  # as recorded
+    assert profile.depth == 7  # from the override
     # Best effort, as fast as possible: a sample may drop, but each loop is in recorded order.
     idx = [int(m[1:]) for m in got]
     wraps = [k for k in range(1, len(idx)) if idx[k] <= idx[k - 1]]

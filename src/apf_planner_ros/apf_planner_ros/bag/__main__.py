@@ -12,7 +12,9 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from .core import NS_PER_S, SplitPolicy, parse_remap
+import yaml
+
+from .core import NS_PER_S, QosOverride, SplitPolicy, parse_qos_overrides, parse_remap
 from .errors import BagError, InvalidArgumentError
 from .info import format_summary, summarize
 from .play import PlayOptions, run_play
@@ -45,6 +47,8 @@ def _parser() -> argparse.ArgumentParser:
                    help='how often the graph is scanned for new topics [s] (default 0.1)')
     r.add_argument('--qos-depth', type=int, default=100,
                    help='queue depth of the recording subscriptions (default 100)')
+    r.add_argument('--qos-profile-overrides-path', type=Path, metavar='YAML',
+                   help='per-topic subscription QoS (history, depth, reliability, durability)')
 
     pl = sub.add_parser('play', help='publish the messages of a bag')
     pl.add_argument('bag', type=Path, help='bag directory, or a .mcap/.db3 file')
@@ -61,12 +65,27 @@ def _parser() -> argparse.ArgumentParser:
                     help='publish /clock with the bag time (default 40 Hz when given)')
     pl.add_argument('-d', '--delay', type=float, default=0.0, metavar='S',
                     help='wait this long after creating the publishers')
+    pl.add_argument('--qos-profile-overrides-path', type=Path, metavar='YAML',
+                    help='per-topic publisher QoS (history, depth, reliability, durability)')
     pl.add_argument('--wait-for-subscribers', type=float, default=0.0, metavar='S',
                     help='wait up to S seconds until every topic has a subscriber')
 
     i = sub.add_parser('info', help='print what a bag holds')
     i.add_argument('bag', type=Path, help='bag directory, or a .mcap/.db3 file')
     return p
+
+
+def _overrides(path: Path | None) -> dict[str, QosOverride]:
+    if path is None:
+        return {}
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise InvalidArgumentError(f'cannot read QoS overrides {path}: {exc.strerror}') from None
+    except yaml.YAMLError as exc:
+        raise InvalidArgumentError(f'QoS overrides {path} are not valid YAML: '
+                                   f'{str(exc).splitlines()[0]}') from None
+    return parse_qos_overrides(doc, str(path))
 
 
 def _record(ns: argparse.Namespace, ros_args: list[str]) -> int:
@@ -84,7 +103,8 @@ def _record(ns: argparse.Namespace, ros_args: list[str]) -> int:
         include_hidden=ns.include_hidden_topics, storage=ns.storage,
         split=SplitPolicy(ns.max_bag_size, round(ns.max_bag_duration * NS_PER_S)),
         discovery_period_s=ns.polling_interval, qos_depth=ns.qos_depth,
-        compress=ns.storage_preset_profile != 'none')
+        compress=ns.storage_preset_profile != 'none',
+        qos_overrides=_overrides(ns.qos_profile_overrides_path))
     return run_record(opts, ros_args)
 
 
@@ -95,7 +115,8 @@ def _play(ns: argparse.Namespace, ros_args: list[str]) -> int:
     opts = PlayOptions(
         bag=ns.bag, rate=rate, loop=ns.loop, topics=tuple(ns.topics) if ns.topics else None,
         remaps=dict(parse_remap(r) for r in ns.remap), start_offset_s=ns.start_offset,
-        clock_hz=ns.clock, delay_s=ns.delay, wait_for_subscribers_s=ns.wait_for_subscribers)
+        clock_hz=ns.clock, delay_s=ns.delay, wait_for_subscribers_s=ns.wait_for_subscribers,
+        qos_overrides=_overrides(ns.qos_profile_overrides_path))
     return run_play(opts, ros_args)
 
 

@@ -210,3 +210,64 @@ def merge_metadata(segments: Sequence[Mapping[str, object]], ros_distro: str) ->
         'custom_data': first.get('custom_data'),
         'ros_distro': ros_distro,
     }
+
+
+@dataclass(frozen=True)
+class QosOverride:
+    """Per-topic QoS fields set by a ``--qos-profile-overrides-path`` file (None = keep)."""
+
+    history: QosHistory | None = None
+    depth: int | None = None
+    reliability: QosReliability | None = None
+    durability: QosDurability | None = None
+
+    def apply(self, qos: Qos) -> Qos:
+        """``qos`` with the overridden fields replaced."""
+        return qos._replace(
+            history=qos.history if self.history is None else self.history,
+            depth=qos.depth if self.depth is None else self.depth,
+            reliability=qos.reliability if self.reliability is None else self.reliability,
+            durability=qos.durability if self.durability is None else self.durability)
+
+
+_OVERRIDE_ENUMS = {'history': (QosHistory, ('keep_last', 'keep_all', 'system_default')),
+                   'reliability': (QosReliability, ('reliable', 'best_effort', 'system_default')),
+                   'durability': (QosDurability, ('volatile', 'transient_local',
+                                                  'system_default'))}
+
+
+def parse_qos_overrides(doc: object, source: str = 'QoS overrides') -> dict[str, QosOverride]:
+    """Parse the loaded YAML of a ``ros2 bag``-style QoS overrides file.
+
+    The file maps topic names to ``history``, ``depth``, ``reliability`` and ``durability``
+    (rosbag2's keys and value names, e.g. ``/camera/image_raw: {reliability: best_effort}``).
+
+    Raises:
+        InvalidArgumentError: naming the topic and key that is wrong.
+    """
+    if doc is None:
+        return {}
+    if not isinstance(doc, dict):
+        raise InvalidArgumentError(f'{source}: expected a mapping of topic names to QoS fields')
+    out: dict[str, QosOverride] = {}
+    for topic, fields_ in doc.items():
+        if not isinstance(fields_, dict):
+            raise InvalidArgumentError(f'{source}: {topic}: expected a mapping of QoS fields')
+        values: dict[str, object] = {}
+        for key, value in fields_.items():
+            if key == 'depth':
+                if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+                    raise InvalidArgumentError(f'{source}: {topic}: depth must be an integer >= 1,'
+                                               f' got {value!r}')
+                values['depth'] = value
+            elif key in _OVERRIDE_ENUMS:
+                enum, allowed = _OVERRIDE_ENUMS[key]
+                if str(value).lower() not in allowed:
+                    raise InvalidArgumentError(f'{source}: {topic}: {key} must be one of '
+                                               f'{", ".join(allowed)}, got {value!r}')
+                values[key] = enum[str(value).upper()]
+            else:
+                raise InvalidArgumentError(f'{source}: {topic}: unknown QoS key {key!r} (use '
+                                           'history, depth, reliability, durability)')
+        out[_absolute(str(topic))] = QosOverride(**values)  # type: ignore[arg-type]
+    return out

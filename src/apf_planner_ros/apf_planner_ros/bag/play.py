@@ -30,7 +30,7 @@ from rosbags.rosbag2 import Reader
 from rosgraph_msgs.msg import Clock
 
 from .bagio import messages, open_bag
-from .core import NS_PER_S, PlaybackTiming, playback_qos, select_topics
+from .core import NS_PER_S, PlaybackTiming, QosOverride, playback_qos, select_topics
 from .errors import BagError, UnknownTypeError
 from .qos import to_rclpy_qos
 from .record import message_class
@@ -60,6 +60,7 @@ class PlayOptions:
         clock_hz: Publish /clock at this rate [Hz]; 0 = no /clock.
         delay_s: Wait this long after creating the publishers, before the first message [s].
         wait_for_subscribers_s: Wait up to this long until every publisher has a subscriber [s].
+        qos_overrides: Per-topic (recorded name) publisher QoS replacing the recorded one.
     """
 
     bag: Path
@@ -71,6 +72,7 @@ class PlayOptions:
     clock_hz: float = 0.0
     delay_s: float = 0.0
     wait_for_subscribers_s: float = 0.0
+    qos_overrides: Mapping[str, QosOverride] = field(default_factory=dict)
 
 
 @dataclass
@@ -200,7 +202,10 @@ class Player:
                 raise UnknownTypeError(f'cannot play {topic}: {exc} (or leave the topic out '
                                        'with --topics)') from None
             recorded = [q for c in cs for q in getattr(c.ext, 'offered_qos_profiles', [])]
-            qos = to_rclpy_qos(playback_qos(recorded))
+            bag_qos = playback_qos(recorded)
+            if topic in self.opts.qos_overrides:
+                bag_qos = self.opts.qos_overrides[topic].apply(bag_qos)
+            qos = to_rclpy_qos(bag_qos)
             out = self.opts.remaps.get(topic, topic)
             self.publishers[topic] = self.node.create_publisher(cls, out, qos)
 

@@ -10,6 +10,7 @@ import importlib
 import signal
 import sys
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import FrameType
@@ -19,7 +20,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-from .core import SplitPolicy, select_topics, subscription_qos
+from .core import QosOverride, SplitPolicy, select_topics, subscription_qos
 from .errors import BagError, UnknownTypeError
 from .qos import to_bag_qos, to_rclpy_qos
 from .writer import SplitBagWriter
@@ -39,6 +40,7 @@ class RecordOptions:
         discovery_period_s: How often the graph is scanned for new topics [s].
         qos_depth: Depth of the recorder's subscriptions (messages queued per topic).
         compress: zstd-compress MCAP chunks.
+        qos_overrides: Per-topic subscription QoS replacing the adaptive choice.
     """
 
     out: Path
@@ -50,6 +52,7 @@ class RecordOptions:
     discovery_period_s: float = 0.1
     qos_depth: int = 100
     compress: bool = False
+    qos_overrides: Mapping[str, QosOverride] = field(default_factory=dict)
 
 
 def message_class(msgtype: str) -> type:
@@ -111,6 +114,8 @@ class Recorder(Node):
                 self._skipped.add(topic)
                 continue
             qos = subscription_qos(offered, self.opts.qos_depth)
+            if topic in self.opts.qos_overrides:
+                qos = self.opts.qos_overrides[topic].apply(qos)
             self._subs[topic] = self.create_subscription(
                 cls, topic, self._make_callback(topic), to_rclpy_qos(qos), raw=True)
             self.get_logger().info(
