@@ -130,3 +130,13 @@ def test_fake_camera_to_detector_round_trip(procs, ros_env, tmp_path: Path) -> N
         node.destroy_node()
         executor.shutdown()
         rclpy.shutdown(context=context)
+
+
+def test_bad_world_file_exits_with_a_clear_message(procs, tmp_path: Path) -> None:
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('arena: {x_min: 0, x_max: 1, y_min: 0, y_max: 1}\nstart: [0, 0]\n')
+    proc = procs.start([BIN / 'fake_camera_node', '--ros-args', '-p', f'world_file:={bad}'],
+                       'fake_camera')
+    assert proc.wait(timeout=30) == 1
+    log = procs.log(proc)
+    assert 'start: expected a list of 3 numbers' in log and 'Traceback' not in log

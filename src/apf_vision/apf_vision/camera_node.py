@@ -7,6 +7,7 @@ WARN on /diagnostics and tries to reopen every ``reopen_period_s``; the node sta
 from __future__ import annotations
 
 import math
+import sys
 import time
 from typing import Any
 
@@ -154,9 +155,14 @@ class CameraNode(Node):
 def main(args: list[str] | None = None) -> None:
     """Run the camera driver until shut down."""
     rclpy.init(args=args)
-    node = None
     try:
         node = CameraNode()
+    except (CameraModelError, LookupError) as err:
+        # Start-up configuration error (bad calibration): say what is wrong, exit 1.
+        rclpy.logging.get_logger('camera_node').fatal(str(err))
+        rclpy.try_shutdown()
+        sys.exit(1)
+    try:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -164,8 +170,7 @@ def main(args: list[str] | None = None) -> None:
         if rclpy.ok():
             raise  # else: a publish raced the SIGTERM shutdown, which is not an error
     finally:
-        if node is not None:
-            node.destroy_node()
+        node.destroy_node()
         rclpy.try_shutdown()
 
 

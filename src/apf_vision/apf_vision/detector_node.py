@@ -7,6 +7,7 @@ subscription keeps only the newest frame, so a slow moment drops frames instead 
 """
 from __future__ import annotations
 
+import sys
 import time
 from typing import Any
 
@@ -189,9 +190,14 @@ def cv2_threads(n: int) -> None:
 def main(args: list[str] | None = None) -> None:
     """Run the detector until shut down."""
     rclpy.init(args=args)
-    node = None
     try:
         node = DetectorNode()
+    except (CameraModelError, ValueError, LookupError) as err:
+        # Start-up configuration error (bad calibration or parameter): say what is wrong, exit 1.
+        rclpy.logging.get_logger('detector_node').fatal(str(err))
+        rclpy.try_shutdown()
+        sys.exit(1)
+    try:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -199,8 +205,7 @@ def main(args: list[str] | None = None) -> None:
         if rclpy.ok():
             raise  # else: a publish raced the SIGTERM shutdown, which is not an error
     finally:
-        if node is not None:
-            node.destroy_node()
+        node.destroy_node()
         rclpy.try_shutdown()
 
 

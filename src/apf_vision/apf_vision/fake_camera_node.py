@@ -7,6 +7,7 @@ the robot is drawn at the world's start pose). World pose = start ∘ odom (docs
 from __future__ import annotations
 
 import math
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -143,9 +144,15 @@ class FakeCameraNode(Node):
 def main(args: list[str] | None = None) -> None:
     """Run the fake camera until shut down."""
     rclpy.init(args=args)
-    node = None
     try:
         node = FakeCameraNode()
+    except (WorldError, CameraModelError, ValueError, LookupError) as err:
+        # Start-up configuration error (bad world file, calibration or parameter): say what
+        # is wrong, exit 1.
+        rclpy.logging.get_logger('fake_camera_node').fatal(str(err))
+        rclpy.try_shutdown()
+        sys.exit(1)
+    try:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -153,8 +160,7 @@ def main(args: list[str] | None = None) -> None:
         if rclpy.ok():
             raise  # else: a publish raced the SIGTERM shutdown, which is not an error
     finally:
-        if node is not None:
-            node.destroy_node()
+        node.destroy_node()
         rclpy.try_shutdown()
 
 
