@@ -14,6 +14,8 @@ from apf_vision.camera_model import (
     load_camera_info_yaml,
     pinhole_from_fov,
 )
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config'
 
@@ -107,3 +109,22 @@ def test_cylinder_from_exact_silhouette(f: float, lat: float, r: float) -> None:
     got = cylinder_from_silhouette(beta + delta, beta - delta, f - r)
     assert got == pytest.approx((f, lat, r))
     assert cylinder_from_silhouette(beta - delta, beta + delta, f - r) is None
+
+
+mountings = st.builds(Mounting, st.floats(-0.3, 0.3), st.floats(-0.2, 0.2), st.floats(0.1, 1.0),
+                      st.floats(0.1, 1.0), st.floats(-0.8, 0.8))
+
+
+@settings(max_examples=60, deadline=None)
+@given(mountings, st.floats(0.0, 1.0), st.floats(0.0, 1.0))
+def test_floor_round_trip_any_mounting(mount: Mounting, fu: float, fv: float) -> None:
+    model = CameraModel(pinhole_from_fov(640, 480, math.radians(60)), mount)
+    v_min = max(0.0, model.horizon_v() + 5.0)
+    uv = np.array([[fu * 639, v_min + fv * (479 - v_min)]])
+    if uv[0, 1] > 479:
+        return
+    xy, ok = model.pixels_to_floor(uv)
+    assert ok[0]
+    back, z = model.project_base(np.column_stack((xy, [0.0])))
+    assert z[0] > 0
+    np.testing.assert_allclose(back, uv, atol=1e-6)
