@@ -9,3 +9,4 @@ camera_node:
     camera_info_url: ''       # e.g. file:///home/robot/.ros/camera_info/apf_camera.yaml
     default_hfov_deg: 60.0
     reopen_period_s: 1.0
+    autostart: true           # false: a lifecycle manager configures/activates

@@ -21,6 +21,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
@@ -252,6 +253,15 @@ def test_detector_without_camera_info_reports_error(graph: Graph) -> None:
 
 
 # -- camera driver -------------------------------------------------------------------------
+def start_camera(graph: Graph, params: list[Parameter]) -> CameraNode:
+    """A camera_node configured and activated (what main() does with autostart)."""
+    cam = CameraNode(context=graph.context, parameter_overrides=params)
+    graph.add(cam)
+    assert cam.trigger_configure() == TransitionCallbackReturn.SUCCESS
+    assert cam.trigger_activate() == TransitionCallbackReturn.SUCCESS
+    return cam
+
+
 def test_camera_node_streams_a_video_and_reopens_after_it_ends(graph: Graph,
                                                               tmp_path: Path) -> None:
     video = tmp_path / 'clip.avi'
@@ -260,9 +270,9 @@ def test_camera_node_streams_a_video_and_reopens_after_it_ends(graph: Graph,
     for _ in range(10):
         writer.write(frame())
     writer.release()
-    graph.add(CameraNode(context=graph.context, parameter_overrides=[
-        Parameter('device', value=str(video)), Parameter('fps', value=60.0),
-        Parameter('reopen_period_s', value=0.1)]))
+    cam = start_camera(graph, [Parameter('device', value=str(video)),
+                               Parameter('fps', value=60.0),
+                               Parameter('reopen_period_s', value=0.1)])
     images = graph.collect(Image, 'camera/image_raw', qos_profile_sensor_data)
     infos = graph.collect(CameraInfo, 'camera/camera_info', qos_profile_sensor_data)
     diags = graph.collect(DiagnosticArray, '/diagnostics')
@@ -279,11 +289,20 @@ def test_camera_node_streams_a_video_and_reopens_after_it_ends(graph: Graph,
     # The frames are the video's (lossy MJPG): the detector still sees the scene in them.
     data = np.frombuffer(images[-1].data, np.uint8).reshape(480, 640, 3)
     assert np.abs(data.astype(int) - frame().astype(int)).mean() < 6.0
+    # Lifecycle: inactive → no frames (camera released, diagnostics say so); active → frames.
+    assert cam.trigger_deactivate() == TransitionCallbackReturn.SUCCESS
+    graph.spin_until(lambda: any('inactive' in s.message for a in diags for s in a.status), 5.0,
+                     'inactive diagnostic')
+    n = len(images)
+    graph.spin_until(lambda: True, 0.5, 'quiet')
+    assert len(images) == n
+    assert cam.trigger_activate() == TransitionCallbackReturn.SUCCESS
+    graph.spin_until(lambda: len(images) > n + 3, 5.0, 'frames after re-activation')
 
 
 def test_camera_node_survives_a_missing_device(graph: Graph) -> None:
-    graph.add(CameraNode(context=graph.context, parameter_overrides=[
-        Parameter('device', value='/nonexistent/video9'), Parameter('reopen_period_s', value=0.1)]))
+    start_camera(graph, [Parameter('device', value='/nonexistent/video9'),
+                         Parameter('reopen_period_s', value=0.1)])
     diags = graph.collect(DiagnosticArray, '/diagnostics')
     graph.spin_until(lambda: any(s.level == b'\x02' for a in diags for s in a.status), 5.0,
                      'ERROR diagnostic for a camera that cannot be opened')
@@ -334,12 +353,20 @@ def test_camera_node_scales_a_calibration_to_the_frame_size(graph: Graph, tmp_pa
         writer.write(cv2.resize(frame(), (320, 240)))
     writer.release()
     cal = Path(__file__).resolve().parents[1] / 'config' / 'camera_info_640x480.yaml'
-    graph.add(CameraNode(context=graph.context, parameter_overrides=[
-        Parameter('device', value=str(video)), Parameter('fps', value=30.0),
-        Parameter('camera_info_url', value=f'file://{cal}')]))
+    start_camera(graph, [Parameter('device', value=str(video)), Parameter('fps', value=30.0),
+                         Parameter('camera_info_url', value=f'file://{cal}')])
     infos = graph.collect(CameraInfo, 'camera/camera_info', qos_profile_sensor_data)
     graph.spin_until(lambda: bool(infos), 10.0, 'camera_info')
     info = infos[-1]
     assert (info.width, info.height) == (320, 240)
     assert info.k[0] == pytest.approx(554.256 / 2, rel=1e-4)
     assert info.k[2] == pytest.approx(159.5, abs=1e-6)
+
+
+def test_camera_node_configure_fails_on_a_bad_calibration(graph: Graph, tmp_path: Path) -> None:
+    bad = tmp_path / 'cal.yaml'
+    bad.write_text('image_width: 640\n')
+    cam = CameraNode(context=graph.context, parameter_overrides=[
+        Parameter('device', value='/nonexistent'), Parameter('camera_info_url', value=str(bad))])
+    graph.add(cam)
+    assert cam.trigger_configure() == TransitionCallbackReturn.FAILURE
