@@ -26,5 +26,5 @@ if [ -f "$APF_ROOT/install/setup.bash" ]; then
 fi
 # Keep DDS discovery on loopback: Fast DDS otherwise multicasts out of every interface.
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
-# Faster initial discovery announcements (about 1 s worst case instead of 3 s).
-export FASTRTPS_DEFAULT_PROFILES_FILE="$APF_ROOT/config/fastdds_fast_discovery.xml"
+# Faster discovery, large images in shared memory, UDP on loopback only (see the file).
+export FASTRTPS_DEFAULT_PROFILES_FILE="$APF_ROOT/config/fastdds.xml"

@@ -1,11 +1,13 @@
 <?xml version="1.0" encoding="UTF-8" ?>
-<!-- Fast DDS profile for camera images. A 640x480 bgr8 image is 921,600 bytes, more than the
-     default 512 KB shared-memory segment, so Fast DDS sends it over UDP loopback in ~14 fragments;
-     with the default 212 KB socket receive buffer a best-effort subscriber then loses about half
-     the frames (measured: 9 of 15 fps, 16 of 30 fps reach detector_node). A 16 MB segment keeps
-     images in shared memory (measured: 15 of 15, 30 of 30). This is config/fastdds_fast_discovery.xml
-     (same discovery settings) plus the two transports. Use it with
-     FASTRTPS_DEFAULT_PROFILES_FILE=$PWD/src/apf_vision/config/fastdds_large_images.xml -->
+<!-- The stack's default Fast DDS participant profile (env.sh sets FASTRTPS_DEFAULT_PROFILES_FILE).
+     1. Discovery: more frequent initial announcements, so nodes started a moment apart discover each
+        other in about 1 s at worst instead of 3 s (measured, README "Development").
+     2. Images: a 640x480 bgr8 image is 921,600 bytes, more than the default 512 KB shared-memory
+        segment, so Fast DDS would send it over UDP loopback in ~14 fragments, and with the default
+        212 KB socket receive buffer a best-effort subscriber loses about half the frames (measured:
+        7 of 15 fps reach detector_node). A 16 MB segment keeps images in shared memory (15 of 15).
+     3. UDP only on 127.0.0.1, matching ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST. For a robot whose
+        nodes span several hosts, use a profile without the whitelist and SUBNET discovery. -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <transport_descriptors>
     <transport_descriptor>
