@@ -16,7 +16,7 @@ from apf_vision.world import Pose2D, World, load_world
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Polygon, Rectangle
 
-from apf_bringup.mission import Footprint, footprint_corners
+from apf_bringup.mission import Footprint, footprint_corners, rectangle_clearance
 
 
 def plot_run(world: World, track: dict[str, Any], summary: dict[str, Any], out: Path, *,
@@ -41,17 +41,30 @@ def plot_run(world: World, track: dict[str, Any], summary: dict[str, Any], out: 
         for p in (path[0], path[-1]):
             corners = footprint_corners(Pose2D(p['x'], p['y'], p['yaw']), fp)
             ax.add_patch(Polygon(corners, closed=True, fill=False, ec='b', lw=1))
+        if world.obstacles:
+            def clearance(p: dict[str, float]) -> float:
+                pose = Pose2D(p['x'], p['y'], p['yaw'])
+                return min(rectangle_clearance(pose, fp, o.x, o.y, o.radius)
+                           for o in world.obstacles)
+            closest = min(path, key=clearance)
+            c = clearance(closest)
+            corners = footprint_corners(Pose2D(closest['x'], closest['y'], closest['yaw']), fp)
+            ax.add_patch(Polygon(corners, closed=True, fill=False, ls='--', lw=1.2,
+                                 ec='r' if c <= 0.0 else 'tab:gray',
+                                 label=f'closest approach ({c:.3f} m)'))
     forces = [f for f in track.get('forces', []) if f['state'] in ('MOVING', 'RECOVERING')]
     if forces:
-        step = max(1, len(forces) // arrows)
-        chosen = forces[::step]
-        scale = max(math.hypot(*f['total']) for f in chosen) or 1.0
+        chosen = forces[::max(1, len(forces) // arrows)]
+        # Each sample scaled so that its total force is 0.15 m long: directions and the
+        # attractive / repulsive proportions stay readable although magnitudes span decades.
+        scale = [0.15 / max(math.hypot(*f['total']), 1e-12) for f in chosen]
         for key, color in (('attractive', 'tab:orange'), ('repulsive', 'tab:green'),
                            ('total', 'm')):
             ax.quiver([f['x'] for f in chosen], [f['y'] for f in chosen],
-                      [f[key][0] / scale for f in chosen], [f[key][1] / scale for f in chosen],
-                      color=color, angles='xy', scale_units='xy', scale=4.0, width=0.003,
-                      label=f'{key} force')
+                      [f[key][0] * k for f, k in zip(chosen, scale, strict=True)],
+                      [f[key][1] * k for f, k in zip(chosen, scale, strict=True)],
+                      color=color, angles='xy', scale_units='xy', scale=1.0, width=0.003,
+                      label=f'{key} force (total scaled to 0.15 m)')
     ax.set_xlim(a.x_min - 0.1, a.x_max + 0.1)
     ax.set_ylim(a.y_min - 0.1, a.y_max + 0.1)
     ax.set_aspect('equal')
