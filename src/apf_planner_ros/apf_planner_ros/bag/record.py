@@ -16,6 +16,7 @@ from pathlib import Path
 from types import FrameType
 
 import rclpy
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -87,7 +88,10 @@ class Recorder(Node):
         self._skipped: set[str] = set()
         self._waiting_logged = False
         self.discover()
-        self.create_timer(opts.discovery_period_s, self.discover)
+        # Steady clock: with use_sim_time the ROS clock stands still until /clock arrives, and
+        # the topics to record must be found before that.
+        self.create_timer(opts.discovery_period_s, self.discover,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def discover(self) -> None:
         """Subscribe to selected topics that are new on the graph and have a publisher."""
