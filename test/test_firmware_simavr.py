@@ -4,9 +4,10 @@
 pseudo-terminal and records the step/dir/enable pins and the step interrupt in CPU cycles. The
 tests speak PROTOCOL.md to it with apf_base_driver.protocol and check what a board would do:
 HELLO, step counts for commanded rates (from STATUS and from the pins), pulse widths and DIR
-setup, the watchdog stop, ESTOP/ENABLE/NAK rules, rate clamping and corrupted frames. Times are
-the firmware's own (STATUS.uptime_ms) or simulated cycles, so a loaded machine only makes them
-slower, not wrong. Skipped only when gcc-avr/simavr cannot be installed.
+setup, the watchdog stop (at STOP_DECEL; a normal stop ramps at MAX_STEP_ACCEL), ESTOP/ENABLE/NAK
+rules, rate clamping and corrupted frames. Times are the firmware's own (STATUS.uptime_ms) or
+simulated cycles, so a loaded machine only makes them slower, not wrong. Skipped only when
+gcc-avr/simavr cannot be installed.
 """
 from __future__ import annotations
 
@@ -39,7 +40,13 @@ from simavr_session import SimMcu, build  # noqa: E402
 F_CPU = 16_000_000  # [Hz]
 MAX_STEP_RATE = 20_000  # [steps/s], config.h
 MAX_STEP_ACCEL = 4_000  # [steps/s^2], config.h
+STOP_DECEL = 40_000  # [steps/s^2], config.h: the ramp-down after a watchdog trip
 WATCHDOG_MS = 300
+TICK_S = 0.001  # the firmware's ramp and watchdog clock [s]
+# simavr's UART hands received bytes to the firmware later than the runner feeds them (its
+# last_rx_cycle): measured 2 ms for one 22-byte frame, more when the host's writes bunch. So
+# times from the last byte fed get this allowance; times from the trip itself do not.
+UART_LAG_S = 0.015
 MIN_PULSE_CYCLES = 2 * F_CPU // 1_000_000  # 2 us (PROTOCOL.md, DIR_SETUP_US)
 Rates = tuple[int, int, int, int]
 
@@ -75,6 +82,17 @@ def drive_until(m: SimMcu, rates: Rates, cond: Callable[[p.Status], bool], what:
         n = len(m.statuses)
     raise AssertionError(f'timed out after {timeout_s} s of SET_RATES {rates} waiting for {what}; '
                          f'last STATUS {m.statuses[-1:]}')
+
+
+def ramp_slopes(statuses: list[p.Status], motor: int) -> set[float]:
+    """Rate change per ms [steps/s per ms] between consecutive STATUS frames on a ramp.
+
+    Only pairs where the rate moved and the later rate is not zero (a ramp clipped at zero
+    would give a smaller slope).
+    """
+    return {abs(b.rate[motor] - a.rate[motor]) / (b.uptime_ms - a.uptime_ms)
+            for a, b in itertools.pairwise(statuses)
+            if b.uptime_ms > a.uptime_ms and a.rate[motor] != b.rate[motor] != 0}
 
 
 def ack(m: SimMcu, msg: p.Message) -> p.Ack:
@@ -136,7 +154,11 @@ def test_commanded_rates_make_the_expected_steps_and_pulses(mcu: SimMcu) -> None
     reversed_: Rates = (-1000, -2000, 3000, 4000)  # motor 0 changes direction while moving
     drive_until(mcu, reversed_, lambda s: s.rate == reversed_, 'motor 0 to reverse')
     stop: Rates = (0, 0, 0, 0)
+    n_stop = len(mcu.statuses)
     drive_until(mcu, stop, lambda s: s.rate == stop, 'the ramp down to zero')
+    # a normal SET_RATES to zero ramps at max_step_accel (4 steps/s per ms), not at STOP_DECEL
+    on_ramp = [s for s in mcu.statuses[n_stop:] if 0 < s.rate[3] < target[3]]
+    assert len(on_ramp) >= 40 and ramp_slopes(on_ramp, 3) == {MAX_STEP_ACCEL / 1000}
     mcu.drive(stop, 0.1)
     final = mcu.request(p.GetStatus()).msg
     assert isinstance(final, p.Status)
@@ -158,10 +180,15 @@ def test_watchdog_stops_the_motors_when_the_host_goes_silent(mcu: SimMcu) -> Non
     target: Rates = (4000, -4000, 4000, -4000)
     drive_until(mcu, target, lambda s: s.rate == target, 'the ramp to reach the targets')
     # silence: no frame at all from now on
+    n_silent = len(mcu.statuses)
     stopped = mcu.wait_for(
         lambda f: isinstance(f.msg, p.Status) and f.msg.rate == (0, 0, 0, 0), 20.0,
         'the watchdog to bring the motors to rest').msg
     assert isinstance(stopped, p.Status)
+    tripped = [s for s in mcu.statuses[n_silent:] if s.status_flags & p.StatusFlag.WATCHDOG_TRIPPED]
+    assert len([s for s in tripped if s.rate[0] != 0]) >= 4
+    for i in range(4):  # ramped down at stop_decel (40 steps/s per ms), not cut, not 4
+        assert ramp_slopes(tripped, i) == {STOP_DECEL / 1000}, (i, tripped)
     assert stopped.status_flags & p.StatusFlag.WATCHDOG_TRIPPED
     assert stopped.status_flags & p.StatusFlag.ENABLED  # a trip stops, it does not release
     later = mcu.status()
@@ -170,9 +197,23 @@ def test_watchdog_stops_the_motors_when_the_host_goes_silent(mcu: SimMcu) -> Non
     pins = mcu.stats()
     last_rx = pins['uart']['last_rx_cycle']
     last_step = max(m['last_edge_cycle'] for m in pins['motors'])
+    # The trip instant [firmware ms] from the first tripped STATUS (slope exact, checked above):
+    # its rate is 4000 - 40 per ramp tick since the trip, the trip's own tick included.
+    moving = [s for s in tripped if s.rate[0] != 0]
+    trip_ms = moving[0].uptime_ms + 1 - (4000 - moving[0].rate[0]) * 1000 // STOP_DECEL
+    zero_ms = moving[-1].uptime_ms + moving[-1].rate[0] * 1000 // STOP_DECEL
+    assert zero_ms - trip_ms + 1 <= (4000 / STOP_DECEL + TICK_S) * 1000  # ramp ticks to zero
     stop_s = (last_step - last_rx) / F_CPU
-    ramp_s = 4000 / MAX_STEP_ACCEL
-    assert WATCHDOG_MS / 1000 <= stop_s <= WATCHDOG_MS / 1000 + ramp_s + 0.01, stop_s
+    after_trip_s = last_step / F_CPU - trip_ms / 1000
+    print(f'firmware watchdog stop from 4000 steps/s: last STEP edge {stop_s:.4f} s after the '
+          f'last byte fed, {after_trip_s:.4f} s after the trip; rates zero {zero_ms - trip_ms} '
+          'ms after the trip tick')
+    # trip watchdog_ms after the frame (to the 1 ms tick), then 4000 / stop_decel = 0.1 s of ramp
+    ramp_s = 4000 / STOP_DECEL
+    trip_after_rx_s = trip_ms / 1000 - last_rx / F_CPU
+    assert WATCHDOG_MS / 1000 - TICK_S <= trip_after_rx_s <= WATCHDOG_MS / 1000 + UART_LAG_S
+    assert 0.0 < after_trip_s <= ramp_s + TICK_S, after_trip_s
+    assert WATCHDOG_MS / 1000 <= stop_s <= WATCHDOG_MS / 1000 + ramp_s + TICK_S + UART_LAG_S
     # the next valid SET_RATES clears the flag and resumes
     ack(mcu, p.SetRates(target))
     resumed = drive_until(mcu, target, lambda s: s.rate[0] > 0, 'the motors to resume')
@@ -295,7 +336,10 @@ def run_driver_node_against(mcu: SimMcu, link: Path, procs: ProcessGroup) -> Non
         stop_s = (max(m['last_edge_cycle'] for m in pins['motors'])
                   - pins['uart']['last_rx_cycle']) / F_CPU
         peak = max(abs(r) for r in want)
-        assert WATCHDOG_MS / 1000 <= stop_s <= WATCHDOG_MS / 1000 + peak / MAX_STEP_ACCEL + 0.01
+        print(f'driver_node SIGKILL at {peak} steps/s: firmware stop {stop_s:.4f} s after the '
+              'last byte')
+        assert WATCHDOG_MS / 1000 <= stop_s <= (WATCHDOG_MS / 1000 + peak / STOP_DECEL + TICK_S
+                                                + UART_LAG_S), stop_s
         mcu.connect()  # the board is still up: it tells why it stopped
         s = mcu.request(p.GetStatus()).msg
         assert isinstance(s, p.Status)

@@ -1,4 +1,4 @@
-"""``python -m apf_base_driver.bench``: link latency, frame sizes, command-rate limit, CPU costs.
+"""``python -m apf_base_driver.bench``: link latency, command-rate limit, watchdog stop, CPU.
 
 Starts ``mock_mcu`` (UART modelled at ``--baud``, see mock_mcu.py) on a pty and talks to it with
 the driver's own :class:`SerialLink` and codec, so the numbers include pyserial, the pty and the
@@ -7,13 +7,17 @@ modelled wire time. Prints markdown tables.
 from __future__ import annotations
 
 import argparse
+import json
 import statistics
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
 
 from apf_base_driver import kinematics as kin
 from apf_base_driver import protocol as p
@@ -122,6 +126,41 @@ def rate_sweep(port: str, rates_hz: list[float], seconds: float) -> list[tuple[f
     return rows
 
 
+def watchdog_stop(stop_decel: int, rate: int = 4000) -> tuple[float, float]:
+    """Host silent at ``rate`` on all wheels: (trip, rates zero) after the last frame [s].
+
+    mock_mcu prints its state every 1 ms and logs each SET_RATES with its wire arrival time; the
+    host streams SET_RATES at 50 Hz for 1.5 s, then sends nothing.
+    """
+    with tempfile.TemporaryDirectory() as d:
+        log = Path(d) / 'frames.jsonl'
+        proc = subprocess.Popen([sys.executable, '-m', 'apf_base_driver.mock_mcu',
+                                 '--state-rate-hz', '1000', '--log-frames', str(log),
+                                 '--stop-decel', str(stop_decel)], stdout=subprocess.PIPE,
+                                text=True)
+        states: list[dict[str, Any]] = []
+        try:
+            assert proc.stdout is not None
+            c = Client(proc.stdout.readline().strip())
+            out = proc.stdout
+            threading.Thread(target=lambda: states.extend(json.loads(x) for x in out),
+                             daemon=True).start()
+            c.wait_ack(c.send(p.Enable(1)))
+            end = time.perf_counter() + 1.5
+            while time.perf_counter() < end:
+                c.send(p.SetRates((rate, -rate, rate, -rate)))
+                c.pump(0.02)
+            time.sleep(0.5 + rate / stop_decel)
+            c.link.close()
+        finally:
+            proc.terminate()
+            proc.wait()
+        last_rx = json.loads(log.read_text().splitlines()[-1])['t']
+    zero = next(s for s in states if 'rate' in s and s['t'] > last_rx and s['watchdog_tripped']
+                and not any(s['rate']))
+    return zero['watchdog_tripped_at'] - last_rx, zero['t'] - last_rx
+
+
 def cpu_costs() -> list[tuple[str, float]]:
     """Per-call costs of the pure parts [µs]."""
     k = kin.KinematicsParams()
@@ -202,6 +241,13 @@ def main(argv: list[str] | None = None) -> None:
             best = max(best, hz)
     print(f'\nMax sustainable (≥ 95 % ACKed, p99 < 20 ms): {best:.0f} Hz '
           f'(theory {min(down, up):.0f} Hz).\n')
+    print('## Watchdog stop over the pty (host silent at 4000 steps/s; state lines every 1 ms)\n')
+    print('| stop_decel [steps/s²] | trip after the last frame [s] | rates zero after it [s] |')
+    print('|---|---|---|')
+    for decel in (40000, 4000):
+        trip_s, zero_s = watchdog_stop(decel)
+        print(f'| {decel} | {trip_s:.4f} | {zero_s:.4f} |')
+    print()
     print('## CPU per call (this machine)\n')
     print('| operation | µs |\n|---|---|')
     for name, us in cpu_costs():

@@ -3,9 +3,10 @@
 Bytes in, bytes out, time passed in (``now_s``, any monotonic clock): no I/O, no sleeping, so it
 runs in-process (``port: mock``), behind a pseudo-terminal (``mock_mcu``) and in unit tests alike.
 
-Physics is exact for any call rate: rates ramp linearly at ``max_step_accel`` and positions are the
-integral of the ramps, so a coarse ``advance`` gives the same counters as a fine one. STATUS frames
-are produced at their exact 20 ms instants and the watchdog trips at its exact instant.
+Physics is exact for any call rate: rates ramp linearly at ``max_step_accel`` (at ``stop_decel``
+after a watchdog trip) and positions are the integral of the ramps, so a coarse ``advance`` gives
+the same counters as a fine one. STATUS frames are produced at their exact 20 ms instants and the
+watchdog trips at its exact instant.
 """
 from __future__ import annotations
 
@@ -24,6 +25,9 @@ class McuConfig:
     max_step_rate: int = 4000  # [steps/s]
     max_step_accel: int = 4000  # [steps/s^2]
     watchdog_ms: int = 300
+    # Fault-stop deceleration after a watchdog trip [steps/s^2] (never below max_step_accel);
+    # the firmware's STOP_DECEL. Not in HELLO_REPLY.
+    stop_decel: int = 40000
     status_period_s: float = 0.02  # unsolicited STATUS stream period [s]
     protocol_version: int = p.PROTOCOL_VERSION
     wheel_count: int = p.WHEEL_COUNT
@@ -111,8 +115,14 @@ class McuSim:
     # --- time --------------------------------------------------------------------------------
 
     def _physics(self, t_end: float) -> None:
-        """Integrate the channels from ``self._t`` to ``t_end``."""
-        accel = float(self.config.max_step_accel)
+        """Integrate the channels from ``self._t`` to ``t_end``.
+
+        The watchdog flag cannot change inside this interval (``advance`` stops at the trip and
+        ``receive`` at each frame), so one ramp rate applies to all of it.
+        """
+        c = self.config
+        accel = float(max(c.stop_decel, c.max_step_accel) if self.watchdog_tripped
+                      else c.max_step_accel)
         while self._t < t_end:
             dt = t_end - self._t
             if self._geometry is not None:
@@ -145,7 +155,7 @@ class McuSim:
             if not self.watchdog_tripped and wd_t <= self._t:
                 self.watchdog_tripped = True
                 self.watchdog_trip_t = wd_t
-                self._ch.target = [0.0] * 4  # ramp to rest
+                self._ch.target = [0.0] * 4  # ramp to rest, at stop_decel
             if self._next_status_t <= self._t:
                 self._send(self.status())
                 self._status_n += 1

@@ -143,8 +143,10 @@ class MockMcu:
         geometry = kinematics_from_params(load_ros_params(args.geometry)) if args.geometry \
             else None
         self.t0 = time.monotonic()
-        self.sim = McuSim(McuConfig(args.max_step_rate, args.max_step_accel, args.watchdog_ms),
-                          t0_s=self.t0, geometry=geometry, on_set_rates=self._on_set_rates)
+        config = McuConfig(max_step_rate=args.max_step_rate, max_step_accel=args.max_step_accel,
+                           watchdog_ms=args.watchdog_ms, stop_decel=args.stop_decel)
+        self.sim = McuSim(config, t0_s=self.t0, geometry=geometry,
+                          on_set_rates=self._on_set_rates)
         self.frame_log: TextIO | None = open(args.log_frames, 'a', buffering=1) if args.log_frames \
             else None
         self._wall_minus_mono = time.time() - time.monotonic()
@@ -278,6 +280,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     ap.add_argument('--max-step-rate', type=int, default=4000, help='[steps/s]')
     ap.add_argument('--max-step-accel', type=int, default=4000, help='[steps/s^2]')
     ap.add_argument('--watchdog-ms', type=int, default=300, help='[ms]')
+    ap.add_argument('--stop-decel', type=int, default=40000,
+                    help='ramp-down after a watchdog trip [steps/s^2] (not in HELLO_REPLY)')
     ap.add_argument('--state-rate-hz', type=float, default=20.0, help='JSON state lines [Hz]')
     ap.add_argument('--log-frames', help='append one JSON line per SET_RATES received to FILE')
     ap.add_argument('--geometry', help='driver.yaml: also print the true base pose ("truth")')

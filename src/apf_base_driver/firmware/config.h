@@ -32,7 +32,16 @@
 #endif
 
 #ifndef WATCHDOG_MS
-#define WATCHDOG_MS 300U /* [ms] without a valid frame -> ramp to zero */
+#define WATCHDOG_MS 300U /* [ms] without a valid frame -> ramp to zero at STOP_DECEL */
+#endif
+
+/*
+ * Fault-stop deceleration [steps/s^2]: after a watchdog trip the rates ramp to zero at this
+ * rate instead of MAX_STEP_ACCEL (4000 steps/s -> 0 in 0.1 s), so a dead host leaves the robot
+ * stopped quickly. The larger of the two is used. Not reported in HELLO_REPLY.
+ */
+#ifndef STOP_DECEL
+#define STOP_DECEL 40000UL
 #endif
 
 /*

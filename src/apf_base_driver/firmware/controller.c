@@ -72,6 +72,9 @@ void apf_ctl_init(struct apf_controller *c, const struct apf_limits *lim,
     c->dec = dec;
     c->accel_q = lim->max_step_accel / 1000u;
     c->accel_r = (uint16_t)(lim->max_step_accel % 1000u);
+    uint32_t stop = lim->stop_decel > lim->max_step_accel ? lim->stop_decel : lim->max_step_accel;
+    c->stop_q = stop / 1000u;
+    c->stop_r = (uint16_t)(stop % 1000u);
     c->last_rx_ms = now_ms;
     c->last_ramp_ms = now_ms;
     c->last_status_ms = now_ms;
@@ -178,9 +181,14 @@ void apf_ctl_poll(struct apf_controller *c, uint32_t now_ms)
 {
     if ((uint32_t)(now_ms - c->last_rx_ms) >= c->lim.watchdog_ms &&
         !(c->flags & APF_FLAG_WATCHDOG_TRIPPED)) {
-        memset(c->target, 0, sizeof(c->target)); /* the ramp brings the motors to rest */
+        memset(c->target, 0, sizeof(c->target)); /* ramp to rest at stop_decel */
         c->flags |= APF_FLAG_WATCHDOG_TRIPPED;
     }
+    /* A fault stop (watchdog) ramps at stop_decel, every other ramp at max_step_accel. */
+    bool fault = (c->flags & APF_FLAG_WATCHDOG_TRIPPED) != 0;
+    uint32_t q = fault ? c->stop_q : c->accel_q;
+    uint16_t r = fault ? c->stop_r : c->accel_r;
+    uint16_t *acc = fault ? &c->stop_acc : &c->accel_acc;
     uint32_t elapsed = now_ms - c->last_ramp_ms;
     if (elapsed > 0) {
         if (elapsed > 1000u) {
@@ -188,10 +196,10 @@ void apf_ctl_poll(struct apf_controller *c, uint32_t now_ms)
         }
         uint32_t step = 0;
         for (uint32_t k = 0; k < elapsed; k++) {
-            step += c->accel_q;
-            c->accel_acc = (uint16_t)(c->accel_acc + c->accel_r);
-            if (c->accel_acc >= 1000u) {
-                c->accel_acc = (uint16_t)(c->accel_acc - 1000u);
+            step += q;
+            *acc = (uint16_t)(*acc + r);
+            if (*acc >= 1000u) {
+                *acc = (uint16_t)(*acc - 1000u);
                 step++;
             }
         }

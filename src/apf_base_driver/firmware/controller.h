@@ -1,6 +1,7 @@
 /*
  * The protocol's behaviour (PROTOCOL.md "Behaviour of the microcontroller"): replies, flags,
- * ESTOP latch, watchdog, rate clamping, acceleration-limited ramps and the 50 Hz STATUS stream.
+ * ESTOP latch, watchdog (fault stop at stop_decel), rate clamping, acceleration-limited ramps
+ * and the 50 Hz STATUS stream.
  *
  * Portable C99: it touches hardware only through the four hal_* functions below, which the
  * firmware implements on the AVR (main.c) and a host test can implement in plain C.
@@ -25,6 +26,7 @@ struct apf_limits {
     uint32_t max_step_rate;  /* [steps/s] per motor */
     uint32_t max_step_accel; /* [steps/s^2] */
     uint16_t watchdog_ms;    /* [ms] */
+    uint32_t stop_decel;     /* [steps/s^2] after a watchdog trip (at least max_step_accel) */
 };
 
 struct apf_controller {
@@ -41,6 +43,9 @@ struct apf_controller {
     uint32_t accel_q;        /* max_step_accel / 1000: rate change per ms [steps/s] */
     uint16_t accel_r;        /* max_step_accel % 1000, carried in accel_acc */
     uint16_t accel_acc;
+    uint32_t stop_q;         /* the same for stop_decel, used while WATCHDOG_TRIPPED is set */
+    uint16_t stop_r;
+    uint16_t stop_acc;
 };
 
 void apf_ctl_init(struct apf_controller *c, const struct apf_limits *lim,

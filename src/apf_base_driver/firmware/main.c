@@ -59,7 +59,10 @@ int main(void)
     stepper_init();
     uart_init();
     apf_decoder_init(&s_dec);
-    const struct apf_limits lim = {MAX_STEP_RATE, MAX_STEP_ACCEL, WATCHDOG_MS};
+    const struct apf_limits lim = {.max_step_rate = MAX_STEP_RATE,
+                                   .max_step_accel = MAX_STEP_ACCEL,
+                                   .watchdog_ms = WATCHDOG_MS,
+                                   .stop_decel = STOP_DECEL};
     apf_ctl_init(&s_ctl, &lim, &s_dec, 0);
     set_sleep_mode(SLEEP_MODE_IDLE);
 #if HW_WATCHDOG

@@ -83,7 +83,7 @@ def test_rate_clamp_scales_all_and_flags() -> None:
 
 
 def test_watchdog_ramps_to_zero_and_set_rates_resumes() -> None:
-    sim = McuSim(McuConfig(max_step_accel=10000, watchdog_ms=300))
+    sim = McuSim(McuConfig(max_step_accel=10000, watchdog_ms=300, stop_decel=50000))
     h = Host(sim)
     h.send(p.Enable(1), 0.0)
     h.send(p.SetRates((2000, 2000, 2000, 2000)), 0.0)
@@ -93,12 +93,68 @@ def test_watchdog_ramps_to_zero_and_set_rates_resumes() -> None:
     sim.advance(0.51)  # trip at 0.5 s
     s = sim.snapshot()
     assert s.watchdog_tripped and s.target == (0, 0, 0, 0)
-    assert s.rate[0] == pytest.approx(2000 - 10000 * 0.01)
+    assert s.rate[0] == pytest.approx(2000 - 50000 * 0.01)  # at stop_decel, not cut
     sim.advance(0.8)
     assert sim.snapshot().rate == (0, 0, 0, 0)
+    h.send(p.Heartbeat(), 0.8)
+    assert sim.snapshot().watchdog_tripped  # only SET_RATES clears it
     h.send(p.SetRates((500, 0, 0, 0)), 0.8)
-    sim.advance(0.9)
+    sim.advance(0.9)  # resumed at max_step_accel: 0.05 s to 500 steps/s
     assert not sim.snapshot().watchdog_tripped and sim.snapshot().rate[0] == 500
+
+
+def _at_full_speed(config: McuConfig) -> tuple[McuSim, Host]:
+    """A sim at 4000 steps/s on all wheels (reached at 1 s), last frame at t = 1.2 s."""
+    sim = McuSim(config)
+    h = Host(sim)
+    h.send(p.Enable(1), 0.0)
+    for t in (0.0, 0.2, 0.4, 0.6, 0.8, 1.0, 1.2):  # 1 s of ramp at 4000 steps/s², then cruise
+        h.send(p.SetRates((4000, -4000, 4000, -4000)), t)
+    assert sim.snapshot().rate == (4000, -4000, 4000, -4000)
+    return sim, h
+
+
+def test_watchdog_fault_stop_at_stop_decel_from_full_speed() -> None:
+    sim, _ = _at_full_speed(McuConfig())  # max_step_accel 4000, stop_decel 40000 steps/s²
+    p0 = sim.snapshot().position
+    sim.advance(1.5)  # the trip instant: still at full speed
+    assert sim.snapshot().watchdog_tripped and sim.snapshot().rate[0] == 4000
+    sim.advance(1.5 + 0.05)
+    assert sim.snapshot().rate == pytest.approx((2000, -2000, 2000, -2000))
+    sim.advance(1.5 + 0.1 + 0.001)  # zero within 0.1 s (+ one 1 ms tick of slack)
+    s = sim.snapshot()
+    assert s.rate == (0, 0, 0, 0)
+    # Exact integral: 0.3 s at 4000 steps/s, then v²/(2·a) = 4000² / 80000 = 200 steps.
+    assert [s.position[i] - p0[i] for i in range(4)] == [1400, -1400, 1400, -1400]
+
+
+def test_normal_zero_command_still_ramps_at_max_step_accel() -> None:
+    sim, h = _at_full_speed(McuConfig())
+    p0 = sim.snapshot().position
+    h.send(p.SetRates((0, 0, 0, 0)), 1.2)
+    for i in range(1, 10):  # HEARTBEATs every 0.1 s: no trip
+        h.send(p.Heartbeat(), 1.2 + 0.1 * i)
+    assert sim.snapshot().rate == pytest.approx((400, -400, 400, -400))  # 0.9 s at 4000 steps/s²
+    sim.advance(2.2 + 1e-9)
+    s = sim.snapshot()
+    assert s.rate == (0, 0, 0, 0) and not s.watchdog_tripped
+    assert [s.position[i] - p0[i] for i in range(4)] == [2000, -2000, 2000, -2000]  # v²/(2a)
+
+
+def test_fault_stop_counters_independent_of_call_rate() -> None:
+    def run(n: int) -> tuple[int, int, int, int]:
+        sim, _ = _at_full_speed(McuConfig(stop_decel=30000))
+        for i in range(1, n + 1):
+            sim.advance(1.2 + 0.5 * i / n)  # across the trip at 1.5 s
+        return sim.snapshot().position
+
+    assert run(1) == run(7) == run(333)
+
+
+def test_stop_decel_below_max_step_accel_uses_max_step_accel() -> None:
+    sim, _ = _at_full_speed(McuConfig(max_step_accel=8000, stop_decel=1000))
+    sim.advance(1.5 + 0.25)
+    assert sim.snapshot().rate == pytest.approx((2000, -2000, 2000, -2000))
 
 
 def test_estop_latches_until_clear_then_needs_enable() -> None:

@@ -1,10 +1,11 @@
-"""mock_mcu's UART model: byte time, queueing, fault injection."""
+"""mock_mcu's UART model: byte time, queueing, fault injection; its limit flags."""
 from __future__ import annotations
 
+import io
 import random
 
 import pytest
-from apf_base_driver.mock_mcu import Wire, WireModel, parse_args
+from apf_base_driver.mock_mcu import MockMcu, Wire, WireModel, parse_args
 
 
 def test_chunk_arrives_after_its_wire_time_and_queues_behind_the_previous() -> None:
@@ -44,3 +45,21 @@ def test_bad_flags_are_refused() -> None:
         parse_args(['--corrupt-rate', '2'])
     with pytest.raises(SystemExit):
         parse_args(['--state-rate-hz', '5'])
+
+
+def test_limit_flags_reach_the_simulated_mcu() -> None:
+    default = MockMcu(parse_args([]), out=io.StringIO())
+    try:
+        c = default.sim.config
+        assert (c.max_step_rate, c.max_step_accel, c.watchdog_ms, c.stop_decel) == \
+            (4000, 4000, 300, 40000)
+    finally:
+        default.close()
+    mcu = MockMcu(parse_args(['--max-step-rate', '3000', '--max-step-accel', '5000',
+                              '--watchdog-ms', '200', '--stop-decel', '20000']), out=io.StringIO())
+    try:
+        c = mcu.sim.config
+        assert (c.max_step_rate, c.max_step_accel, c.watchdog_ms, c.stop_decel) == \
+            (3000, 5000, 200, 20000)
+    finally:
+        mcu.close()

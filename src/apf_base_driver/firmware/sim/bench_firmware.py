@@ -9,8 +9,9 @@
    the CPU (entry to reti), the CPU's idle (sleep) share, the STATUS period and the SET_RATES
    left unanswered. A build *sustains* its rate when the pins give the commanded rate (0.1 %),
    every STATUS comes 20 +- 1 ms after the last and every SET_RATES is ACKed.
-2. Watchdog stop time: the host goes silent at a given rate; the time from the last byte the
-   firmware received to the last step edge, in simulated time.
+2. Watchdog stop time: the host goes silent at a given rate; the time from the last byte fed to
+   the firmware's UART to the last step edge, and from the watchdog trip (firmware ms, read off
+   the STATUS stream) to the last step edge, in simulated time.
 The bench builds use MAX_STEP_ACCEL=80000 to shorten the ramps; nothing else changes.
 """
 from __future__ import annotations
@@ -28,6 +29,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from simavr_session import BUILD, SimMcu, build, p
 
 F_CPU = 16_000_000  # [Hz]
+STOP_DECEL = 40_000  # [steps/s^2], config.h (not in HELLO_REPLY): the ramp after a trip
 
 
 def drive_to(m: SimMcu, rates: tuple[int, int, int, int], timeout_s: float = 60.0) -> p.Status:
@@ -94,14 +96,21 @@ def watchdog_stop(rate: int, tmp: Path) -> dict[str, float]:
         assert isinstance(hello, p.HelloReply)
         m.request(p.Enable(1))
         drive_to(m, (rate, -rate, rate, -rate))
+        n = len(m.statuses)
         tripped = m.wait_for(lambda f: isinstance(f.msg, p.Status) and f.msg.rate == (0, 0, 0, 0),
                              120.0, 'the watchdog stop')
         assert isinstance(tripped.msg, p.Status)
         m.pump(0.3)
         st = m.stats()
+        first = next(s for s in m.statuses[n:]
+                     if s.status_flags & p.StatusFlag.WATCHDOG_TRIPPED and s.rate[0] != 0)
+    # the trip's ms: the ramp has run (its tick included) for (rate - now) / (stop_decel/1000) ms
+    trip_ms = first.uptime_ms + 1 - (rate - first.rate[0]) * 1000 // STOP_DECEL
     last_step = max(mo['last_edge_cycle'] for mo in st['motors'])
     return {'rate': rate, 'stop_s': (last_step - st['uart']['last_rx_cycle']) / F_CPU,
-            'expected_s': hello.watchdog_ms / 1000 + rate / hello.max_step_accel}
+            'after_trip_s': last_step / F_CPU - trip_ms / 1000,
+            'expected_s': hello.watchdog_ms / 1000 + rate / max(STOP_DECEL,
+                                                                 hello.max_step_accel)}
 
 
 def main() -> None:
@@ -128,12 +137,13 @@ def main() -> None:
                   f"{c['lost_acks']} | {c['min_high_us']:.1f} | "
                   f"{'yes' if c['sustained'] else 'NO'} | {c['sim_speed']:.2f}x |", flush=True)
         print()
-        print('| rate per motor [steps/s] | watchdog stop time [s] '
-              '| watchdog_ms + rate/accel [s] |')
-        print('|---|---|---|')
+        print('| rate per motor [steps/s] | watchdog stop time [s] | last STEP edge after the '
+              'trip [s] | watchdog_ms + rate/stop_decel [s] |')
+        print('|---|---|---|---|')
         for rate in (1000, 4000):
             w = watchdog_stop(rate, tmp)
-            print(f"| {w['rate']} | {w['stop_s']:.3f} | {w['expected_s']:.3f} |", flush=True)
+            print(f"| {w['rate']} | {w['stop_s']:.4f} | {w['after_trip_s']:.4f} | "
+                  f"{w['expected_s']:.3f} |", flush=True)
 
 
 if __name__ == '__main__':

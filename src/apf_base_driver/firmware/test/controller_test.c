@@ -1,7 +1,7 @@
 /*
  * Host unit tests of the firmware's protocol behaviour (../controller.c) with a fake HAL and a
- * fake millisecond clock: exact ramps, watchdog instant, STATUS period, clamping, ESTOP/ENABLE
- * rules. Run by test/test_firmware_codec.py; prints "N passed, M failed".
+ * fake millisecond clock: exact ramps, watchdog instant and its stop_decel ramp, STATUS period,
+ * clamping, ESTOP/ENABLE rules. Run by test/test_firmware_codec.py; prints "N passed, M failed".
  */
 #include <inttypes.h>
 #include <stdio.h>
@@ -50,9 +50,10 @@ static struct apf_decoder rx_dec;
 static uint32_t now;
 static uint8_t host_seq;
 
-static void setup(uint32_t accel)
+static void setup_stop(uint32_t accel, uint32_t stop_decel)
 {
-    struct apf_limits lim = {20000, accel, 300};
+    struct apf_limits lim = {.max_step_rate = 20000, .max_step_accel = accel, .watchdog_ms = 300,
+                             .stop_decel = stop_decel};
     memset(&out_dec, 0, sizeof(out_dec));
     n_out = 0;
     now = 0;
@@ -60,6 +61,8 @@ static void setup(uint32_t accel)
     apf_decoder_init(&rx_dec);
     apf_ctl_init(&ctl, &lim, &rx_dec, now);
 }
+
+static void setup(uint32_t accel) { setup_stop(accel, 40000); }
 
 /* Send a host frame; return the type of the controller's reply (0 = none) and its NAK error. */
 static uint8_t host(uint8_t type, const uint8_t *payload, uint8_t len, uint8_t *error)
@@ -162,12 +165,69 @@ static void test_watchdog_instant_and_resume(void)
     CHECK(!(ctl.flags & APF_FLAG_WATCHDOG_TRIPPED) && ctl.target[0] == 400);
     run_to(500);
     CHECK((ctl.flags & APF_FLAG_WATCHDOG_TRIPPED) && ctl.target[0] == 0 && ctl.target[3] == 0);
-    CHECK(ctl.rate[0] == 396); /* ramping down, not cut */
-    run_to(600);
+    CHECK(ctl.rate[0] == 360 && ctl.rate[3] == -360); /* ramping at stop_decel, not cut */
+    run_to(508);
+    CHECK(ctl.rate[0] == 40 && ctl.rate[3] == -40);
+    run_to(509);
     CHECK(rates_are(0, 0, 0, 0) && hal_enabled);
     CHECK(host(APF_HEARTBEAT, NULL, 0, NULL) == APF_ACK);
     CHECK(ctl.flags & APF_FLAG_WATCHDOG_TRIPPED); /* only SET_RATES clears it */
     CHECK(set_rates(100, 0, 0, 0, NULL) == APF_ACK && !(ctl.flags & APF_FLAG_WATCHDOG_TRIPPED));
+}
+
+/* From full speed: a trip stops within 0.1 s + one tick; a zero SET_RATES keeps max_step_accel. */
+static void test_fault_stop_is_steeper_than_a_normal_stop(void)
+{
+    setup(4000);
+    enable(1, NULL);
+    set_rates(4000, -4000, 4000, -4000, NULL);
+    run_fed_to(1000);
+    CHECK(rates_are(4000, -4000, 4000, -4000));
+    uint32_t last_rx = now; /* run_fed_to's last HEARTBEAT */
+    run_to(last_rx + 299);
+    CHECK(rates_are(4000, -4000, 4000, -4000) && !(ctl.flags & APF_FLAG_WATCHDOG_TRIPPED));
+    run_to(last_rx + 300);
+    CHECK((ctl.flags & APF_FLAG_WATCHDOG_TRIPPED) && rates_are(3960, -3960, 3960, -3960));
+    run_to(last_rx + 300 + 98);
+    CHECK(rates_are(40, -40, 40, -40));
+    run_to(last_rx + 300 + 99); /* 4000 / 40 per ms: the 100th ramp tick, counting the trip's */
+    CHECK(rates_are(0, 0, 0, 0) && hal_enabled);
+
+    set_rates(4000, -4000, 4000, -4000, NULL); /* clears the trip: back to max_step_accel */
+    CHECK(!(ctl.flags & APF_FLAG_WATCHDOG_TRIPPED));
+    uint32_t t0 = now;
+    run_fed_to(t0 + 1000);
+    CHECK(rates_are(4000, -4000, 4000, -4000));
+    set_rates(0, 0, 0, 0, NULL); /* a normal stop */
+    t0 = now;
+    run_fed_to(t0 + 100);
+    CHECK(rates_are(3600, -3600, 3600, -3600)); /* 4 steps/s per ms, not 40 */
+    run_fed_to(t0 + 999);
+    CHECK(rates_are(4, -4, 4, -4));
+    run_fed_to(t0 + 1000);
+    CHECK(rates_are(0, 0, 0, 0));
+
+    setup_stop(4000, 4500); /* 4.5 steps/s per ms: the remainder is carried */
+    enable(1, NULL);
+    set_rates(4000, 0, 0, 0, NULL);
+    run_fed_to(1000);
+    last_rx = now;
+    run_to(last_rx + 300);
+    CHECK(ctl.rate[0] == 3996);
+    run_to(last_rx + 301);
+    CHECK(ctl.rate[0] == 3991);
+    run_to(last_rx + 300 + 887); /* 888 ramp ticks: 3996 */
+    CHECK(ctl.rate[0] == 4);
+    run_to(last_rx + 300 + 888); /* 889 > 4000 / 4.5 = 888.9 */
+    CHECK(ctl.rate[0] == 0);
+
+    setup_stop(4000, 1000); /* below max_step_accel: max_step_accel is used */
+    enable(1, NULL);
+    set_rates(400, 0, 0, 0, NULL);
+    run_fed_to(1000);
+    last_rx = now;
+    run_to(last_rx + 300);
+    CHECK((ctl.flags & APF_FLAG_WATCHDOG_TRIPPED) && ctl.rate[0] == 396);
 }
 
 static void test_status_every_20_ms(void)
@@ -229,6 +289,7 @@ int main(void)
     test_power_up_and_hello();
     test_ramps_are_exact();
     test_watchdog_instant_and_resume();
+    test_fault_stop_is_steeper_than_a_normal_stop();
     test_status_every_20_ms();
     test_clamp_scales_all_four();
     test_estop_and_enable_rules();
