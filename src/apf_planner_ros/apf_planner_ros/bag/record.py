@@ -10,7 +10,7 @@ import importlib
 import signal
 import sys
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import FrameType
@@ -135,7 +135,7 @@ class Recorder(Node):
                 self.get_logger().info(f'waiting for {", ".join(missing)} to be published')
             self._waiting_logged = True
 
-    def _make_callback(self, topic: str):  # type: ignore[no-untyped-def]
+    def _make_callback(self, topic: str) -> Callable[[bytes], None]:
         clock = self.get_clock()
 
         def on_message(data: bytes) -> None:
