@@ -125,7 +125,9 @@ def test_signal_mid_stream_leaves_a_complete_bag(procs, tmp_path: Path, signum: 
     # Everything published up to shortly before the signal is in the bag (20 ms for delivery).
     before = [m['seq'] for m in jsonl(talk_log) if m['t_ns'] < t_signal_ns - 20_000_000]
     assert seqs[-1] >= before[-1], (seqs[-1], before[-1])
-    assert seqs[0] <= 5, f'first recorded seq {seqs[0]}: the start of the stream was lost'
+    # The talker starts when it sees the recorder; messages sent before the recorder's side of
+    # the match completes are repaired from the talker's history (depth 10 = 0.1 s at 100 Hz).
+    assert seqs[0] <= 20, f'first recorded seq {seqs[0]}: the start of the stream was lost'
     assert recorded_count(procs.log(rec)) == len(bag_messages(bag))
 
 
