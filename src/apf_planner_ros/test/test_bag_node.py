@@ -147,3 +147,21 @@ def test_prefetch_keeps_order_reraises_and_stops() -> None:
     t0 = time.monotonic()
     rest = list(endless)  # returns once stopped (after what was already queued, at most 4)
     assert len(rest) <= 5 and time.monotonic() - t0 < 2.0
+
+
+def test_recorder_warns_about_a_late_best_effort_publisher(
+        ros: SingleThreadedExecutor, tmp_path: Path) -> None:
+    talker = Node('reliable_talker')
+    talker.create_publisher(String, '/mixed', 10)
+    writer = SplitBagWriter(tmp_path / 'bag', 'mcap')
+    rec = Recorder(RecordOptions(tmp_path / 'bag', topics=('/mixed',),
+                                 discovery_period_s=0.02), writer)
+    ros.add_node(talker)
+    ros.add_node(rec)
+    spin_until(ros, lambda: '/mixed' in writer.topics, 10, 'the reliable subscription')
+    late = Node('late_sensor')
+    late.create_publisher(String, '/mixed', qos_profile_sensor_data)
+    ros.add_node(late)
+    spin_until(ros, lambda: ('/mixed', '/late_sensor') in rec._warned, 10,
+               'the warning about the best-effort publisher')
+    writer.close()

@@ -19,7 +19,9 @@ import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.qos import ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+from rosbags.interfaces import QosReliability
 
 from .core import QosOverride, SplitPolicy, select_topics, subscription_qos
 from .errors import BagError, UnknownTypeError
@@ -87,6 +89,9 @@ class Recorder(Node):
         self._subs: dict[str, object] = {}
         self._skipped: set[str] = set()
         self._waiting_logged = False
+        self._reliable: set[str] = set()
+        self._warned: set[tuple[str, str]] = set()
+        self._scans = 0
         self.discover()
         # Steady clock: with use_sim_time the ROS clock stands still until /clock arrives, and
         # the topics to record must be found before that.
@@ -122,9 +127,14 @@ class Recorder(Node):
                 qos = self.opts.qos_overrides[topic].apply(qos)
             self._subs[topic] = self.create_subscription(
                 cls, topic, self._make_callback(topic), to_rclpy_qos(qos), raw=True)
+            if qos.reliability == QosReliability.RELIABLE:
+                self._reliable.add(topic)
             self.get_logger().info(
                 f'recording {topic} [{msgtype}] ({qos.reliability.name.lower()}, '
                 f'{qos.durability.name.lower()})')
+        self._scans += 1
+        if self._scans % 10 == 0:
+            self._check_late_publishers()
         for warning in self.writer.registry.warnings:
             self.get_logger().warning(warning)
         self.writer.registry.warnings.clear()
@@ -134,6 +144,20 @@ class Recorder(Node):
             if missing:
                 self.get_logger().info(f'waiting for {", ".join(missing)} to be published')
             self._waiting_logged = True
+
+    def _check_late_publishers(self) -> None:
+        """Warn once per publisher that a reliable recording subscription cannot hear."""
+        for topic in sorted(self._reliable):
+            for p in self.get_publishers_info_by_topic(topic):
+                if p.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT:
+                    key = (topic, f'{p.node_namespace.rstrip("/")}/{p.node_name}')
+                    if key not in self._warned:
+                        self._warned.add(key)
+                        self.get_logger().warning(
+                            f'{key[1]} publishes {topic} best effort, but it is recorded as '
+                            'reliable: its messages are not recorded (record it with '
+                            f'--qos-profile-overrides-path "{topic}: {{reliability: '
+                            'best_effort}" or restart the recorder)')
 
     def _make_callback(self, topic: str) -> Callable[[bytes], None]:
         clock = self.get_clock()
