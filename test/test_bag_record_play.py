@@ -103,10 +103,12 @@ def test_record_round_trip(procs, tmp_path: Path, storage: str) -> None:
         assert len(meta['relative_file_paths']) >= 2, 'expected --max-bag-size to split'
 
 
-@pytest.mark.parametrize('signum', [signal.SIGTERM, signal.SIGINT])
-def test_signal_mid_stream_leaves_a_complete_bag(procs, tmp_path: Path, signum: int) -> None:
+@pytest.mark.parametrize(('signum', 'storage'), [(signal.SIGTERM, 'mcap'), (signal.SIGINT, 'mcap'),
+                                                 (signal.SIGTERM, 'sqlite3')])
+def test_signal_mid_stream_leaves_a_complete_bag(procs, tmp_path: Path, signum: int,
+                                                 storage: str) -> None:
     bag, talk_log = tmp_path / 'run', tmp_path / 'talker.jsonl'
-    rec = procs.start([*BAG, 'record', '-o', bag, '--all'], 'recorder')
+    rec = procs.start([*BAG, 'record', '-o', bag, '--all', '-s', storage], 'recorder')
     procs.start([sys.executable, SCRIPTS / 'bag_talker.py', talk_log, '--only-detections',
                  '--period', '0.01'], 'talker')
     procs.wait_for(lambda: len(jsonl(talk_log)) >= 100, 40, '1 s of the 100 Hz stream')
