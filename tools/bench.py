@@ -117,9 +117,10 @@ def main() -> int:
                      f"{cam['p50_ms']:.1f} ms p50", f"p99 {cam['p99_ms']:.1f} ms, n={cam['n']}"))
         rows.append(('detection → SET_RATES received by the MCU (planner → driver → pty)',
                      f"{ser['p50_ms']:.1f} ms p50", f"p99 {ser['p99_ms']:.1f} ms, n={ser['n']}"))
-        rows.append(('end to end, frame stamp → serial frame (sum of the two p50 / p99)',
-                     f"{cam['p50_ms'] + ser['p50_ms']:.1f} ms p50",
-                     f"p99 ≤ {cam['p99_ms'] + ser['p99_ms']:.1f} ms; goal p50 ≤ 5, p99 ≤ 15"))
+        full = e2e['frame_to_serial']
+        rows.append(('**end to end**, frame stamp → SET_RATES received by the MCU (whole chain)',
+                     f"{full['p50_ms']:.1f} ms p50",
+                     f"p99 {full['p99_ms']:.1f} ms, n={full['n']}; goal p50 ≤ 5, p99 ≤ 15"))
     except (json.JSONDecodeError, KeyError, TypeError):
         rows.append(('end to end', 'n/a', e2e_json.strip()[-300:]))
 

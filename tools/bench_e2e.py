@@ -1,6 +1,6 @@
 """End-to-end latency of the stack, in separate processes over DDS and the (pty) serial line.
 
-Two measurements, both on the wall clock of this machine:
+Three measurements, all on the wall clock of this machine:
 
 1. **frame stamp → detections** (``fake_camera_node`` → ``detector_node`` → this process): for every
    ``/apf/detections`` message, receive time minus its header stamp (= the image's stamp).
@@ -11,6 +11,11 @@ Two measurements, both on the wall clock of this machine:
    receive time of the first SET_RATES whose rates differ from the settled ones, minus the stamp of
    the first moved detection: it contains DDS, the planner's timer phase and tick, the driver's
    timer phase, pyserial, the pty and the modelled 115200-baud wire time.
+
+3. **frame stamp → serial frame** (the whole chain, ``fake_camera_node`` → ``detector_node`` →
+   ``planner_node`` → ``driver_node`` → ``mock_mcu``): as 2., but the target moves in the camera's
+   world (its ``world_file`` parameter switches between two worlds); the start is the stamp of the
+   first detection that shows the moved target, i.e. the stamp of the image it came from.
 
 The driver's own /odom is remapped away (``/bench/driver_odom``) so the robot's pose, and hence the
 settled command, stays constant between trials.
@@ -34,7 +39,9 @@ from typing import Any
 import rclpy
 import ros_domain
 from nav_msgs.msg import Odometry
+from rcl_interfaces.srv import SetParameters
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
 
 from apf_msgs.msg import DetectedObject, Detections
 
@@ -136,9 +143,24 @@ def camera_to_detections(env: dict[str, str], log_dir: Path, seconds: float) -> 
     return lat
 
 
-def detections_to_serial(env: dict[str, str], log_dir: Path, trials: int, settle_s: float,
-                         rates: tuple[float, float] | None = None) -> list[float]:
-    """Latencies [s] from a moved detection's stamp to the first changed SET_RATES frame."""
+WORLD_TEMPLATE = '''arena: {{x_min: -1.0, x_max: 3.0, y_min: -2.0, y_max: 2.0}}
+start: [0.0, 0.0, 0.0]
+target: [1.5, {y}, 0.10, 0.30]
+obstacles: []
+'''
+
+
+def detections_to_serial(env: dict[str, str], log_dir: Path, trials: int, settle_s: float, *,
+                         rates: tuple[float, float] | None = None,
+                         camera: bool = False) -> list[float]:
+    """Latencies [s] from a moved target's stamp to the first changed SET_RATES frame.
+
+    ``camera=False``: this process publishes the detections. ``camera=True``: ``fake_camera_node``
+    and ``detector_node`` run and the target moves by switching the camera's ``world_file``
+    parameter; the stamp is the one of the first detection (= image stamp) that shows it moved.
+    """
+    log_dir = log_dir / ('camera' if camera else 'synthetic')
+    log_dir.mkdir()
     frames = log_dir / 'set_rates.jsonl'
     link = log_dir / 'mcu'
     procs = Procs(env, log_dir)
@@ -164,6 +186,38 @@ def detections_to_serial(env: dict[str, str], log_dir: Path, trials: int, settle
         target_y = [0.1]
         lock = threading.Lock()
         first_moved_stamp: list[float | None] = [None]
+        worlds = {}
+        if camera:
+            for y in (0.1, -0.1):
+                worlds[y] = log_dir / f'world_{y:+.1f}.yaml'
+                worlds[y].write_text(WORLD_TEMPLATE.format(y=y))
+            procs.start([_exe('apf_vision', 'fake_camera_node'), '--ros-args', '--params-file',
+                         _cfg('apf_vision', 'fake_camera.yaml'), '-p',
+                         f'world_file:={worlds[0.1]}'], 'fake_camera')
+            procs.start([_exe('apf_vision', 'detector_node'), '--ros-args', '--params-file',
+                         _cfg('apf_vision', 'detector.yaml'), '-p', 'publish_debug_image:=false'],
+                        'detector')
+            set_params = node.create_client(SetParameters, '/fake_camera_node/set_parameters')
+
+            def on_det(msg: Detections) -> None:
+                with lock:
+                    if target_y[0] > 0.0 or first_moved_stamp[0] is not None:
+                        return
+                    if any(o.kind == DetectedObject.TARGET and o.position.y < -0.03
+                           for o in msg.objects):
+                        first_moved_stamp[0] = (msg.header.stamp.sec
+                                                + msg.header.stamp.nanosec * 1e-9)
+
+            node.create_subscription(Detections, 'apf/detections', on_det, 10)
+
+        def move_target(y: float) -> None:
+            with lock:
+                first_moved_stamp[0] = None
+                target_y[0] = y
+            if camera:
+                req = SetParameters.Request()
+                req.parameters = [Parameter('world_file', value=str(worlds[y])).to_parameter_msg()]
+                set_params.call_async(req)
 
         def publish_detection() -> None:
             now = time.time()
@@ -188,7 +242,8 @@ def detections_to_serial(env: dict[str, str], log_dir: Path, trials: int, settle
             o.pose.pose.orientation.w = 1.0
             odom_pub.publish(o)
 
-        node.create_timer(1.0 / 15.0, publish_detection)
+        if not camera:
+            node.create_timer(1.0 / 15.0, publish_detection)
         node.create_timer(0.02, publish_odom)
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
@@ -223,9 +278,7 @@ def detections_to_serial(env: dict[str, str], log_dir: Path, trials: int, settle
                 base = settled(t_phase)
             if base is None:
                 break
-            with lock:
-                first_moved_stamp[0] = None
-                target_y[0] = -0.1
+            move_target(-0.1)
             got = None
             end = time.monotonic() + 2.0
             while got is None and time.monotonic() < end:
@@ -242,8 +295,7 @@ def detections_to_serial(env: dict[str, str], log_dir: Path, trials: int, settle
                 out.append(got)
             # Back to +0.1 (not measured: its first detection has no marker), then settle.
             time.sleep(settle_s / 2)
-            with lock:
-                target_y[0] = 0.1
+            move_target(0.1)
             t_phase = time.time() + settle_s / 2
             deadline = time.monotonic() + settle_s + 5.0
         ex.shutdown()
@@ -263,7 +315,7 @@ def main() -> int:
     ap.add_argument('--json', action='store_true')
     ap.add_argument('--rates', type=float, nargs=2, metavar=('PLANNER_HZ', 'DRIVER_HZ'),
                     help='override planner rate_hz and driver send_rate_hz (default: configs)')
-    ap.add_argument('--no-camera', action='store_true', help='skip measurement 1')
+    ap.add_argument('--no-camera', action='store_true', help='skip measurements 1 and 3')
     ns = ap.parse_args()
     domain = ros_domain.reserve()
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain.domain_id), PYTHONUNBUFFERED='1',
@@ -271,17 +323,21 @@ def main() -> int:
     try:
         with tempfile.TemporaryDirectory(prefix='apf-bench-') as tmp:
             cam = stats([] if ns.no_camera else camera_to_detections(env, Path(tmp), ns.camera_s))
-            ser = stats(detections_to_serial(env, Path(tmp), ns.trials, ns.settle,
-                                             tuple(ns.rates) if ns.rates else None))
+            rates = (ns.rates[0], ns.rates[1]) if ns.rates else None
+            ser = stats(detections_to_serial(env, Path(tmp), ns.trials, ns.settle, rates=rates))
+            full = stats([] if ns.no_camera else detections_to_serial(
+                env, Path(tmp), ns.trials, ns.settle, rates=rates, camera=True))
     finally:
         domain.release()
     if ns.json:
         print(json.dumps({'camera_to_detections': cam.__dict__,
-                          'detections_to_serial': ser.__dict__}))
+                          'detections_to_serial': ser.__dict__,
+                          'frame_to_serial': full.__dict__}))
         return 0
     print('| latency | n | p50 [ms] | p99 [ms] | max [ms] |\n|---|---|---|---|---|')
     for name, s in (('frame stamp → /apf/detections received', cam),
-                    ('detection stamp → SET_RATES at the MCU', ser)):
+                    ('detection stamp → SET_RATES at the MCU', ser),
+                    ('frame stamp → SET_RATES at the MCU (whole chain)', full)):
         print(f'| {name} | {s.n} | {s.p50_ms:.1f} | {s.p99_ms:.1f} | {s.max_ms:.1f} |')
     return 0
 
