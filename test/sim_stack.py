@@ -37,20 +37,22 @@ class SimStack:
     runner: subprocess.Popen[bytes]
     frame_log: Path
     out_dir: Path
+    namespace: str = ''
     monitor: subprocess.Popen[bytes] | None = None
     pids: dict[str, int] = field(default_factory=dict)
 
     @classmethod
     def launch(cls, procs: ProcessGroup, tmp: Path, world: str, method: str = 'robust', *,
-               corrupt_rate: float = 0.0, on_exit: str = 'continue') -> SimStack:
+               corrupt_rate: float = 0.0, on_exit: str = 'continue',
+               namespace: str = '') -> SimStack:
         """Start ``sim.launch.yaml`` on ``world`` with ``method``; wait until all five started."""
         frame_log = tmp / 'set_rates.jsonl'
         runner = procs.start([
             sys.executable, '-m', 'apf_bringup.launch', 'sim', f'world:={world_file(world)}',
             f'method:={method}', f'mcu_link:={tmp / "mcu"}', f'mcu_corrupt_rate:={corrupt_rate}',
-            f'mcu_frame_log:={frame_log}', '--on-exit', on_exit, '--sigterm-timeout', '3'],
-            'launch')
-        stack = cls(procs, world, runner, frame_log, tmp / 'mission')
+            f'mcu_frame_log:={frame_log}', f'namespace:={namespace}', '--on-exit', on_exit,
+            '--sigterm-timeout', '3'], 'launch')
+        stack = cls(procs, world, runner, frame_log, tmp / 'mission', namespace)
         procs.wait_for(lambda: len(stack._read_pids()) == 5, 20.0, 'the five processes of sim')
         return stack
 
@@ -63,9 +65,11 @@ class SimStack:
 
     def start_monitor(self, timeout_s: float) -> subprocess.Popen[bytes]:
         """Start mission_monitor on this world; it exits when the mission ends."""
+        ns = ['-r', f'__ns:=/{self.namespace}'] if self.namespace else []
         self.monitor = self.procs.start([
             MONITOR, '--ros-args', '-p', f'world_file:={world_file(self.world)}',
-            '-p', f'output_dir:={self.out_dir}', '-p', f'timeout_s:={timeout_s}'], 'monitor')
+            '-p', f'output_dir:={self.out_dir}', '-p', f'timeout_s:={timeout_s}', *ns],
+            'monitor')
         return self.monitor
 
     def wait_mission(self, timeout_s: float) -> dict[str, Any]:

@@ -41,3 +41,10 @@ def test_sun_is_trapped_on_the_axis_and_robust_is_not(procs, tmp_path: Path) -> 
     robust = SimStack.launch(procs, tmp_path / 'robust', 'collinear_axis', 'robust')
     r = robust.wait_mission(TIME_BOUND_S)
     assert r['outcome'] == 'REACHED' and r['success'], f'{r}\n{procs.dump()}'
+
+
+def test_namespaced_robot_reaches_the_target(procs, tmp_path: Path) -> None:
+    """namespace:=robot1: every topic under /robot1, the mission still works."""
+    stack = SimStack.launch(procs, tmp_path, 'fig4', 'robust', namespace='robot1')
+    s = stack.wait_mission(TIME_BOUND_S)
+    assert s['outcome'] == 'REACHED' and s['success'], f'{s}\n{procs.dump()}'
