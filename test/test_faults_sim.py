@@ -82,7 +82,10 @@ def test_driver_killed_mcu_stops_within_0_3_s(procs, tmp_path: Path, sig: int) -
     t_stop = stopped_at()
     assert t_stop is not None
     print(f'driver {signal.Signals(sig).name} -> MCU stops: {t_stop - t_kill:.3f} s')
-    assert t_stop - t_kill <= 0.3, f'mock MCU stopped {t_stop - t_kill:.3f} s after the kill'
+    # The watchdog runs 0.3 s from the last frame the MCU *received*; a SET_RATES the driver wrote
+    # just before dying is still on the wire for up to its 22 bytes at 115200 baud (1.9 ms).
+    in_flight_s = 22 * 10 / 115200
+    assert t_stop - t_kill <= 0.3 + in_flight_s, f'mock MCU stopped {t_stop - t_kill:.3f} s after'
     procs.wait_for(lambda: wheels_at_rest(stack.mcu_states()[-1]), 3.0, 'wheels at rest')
 
 
