@@ -42,12 +42,12 @@ def plot_run(world: World, track: dict[str, Any], summary: dict[str, Any], out: 
             corners = footprint_corners(Pose2D(p['x'], p['y'], p['yaw']), fp)
             ax.add_patch(Polygon(corners, closed=True, fill=False, ec='b', lw=1))
         if world.obstacles:
-            def clearance(p: dict[str, float]) -> float:
+            def clearance_of(p: dict[str, float]) -> float:
                 pose = Pose2D(p['x'], p['y'], p['yaw'])
                 return min(rectangle_clearance(pose, fp, o.x, o.y, o.radius)
                            for o in world.obstacles)
-            closest = min(path, key=clearance)
-            c = clearance(closest)
+            closest = min(path, key=clearance_of)
+            c = clearance_of(closest)
             corners = footprint_corners(Pose2D(closest['x'], closest['y'], closest['yaw']), fp)
             ax.add_patch(Polygon(corners, closed=True, fill=False, ls='--', lw=1.2,
                                  ec='r' if c <= 0.0 else 'tab:gray',
