@@ -27,7 +27,7 @@ from rcl_interfaces.msg import (
 )
 from rclpy.duration import Duration
 from rclpy.exceptions import InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -394,25 +394,38 @@ def _raise_keyboard_interrupt(_signum: int, _frame: FrameType | None) -> None:
     raise KeyboardInterrupt
 
 
+# The executor wakes at least this often (steady clock), so a signal is handled promptly even
+# when no callback is due: with use_sim_time and a stopped /clock no ROS timer ever fires [s].
+SPIN_WAKE_S = 0.1
+
+
 def main(args: list[str] | None = None) -> None:
     """Run the planner node until SIGINT/SIGTERM; always leaves a zero command behind."""
     # Own signal handling: rclpy's would shut the context down before `finally` could still
-    # publish the stop command.
+    # publish the stop command. Python runs a signal handler only between bytecodes, so the
+    # spin loop below must come back from the middleware's wait now and then: the timeout of
+    # spin_once is on the executor's steady clock, not on ROS time.
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
     node: PlannerNode | None = None
+    executor = SingleThreadedExecutor()
     try:
         node = PlannerNode()
-        rclpy.spin(node)
+        executor.add_node(node)
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=SPIN_WAKE_S)
     except (ParamError, InvalidParameterValueException) as exc:
         rclpy.logging.get_logger('planner_node').fatal(f'invalid parameters: {exc}')
         raise SystemExit(2) from exc
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)  # a second signal must not cut the stop
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
         if node is not None:
             if rclpy.ok():
                 node.stop_robot()
+            executor.shutdown(timeout_sec=0.5)
             node.destroy_node()
         rclpy.try_shutdown()
 

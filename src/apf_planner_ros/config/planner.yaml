@@ -1,6 +1,6 @@
 # planner_node defaults for the real robot (metres, seconds, radians).
-# Body 0.32 x 0.36 m -> robot_radius_m 0.24 (half the diagonal); influence 0.8 m as in the
-# paper's real experiment. xi/eta are the paper's (0.01, 100 at rho0 = 30 units) scaled to
+# Body 0.32 x 0.36 m -> robot_radius_m 0.245 (>= half the diagonal 0.241: turning in place is
+# safe); influence 0.8 m as in the paper's real experiment. xi/eta are the paper's (0.01, 100 at rho0 = 30 units) scaled to
 # metres: eta/xi scales with length^4, kappa with length (80 units -> 2.13 m).
 # Camera view model (fov/range/offset) must match the detector: ~60 deg, 0.4-2.5 m.
 # Load with: planner_node --ros-args --params-file config/planner.yaml
@@ -18,7 +18,7 @@ planner_node:
     beta: -0.5
     component_scaling: false
     apf_frame_yaw_rad: 0.0
-    robot_radius_m: 0.24
+    robot_radius_m: 0.245
     max_speed_mps: 0.25
     min_speed_mps: 0.03
     max_accel_mps2: 0.5
@@ -29,6 +29,8 @@ planner_node:
     travel_view_offset_rad: 0.2
     blind_speed_factor: 0.6
     guard_margin_m: 0.03
+    safety_margin_m: 0.05
+    safety_reaction_s: 0.2
     goal_tolerance_m: 0.05
     stop_at_target_surface: true
     input_timeout_s: 0.5

@@ -111,7 +111,8 @@ def test_params_defaults_valid_and_specs_cover_every_field() -> None:
             assert s.min_value is not None and s.max_value is not None
             assert s.min_value <= s.default <= s.max_value
     assert P.apf().rho0 == 0.8
-    assert P.robot_radius_m == pytest.approx(math.hypot(0.32, 0.36) / 2.0, abs=0.005)
+    # The circle covers the 0.32 x 0.36 m body: turning in place never leaves it.
+    assert math.hypot(0.32, 0.36) / 2.0 <= P.robot_radius_m <= math.hypot(0.32, 0.36) / 2.0 + 0.01
 
 
 @pytest.mark.parametrize(('changes', 'match'), [
@@ -150,4 +151,24 @@ def test_config_yaml_is_complete_and_valid() -> None:
     p = PlannerParams.from_mapping(values)
     assert p == PlannerParams(), 'config/planner.yaml drifted from the PlannerParams defaults'
     assert p.influence_radius_m == 0.8
-    assert p.robot_radius_m == 0.24
+    assert p.robot_radius_m == 0.245
+    assert p.safety_margin_m == 0.05
+    assert p.react_to_detections
+
+
+def test_camera_mounting_default_matches_apf_vision() -> None:
+    """The view model's camera_x_m is where apf_vision's configs mount the camera (0.16 m)."""
+    import pathlib
+
+    import yaml
+
+    assert PlannerParams().camera_x_m == 0.16
+    cfg = pathlib.Path(__file__).resolve().parents[2] / 'apf_vision' / 'config'
+    if not cfg.is_dir():
+        pytest.skip('apf_vision sources not next to this package')
+    for f in sorted(cfg.glob('*.yaml')):
+        for node in yaml.safe_load(f.read_text()).values():
+            x = node.get('ros__parameters', {}).get('camera_x_m') if isinstance(node, dict) \
+                else None
+            if x is not None:
+                assert x == PlannerParams().camera_x_m, f

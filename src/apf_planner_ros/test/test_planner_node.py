@@ -30,6 +30,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
@@ -387,6 +388,49 @@ def test_sigterm_sends_zero_command(tmp_path: Any) -> None:
         proc.wait()
         ex.shutdown()
         rig.destroy_node()
+        rclpy.try_shutdown()
+
+
+def test_sigterm_exits_with_sim_time_after_the_clock_stopped() -> None:
+    """use_sim_time and /clock stopped (bag replay ended): SIGTERM still ends the node promptly.
+
+    No ROS timer fires without /clock, so shutdown must not wait for one.
+    """
+    rclpy.init()
+    node = Node('planner_test_clock')
+    clock_pub = node.create_publisher(Clock, 'clock', 10)
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    proc = subprocess.Popen([sys.executable, '-m', 'apf_planner_ros.planner_node', '--ros-args',
+                             '-p', 'use_sim_time:=true'],
+                            env=dict(os.environ), stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT)
+    try:
+        end = time.monotonic() + 20.0
+        while time.monotonic() < end and node.count_publishers('cmd_vel') == 0:
+            ex.spin_once(timeout_sec=0.05)
+        assert node.count_publishers('cmd_vel') > 0, 'planner_node never came up'
+        end = time.monotonic() + 3.0
+        while time.monotonic() < end and node.count_subscribers('clock') == 0:
+            ex.spin_once(timeout_sec=0.05)
+        for k in range(3):  # a few ticks of sim time, then the clock stops
+            msg = Clock()
+            msg.clock.sec = 100 + k
+            clock_pub.publish(msg)
+            ex.spin_once(timeout_sec=0.05)
+        ex.spin_once(timeout_sec=0.3)
+        proc.send_signal(signal.SIGTERM)
+        try:
+            rc = proc.wait(timeout=5.0)
+        except subprocess.TimeoutExpired:
+            pytest.fail('planner_node ignored SIGTERM with use_sim_time and a stopped /clock')
+        assert rc == 0, proc.stdout.read().decode() if proc.stdout else ''
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        proc.wait()
+        ex.shutdown()
+        node.destroy_node()
         rclpy.try_shutdown()
 
 

@@ -28,6 +28,7 @@ from apf_planner_ros.planner.command import (
     limit_twist,
 )
 from apf_planner_ros.planner.params import PlannerParams
+from apf_planner_ros.planner.safety import safety_filter
 from apf_planner_ros.planner.world_model import (
     Detection,
     DetectionReport,
@@ -247,6 +248,20 @@ class Controller:
         self._standoff = ((target.x_m, target.y_m), best)
         return best
 
+    _VELOCITY_WINDOW_S = 0.1  # odometry span the measured velocity is taken over [s]
+
+    def _measured_velocity(self) -> tuple[float, float]:
+        """Robot velocity in odom from the pose history (0 when it is too short) [m/s]."""
+        latest = self.world.poses.latest()
+        if latest is None:
+            return (0.0, 0.0)
+        t1, p1 = latest
+        p0 = self.world.poses.at(t1 - self._VELOCITY_WINDOW_S, 0.0)
+        if p0 is None:
+            return (0.0, 0.0)
+        k = 1.0 / self._VELOCITY_WINDOW_S
+        return (k * (p1.x - p0.x), k * (p1.y - p0.y))
+
     _GOAL_ROOM_M = 0.02  # clearance a navigation goal needs to count as reachable [m]
 
     def _free(self, point: np.ndarray, obstacles: np.ndarray) -> float:
@@ -326,6 +341,9 @@ class Controller:
                               direction=direction, **info)
         want = desired_twist(direction, pose, goal, remaining, p)
         cmd = guard_twist(limit_twist(want, self._last_cmd, dt, p), pose, obstacles, p)
+        # Last: the method-independent safety filter (margin to every tracked obstacle).
+        cmd = safety_filter(cmd, pose, obstacles, p, previous=self._last_cmd,
+                            velocity_odom=self._measured_velocity()).command
         if not cmd.is_finite():
             self.report_fault(now_s, f'non-finite command {cmd}')
             return self._stop(PlannerState.FAULT, self._fault_detail, **info)

@@ -54,8 +54,9 @@ class PlannerParams:
     apf_frame_yaw_rad: float = _p(0.0, 'Yaw of the frame in which alpha/beta scale the '
                                   'repulsion components, relative to odom (sun and '
                                   'component_scaling only) [rad].', -3.1416, 3.1416)
-    robot_radius_m: float = _p(0.24, 'Radius of the circle around the robot body [m] '
-                               '(0.32 x 0.36 m body -> 0.24).', 0.0, 2.0)
+    robot_radius_m: float = _p(0.245, 'Radius of the circle around the robot body [m]; at least '
+                               'half the body diagonal (0.32 x 0.36 m -> 0.241) so the body '
+                               'can turn in place inside it.', 0.0, 2.0)
 
     # Command shaping.
     max_speed_mps: float = _p(0.25, 'Maximum translational speed [m/s].', 0.01, 5.0)
@@ -73,6 +74,11 @@ class PlannerParams:
                                    "camera's field of view (holonomic).", 0.0, 1.0)
     guard_margin_m: float = _p(0.03, 'The braking guard stops the robot this far from an '
                                'obstacle (clearance between circles) [m].', 0.0, 1.0)
+    safety_margin_m: float = _p(0.05, 'Safety filter (any method): the robot circle never '
+                                'moves closer than this to a tracked obstacle; covers the '
+                                'error of tracked positions [m].', 0.0, 1.0)
+    safety_reaction_s: float = _p(0.2, 'Safety filter: delay from command to braking it assumes '
+                                  '(tick period, transport, wheel ramps) [s].', 0.0, 2.0)
     goal_tolerance_m: float = _p(0.05, 'Arrival tolerance [m] (see stop_at_target_surface).',
                                  0.001, 2.0)
     stop_at_target_surface: bool = _p(True, 'Arrive when the robot circle is within '

@@ -1,0 +1,143 @@
+"""Method-independent safety filter: the last word on every command the planner publishes.
+
+Whatever the force model asks for, the command never drives the robot's footprint closer than
+``safety_margin_m`` to a tracked obstacle (in view or remembered out of view):
+
+* **Footprint.** The circle of ``robot_radius_m`` around base_link. The default 0.245 m covers
+  the 0.32 × 0.36 m body (half-diagonal 0.241 m), so a rotation in place never sweeps the body
+  outside the circle: rotation is collision-free by construction, and only translation has to
+  be limited.
+* **Translation.** For every obstacle the approach speed (velocity component towards it) is
+  capped so that the robot, reacting after ``safety_reaction_s`` and braking at
+  ``max_accel_mps2``, stops ``safety_margin_m`` before touching:
+  ``v·τ + v²/(2a) ≤ clearance − margin``. At or inside the margin no approach is allowed at all;
+  moving away or sliding past stays allowed. A holonomic command keeps its sliding component
+  (nearest allowed velocity); a differential one is scaled along its heading.
+* **Rotation while braking.** On a mecanum base with per-wheel acceleration ramps, a change of
+  yaw rate uses the same wheel acceleration as braking: with opposite wheel pairs ramping in
+  opposite directions the translation does not slow down at all until the yaw rate has settled
+  (seen in the launched simulation: the robot coasted at 0.11 m/s for 0.5 s into an obstacle
+  while its commands were already reversing). So while the filter is limiting the approach to
+  an obstacle and the robot is still moving towards it (measured from odometry or commanded
+  last tick), the yaw rate is held at its previous value: every wheel's ramp goes to braking.
+
+Obstacle positions from the camera are a few centimetres off; ``safety_margin_m`` must cover
+that error (the default 0.05 m does, measured: tracked obstacle 1–2 cm off near the camera's
+minimum range).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from apf_planner_ros.planner.command import Twist2D
+from apf_planner_ros.planner.params import PlannerParams
+from apf_planner_ros.planner.world_model import Pose2D
+
+# Approach speed below which the robot counts as no longer closing in [m/s].
+_CLOSING_MPS = 0.02
+
+
+@dataclass(frozen=True)
+class SafetyResult:
+    """The filtered command and why it differs from the input.
+
+    Attributes:
+        command: the safe command (base_link).
+        limited: the translation was reduced to keep the margin.
+        rotation_held: the yaw rate was held at the previous command's (braking first).
+        min_clearance_m: smallest footprint-to-obstacle clearance now [m] (inf without obstacles).
+    """
+
+    command: Twist2D
+    limited: bool
+    rotation_held: bool
+    min_clearance_m: float
+
+
+def allowed_approach_mps(room_m: npt.NDArray[np.float64], reaction_s: float,
+                         decel_mps2: float) -> npt.NDArray[np.float64]:
+    """Largest approach speed that can still stop within ``room_m`` [m/s].
+
+    Solves ``v·τ + v²/(2a) = room`` for v (0 when ``room ≤ 0``).
+    """
+    room = np.maximum(room_m, 0.0)
+    a, tau = decel_mps2, max(reaction_s, 0.0)
+    return a * (np.sqrt(tau * tau + 2.0 * room / a) - tau)
+
+
+def safety_filter(cmd: Twist2D, pose: Pose2D, obstacles: npt.NDArray[np.float64],
+                  params: PlannerParams, *, previous: Twist2D,
+                  velocity_odom: tuple[float, float]) -> SafetyResult:
+    """Limit ``cmd`` so the footprint keeps ``safety_margin_m`` to every obstacle.
+
+    Args:
+        cmd: the command the planner wants to publish (base_link).
+        pose: robot pose in odom.
+        obstacles: (N, 3) x, y, radius in odom [m], every tracked obstacle.
+        params: planner parameters.
+        previous: the command published last tick (base_link).
+        velocity_odom: the robot's measured velocity in odom (from odometry) [m/s].
+    """
+    if obstacles.shape[0] == 0:
+        return SafetyResult(cmd, False, False, math.inf)
+    p = params
+    diff = np.array([pose.x, pose.y]) - obstacles[:, :2]          # obstacle → robot
+    dist = np.hypot(diff[:, 0], diff[:, 1])
+    clearance = dist - obstacles[:, 2] - p.robot_radius_m
+    min_clearance = float(clearance.min())
+    n = diff / np.maximum(dist, 1e-9)[:, None]
+    allowed = allowed_approach_mps(clearance - p.safety_margin_m, p.safety_reaction_s,
+                                   p.max_accel_mps2)
+    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+
+    def to_odom(t: Twist2D) -> npt.NDArray[np.float64]:
+        return np.array([c * t.vx - s * t.vy, s * t.vx + c * t.vy])
+
+    v = to_odom(cmd)
+    approach = -(n @ v)
+    limited = bool(np.any(approach > allowed + 1e-12))
+    vx, vy = cmd.vx, cmd.vy
+    if limited:
+        if p.drive_mode == 'differential':
+            # Only along the heading: scale the speed down.
+            ratio = np.where(approach > allowed, allowed / np.maximum(approach, 1e-12), 1.0)
+            k = float(np.clip(ratio.min(), 0.0, 1.0))
+            vx, vy = cmd.vx * k, cmd.vy * k
+        else:
+            # Nearest allowed velocity (keep the sliding part): cyclic projection onto the
+            # half-planes -n_i·v ≤ allowed_i, then scale towards 0 (always allowed) if needed.
+            for _ in range(5):
+                excess = -(n @ v) - allowed
+                i = int(np.argmax(excess))
+                if excess[i] <= 1e-12:
+                    break
+                v = v + excess[i] * n[i]
+            approach = -(n @ v)
+            over = approach > allowed + 1e-12
+            if np.any(over):
+                k = float(np.min(allowed[over] / np.maximum(approach[over], 1e-12)))
+                v = v * min(max(k, 0.0), 1.0)
+            vx, vy = c * float(v[0]) + s * float(v[1]), -s * float(v[0]) + c * float(v[1])
+    wz = cmd.wz
+    # Hold the yaw rate while still closing in on an obstacle inside the braking band whose
+    # approach had to be (or still is over) the limit: braking gets every wheel's ramp.
+    closing = np.maximum(-(n @ np.asarray(velocity_odom, dtype=np.float64)),
+                         -(n @ to_odom(previous)))
+    near = clearance - p.safety_margin_m < _braking_band_m(p)
+    rotation_held = False
+    if (limited or bool(np.any(closing > allowed))) and \
+            bool(np.any(near & (closing > _CLOSING_MPS))):
+        wz = previous.wz
+        rotation_held = wz != cmd.wz
+    out = Twist2D(vx, vy, wz)
+    return SafetyResult(out, limited, rotation_held, min_clearance)
+
+
+def _braking_band_m(p: PlannerParams) -> float:
+    """Room the robot needs to stop from full speed: reaction plus braking distance [m]."""
+    v = p.max_speed_mps
+    return v * p.safety_reaction_s + v * v / (2.0 * p.max_accel_mps2)
