@@ -157,7 +157,7 @@ def test_config_yaml_is_complete_and_valid() -> None:
 
 
 def test_camera_mounting_default_matches_apf_vision() -> None:
-    """The view model's camera_x_m is where apf_vision's configs mount the camera (0.16 m)."""
+    """camera_x_m is where apf_vision mounts the camera (0.16 m); launch configs keep reacting."""
     import pathlib
 
     import yaml
@@ -172,3 +172,8 @@ def test_camera_mounting_default_matches_apf_vision() -> None:
                 else None
             if x is not None:
                 assert x == PlannerParams().camera_x_m, f
+    # The launch configs must not switch off the tick on each detection (latency).
+    for f in sorted((cfg.parents[1] / 'apf_bringup' / 'config').glob('*.yaml')):
+        for key, node in (yaml.safe_load(f.read_text()) or {}).items():
+            if isinstance(node, dict) and key.endswith('planner_node'):
+                assert node.get('ros__parameters', {}).get('react_to_detections', True), f
