@@ -13,7 +13,7 @@ launch:
 
 - executable:
     name: bag_play
-    cmd: python3 -m apf_planner_ros.bag play $(var bag) --clock --topics /camera/image_raw /camera/camera_info /odom
+    cmd: python3 -m apf_planner_ros.bag play $(var bag) --clock 100 --wait-for-subscribers 10 --delay 0.5 --topics /camera/image_raw /camera/camera_info /odom
 - node:
     pkg: apf_vision
     exec: detector_node
