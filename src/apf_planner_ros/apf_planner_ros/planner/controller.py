@@ -225,14 +225,16 @@ class Controller:
         it stays free and the target stays put, so the navigator's plan stays valid.
         """
         p = self.params
+        # The safety filter keeps safety_margin_m: a goal closer than that is unreachable.
+        room_needed = p.safety_margin_m + self._GOAL_ROOM_M
         centre = np.array([target.x_m, target.y_m])
         if not p.stop_at_target_surface or obstacles.shape[0] == 0 or \
-                self._free(centre, obstacles) > self._GOAL_ROOM_M:
+                self._free(centre, obstacles) > room_needed:
             self._standoff = None
             return centre
         cached = self._standoff
         if cached is not None and math.dist(cached[0], (target.x_m, target.y_m)) < 0.02 and \
-                self._free(cached[1], obstacles) > self._GOAL_ROOM_M:
+                self._free(cached[1], obstacles) > room_needed:
             return cached[1]
         ring = p.robot_radius_m + target.radius_m + 0.5 * p.goal_tolerance_m
         angles = np.linspace(-math.pi, math.pi, 72, endpoint=False)
@@ -240,7 +242,7 @@ class Controller:
         diff = pts[:, None, :] - obstacles[None, :, :2]
         room = (np.hypot(diff[..., 0], diff[..., 1]) - obstacles[None, :, 2]
                 - p.robot_radius_m).min(axis=1)
-        ok = room > 2.0 * self._GOAL_ROOM_M
+        ok = room > room_needed + self._GOAL_ROOM_M
         if not ok.any():
             return centre  # nothing free around the target: the navigator reports TRAPPED
         dist = np.hypot(pts[:, 0] - pose.x, pts[:, 1] - pose.y)
