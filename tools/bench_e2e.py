@@ -17,8 +17,21 @@ Three measurements, all on the wall clock of this machine:
    world (its ``world_file`` parameter switches between two worlds); the start is the stamp of the
    first detection that shows the moved target, i.e. the stamp of the image it came from.
 
-The driver's own /odom is remapped away (``/bench/driver_odom``) so the robot's pose, and hence the
+The driver's own odom is remapped away (``/bench/driver_odom``) so the robot's pose, and hence the
 settled command, stays constant between trials.
+
+Stage breakdowns (``--stages``, printed as a second table):
+
+* of 1.: a second run in which this process also subscribes ``/camera/image_raw`` (sensor QoS):
+  image stamp → image received here (the fake camera stamps with ``now()`` before it renders when
+  no odom is published, so this is render + serialisation + DDS transport of the 0.9 MB image +
+  deserialisation), plus the nodes' own means from ``/diagnostics`` (``render_ms_mean`` of the fake
+  camera; ``ms_per_frame`` of the detector = its whole image callback: conversion, detection,
+  publishing). The probe is an extra subscriber of the image, so that run's total is shown too.
+* of 2. and 3.: this process also subscribes ``cmd_vel``; per trial, detection stamp → the first
+  changed ``cmd_vel`` received here (the planner hop), and that receive time → the SET_RATES at
+  the MCU (the driver hop: the driver receives the same message in parallel, so this is its
+  callback, pyserial, the pty and the 1.9 ms of wire time).
 """
 from __future__ import annotations
 
@@ -38,10 +51,14 @@ from typing import Any
 
 import rclpy
 import ros_domain
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rcl_interfaces.srv import SetParameters
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import Image
 
 from apf_msgs.msg import DetectedObject, Detections
 
@@ -104,11 +121,33 @@ class Procs:
                 p.wait()
 
 
-def camera_to_detections(env: dict[str, str], log_dir: Path, seconds: float) -> list[float]:
-    """Latencies [s] from image stamp to detections received, fake camera + detector running."""
+@dataclass
+class CameraRun:
+    """Measurement 1: detection latencies [s]; with the image probe also the stages."""
+
+    detections_s: list[float]
+    image_s: list[float]                  # stamp → image received here (probe only)
+    diag_ms: dict[str, float]             # last render_ms_mean / ms_per_frame from /diagnostics
+
+
+def _stamp(msg: Any) -> float:
+    return float(msg.header.stamp.sec) + float(msg.header.stamp.nanosec) * 1e-9
+
+
+def camera_to_detections(env: dict[str, str], log_dir: Path, seconds: float,
+                         image_probe: bool = False) -> CameraRun:
+    """Latencies [s] from image stamp to detections received, fake camera + detector running.
+
+    ``image_probe``: also subscribe the image (stamp → image received here) and read the nodes'
+    render and detection times from ``/diagnostics``.
+    """
     world = INSTALL / 'apf_bringup' / 'share' / 'apf_bringup' / 'worlds' / 'fig4.yaml'
+    log_dir = log_dir / ('camera_probe' if image_probe else 'camera')
+    log_dir.mkdir()
     procs = Procs(env, log_dir)
     lat: list[float] = []
+    img_lat: list[float] = []
+    diag: dict[str, float] = {}
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=int(env['ROS_DOMAIN_ID']))
     node = rclpy.create_node('bench_detections', context=ctx)
@@ -126,12 +165,25 @@ def camera_to_detections(env: dict[str, str], log_dir: Path, seconds: float) -> 
             lat.append(now - st)
 
         node.create_subscription(Detections, 'apf/detections', on_det, 10)
+        if image_probe:
+            def on_image(msg: Image) -> None:
+                img_lat.append(time.time() - _stamp(msg))
+
+            def on_diag(msg: DiagnosticArray) -> None:
+                for st in msg.status:
+                    for kv in st.values:
+                        if kv.key in ('render_ms_mean', 'ms_per_frame'):
+                            diag[kv.key] = float(kv.value)
+
+            node.create_subscription(Image, 'camera/image_raw', on_image, qos_profile_sensor_data)
+            node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         deadline = time.monotonic() + 30.0
         while not lat and time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.1)
         lat.clear()                      # the first frames include discovery and warm-up
+        img_lat.clear()
         end = time.monotonic() + seconds
         while time.monotonic() < end:
             ex.spin_once(timeout_sec=0.1)
@@ -140,7 +192,7 @@ def camera_to_detections(env: dict[str, str], log_dir: Path, seconds: float) -> 
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)
         procs.stop()
-    return lat
+    return CameraRun(lat, img_lat, diag)
 
 
 WORLD_TEMPLATE = '''arena: {{x_min: -1.0, x_max: 3.0, y_min: -2.0, y_max: 2.0}}
@@ -150,9 +202,18 @@ obstacles: []
 '''
 
 
+@dataclass
+class SerialRun:
+    """Measurements 2 and 3, per trial [s]: total, and split at the cmd_vel seen here."""
+
+    total_s: list[float]
+    planner_s: list[float]    # moved stamp → first changed cmd_vel received here
+    driver_s: list[float]     # that receive → SET_RATES at the MCU
+
+
 def detections_to_serial(env: dict[str, str], log_dir: Path, trials: int, settle_s: float, *,
                          rates: tuple[float, float] | None = None,
-                         camera: bool = False) -> list[float]:
+                         camera: bool = False) -> SerialRun:
     """Latencies [s] from a moved target's stamp to the first changed SET_RATES frame.
 
     ``camera=False``: this process publishes the detections. ``camera=True``: ``fake_camera_node``
@@ -167,7 +228,8 @@ def detections_to_serial(env: dict[str, str], log_dir: Path, trials: int, settle
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=int(env['ROS_DOMAIN_ID']))
     node = rclpy.create_node('bench_e2e', context=ctx)
-    out: list[float] = []
+    out = SerialRun([], [], [])
+    cmds: list[tuple[float, tuple[float, float, float]]] = []  # (receive time, command)
     try:
         procs.start([_exe('apf_base_driver', 'mock_mcu'), '--link', str(link),
                      '--log-frames', str(frames)], 'mock_mcu')
@@ -179,7 +241,7 @@ def detections_to_serial(env: dict[str, str], log_dir: Path, trials: int, settle
                      *planner_rate], 'planner')
         procs.start([_exe('apf_base_driver', 'driver_node'), '--ros-args', '--params-file',
                      _cfg('apf_base_driver', 'driver.yaml'), '--params-file', sim_yaml,
-                     '-p', f'port:={link}', '-r', '/odom:=/bench/driver_odom', *driver_rate],
+                     '-p', f'port:={link}', '-r', 'odom:=/bench/driver_odom', *driver_rate],
                     'driver')
         det_pub = node.create_publisher(Detections, 'apf/detections', 5)
         odom_pub = node.create_publisher(Odometry, 'odom', 10)
@@ -242,6 +304,26 @@ def detections_to_serial(env: dict[str, str], log_dir: Path, trials: int, settle
             o.pose.pose.orientation.w = 1.0
             odom_pub.publish(o)
 
+        def on_cmd(msg: Twist) -> None:
+            now = time.time()
+            with lock:
+                cmds.append((now, (msg.linear.x, msg.linear.y, msg.angular.z)))
+
+        node.create_subscription(Twist, 'cmd_vel', on_cmd, 10)
+
+        def split(stamp: float, t_frame: float) -> None:
+            """Planner / driver hops of one trial, at the first changed cmd_vel after stamp."""
+            with lock:
+                before = [c for t, c in cmds if t <= stamp]
+                after = [(t, c) for t, c in cmds if stamp < t <= t_frame]
+            if not before:
+                return
+            for t, c in after:
+                if max(abs(a - b) for a, b in zip(c, before[-1], strict=True)) > 1e-3:
+                    out.planner_s.append(t - stamp)
+                    out.driver_s.append(t_frame - t)
+                    return
+
         if not camera:
             node.create_timer(1.0 / 15.0, publish_detection)
         node.create_timer(0.02, publish_odom)
@@ -290,9 +372,10 @@ def detections_to_serial(env: dict[str, str], log_dir: Path, trials: int, settle
                     if float(r['t']) > stamp and any(
                             abs(a - b) > 20 for a, b in zip(r['rates'], base, strict=True)):
                         got = float(r['t']) - stamp
+                        split(stamp, float(r['t']))
                         break
             if got is not None:
-                out.append(got)
+                out.total_s.append(got)
             # Back to +0.1 (not measured: its first detection has no marker), then settle.
             time.sleep(settle_s / 2)
             move_target(0.1)
@@ -316,29 +399,58 @@ def main() -> int:
     ap.add_argument('--rates', type=float, nargs=2, metavar=('PLANNER_HZ', 'DRIVER_HZ'),
                     help='override planner rate_hz and driver send_rate_hz (default: configs)')
     ap.add_argument('--no-camera', action='store_true', help='skip measurements 1 and 3')
+    ap.add_argument('--stages', action='store_true',
+                    help='also print the stage breakdown (one more camera run with an image probe)')
     ns = ap.parse_args()
     domain = ros_domain.reserve()
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain.domain_id), PYTHONUNBUFFERED='1',
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     try:
         with tempfile.TemporaryDirectory(prefix='apf-bench-') as tmp:
-            cam = stats([] if ns.no_camera else camera_to_detections(env, Path(tmp), ns.camera_s))
+            tmp_dir = Path(tmp)
+            empty_cam = CameraRun([], [], {})
+            empty_ser = SerialRun([], [], [])
+            cam_run = empty_cam if ns.no_camera else camera_to_detections(env, tmp_dir,
+                                                                          ns.camera_s)
+            probe = camera_to_detections(env, tmp_dir, ns.camera_s, image_probe=True) \
+                if ns.stages and not ns.no_camera else empty_cam
             rates = (ns.rates[0], ns.rates[1]) if ns.rates else None
-            ser = stats(detections_to_serial(env, Path(tmp), ns.trials, ns.settle, rates=rates))
-            full = stats([] if ns.no_camera else detections_to_serial(
-                env, Path(tmp), ns.trials, ns.settle, rates=rates, camera=True))
+            ser_run = detections_to_serial(env, tmp_dir, ns.trials, ns.settle, rates=rates)
+            full_run = empty_ser if ns.no_camera else detections_to_serial(
+                env, tmp_dir, ns.trials, ns.settle, rates=rates, camera=True)
     finally:
         domain.release()
+    cam, ser, full = stats(cam_run.detections_s), stats(ser_run.total_s), stats(full_run.total_s)
+    stages = {
+        'probe: frame stamp → /camera/image_raw received (render + image over DDS)':
+            stats(probe.image_s),
+        'probe: frame stamp → /apf/detections received (with the probe subscribed)':
+            stats(probe.detections_s),
+        'detection stamp → changed cmd_vel received (planner hop)': stats(ser_run.planner_s),
+        'cmd_vel received → SET_RATES at the MCU (driver hop)': stats(ser_run.driver_s),
+        'whole chain: frame stamp → changed cmd_vel received': stats(full_run.planner_s),
+        'whole chain: cmd_vel received → SET_RATES at the MCU': stats(full_run.driver_s),
+    }
     if ns.json:
         print(json.dumps({'camera_to_detections': cam.__dict__,
                           'detections_to_serial': ser.__dict__,
-                          'frame_to_serial': full.__dict__}))
+                          'frame_to_serial': full.__dict__,
+                          'stages': {k: v.__dict__ for k, v in stages.items()},
+                          'node_means_ms': probe.diag_ms}))
         return 0
     print('| latency | n | p50 [ms] | p99 [ms] | max [ms] |\n|---|---|---|---|---|')
     for name, s in (('frame stamp → /apf/detections received', cam),
                     ('detection stamp → SET_RATES at the MCU', ser),
                     ('frame stamp → SET_RATES at the MCU (whole chain)', full)):
         print(f'| {name} | {s.n} | {s.p50_ms:.1f} | {s.p99_ms:.1f} | {s.max_ms:.1f} |')
+    print('\n| stage | n | p50 [ms] | p99 [ms] | max [ms] |\n|---|---|---|---|---|')
+    for name, s in stages.items():
+        if s.n:
+            print(f'| {name} | {s.n} | {s.p50_ms:.1f} | {s.p99_ms:.1f} | {s.max_ms:.1f} |')
+    for key, label in (('render_ms_mean', 'fake camera render, mean of the node'),
+                       ('ms_per_frame', 'detector image callback, mean of the node')):
+        if key in probe.diag_ms:
+            print(f'| {label} | | {probe.diag_ms[key]:.2f} | | |')
     return 0
 
 

@@ -2,7 +2,16 @@
 
 No ROS and no threads: the node calls :meth:`DriverCore.tick` from a timer at ``send_rate_hz``
 with the current monotonic time; everything else (reconnect backoff, the HELLO timeout, the
-``/cmd_vel`` watchdog, ESTOP) is decided from the times passed in.
+``cmd_vel`` watchdog, ESTOP) is decided from the times passed in.
+
+Command latency: a fresh command that changes the step rates is written at once by
+:meth:`DriverCore.send_command` (the node calls it from its ``cmd_vel`` callback), so it does not
+wait for the next tick; the tick's SET_RATES remains the heartbeat (and the only sender while
+commands are absent or steady). Every SET_RATES, immediate or heartbeat, keeps
+``min_send_interval_s`` from the previous one; a command that arrives inside that gap is *pending*
+and goes out when the gap ends (:meth:`DriverCore.pending_delay_s`, :meth:`DriverCore.flush`), so
+commands published faster than the 115200-baud line can carry never build a backlog on the wire.
+Safety frames (zero + ESTOP on a fault, shutdown or the ESTOP service) ignore the gap.
 
 Phases::
 
@@ -42,7 +51,10 @@ class Phase(enum.Enum):
 class DriverParams:
     """Host-side timing and limits."""
 
-    send_rate_hz: float = 50.0  # SET_RATES rate [Hz]
+    send_rate_hz: float = 50.0  # SET_RATES heartbeat rate [Hz]
+    # Minimum gap between two SET_RATES [s]: at most 200 frames/s x 22 B = 4400 B/s, 38 % of the
+    # 11520 B/s of 115200 baud 8N1 (the ACKs back: 1600 B/s + STATUS 2300 B/s = 34 %).
+    min_send_interval_s: float = 0.005
     cmd_timeout_s: float = 0.5  # no /cmd_vel for this long → zero
     hello_timeout_s: float = 0.5  # wait for HELLO_REPLY [s]
     hello_retries: int = 3
@@ -50,6 +62,24 @@ class DriverParams:
     reconnect_min_s: float = 0.05  # first reconnect delay [s], doubled per failure
     reconnect_max_s: float = 0.4  # backoff cap [s]: keeps "link back within 1 s" true
     resend_s: float = 0.1  # minimum interval between ENABLE/CLEAR_ESTOP retries [s]
+
+
+def check_params(params: DriverParams, baud: int) -> str:
+    """Cross-field check of the host timing; returns why it is unusable, or '' when it is fine.
+
+    Args:
+        params: the timing to check.
+        baud: the UART speed [bit/s] (8N1: 10 bit times per byte).
+    """
+    frame_s = (p.PAYLOAD_SIZE[p.MsgType.SET_RATES] + p.OVERHEAD) * 10.0 / baud
+    if params.min_send_interval_s < frame_s:
+        return (f'min_send_interval_s {params.min_send_interval_s} s is shorter than one SET_RATES '
+                f'on the wire ({frame_s * 1e3:.2f} ms at {baud} baud): the line would back up')
+    period_s = 1.0 / params.send_rate_hz
+    if params.min_send_interval_s > period_s:
+        return (f'min_send_interval_s {params.min_send_interval_s} s exceeds the heartbeat period '
+                f'1/send_rate_hz = {period_s:.4f} s: lower it or send_rate_hz')
+    return ''
 
 
 @dataclass(frozen=True)
@@ -120,18 +150,58 @@ class DriverCore:
         self._sent: dict[int, float] = {}  # SET_RATES seq → send time, for the ACK round trip
         self._prev_uptime_ms: int | None = None
         self._timed_out = False
+        self._last_rates_t = -math.inf  # when the last SET_RATES was written [s]
+        self._pending = False  # a command changed the rates inside min_send_interval_s
 
     # --- inputs ------------------------------------------------------------------------------
 
     def set_command(self, twist: kin.Twist2D, now_s: float) -> bool:
-        """Store the latest velocity command; a non-finite one becomes zero (returns False)."""
+        """Store the latest velocity command; a non-finite one becomes zero (returns False).
+
+        The node calls :meth:`send_command` next, so a changed command goes out at once.
+        """
         ok = all(math.isfinite(v) for v in (twist.vx, twist.vy, twist.wz))
         self._cmd = twist if ok else kin.Twist2D()
         self._cmd_t = now_s
         if not ok:
-            self._event('warn', f'non-finite /cmd_vel ({twist.vx}, {twist.vy}, {twist.wz}) '
+            self._event('warn', f'non-finite cmd_vel ({twist.vx}, {twist.vy}, {twist.wz}) '
                                 'replaced by zero; fix the publisher')
         return ok
+
+    def send_command(self, now_s: float) -> bool:
+        """Write the stored command now if it changes the step rates (call after set_command).
+
+        Returns True if a SET_RATES was written. Nothing is sent while the link is not RUNNING or
+        the host ESTOP is latched (the tick handles those), nor when the rates equal the last ones
+        sent (the heartbeat repeats them). Within ``min_send_interval_s`` of the previous
+        SET_RATES the command is only marked pending: see :meth:`pending_delay_s`.
+        """
+        if self._link is None or self.phase is not Phase.RUNNING or self.estop_latched:
+            self._pending = False
+            return False
+        cmd = self._wanted(now_s)
+        if cmd.rates == self.commanded:
+            self._pending = False
+            return False
+        if self._in_gap(now_s):
+            self._pending = True
+            return False
+        self._write_rates(cmd, now_s)
+        if self._write_error:
+            self._lose_link(now_s, self._write_error)
+        return True
+
+    def pending_delay_s(self, now_s: float) -> float | None:
+        """Seconds until a pending command may be sent (call :meth:`flush` then), or None."""
+        if not self._pending:
+            return None
+        return max(0.0, self._last_rates_t + self.params.min_send_interval_s - now_s)
+
+    def flush(self, now_s: float) -> bool:
+        """Send a pending command if its gap has passed; True if a SET_RATES was written."""
+        if not self._pending:
+            return False
+        return self.send_command(now_s)
 
     def set_kinematics(self, kinematics: kin.KinematicsParams) -> None:
         """Use new geometry from now on (the pose so far is kept)."""
@@ -277,10 +347,13 @@ class DriverCore:
     def _stop_motors(self, now_s: float) -> None:
         if self._link is None:
             return
+        # Safety frames: not held back by min_send_interval_s.
         self._send(p.SetRates((0, 0, 0, 0)), now_s)
         self._send(p.Estop(), now_s)
         self._expect_estop = True
         self.commanded = (0, 0, 0, 0)
+        self._last_rates_t = now_s
+        self._pending = False
 
     def _send(self, msg: p.Message, now_s: float) -> None:
         if self._link is None or self._write_error:
@@ -300,11 +373,31 @@ class DriverCore:
             return
         stale = self.command_age_s(now_s) > self.params.cmd_timeout_s
         if stale and not self._timed_out and self._cmd_t is not None:
-            self._event('warn', f'no /cmd_vel for {self.params.cmd_timeout_s} s: stopping')
+            self._event('warn', f'no cmd_vel for {self.params.cmd_timeout_s} s: stopping')
         self._timed_out = stale
-        cmd = kin.twist_to_step_rates(self.kin, kin.Twist2D() if stale else self._cmd)
+        cmd = self._wanted(now_s)
+        if self._in_gap(now_s):
+            # A fresh command went out a moment ago: this heartbeat would only crowd the line.
+            # If the rates changed since (e.g. the watchdog zeroed them) they are sent when the
+            # gap ends.
+            self._pending = cmd.rates != self.commanded
+            return
+        self._write_rates(cmd, now_s)
+
+    def _in_gap(self, now_s: float) -> bool:
+        """Less than ``min_send_interval_s`` since the last SET_RATES (1 µs of float slack)."""
+        return now_s - self._last_rates_t < self.params.min_send_interval_s - 1e-6
+
+    def _wanted(self, now_s: float) -> kin.StepCommand:
+        """The rates for the stored command, zero once it is older than ``cmd_timeout_s``."""
+        stale = self.command_age_s(now_s) > self.params.cmd_timeout_s
+        return kin.twist_to_step_rates(self.kin, kin.Twist2D() if stale else self._cmd)
+
+    def _write_rates(self, cmd: kin.StepCommand, now_s: float) -> None:
         self.commanded = cmd.rates
         self.command_scale = cmd.scale
+        self._last_rates_t = now_s
+        self._pending = False
         self._send(p.SetRates(cmd.rates), now_s)
         if len(self._sent) > 64:  # unacknowledged (lost) frames
             for seq in sorted(self._sent, key=self._sent.__getitem__)[:32]:

@@ -1,9 +1,13 @@
-"""``driver_node``: /cmd_vel → step rates over the serial link; step counters → /odom.
+"""``driver_node``: ``cmd_vel`` → step rates over the serial link; step counters → ``odom``.
 
 A lifecycle node (it owns hardware): *configure* builds the core and opens the port lazily,
 *activate* starts the loop (HELLO check → ENABLE → SET_RATES at ``send_rate_hz``), *deactivate*
 and shutdown send zero then ESTOP. With ``autostart`` (default) it configures and activates itself.
-All protocol and state-machine logic is in :mod:`apf_base_driver.driver_core`.
+A fresh ``cmd_vel`` that changes the rates is written at once (at most one SET_RATES per
+``min_send_interval_s``); the timer's SET_RATES is the heartbeat. Topic names are relative
+(``cmd_vel``, ``odom``, ``base/state``), so ``-r __ns:=/robot1`` moves them; ``/diagnostics`` stays
+absolute (the ROS convention). All protocol and state-machine logic is in
+:mod:`apf_base_driver.driver_core`.
 """
 from __future__ import annotations
 
@@ -37,7 +41,7 @@ from std_srvs.srv import Trigger
 from apf_base_driver import kinematics as kin
 from apf_base_driver import qos
 from apf_base_driver.config import kinematics_from_params
-from apf_base_driver.driver_core import DriverCore, DriverParams, Phase
+from apf_base_driver.driver_core import DriverCore, DriverParams, Phase, check_params
 from apf_base_driver.link import ByteLink, SerialLink, SimLink
 from apf_base_driver.mcu_sim import McuConfig, McuSim
 from apf_msgs.msg import StepperState
@@ -45,7 +49,7 @@ from apf_msgs.msg import StepperState
 KIN_PARAMS = ('drive', 'wheel_radius_m', 'wheel_separation_x_m', 'wheel_separation_y_m',
               'steps_per_rev', 'microsteps', 'gear_ratio', 'max_step_rate', 'max_step_accel',
               'wheel_order', 'invert')
-CORE_PARAMS = ('send_rate_hz', 'cmd_timeout_s', 'status_timeout_s')
+CORE_PARAMS = ('send_rate_hz', 'min_send_interval_s', 'cmd_timeout_s', 'status_timeout_s')
 
 
 def _float(lo: float, hi: float, text: str, read_only: bool = False) -> ParameterDescriptor:
@@ -92,9 +96,13 @@ class DriverNode(LifecycleNode):
                         'microcontroller channel 0..3'))
         dec('invert', list(d.invert), ParameterDescriptor(
             description='per channel: true if the motor turns backwards for a forward wheel'))
-        dec('send_rate_hz', dp.send_rate_hz, _float(5.0, 200.0, 'SET_RATES rate [Hz]'))
+        dec('send_rate_hz', dp.send_rate_hz, _float(
+            5.0, 200.0, 'SET_RATES heartbeat rate [Hz]; a changed cmd_vel is sent at once'))
+        dec('min_send_interval_s', dp.min_send_interval_s, _float(
+            0.001, 0.2, 'minimum gap between two SET_RATES frames [s] (>= one frame on the '
+                        'wire, <= 1/send_rate_hz): bounds the line load when cmd_vel floods'))
         dec('cmd_timeout_s', dp.cmd_timeout_s,
-            _float(0.05, 10.0, 'no /cmd_vel for this long → zero rates [s]'))
+            _float(0.05, 10.0, 'no cmd_vel for this long → zero rates [s]'))
         dec('status_timeout_s', dp.status_timeout_s,
             _float(0.05, 5.0, 'no STATUS for this long → link lost, reconnect [s]'))
         dec('odom_frame_id', 'odom', ParameterDescriptor(description='odometry frame',
@@ -109,6 +117,7 @@ class DriverNode(LifecycleNode):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.core: DriverCore | None = None
         self._timer: Any = None
+        self._flush_timer: Any = None  # one-shot: sends a command held back by the gap
         self._entities: list[Any] = []
         self._last_diag = 0.0
         self._warned_at: dict[str, float] = {}
@@ -134,13 +143,20 @@ class DriverNode(LifecycleNode):
         else:
             def open_link() -> ByteLink:
                 return SerialLink(port, baud)
-        self.core = DriverCore(open_link, kinematics, self._driver_params())
-        self._pub_odom = self.create_publisher(Odometry, '/odom', qos.odom())
-        self._pub_state = self.create_publisher(StepperState, '/base/state', qos.state())
+        params = self._driver_params()
+        why = check_params(params, baud)
+        if why:
+            self.get_logger().error(f'bad timing parameters: {why}')
+            return TransitionCallbackReturn.FAILURE
+        self.core = DriverCore(open_link, kinematics, params)
+        # Relative names: a namespace (-r __ns:=/robot1) moves them; /diagnostics is global by
+        # ROS convention (one aggregator per system).
+        self._pub_odom = self.create_publisher(Odometry, 'odom', qos.odom())
+        self._pub_state = self.create_publisher(StepperState, 'base/state', qos.state())
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.state())
         self._entities = [
             self._pub_odom, self._pub_state, self._pub_diag,
-            self.create_subscription(Twist, '/cmd_vel', self._on_cmd_vel, qos.cmd_vel()),
+            self.create_subscription(Twist, 'cmd_vel', self._on_cmd_vel, qos.cmd_vel()),
             self.create_service(Trigger, '~/estop', self._on_estop),
             self.create_service(Trigger, '~/clear_estop', self._on_clear_estop),
         ]
@@ -156,9 +172,10 @@ class DriverNode(LifecycleNode):
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Stop the loop: zero, then ESTOP, close the port."""
         self.stop_motors()
-        if self._timer is not None:
-            self.destroy_timer(self._timer)
-            self._timer = None
+        for timer in (self._timer, self._flush_timer):
+            if timer is not None:
+                self.destroy_timer(timer)
+        self._timer = self._flush_timer = None
         return super().on_deactivate(state)
 
     def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -196,6 +213,7 @@ class DriverNode(LifecycleNode):
     def _driver_params(self, new: dict[str, Any] | None = None) -> DriverParams:
         v = self._values(CORE_PARAMS, new)
         return replace(DriverParams(), send_rate_hz=float(v['send_rate_hz']),
+                       min_send_interval_s=float(v['min_send_interval_s']),
                        cmd_timeout_s=float(v['cmd_timeout_s']),
                        status_timeout_s=float(v['status_timeout_s']))
 
@@ -205,6 +223,10 @@ class DriverNode(LifecycleNode):
             kinematics = kinematics_from_params(self._values(KIN_PARAMS, new))
         except (kin.KinematicsError, TypeError, ValueError) as exc:
             return SetParametersResult(successful=False, reason=str(exc))
+        driver_params = self._driver_params(new)
+        why = check_params(driver_params, int(self.get_parameter('baud').value))
+        if why:
+            return SetParametersResult(successful=False, reason=why)
         for name in ('pose_covariance_diagonal', 'twist_covariance_diagonal'):
             if name in new and len(new[name]) != 6:
                 return SetParametersResult(successful=False, reason=f'{name} needs 6 values')
@@ -213,7 +235,7 @@ class DriverNode(LifecycleNode):
                 self.core.set_kinematics(kinematics)
             if any(n in new for n in CORE_PARAMS):
                 rate_changed = 'send_rate_hz' in new
-                self.core.set_params(self._driver_params(new))
+                self.core.set_params(driver_params)
                 if rate_changed and self._timer is not None:
                     self.destroy_timer(self._timer)
                     self._timer = None
@@ -223,13 +245,45 @@ class DriverNode(LifecycleNode):
     def _start_timer(self, rate_hz: float | None = None) -> None:
         hz = rate_hz if rate_hz is not None else float(self.get_parameter('send_rate_hz').value)
         self._timer = self.create_timer(1.0 / hz, self._tick)
+        if self._flush_timer is None:
+            self._flush_timer = self.create_timer(1.0 / hz, self._flush)
+            self._flush_timer.cancel()
+
+    def _arm_flush(self, now: float) -> None:
+        """Start the one-shot flush timer if a command waits for the inter-frame gap."""
+        core, timer = self.core, self._flush_timer
+        if core is None or timer is None:
+            return
+        delay = core.pending_delay_s(now)
+        if delay is None or not timer.is_canceled():
+            return
+        timer.timer_period_ns = max(100_000, int(delay * 1e9))  # >= 0.1 ms
+        timer.reset()
+
+    def _flush(self) -> None:
+        if self._flush_timer is not None:
+            self._flush_timer.cancel()
+        if self.core is not None:
+            now = time.monotonic()
+            self.core.flush(now)
+            self._arm_flush(now)
 
     # --- callbacks ---------------------------------------------------------------------------
 
     def _on_cmd_vel(self, msg: Twist) -> None:
-        if self.core is not None:
-            self.core.set_command(kin.Twist2D(msg.linear.x, msg.linear.y, msg.angular.z),
-                                  time.monotonic())
+        core = self.core
+        if core is None:
+            return
+        now = time.monotonic()
+        core.set_command(kin.Twist2D(msg.linear.x, msg.linear.y, msg.angular.z), now)
+        # The one exception to "callbacks only store the input": a command that changes the
+        # rates is written now instead of waiting up to 1/send_rate_hz (10 ms on average at
+        # 50 Hz) for the timer. It stays cheap and bounded: one kinematics call (~30 us), one
+        # 22-byte non-blocking write, at most one per min_send_interval_s (a faster command is
+        # left pending for the one-shot flush timer); reading, the watchdog, the heartbeat and
+        # all publishing stay in the timer. NaN/inf was already replaced by zero above.
+        core.send_command(now)
+        self._arm_flush(now)
 
     def _on_estop(self, request: Trigger.Request, response: Trigger.Response) -> Any:
         if self.core is None:
@@ -254,6 +308,7 @@ class DriverNode(LifecycleNode):
             return
         now = time.monotonic()
         reports = core.tick(now)
+        self._arm_flush(now)
         self._log_events()
         stamp = self.get_clock().now().to_msg()
         if reports:

@@ -1,11 +1,12 @@
 """The host state machine against the in-process simulator, on a fake clock (no sleeping)."""
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import replace
 
 import pytest
-from apf_base_driver.driver_core import DriverCore, DriverParams, Phase
+from apf_base_driver.driver_core import DriverCore, DriverParams, Phase, check_params
 from apf_base_driver.link import ByteLink, LinkError, SimLink
 from apf_base_driver.mcu_sim import McuConfig, McuSim
 
@@ -26,6 +27,23 @@ class Clock:
         self.t += dt
 
 
+class RecordingLink(SimLink):
+    """A SimLink that remembers every SET_RATES the host wrote: (time [s], rates)."""
+
+    def __init__(self, sim: McuSim, clock: Clock,
+                 sent: list[tuple[float, tuple[int, ...]]]) -> None:
+        super().__init__(sim, clock=clock, sleep=clock.sleep)
+        self._clock_now = clock
+        self._sent = sent
+        self._dec = p.Decoder()
+
+    def write(self, data: bytes) -> None:
+        super().write(data)
+        for frame in self._dec.feed(data):
+            if isinstance(frame.msg, p.SetRates):
+                self._sent.append((self._clock_now(), tuple(frame.msg.rate)))
+
+
 class Rig:
     """A core, a sim and a pluggable link between them, all on one fake clock."""
 
@@ -35,13 +53,14 @@ class Rig:
         self.plugged = True
         self.opens = 0
         self.link: SimLink | None = None
+        self.set_rates: list[tuple[float, tuple[int, ...]]] = []  # every SET_RATES written
         self.core = DriverCore(self.open, KIN, params)
 
     def open(self) -> ByteLink:
         if not self.plugged:
             raise LinkError('no such device /dev/apf_base')
         self.opens += 1
-        self.link = SimLink(self.sim, clock=self.clock, sleep=self.clock.sleep)
+        self.link = RecordingLink(self.sim, self.clock, self.set_rates)
         return self.link
 
     def unplug(self) -> None:
@@ -81,7 +100,7 @@ def test_command_timeout_zeroes_rates() -> None:
     assert rig.sim.snapshot().target != (0, 0, 0, 0)
     rig.run(0.06)
     assert rig.sim.snapshot().target == (0, 0, 0, 0)
-    assert any('no /cmd_vel' in e.text for e in rig.core.drain_events())
+    assert any('no cmd_vel' in e.text for e in rig.core.drain_events())
 
 
 def test_nonfinite_command_is_zero_with_warning() -> None:
@@ -207,3 +226,130 @@ def test_silent_mcu_is_a_lost_link() -> None:
     rig.core._link = Mute()
     rig.run(0.4, kin.Twist2D(0.1, 0, 0))
     assert any('no STATUS' in e.text for e in rig.core.drain_events())
+
+
+# --- a fresh command goes out at once; the heartbeat and the inter-frame gap -------------------
+
+def _rates(cmd: kin.Twist2D) -> tuple[int, ...]:
+    return tuple(kin.twist_to_step_rates(KIN, cmd).rates)
+
+
+def test_changed_command_is_written_at_once_not_on_the_next_tick() -> None:
+    rig = Rig()
+    rig.run(1.0, kin.Twist2D(0.2, 0, 0))  # link up, steady, last tick 20 ms ago at most
+    rig.clock.t += 0.003                  # a command arrives between two ticks
+    new = kin.Twist2D(0.1, 0.05, -0.2)
+    rig.core.set_command(new, rig.clock.t)
+    assert rig.core.send_command(rig.clock.t)
+    assert rig.set_rates[-1] == (rig.clock.t, _rates(new))
+    assert rig.sim.snapshot().target == _rates(new)
+    # The same command again carries nothing new: left to the heartbeat.
+    n = len(rig.set_rates)
+    rig.clock.t += 0.006
+    rig.core.set_command(new, rig.clock.t)
+    assert not rig.core.send_command(rig.clock.t)
+    assert len(rig.set_rates) == n
+
+
+def test_steady_commands_only_heartbeat_at_send_rate() -> None:
+    rig = Rig()
+    cmd = kin.Twist2D(0.2, 0, 0.1)
+    rig.run(1.0, cmd)
+    t0, n0 = rig.clock.t, len(rig.set_rates)
+    for _ in range(50):                   # 1 s: ticks at 50 Hz, the same command at 200 Hz
+        for _ in range(4):
+            rig.clock.t += 0.005
+            rig.core.set_command(cmd, rig.clock.t)
+            assert not rig.core.send_command(rig.clock.t)
+        rig.core.tick(rig.clock.t)
+        rig.sim.advance(rig.clock.t)
+    sent = rig.set_rates[n0:]
+    assert len(sent) == 50 and all(r == _rates(cmd) for _, r in sent)
+    assert rig.clock.t - t0 == pytest.approx(1.0)
+
+
+def test_command_flood_keeps_the_minimum_gap_and_the_last_command_still_goes_out() -> None:
+    gap = DriverParams().min_send_interval_s
+    rig = Rig()
+    rig.run(1.0, kin.Twist2D(0.1, 0, 0))
+    n0 = len(rig.set_rates)
+    next_tick = rig.clock.t
+    last = kin.Twist2D()
+    for i in range(1000):                 # a new command every 1 ms for 1 s
+        rig.clock.t += 0.001
+        last = kin.Twist2D(0.1 + 0.0002 * i, 0, 0)
+        rig.core.set_command(last, rig.clock.t)
+        rig.core.send_command(rig.clock.t)
+        delay = rig.core.pending_delay_s(rig.clock.t)
+        if delay == 0.0:                  # what the node's one-shot flush timer does
+            rig.core.flush(rig.clock.t)
+        if rig.clock.t >= next_tick - 1e-9:
+            rig.core.tick(rig.clock.t)
+            next_tick += 0.02
+        rig.sim.advance(rig.clock.t)
+    t_last = rig.clock.t
+    while rig.core.pending_delay_s(rig.clock.t) is not None:
+        rig.clock.t += rig.core.pending_delay_s(rig.clock.t) or 0.0
+        rig.core.flush(rig.clock.t)
+    sent = rig.set_rates[n0:]
+    times = [t for t, _ in sent]
+    assert min(b - a for a, b in itertools.pairwise(times)) >= gap - 1e-9
+    assert len(sent) <= 1.0 / gap + 2     # ≈ 200 frames/s, not 1000: the line never backs up
+    assert len(sent) >= 0.9 / gap         # but the gap is the only limit
+    assert sent[-1][1] == _rates(last) and sent[-1][0] - t_last <= gap + 1e-9
+
+
+def test_nonfinite_command_is_written_as_zero_at_once() -> None:
+    rig = Rig()
+    rig.run(1.0, kin.Twist2D(0.2, 0, 0))
+    rig.clock.t += 0.007
+    rig.core.set_command(kin.Twist2D(math.inf, 0, 0), rig.clock.t)
+    assert rig.core.send_command(rig.clock.t)
+    assert rig.set_rates[-1] == (rig.clock.t, (0, 0, 0, 0))
+
+
+def test_no_immediate_send_while_estopped_or_disconnected() -> None:
+    rig = Rig()
+    rig.run(1.0, kin.Twist2D(0.2, 0, 0))
+    rig.core.request_estop(rig.clock.t)
+    n = len(rig.set_rates)
+    rig.clock.t += 0.01
+    rig.core.set_command(kin.Twist2D(0.3, 0, 0), rig.clock.t)
+    assert not rig.core.send_command(rig.clock.t)
+    assert len(rig.set_rates) == n and rig.core.pending_delay_s(rig.clock.t) is None
+    rig.core.shutdown(rig.clock.t)
+    rig.clock.t += 0.01
+    rig.core.set_command(kin.Twist2D(0.3, 0, 0), rig.clock.t)
+    assert not rig.core.send_command(rig.clock.t)
+
+
+def test_rates_changed_at_a_tick_inside_the_gap_go_out_when_it_ends() -> None:
+    params = DriverParams()
+    rig = Rig(params=params)
+    cmd = kin.Twist2D(0.5, 0, 0)
+    rig.run(1.0, cmd)
+    t_cmd = rig.clock.t + 0.001
+    rig.clock.t = t_cmd
+    rig.core.set_command(kin.Twist2D(0.55, 0, 0), t_cmd)
+    assert rig.core.send_command(t_cmd)
+    n = len(rig.set_rates)
+    # A live max_step_rate change, then a tick 2 ms after that frame: inside the gap.
+    rig.core.set_kinematics(replace(KIN, max_step_rate=1000.0))
+    rig.clock.t = t_cmd + 0.002
+    rig.core.tick(rig.clock.t)
+    assert len(rig.set_rates) == n        # held back
+    delay = rig.core.pending_delay_s(rig.clock.t)
+    assert delay == pytest.approx(params.min_send_interval_s - 0.002)
+    rig.clock.t += delay or 0.0
+    assert rig.core.flush(rig.clock.t)
+    assert rig.set_rates[-1][0] == rig.clock.t
+    assert max(abs(r) for r in rig.set_rates[-1][1]) == 1000
+    assert rig.core.pending_delay_s(rig.clock.t) is None
+
+
+def test_timing_parameters_checked_against_the_line() -> None:
+    assert check_params(DriverParams(), 115200) == ''
+    assert 'on the wire' in check_params(replace(DriverParams(), min_send_interval_s=0.001),
+                                         115200)
+    assert 'heartbeat period' in check_params(
+        replace(DriverParams(), send_rate_hz=200.0, min_send_interval_s=0.006), 115200)

@@ -8,6 +8,8 @@ from collections.abc import Callable, Iterator
 import pytest
 import rclpy
 from apf_base_driver.driver_node import DriverNode
+from apf_base_driver.link import SimLink
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
@@ -15,12 +17,14 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 
+from apf_base_driver import kinematics as kin
 from apf_msgs.msg import StepperState
 
 
 class Harness:
-    def __init__(self) -> None:
-        self.driver = DriverNode(parameter_overrides=[Parameter('port', value='mock')])
+    def __init__(self, namespace: str = '') -> None:
+        self.driver = DriverNode(namespace=namespace,
+                                 parameter_overrides=[Parameter('port', value='mock')])
         self.driver.trigger_configure()
         self.driver.trigger_activate()
         self.node = rclpy.create_node('driver_node_test')
@@ -28,12 +32,15 @@ class Harness:
         self.ex.add_node(self.driver)
         self.ex.add_node(self.node)
         rel = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        self.pub = self.node.create_publisher(Twist, '/cmd_vel', QoSProfile(
+        ns = namespace.rstrip('/')
+        self.pub = self.node.create_publisher(Twist, f'{ns}/cmd_vel', QoSProfile(
             depth=1, reliability=ReliabilityPolicy.RELIABLE))
         self.odom: list[Odometry] = []
         self.state: list[StepperState] = []
-        self.node.create_subscription(Odometry, '/odom', self.odom.append, rel)
-        self.node.create_subscription(StepperState, '/base/state', self.state.append, rel)
+        self.diag: list[DiagnosticArray] = []
+        self.node.create_subscription(Odometry, f'{ns}/odom', self.odom.append, rel)
+        self.node.create_subscription(StepperState, f'{ns}/base/state', self.state.append, rel)
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self.diag.append, rel)
 
     def until(self, cond: Callable[[], bool], timeout_s: float, what: str,
               cmd: tuple[float, float, float] | None = None) -> None:
@@ -143,3 +150,52 @@ def test_lifecycle_deactivate_stops_and_reactivate_resumes(h: Harness) -> None:
     n = len(h.state)
     h.until(lambda: len(h.state) > n and h.state[-1].link_up
             and max(h.state[-1].rate_steps_per_s) > 0, 5.0, 'moving again', cmd=(0.2, 0.0, 0.0))
+
+
+def test_topics_are_relative_and_follow_the_namespace() -> None:
+    rclpy.init()
+    h = Harness(namespace='/robot1')
+    try:
+        names = dict(h.driver.get_topic_names_and_types())
+        for topic in ('/robot1/cmd_vel', '/robot1/odom', '/robot1/base/state', '/diagnostics'):
+            assert topic in names, f'{topic} not in {sorted(names)}'
+        assert not {'/cmd_vel', '/odom', '/base/state'} & set(names)
+        h.until(lambda: bool(h.odom) and h.odom[-1].pose.pose.position.x > 0.02, 5.0,
+                'moved 2 cm, commanded on /robot1/cmd_vel', cmd=(0.2, 0.0, 0.0))
+        h.until(lambda: bool(h.diag), 3.0, '/diagnostics (global, outside the namespace)')
+        assert bool(h.state) and h.state[-1].link_up
+    finally:
+        h.close()
+        rclpy.try_shutdown()
+
+
+def _sim_target(h: Harness) -> tuple[int, ...]:
+    core = h.driver.core
+    assert core is not None and isinstance(core._link, SimLink)
+    return tuple(core._link.sim.snapshot().target)
+
+
+def test_fresh_cmd_vel_is_written_by_the_callback_not_the_timer(h: Harness) -> None:
+    h.until(lambda: bool(h.state) and h.state[-1].link_up
+            and max(h.state[-1].commanded_steps_per_s) > 0, 5.0, 'commanding',
+            cmd=(0.1, 0.0, 0.0))
+    h.driver._timer.cancel()  # no heartbeat any more: only the cmd_vel path can send
+    core = h.driver.core
+    assert core is not None
+    frames = core._link.sim.frames_rx if isinstance(core._link, SimLink) else 0
+    want = kin.twist_to_step_rates(core.kin, kin.Twist2D(0.2, 0.0, 0.3)).rates
+    h.until(lambda: _sim_target(h) == want, 3.0, 'the MCU applies the new command',
+            cmd=(0.2, 0.0, 0.3))
+    # A burst of different commands inside one min_send_interval_s: the first is written at
+    # once, the rest wait; the one-shot flush timer sends the last one when the gap ends.
+    last = (0.0, 0.0, 0.0)
+    for i in range(20):
+        last = (0.05 + 0.01 * i, 0.0, 0.0)
+        m = Twist()
+        m.linear.x, m.linear.y, m.angular.z = last
+        h.pub.publish(m)
+    want_last = kin.twist_to_step_rates(core.kin, kin.Twist2D(*last)).rates
+    h.until(lambda: _sim_target(h) == want_last, 3.0, 'the last command of the burst')
+    assert isinstance(core._link, SimLink)
+    sent = core._link.sim.frames_rx - frames
+    assert 2 <= sent < 20 + 1  # not one frame per message of the burst

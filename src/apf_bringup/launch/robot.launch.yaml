@@ -45,7 +45,4 @@ launch:
     - {from: $(find-pkg-share apf_base_driver)/config/driver.yaml}
     - {from: $(var params_file)}
     - {name: port, value: $(var port)}
-    remap:   # the driver uses absolute /cmd_vel, /odom, /base/state: keep them in the namespace
-    - {from: /cmd_vel, to: cmd_vel}
-    - {from: /odom, to: odom}
-    - {from: /base/state, to: base/state}
+    # cmd_vel, odom, base/state are relative names: namespace:=robot1 moves them, no remaps.
