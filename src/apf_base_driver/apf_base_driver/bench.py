@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import random
 import statistics
 import subprocess
 import sys
@@ -161,6 +162,71 @@ def watchdog_stop(stop_decel: int, rate: int = 4000) -> tuple[float, float]:
     return zero['watchdog_tripped_at'] - last_rx, zero['t'] - last_rx
 
 
+def command_latency(immediate: bool, n: int, send_rate_hz: float = 50.0) -> list[float]:
+    """New command → the SET_RATES carrying it at the MCU (wire time modelled) [s].
+
+    A :class:`DriverCore` on the real pty of ``mock_mcu --log-frames`` ticks at ``send_rate_hz``;
+    ``n`` commands (alternating between two twists) arrive at random phases of the tick. With
+    ``immediate`` the core's :meth:`DriverCore.send_command` runs at once, as the node's
+    ``cmd_vel`` callback does; without it only the tick sends (the behaviour before).
+    """
+    rng = random.Random(1)
+    k = kin.KinematicsParams()
+    twists = (kin.Twist2D(0.2, 0.0, 0.1), kin.Twist2D(0.1, 0.05, -0.2))
+    with tempfile.TemporaryDirectory() as d:
+        log = Path(d) / 'frames.jsonl'
+        proc = subprocess.Popen([sys.executable, '-m', 'apf_base_driver.mock_mcu',
+                                 '--log-frames', str(log)], stdout=subprocess.PIPE, text=True)
+        sent: list[tuple[float, list[int]]] = []
+        try:
+            assert proc.stdout is not None
+            port = proc.stdout.readline().strip()
+            threading.Thread(target=proc.stdout.read, daemon=True).start()
+            core = DriverCore(lambda: SerialLink(port), k)
+            period = 1.0 / send_rate_hz
+            next_tick = time.monotonic()
+            end = time.monotonic() + 5.0
+            while not core.link_up and time.monotonic() < end:  # HELLO, ENABLE
+                core.tick(time.monotonic())
+                time.sleep(period)
+            next_cmd = time.monotonic() + 0.2
+            for i in range(n):
+                while True:
+                    due = min(next_tick, next_cmd)
+                    time.sleep(max(0.0, due - time.monotonic()))
+                    now = time.monotonic()
+                    if now >= next_cmd:
+                        break
+                    core.tick(now)
+                    next_tick += period
+                    wait = core.pending_delay_s(now)
+                    if wait is not None:  # what the node's one-shot flush timer does
+                        time.sleep(wait)
+                        core.flush(time.monotonic())
+                tw = twists[i % 2]
+                t_wall = time.time()
+                core.set_command(tw, now)
+                if immediate:
+                    core.send_command(now)
+                sent.append((t_wall, list(kin.twist_to_step_rates(k, tw).rates)))
+                next_cmd = now + 0.1 + rng.uniform(0.0, period)  # random tick phase
+            t_end = time.monotonic() + 0.1
+            while time.monotonic() < t_end:
+                core.tick(time.monotonic())
+                time.sleep(period)
+            core.shutdown(time.monotonic())
+        finally:
+            proc.terminate()
+            proc.wait()
+        frames = [json.loads(x) for x in log.read_text().splitlines()]
+    out = []
+    for t_cmd, rates in sent:
+        t_rx = next((f['t'] for f in frames if f['t'] >= t_cmd and f['rates'] == rates), None)
+        if t_rx is not None:
+            out.append(t_rx - t_cmd)
+    return out
+
+
 def cpu_costs() -> list[tuple[str, float]]:
     """Per-call costs of the pure parts [µs]."""
     k = kin.KinematicsParams()
@@ -204,6 +270,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument('--latency-ms', type=float, default=0.0, help='extra one-way USB latency')
     ap.add_argument('-n', type=int, default=300, help='round trips to time')
     ap.add_argument('--sweep-s', type=float, default=1.0, help='seconds per sweep rate')
+    ap.add_argument('--n-cmd', type=int, default=60, help='commands per command-latency mode')
     args = ap.parse_args(argv)
 
     byte_ms = 10.0 / args.baud * 1e3
@@ -241,6 +308,14 @@ def main(argv: list[str] | None = None) -> None:
             best = max(best, hz)
     print(f'\nMax sustainable (≥ 95 % ACKed, p99 < 20 ms): {best:.0f} Hz '
           f'(theory {min(down, up):.0f} Hz).\n')
+    print('## Command → SET_RATES at the MCU (DriverCore on the pty, tick 50 Hz, wire modelled)\n')
+    print('| mode | n | p50 [ms] | p99 [ms] | max [ms] |\n|---|---|---|---|---|')
+    for label, immediate in (('immediate send_command (the node now)', True),
+                             ('tick only (before)', False)):
+        lat = command_latency(immediate, args.n_cmd)
+        print(f'| {label} | {len(lat)} | {statistics.median(lat) * 1e3:.2f} | '
+              f'{_pct(lat, 0.99) * 1e3:.2f} | {max(lat) * 1e3:.2f} |')
+    print()
     print('## Watchdog stop over the pty (host silent at 4000 steps/s; state lines every 1 ms)\n')
     print('| stop_decel [steps/s²] | trip after the last frame [s] | rates zero after it [s] |')
     print('|---|---|---|')

@@ -7,11 +7,13 @@ with the current monotonic time; everything else (reconnect backoff, the HELLO t
 Command latency: a fresh command that changes the step rates is written at once by
 :meth:`DriverCore.send_command` (the node calls it from its ``cmd_vel`` callback), so it does not
 wait for the next tick; the tick's SET_RATES remains the heartbeat (and the only sender while
-commands are absent or steady). Every SET_RATES, immediate or heartbeat, keeps
-``min_send_interval_s`` from the previous one; a command that arrives inside that gap is *pending*
-and goes out when the gap ends (:meth:`DriverCore.pending_delay_s`, :meth:`DriverCore.flush`), so
-commands published faster than the 115200-baud line can carry never build a backlog on the wire.
-Safety frames (zero + ESTOP on a fault, shutdown or the ESTOP service) ignore the gap.
+commands are absent or steady). Immediate sends keep ``min_send_interval_s`` from the previous
+immediate send: a command that arrives inside that gap is *pending* and goes out when the gap ends
+(:meth:`DriverCore.pending_delay_s`, :meth:`DriverCore.flush`); a heartbeat within the gap after
+any SET_RATES is skipped (it would repeat it). So at most ``1/min_send_interval_s +
+send_rate_hz`` SET_RATES per second reach the line (250/s = 5500 B/s, 48 % of 115200 baud, with the
+defaults) however fast ``cmd_vel`` is published, and no backlog builds up on the wire. Safety
+frames (zero + ESTOP on a fault, shutdown or the ESTOP service) ignore the gap.
 
 Phases::
 
@@ -52,8 +54,9 @@ class DriverParams:
     """Host-side timing and limits."""
 
     send_rate_hz: float = 50.0  # SET_RATES heartbeat rate [Hz]
-    # Minimum gap between two SET_RATES [s]: at most 200 frames/s x 22 B = 4400 B/s, 38 % of the
-    # 11520 B/s of 115200 baud 8N1 (the ACKs back: 1600 B/s + STATUS 2300 B/s = 34 %).
+    # Minimum gap between two immediate (command-driven) SET_RATES [s]. With the 50 Hz heartbeat
+    # at most 250 frames/s x 22 B = 5500 B/s, 48 % of the 11520 B/s of 115200 baud 8N1 (back:
+    # ACKs 2000 B/s + STATUS 2300 B/s = 37 %); the line's own limit is 524 SET_RATES/s.
     min_send_interval_s: float = 0.005
     cmd_timeout_s: float = 0.5  # no /cmd_vel for this long → zero
     hello_timeout_s: float = 0.5  # wait for HELLO_REPLY [s]
@@ -151,6 +154,7 @@ class DriverCore:
         self._prev_uptime_ms: int | None = None
         self._timed_out = False
         self._last_rates_t = -math.inf  # when the last SET_RATES was written [s]
+        self._last_immediate_t = -math.inf  # when send_command last wrote one [s]
         self._pending = False  # a command changed the rates inside min_send_interval_s
 
     # --- inputs ------------------------------------------------------------------------------
@@ -174,7 +178,7 @@ class DriverCore:
         Returns True if a SET_RATES was written. Nothing is sent while the link is not RUNNING or
         the host ESTOP is latched (the tick handles those), nor when the rates equal the last ones
         sent (the heartbeat repeats them). Within ``min_send_interval_s`` of the previous
-        SET_RATES the command is only marked pending: see :meth:`pending_delay_s`.
+        immediate send the command is only marked pending: see :meth:`pending_delay_s`.
         """
         if self._link is None or self.phase is not Phase.RUNNING or self.estop_latched:
             self._pending = False
@@ -183,10 +187,11 @@ class DriverCore:
         if cmd.rates == self.commanded:
             self._pending = False
             return False
-        if self._in_gap(now_s):
+        if self._in_gap(now_s, self._last_immediate_t):
             self._pending = True
             return False
         self._write_rates(cmd, now_s)
+        self._last_immediate_t = now_s
         if self._write_error:
             self._lose_link(now_s, self._write_error)
         return True
@@ -195,7 +200,7 @@ class DriverCore:
         """Seconds until a pending command may be sent (call :meth:`flush` then), or None."""
         if not self._pending:
             return None
-        return max(0.0, self._last_rates_t + self.params.min_send_interval_s - now_s)
+        return max(0.0, self._last_immediate_t + self.params.min_send_interval_s - now_s)
 
     def flush(self, now_s: float) -> bool:
         """Send a pending command if its gap has passed; True if a SET_RATES was written."""
@@ -376,7 +381,7 @@ class DriverCore:
             self._event('warn', f'no cmd_vel for {self.params.cmd_timeout_s} s: stopping')
         self._timed_out = stale
         cmd = self._wanted(now_s)
-        if self._in_gap(now_s):
+        if self._in_gap(now_s, self._last_rates_t):
             # A fresh command went out a moment ago: this heartbeat would only crowd the line.
             # If the rates changed since (e.g. the watchdog zeroed them) they are sent when the
             # gap ends.
@@ -384,9 +389,9 @@ class DriverCore:
             return
         self._write_rates(cmd, now_s)
 
-    def _in_gap(self, now_s: float) -> bool:
-        """Less than ``min_send_interval_s`` since the last SET_RATES (1 µs of float slack)."""
-        return now_s - self._last_rates_t < self.params.min_send_interval_s - 1e-6
+    def _in_gap(self, now_s: float, since_s: float) -> bool:
+        """Less than ``min_send_interval_s`` after ``since_s`` (1 µs of float slack)."""
+        return now_s - since_s < self.params.min_send_interval_s - 1e-6
 
     def _wanted(self, now_s: float) -> kin.StepCommand:
         """The rates for the stored command, zero once it is older than ``cmd_timeout_s``."""

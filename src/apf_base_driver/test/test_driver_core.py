@@ -292,10 +292,13 @@ def test_command_flood_keeps_the_minimum_gap_and_the_last_command_still_goes_out
         rig.clock.t += rig.core.pending_delay_s(rig.clock.t) or 0.0
         rig.core.flush(rig.clock.t)
     sent = rig.set_rates[n0:]
-    times = [t for t, _ in sent]
-    assert min(b - a for a, b in itertools.pairwise(times)) >= gap - 1e-9
-    assert len(sent) <= 1.0 / gap + 2     # ≈ 200 frames/s, not 1000: the line never backs up
+    # ≤ 1/gap immediate + send_rate_hz heartbeats per second, not 1000: the line never backs up.
+    assert len(sent) <= 1.0 / gap + DriverParams().send_rate_hz + 2
     assert len(sent) >= 0.9 / gap         # but the gap is the only limit
+    times = [t for t, _ in sent]
+    # Heartbeats only where no frame went out within the gap, so frames closer than the gap are
+    # a heartbeat followed by a fresh command.
+    assert sum(b - a < gap - 1e-9 for a, b in itertools.pairwise(times)) <= 50 + 1
     assert sent[-1][1] == _rates(last) and sent[-1][0] - t_last <= gap + 1e-9
 
 
