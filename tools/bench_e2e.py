@@ -142,7 +142,7 @@ def camera_to_detections(env: dict[str, str], log_dir: Path, seconds: float,
     render and detection times from ``/diagnostics``.
     """
     world = INSTALL / 'apf_bringup' / 'share' / 'apf_bringup' / 'worlds' / 'fig4.yaml'
-    log_dir = log_dir / ('camera_probe' if image_probe else 'camera')
+    log_dir = log_dir / ('detector_probe' if image_probe else 'detector')
     log_dir.mkdir()
     procs = Procs(env, log_dir)
     lat: list[float] = []
