@@ -99,8 +99,9 @@ class DriverNode(LifecycleNode):
         dec('send_rate_hz', dp.send_rate_hz, _float(
             5.0, 200.0, 'SET_RATES heartbeat rate [Hz]; a changed cmd_vel is sent at once'))
         dec('min_send_interval_s', dp.min_send_interval_s, _float(
-            0.001, 0.2, 'minimum gap between two SET_RATES frames [s] (>= one frame on the '
-                        'wire, <= 1/send_rate_hz): bounds the line load when cmd_vel floods'))
+            0.001, 0.2, 'minimum gap between two command-driven SET_RATES [s] (>= one frame '
+                        'on the wire, <= 1/send_rate_hz): bounds the line load when cmd_vel '
+                        'floods'))
         dec('cmd_timeout_s', dp.cmd_timeout_s,
             _float(0.05, 10.0, 'no cmd_vel for this long → zero rates [s]'))
         dec('status_timeout_s', dp.status_timeout_s,
