@@ -41,10 +41,13 @@ def status_probe(ros_env: dict[str, str]) -> Iterator[list[tuple[float, int, str
     try:
         yield seen
     finally:
+        # Stop the spinning thread *before* destroying the node it waits on: destroying a node
+        # under a running wait set is a use-after-free that crashed a later test in this process.
         ex.shutdown()
+        thread.join(5.0)
+        assert not thread.is_alive(), 'the status probe executor did not stop'
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)
-        thread.join(2.0)
 
 
 def test_planner_killed_driver_stops_motors_within_half_a_second(procs, tmp_path: Path) -> None:

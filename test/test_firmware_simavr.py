@@ -346,6 +346,7 @@ def run_driver_node_against(mcu: SimMcu, link: Path, procs: ProcessGroup) -> Non
         assert s.rate == (0, 0, 0, 0) and s.status_flags & p.StatusFlag.WATCHDOG_TRIPPED
     finally:
         ex.shutdown()
+        ex.remove_node(node)
         node.destroy_node()
 
 

@@ -22,5 +22,15 @@ colcon test-result --test-result-base build --verbose
 python tools/check_test_counts.py build src
 
 echo "== integration tests (separate processes over DDS on loopback)"
-python -m pytest test -q -p no:cacheprovider
+# One pytest process per file: in-process rclpy state (contexts, executors) never leaks from one
+# file's tests into another's, and a crash is pinned to its file. Every file runs; any failure fails.
+failed=()
+for f in test/test_*.py; do
+  echo "-- $f"
+  python -m pytest "$f" -q -p no:cacheprovider || failed+=("$f")
+done
+if [ ${#failed[@]} -gt 0 ]; then
+  echo "== FAILED integration test files: ${failed[*]}" >&2
+  exit 1
+fi
 echo "== all tests passed"
