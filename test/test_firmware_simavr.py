@@ -21,14 +21,9 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
-import rclpy
-from geometry_msgs.msg import Twist
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from apf_base_driver import kinematics as kin
 from apf_base_driver import protocol as p
-from apf_msgs.msg import StepperState
 
 REPO = Path(__file__).resolve().parents[1]
 FIRMWARE = REPO / 'src' / 'apf_base_driver' / 'firmware'
@@ -36,6 +31,8 @@ sys.path.insert(0, str(FIRMWARE / 'sim'))
 
 from procs import ProcessGroup  # noqa: E402
 from simavr_session import SimMcu, build  # noqa: E402
+
+SCRIPTS = Path(__file__).resolve().parent / 'scripts'
 
 F_CPU = 16_000_000  # [Hz]
 MAX_STEP_RATE = 20_000  # [steps/s], config.h
@@ -277,77 +274,52 @@ def test_driver_node_drives_the_simulated_board_and_its_death_trips_the_watchdog
     link = tmp_path / 'apf_base'
     monkeypatch.setenv('ROS_DOMAIN_ID', ros_env['ROS_DOMAIN_ID'])
     with SimMcu(elf, tmp_path / 'stats.json', link=link, connect=False) as mcu:
-        rclpy.init()
-        try:
-            run_driver_node_against(mcu, link, procs)
-        finally:
-            rclpy.try_shutdown()
+        run_driver_node_against(mcu, link, procs)
 
 
 def run_driver_node_against(mcu: SimMcu, link: Path, procs: ProcessGroup) -> None:
-    node = rclpy.create_node('firmware_simavr_test')
-    ex = SingleThreadedExecutor()
-    ex.add_node(node)
-    try:
-        states: list[StepperState] = []
-        node.create_subscription(StepperState, '/base/state', states.append,
-                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
-        pub = node.create_publisher(Twist, '/cmd_vel',
-                                    QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
-        driver = procs.start([sys.executable, '-m', 'apf_base_driver.driver_node', '--ros-args',
-                              '-p', f'port:={link}'], 'driver_node')
-        cmd = kin.Twist2D(0.2, 0.0, 0.0)
-        want = kin.twist_to_step_rates(kin.KinematicsParams(), cmd).rates
+    # The ROS side runs in its own process (test/scripts/drive_until_rates.py): an rclpy node in
+    # this pytest process crashed Fast DDS when destroyed after the driver was SIGKILLed.
+    driver = procs.start([sys.executable, '-m', 'apf_base_driver.driver_node', '--ros-args',
+                          '-p', f'port:={link}'], 'driver_node')
+    cmd = kin.Twist2D(0.2, 0.0, 0.0)
+    want = kin.twist_to_step_rates(kin.KinematicsParams(), cmd).rates
+    drive = procs.start([sys.executable, SCRIPTS / 'drive_until_rates.py', str(cmd.vx), '60',
+                         *(str(r) for r in want)], 'drive_until_rates')
+    deadline = time.monotonic() + 75
+    while '"done": true' not in procs.log(drive):
+        if drive.poll() is not None and '"done": true' not in procs.log(drive):
+            pytest.fail(f'driver_node never reached the kinematics rates {want}\n'
+                        f'{procs.dump()}\n{mcu.log[-2000:]}')
+        assert time.monotonic() < deadline, f'drive_until_rates hung\n{procs.dump()}'
+        time.sleep(0.05)
+    moving = mcu.stats()
+    for i, r in enumerate(want):
+        m = moving['motors'][i]
+        assert m['rising'] > 0 and (m['position'] > 0) == (r > 0), (i, r, m)
+    # driver_node dies without a word: the firmware's watchdog must stop the motors
+    os.killpg(driver.pid, signal.SIGKILL)
+    driver.wait(10)
 
-        def spin_until(cond: Callable[[], bool], timeout_s: float, what: str,
-                       publish: bool) -> None:
-            deadline = time.monotonic() + timeout_s
-            while time.monotonic() < deadline:
-                if publish:
-                    msg = Twist()
-                    msg.linear.x = cmd.vx
-                    pub.publish(msg)
-                if cond():
-                    return
-                ex.spin_once(timeout_sec=0.05)
-            raise AssertionError(f'timed out after {timeout_s} s waiting for {what}; last '
-                                 f'state {states[-1:]}\n{procs.dump()}\n{mcu.log[-2000:]}')
-
-        spin_until(lambda: bool(states) and states[-1].link_up and states[-1].enabled, 30.0,
-                   'driver_node to say HELLO and ENABLE the board', publish=False)
-        spin_until(lambda: tuple(round(r) for r in states[-1].rate_steps_per_s) == want, 30.0,
-                   f'the firmware to reach the kinematics rates {want}', publish=True)
-        moving = mcu.stats()
-        for i, r in enumerate(want):
-            m = moving['motors'][i]
-            assert m['rising'] > 0 and (m['position'] > 0) == (r > 0), (i, r, m)
-        # driver_node dies without a word: the firmware's watchdog must stop the motors
-        os.killpg(driver.pid, signal.SIGKILL)
-        driver.wait(10)
-
-        def at_rest() -> bool:
-            st = mcu.stats()
-            return st['cycle'] - max(m['last_edge_cycle'] for m in st['motors']) > F_CPU // 5
-        deadline = time.monotonic() + 30.0
-        while not at_rest():
-            assert time.monotonic() < deadline, f'motors still stepping\n{mcu.log[-2000:]}'
-            time.sleep(0.1)
-        pins = mcu.stats()
-        stop_s = (max(m['last_edge_cycle'] for m in pins['motors'])
-                  - pins['uart']['last_rx_cycle']) / F_CPU
-        peak = max(abs(r) for r in want)
-        print(f'driver_node SIGKILL at {peak} steps/s: firmware stop {stop_s:.4f} s after the '
-              'last byte')
-        assert WATCHDOG_MS / 1000 <= stop_s <= (WATCHDOG_MS / 1000 + peak / STOP_DECEL + TICK_S
-                                                + UART_LAG_S), stop_s
-        mcu.connect()  # the board is still up: it tells why it stopped
-        s = mcu.request(p.GetStatus()).msg
-        assert isinstance(s, p.Status)
-        assert s.rate == (0, 0, 0, 0) and s.status_flags & p.StatusFlag.WATCHDOG_TRIPPED
-    finally:
-        ex.shutdown()
-        ex.remove_node(node)
-        node.destroy_node()
+    def at_rest() -> bool:
+        st = mcu.stats()
+        return st['cycle'] - max(m['last_edge_cycle'] for m in st['motors']) > F_CPU // 5
+    deadline = time.monotonic() + 30.0
+    while not at_rest():
+        assert time.monotonic() < deadline, f'motors still stepping\n{mcu.log[-2000:]}'
+        time.sleep(0.1)
+    pins = mcu.stats()
+    stop_s = (max(m['last_edge_cycle'] for m in pins['motors'])
+              - pins['uart']['last_rx_cycle']) / F_CPU
+    peak = max(abs(r) for r in want)
+    print(f'driver_node SIGKILL at {peak} steps/s: firmware stop {stop_s:.4f} s after the '
+          'last byte')
+    assert WATCHDOG_MS / 1000 <= stop_s <= (WATCHDOG_MS / 1000 + peak / STOP_DECEL + TICK_S
+                                            + UART_LAG_S), stop_s
+    mcu.connect()  # the board is still up: it tells why it stopped
+    s = mcu.request(p.GetStatus()).msg
+    assert isinstance(s, p.Status)
+    assert s.rate == (0, 0, 0, 0) and s.status_flags & p.StatusFlag.WATCHDOG_TRIPPED
 
 
 def test_mega2560_build_steps_on_its_cnc_shield_pins(tmp_path: Path) -> None:

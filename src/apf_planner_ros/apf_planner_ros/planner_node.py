@@ -126,7 +126,7 @@ class PlannerNode(Node):
                                                  _reliable(QOS_STATUS))
         self._marker_pub = self.create_publisher(MarkerArray, 'apf/markers',
                                                  _reliable(QOS_MARKERS))
-        self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics',
+        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
                                                _reliable(QOS_DIAGNOSTICS))
         self.create_subscription(Detections, 'apf/detections', self._on_detections,
                                  _reliable(QOS_DETECTIONS))
