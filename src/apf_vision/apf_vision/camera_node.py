@@ -17,8 +17,6 @@ from typing import Any
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.executors import ExternalShutdownException
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from rclpy.publisher import Publisher
@@ -31,6 +29,7 @@ from apf_vision.capture import FrameSource, OpenCvSource
 from apf_vision.diagnostics import ERROR, OK, WARN, status_array
 from apf_vision.node_params import Spec, declare, merged
 from apf_vision.ros_convert import camera_info_msg, image_msg, load_camera_info_url
+from apf_vision.spin import spin_until_shutdown
 
 SPECS = (
     Spec('device', '0', 'Camera index ("0"), device path (/dev/video2) or video file',
@@ -241,16 +240,7 @@ def main(args: list[str] | None = None) -> None:
             rclpy.try_shutdown()
             sys.exit(1)
         node.trigger_activate()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except _rclpy.RCLError:
-        if rclpy.ok():
-            raise  # else: a publish raced the SIGTERM shutdown, which is not an error
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    spin_until_shutdown(node)
 
 
 if __name__ == '__main__':

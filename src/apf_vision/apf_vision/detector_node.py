@@ -15,8 +15,6 @@ import cv2
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.executors import ExternalShutdownException
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import CameraInfo, Image
@@ -37,6 +35,7 @@ from apf_vision.ros_convert import (
     load_camera_info_url,
 )
 from apf_vision.segmentation import HsvRange, SegmentationParams
+from apf_vision.spin import spin_until_shutdown
 
 SPECS = (
     Spec('red_hue_low_max', 10, 'Red, lower hue range 0..this (OpenCV hue 0..179)', 0, 179),
@@ -197,16 +196,7 @@ def main(args: list[str] | None = None) -> None:
         rclpy.logging.get_logger('detector_node').fatal(str(err))
         rclpy.try_shutdown()
         sys.exit(1)
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except _rclpy.RCLError:
-        if rclpy.ok():
-            raise  # else: a publish raced the SIGTERM shutdown, which is not an error
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    spin_until_shutdown(node)
 
 
 if __name__ == '__main__':

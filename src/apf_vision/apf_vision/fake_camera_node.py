@@ -19,8 +19,6 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.executors import ExternalShutdownException
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import CameraInfo, Image
@@ -31,6 +29,7 @@ from apf_vision.diagnostics import OK, WARN, status_array
 from apf_vision.node_params import MOUNTING_SPECS, Spec, declare, merged, mounting_from
 from apf_vision.render import Renderer, RenderOptions
 from apf_vision.ros_convert import camera_info_msg, image_msg, load_camera_info_url, pose_from_odom
+from apf_vision.spin import spin_until_shutdown
 from apf_vision.world import Pose2D, WorldError, load_world
 
 SPECS = (
@@ -152,16 +151,7 @@ def main(args: list[str] | None = None) -> None:
         rclpy.logging.get_logger('fake_camera_node').fatal(str(err))
         rclpy.try_shutdown()
         sys.exit(1)
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except _rclpy.RCLError:
-        if rclpy.ok():
-            raise  # else: a publish raced the SIGTERM shutdown, which is not an error
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    spin_until_shutdown(node)
 
 
 if __name__ == '__main__':
