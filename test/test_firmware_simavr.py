@@ -268,11 +268,9 @@ def test_corrupted_frames_are_counted_and_never_acted_on(mcu: SimMcu) -> None:
 
 
 def test_driver_node_drives_the_simulated_board_and_its_death_trips_the_watchdog(
-        elf: Path, tmp_path: Path, procs: ProcessGroup, ros_env: dict[str, str],
-        monkeypatch: pytest.MonkeyPatch) -> None:
+        elf: Path, tmp_path: Path, procs: ProcessGroup) -> None:
     """driver_node on the firmware's pty, as on a real board: /cmd_vel moves the STEP pins."""
-    link = tmp_path / 'apf_base'
-    monkeypatch.setenv('ROS_DOMAIN_ID', ros_env['ROS_DOMAIN_ID'])
+    link = tmp_path / 'apf_base'  # procs' processes get the test's private ROS_DOMAIN_ID
     with SimMcu(elf, tmp_path / 'stats.json', link=link, connect=False) as mcu:
         run_driver_node_against(mcu, link, procs)
 

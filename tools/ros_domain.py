@@ -16,7 +16,7 @@ from typing import IO
 
 # Domain IDs 1..100 keep Fast DDS's UDP ports below the Linux ephemeral range (ROS 2 docs).
 _FIRST, _LAST = 1, 100
-_held: list[IO[str]] = []
+_held: list[DomainReservation] = []  # held for the process's lifetime
 
 
 class DomainReservation:
@@ -50,7 +50,7 @@ def reserve() -> DomainReservation:
 def reserve_for_process() -> int:
     """Reserve a domain ID for this process's lifetime and export it as ROS_DOMAIN_ID."""
     reservation = reserve()
-    _held.append(reservation._handle)
+    _held.append(reservation)
     os.environ['ROS_DOMAIN_ID'] = str(reservation.domain_id)
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     return reservation.domain_id
