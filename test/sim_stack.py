@@ -25,7 +25,7 @@ MONITOR = REPO / 'install' / 'apf_bringup' / 'lib' / 'apf_bringup' / 'mission_mo
 
 def world_file(name: str) -> Path:
     """Path of one of apf_bringup's worlds."""
-    return SHARE / 'worlds' / f'{name}.yaml'
+    return REPO / 'install' / 'apf_common' / 'share' / 'apf_common' / 'worlds' / f'{name}.yaml'
 
 
 @dataclass

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import numpy as np
 import rclpy
+from apf_common.world import Cylinder, Pose2D, load_world, objects_in_base
 from apf_vision.scenes import default_camera
-from apf_vision.world import Cylinder, Pose2D, load_world, objects_in_base
 from nav_msgs.msg import Odometry
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor

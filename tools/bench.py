@@ -24,7 +24,7 @@ from apf_planner_ros.planner.params import PlannerParams
 from apf_planner_ros.planner.sim_world import CameraModel, SimWorld, detect
 
 REPO = Path(__file__).resolve().parents[1]
-WORLDS = REPO / 'install' / 'apf_bringup' / 'share' / 'apf_bringup' / 'worlds'
+WORLDS = REPO / 'install' / 'apf_common' / 'share' / 'apf_common' / 'worlds'
 
 
 def run(cmd: list[str], timeout_s: float) -> str:

@@ -141,7 +141,7 @@ def camera_to_detections(env: dict[str, str], log_dir: Path, seconds: float,
     ``image_probe``: also subscribe the image (stamp → image received here) and read the nodes'
     render and detection times from ``/diagnostics``.
     """
-    world = INSTALL / 'apf_bringup' / 'share' / 'apf_bringup' / 'worlds' / 'fig4.yaml'
+    world = INSTALL / 'apf_common' / 'share' / 'apf_common' / 'worlds' / 'fig4.yaml'
     log_dir = log_dir / ('detector_probe' if image_probe else 'detector')
     log_dir.mkdir()
     procs = Procs(env, log_dir)

@@ -26,7 +26,7 @@ from pathlib import Path
 import ros_domain
 
 REPO = Path(__file__).resolve().parents[1]
-WORLDS = REPO / 'install' / 'apf_bringup' / 'share' / 'apf_bringup' / 'worlds'
+WORLDS = REPO / 'install' / 'apf_common' / 'share' / 'apf_common' / 'worlds'
 RECORDED = ['/odom', '/cmd_vel', '/apf/status', '/apf/detections', '/apf/markers', '/base/state',
             '/diagnostics', '/camera/camera_info', '/camera/image_raw']
 

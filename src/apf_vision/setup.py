@@ -13,7 +13,6 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml') + glob('config/*.xml')),
-        ('share/' + package_name + '/worlds', glob('worlds/*.yaml')),
     ],
     package_data={package_name: ['py.typed']},
     install_requires=['setuptools'],

@@ -43,7 +43,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('out', type=Path)
     ap.add_argument('--world', type=Path,
-                    default=INSTALL / 'apf_bringup' / 'share' / 'apf_bringup' / 'worlds'
+                    default=INSTALL / 'apf_common' / 'share' / 'apf_common' / 'worlds'
                     / 'fig4.yaml')
     ap.add_argument('--method', default='robust')
     ap.add_argument('--duration', type=float, default=25.0, help='[s] after the first detection')

@@ -10,7 +10,8 @@ import math
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
-from apf_vision.world import Pose2D, World
+from apf_common.geometry import Pose2D
+from apf_common.world import World
 
 
 class Outcome(enum.Enum):
@@ -40,7 +41,7 @@ class Footprint:
 
 def rectangle_clearance(pose: Pose2D, fp: Footprint, x: float, y: float, radius: float) -> float:
     """Distance [m] from the footprint at ``pose`` to a circle; negative when they overlap."""
-    px, py = pose.inverse_apply(x, y)
+    px, py = pose.to_body(x, y)
     hx, hy = fp.length_m / 2.0, fp.width_m / 2.0
     dx, dy = abs(px) - hx, abs(py) - hy
     if dx <= 0.0 and dy <= 0.0:

@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from apf_vision.world import Pose2D, World, load_world
+from apf_common.world import Pose2D, World, load_world
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Polygon, Rectangle
 

@@ -1,10 +1,10 @@
 # The whole robot in simulation: fake camera rendering a world file, detector, APF planner, and the
 # base driver talking to the mock microcontroller over a pseudo-terminal (separate process, serial
 # protocol v1 byte for byte, as on the robot).
-#   ros2 launch apf_bringup sim.launch.yaml world:=$(ros2 pkg prefix apf_bringup)/share/apf_bringup/worlds/fig9.yaml method:=robust
+#   ros2 launch apf_bringup sim.launch.yaml world:=$(ros2 pkg prefix apf_common)/share/apf_common/worlds/fig9.yaml method:=robust
 #   python -m apf_bringup.launch sim world:=... method:=sun        (here, without ros2 launch)
 launch:
-- arg: {name: world, default: $(find-pkg-share apf_bringup)/worlds/fig10.yaml,
+- arg: {name: world, default: $(find-pkg-share apf_common)/worlds/fig10.yaml,
         description: World file (docs/CONTRACTS.md) the fake camera renders}
 - arg: {name: method, default: robust,
         description: 'APF force model: khatib, krogh, sfeir, sun_gauss, sun, robust'}

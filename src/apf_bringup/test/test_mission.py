@@ -12,9 +12,9 @@ from apf_bringup.mission import (
     footprint_corners,
     rectangle_clearance,
 )
-from apf_vision.world import Pose2D, load_world, parse_world
+from apf_common.world import Pose2D, load_world, parse_world
 
-WORLDS = Path(__file__).resolve().parents[1] / 'worlds'
+WORLDS = Path(__file__).resolve().parents[2] / 'apf_common' / 'worlds'
 FP = Footprint(0.32, 0.36)
 
 
@@ -106,7 +106,7 @@ def test_shipped_worlds_are_valid_and_feasible(name: str) -> None:
     assert t.inside_arena(w.start)
     assert t.clearance(w.start) > 0.2
     assert w.target is not None
-    bx, by = w.start.inverse_apply(w.target.x, w.target.y)
+    bx, by = w.start.to_body(w.target.x, w.target.y)
     assert 0.4 < math.hypot(bx, by) < 2.5
     assert abs(math.atan2(by, bx)) < math.radians(30)
     for o in w.obstacles:

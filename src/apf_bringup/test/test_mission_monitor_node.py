@@ -15,7 +15,7 @@ from rclpy.parameter import Parameter
 
 from apf_msgs.msg import PlannerStatus
 
-WORLD = Path(__file__).resolve().parents[1] / 'worlds' / 'collinear_axis.yaml'
+WORLD = Path(__file__).resolve().parents[2] / 'apf_common' / 'worlds' / 'collinear_axis.yaml'
 
 
 @pytest.fixture
@@ -81,7 +81,7 @@ def test_monitor_reports_reached(ros: None, tmp_path: Path) -> None:
 
 
 def test_monitor_bad_world_file(ros: None, tmp_path: Path) -> None:
-    from apf_vision.world import WorldError
+    from apf_common.world import WorldError
 
     with pytest.raises(WorldError, match='cannot read world file'):
         MissionMonitor([Parameter('world_file', value=str(tmp_path / 'none.yaml'))])

@@ -19,12 +19,13 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from apf_common.geometry import Pose2D
+from apf_common.world import World
 
 from apf_vision.camera_model import CameraModel
 from apf_vision.detector import Detector
 from apf_vision.render import Renderer, RenderOptions
 from apf_vision.scenes import default_camera, polar, scene
-from apf_vision.world import Pose2D, World
 
 HARD = RenderOptions(noise_sigma=5.0, blur_ksize=3, brightness=0.8, seed=1)
 

@@ -9,12 +9,11 @@ from __future__ import annotations
 import math
 import sys
 import time
-from pathlib import Path
 from typing import Any
 
 import cv2
 import rclpy
-from ament_index_python.packages import get_package_share_directory
+from apf_common.world import Pose2D, WorldError, find_world, load_world
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
@@ -30,11 +29,10 @@ from apf_vision.node_params import MOUNTING_SPECS, Spec, declare, merged, mounti
 from apf_vision.render import Renderer, RenderOptions
 from apf_vision.ros_convert import camera_info_msg, image_msg, load_camera_info_url, pose_from_odom
 from apf_vision.spin import spin_until_shutdown
-from apf_vision.world import Pose2D, WorldError, load_world
 
 SPECS = (
     Spec('world_file', '', 'World YAML (docs/CONTRACTS.md); empty = the package\'s '
-         'worlds/default.yaml'),
+         'share/apf_common/worlds/default.yaml'),
     Spec('fps', 15.0, 'Frame rate [1/s]', 0.5, 120.0),
     Spec('width', 640, 'Image width [px] (ignored when camera_info_url is set)', 16, 4096),
     Spec('height', 480, 'Image height [px] (ignored when camera_info_url is set)', 16, 4096),
@@ -78,8 +76,7 @@ class FakeCameraNode(Node):
 
     def _build(self, v: dict[str, Any]) -> tuple[Renderer, Pose2D]:
         """Renderer from merged parameter values; raises WorldError/CameraModelError/ValueError."""
-        path = str(v['world_file']) or str(
-            Path(get_package_share_directory('apf_vision')) / 'worlds' / 'default.yaml')
+        path = str(v['world_file']) or str(find_world('default'))
         world = load_world(path)
         if v['camera_info_url']:
             intr = load_camera_info_url(str(v['camera_info_url']))

@@ -13,9 +13,9 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from apf_common.world import Cylinder, Pose2D, World
 
 from apf_vision.camera_model import CameraModel
-from apf_vision.world import Cylinder, Pose2D, World
 
 TARGET_BGR = (35, 30, 200)
 OBSTACLE_BGR = (45, 165, 40)
@@ -145,7 +145,7 @@ class Renderer:
         cam = self.model.position_base
         placed: list[tuple[float, Cylinder, tuple[int, int, int]]] = []
         for cyl, color in items:
-            bx, by = robot.inverse_apply(cyl.x, cyl.y)
+            bx, by = robot.to_body(cyl.x, cyl.y)
             dist = math.hypot(bx - cam[0], by - cam[1]) - cyl.radius
             placed.append((dist, Cylinder(bx, by, cyl.radius, cyl.height), color))
         placed.sort(key=lambda p: -p[0])  # far to near

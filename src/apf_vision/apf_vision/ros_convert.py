@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 from ament_index_python.packages import get_package_share_directory
+from apf_common.world import Pose2D
 from builtin_interfaces.msg import Time
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import CameraInfo, Image
@@ -14,7 +15,6 @@ from apf_msgs.msg import DetectedObject, Detections
 from apf_vision import image_codec
 from apf_vision.camera_model import CameraModelError, Intrinsics, load_camera_info_yaml
 from apf_vision.detector import Detection
-from apf_vision.world import Pose2D
 
 
 def intrinsics_from_msg(msg: CameraInfo) -> Intrinsics:

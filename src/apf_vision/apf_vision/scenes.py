@@ -4,8 +4,9 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+from apf_common.world import Arena, Cylinder, Floor, Pose2D, World
+
 from apf_vision.camera_model import CameraModel, Mounting, pinhole_from_fov
-from apf_vision.world import Arena, Cylinder, Floor, Pose2D, World
 
 DEFAULT_WIDTH = 640
 DEFAULT_HEIGHT = 480

@@ -1,4 +1,4 @@
-# fake_camera_node defaults; world_file '' = share/apf_vision/worlds/default.yaml.
+# fake_camera_node defaults; world_file '' = share/apf_common/worlds/default.yaml.
 fake_camera_node:
   ros__parameters:
     world_file: ''

@@ -5,12 +5,12 @@ import math
 
 import numpy as np
 import pytest
+from apf_common.world import Floor, Pose2D, World
 from apf_vision.camera_model import CameraModel
 from apf_vision.detector import Detection, Detector, DetectorParams, Fit
 from apf_vision.render import Renderer, RenderOptions
 from apf_vision.scenes import default_camera, polar, scene
 from apf_vision.segmentation import Colour
-from apf_vision.world import Floor, Pose2D, World
 
 MODEL = default_camera()
 DETECTOR = Detector(MODEL)

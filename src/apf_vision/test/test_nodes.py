@@ -10,13 +10,13 @@ import cv2
 import numpy as np
 import pytest
 import rclpy
+from apf_common.world import Pose2D, load_world
 from apf_vision.camera_node import CameraNode
 from apf_vision.detector_node import DetectorNode
 from apf_vision.fake_camera_node import FakeCameraNode
 from apf_vision.render import Renderer
 from apf_vision.ros_convert import camera_info_msg, image_msg
 from apf_vision.scenes import default_camera, polar, scene
-from apf_vision.world import Pose2D, load_world
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from rclpy.context import Context
@@ -30,7 +30,7 @@ from sensor_msgs.msg import CameraInfo, Image
 from apf_msgs.msg import DetectedObject, Detections
 
 MODEL = default_camera()
-WORLDS = Path(__file__).resolve().parents[1] / 'worlds'
+WORLDS = Path(__file__).resolve().parents[2] / 'apf_common' / 'worlds'
 
 
 class Graph:

@@ -4,9 +4,9 @@ import math
 
 import numpy as np
 import pytest
+from apf_common.world import Floor, Pose2D
 from apf_vision.render import OBSTACLE_BGR, TARGET_BGR, Renderer, RenderOptions
 from apf_vision.scenes import default_camera, polar, scene
-from apf_vision.world import Floor, Pose2D
 
 MODEL = default_camera()
 

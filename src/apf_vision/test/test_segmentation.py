@@ -5,10 +5,10 @@ import math
 import cv2
 import numpy as np
 import pytest
+from apf_common.world import Pose2D
 from apf_vision.render import Renderer, RenderOptions
 from apf_vision.scenes import default_camera, polar, scene
 from apf_vision.segmentation import Colour, HsvRange, SegmentationParams, segment
-from apf_vision.world import Pose2D
 
 
 def hsv_patch_image(hues: list[int], s: int = 200, v: int = 180) -> np.ndarray:

@@ -7,13 +7,13 @@ import cv2
 import numpy as np
 import pytest
 import yaml
+from apf_common.world import Pose2D
 from apf_vision.detector import Detector, DetectorParams
 from apf_vision.detector_node import detector_params
 from apf_vision.image_codec import ImageFormatError, decode, encode_bgr
 from apf_vision.node_params import MOUNTING_SPECS
 from apf_vision.render import Renderer, RenderOptions
 from apf_vision.scenes import default_camera, polar, scene
-from apf_vision.world import Pose2D
 
 from apf_vision import pixel_to_floor, tune
 

@@ -1,0 +1,1 @@
+"""Shared types and mechanisms of the APF stack (see README.md, Layout)."""
