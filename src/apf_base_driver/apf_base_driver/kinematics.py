@@ -19,6 +19,8 @@ import enum
 import math
 from dataclasses import dataclass
 
+from apf_common.geometry import Pose2D, Twist2D
+
 WHEEL_NAMES = ('front_left', 'front_right', 'rear_left', 'rear_right')
 INT32_MOD = 1 << 32
 
@@ -77,13 +79,6 @@ class KinematicsParams:
         return self.max_step_rate / self.steps_per_rad * self.wheel_radius_m
 
 
-@dataclass(frozen=True)
-class Twist2D:
-    """Planar body velocity in base_link: vx, vy [m/s], wz [rad/s]."""
-
-    vx: float = 0.0
-    vy: float = 0.0
-    wz: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -181,13 +176,6 @@ def wrap_delta(new: int, old: int) -> int:
     return d - INT32_MOD if d >= INT32_MOD // 2 else d
 
 
-@dataclass(frozen=True)
-class Pose2D:
-    """Planar pose in the odom frame: x, y [m], yaw [rad]."""
-
-    x: float = 0.0
-    y: float = 0.0
-    yaw: float = 0.0
 
 
 def integrate(pose: Pose2D, d: Twist2D) -> Pose2D:

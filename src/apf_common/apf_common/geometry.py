@@ -9,8 +9,8 @@ from dataclasses import dataclass
 
 
 def wrap_angle(a: float) -> float:
-    """``a`` [rad] wrapped to (-pi, pi]."""
-    return math.atan2(math.sin(a), math.cos(a))
+    """``a`` [rad] wrapped to [-pi, pi)."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 @dataclass(frozen=True)

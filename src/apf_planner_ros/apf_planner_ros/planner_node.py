@@ -16,6 +16,7 @@ from types import FrameType
 from typing import Any
 
 import rclpy
+from apf_common.geometry import Pose2D, Twist2D
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, Twist
 from nav_msgs.msg import Odometry
@@ -36,10 +37,9 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
 from apf_msgs.msg import DetectedObject, Detections, PlannerStatus
-from apf_planner_ros.planner.command import Twist2D
 from apf_planner_ros.planner.controller import Controller, Decision, PlannerState
 from apf_planner_ros.planner.params import ParamError, ParamSpec, PlannerParams, param_specs
-from apf_planner_ros.planner.world_model import Detection, ObjectKind, Pose2D
+from apf_planner_ros.planner.world_model import Detection, ObjectKind
 
 
 # ---------------------------------------------------------------------- QoS, one place

@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 import pytest
+from apf_common.geometry import Pose2D
 from apf_planner_ros.planner.controller import Controller, Decision, PlannerState
 from apf_planner_ros.planner.params import PlannerParams
 from apf_planner_ros.planner.sim_loop import run_closed_loop
@@ -21,7 +22,6 @@ from apf_planner_ros.planner.sim_world import (
     random_arena_world,
     scaled_paper_worlds,
 )
-from apf_planner_ros.planner.world_model import Pose2D
 
 WORLDS = scaled_paper_worlds()
 CLUTTER = SimWorld(Pose2D(0.3, 1.0, 0.0), Cylinder(2.7, 1.0, 0.05),

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from apf_common.geometry import Pose2D, wrap_angle
 from apf_planner_ros.planner.command import (
     ZERO,
     Twist2D,
@@ -16,7 +17,6 @@ from apf_planner_ros.planner.command import (
     view_heading,
 )
 from apf_planner_ros.planner.params import ParamError, PlannerParams, param_specs
-from apf_planner_ros.planner.world_model import Pose2D, wrap_angle
 from hypothesis import given
 from hypothesis import strategies as st
 

@@ -18,8 +18,8 @@ from typing import Any
 
 import pytest
 import rclpy
+from apf_common.geometry import Pose2D
 from apf_planner_ros.planner.controller import PlannerState
-from apf_planner_ros.planner.world_model import Pose2D
 from apf_planner_ros.planner_node import PlannerNode
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist

@@ -6,12 +6,13 @@ import math
 
 import numpy as np
 import pytest
+from apf_common.geometry import Pose2D, Twist2D
 from apf_planner_ros.core.api import Forces, Method, NavOutput, NavState
-from apf_planner_ros.planner.command import ZERO, Twist2D
+from apf_planner_ros.planner.command import ZERO
 from apf_planner_ros.planner.controller import Controller, PlannerState
 from apf_planner_ros.planner.params import PlannerParams
 from apf_planner_ros.planner.safety import SafetyResult, allowed_approach_mps, safety_filter
-from apf_planner_ros.planner.world_model import Detection, ObjectKind, Pose2D
+from apf_planner_ros.planner.world_model import Detection, ObjectKind
 from hypothesis import given, settings
 from hypothesis import strategies as st
 

@@ -15,15 +15,16 @@ import time
 from collections.abc import Sequence
 
 import numpy as np
+from apf_common.geometry import Cylinder, Pose2D, wrap_angle
+from apf_common.world import Arena, World
 
 from apf_planner_ros.core.motion import KinematicLimits, MotionState, step_motion
 from apf_planner_ros.planner.controller import Controller
 from apf_planner_ros.planner.params import PlannerParams
-from apf_planner_ros.planner.sim_world import CameraModel, Cylinder, SimWorld, detect
-from apf_planner_ros.planner.world_model import Pose2D, wrap_angle
+from apf_planner_ros.planner.view_sim import ViewModel, detect
 
 
-def random_world(n: int, rng: np.random.Generator) -> SimWorld:
+def random_world(n: int, rng: np.random.Generator) -> World:
     """``n`` obstacles in a 6 × 4 m field, none within 0.5 m of the start or the target."""
     start, target = Pose2D(0.3, 2.0, 0.0), Cylinder(5.7, 2.0, 0.05)
     obs: list[Cylinder] = []
@@ -32,7 +33,7 @@ def random_world(n: int, rng: np.random.Generator) -> SimWorld:
         if all(math.hypot(x - o.x, y - o.y) > 0.25 for o in obs) and \
                 math.hypot(x - target.x, y - target.y) > 0.5:
             obs.append(Cylinder(float(x), float(y), 0.06))
-    return SimWorld(start, target, tuple(obs), (0.0, 6.0, 0.0, 4.0))
+    return World(Arena(0.0, 6.0, 0.0, 4.0), start, target, tuple(obs))
 
 
 def bench(n_obstacles: int, method: str, ticks: int, seed: int) -> dict[str, float]:
@@ -40,7 +41,7 @@ def bench(n_obstacles: int, method: str, ticks: int, seed: int) -> dict[str, flo
     rng = np.random.default_rng(seed)
     world = random_world(n_obstacles, rng)
     params = PlannerParams(method=method, memory_s=1e3, camera_max_range_m=50.0)
-    cam = CameraModel(fov_rad=2.0 * math.pi, min_range_m=0.0, max_range_m=50.0)
+    cam = ViewModel(fov_rad=2.0 * math.pi, min_range_m=0.0, max_range_m=50.0)
     ctl = Controller(params)
     dt = params.period_s
     limits = KinematicLimits(params.max_speed_mps * 1.5, params.max_accel_mps2 * 1.5, dt)

@@ -16,36 +16,12 @@ Near the goal the speed ramps down linearly over ``slow_down_radius_m`` (with a 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
+from apf_common.geometry import Pose2D, Twist2D, wrap_angle
 
 from apf_planner_ros.planner.params import PlannerParams
-from apf_planner_ros.planner.world_model import Pose2D, wrap_angle
-
-
-@dataclass(frozen=True)
-class Twist2D:
-    """Planar velocity command in base_link: vx, vy [m/s], wz [rad/s]."""
-
-    vx: float = 0.0
-    vy: float = 0.0
-    wz: float = 0.0
-
-    @property
-    def speed(self) -> float:
-        """Translational speed [m/s]."""
-        return math.hypot(self.vx, self.vy)
-
-    def is_zero(self) -> bool:
-        """True for the stop command."""
-        return self.vx == 0.0 and self.vy == 0.0 and self.wz == 0.0
-
-    def is_finite(self) -> bool:
-        """True when all components are finite."""
-        return math.isfinite(self.vx) and math.isfinite(self.vy) and math.isfinite(self.wz)
-
 
 ZERO = Twist2D()
 

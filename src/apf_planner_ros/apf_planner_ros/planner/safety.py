@@ -32,10 +32,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
+from apf_common.geometry import Pose2D, Twist2D
 
-from apf_planner_ros.planner.command import Twist2D
 from apf_planner_ros.planner.params import PlannerParams
-from apf_planner_ros.planner.world_model import Pose2D
 
 # Approach speed below which the robot counts as no longer closing in [m/s].
 _CLOSING_MPS = 0.02

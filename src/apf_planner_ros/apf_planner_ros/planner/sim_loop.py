@@ -1,7 +1,7 @@
 """Closed loop without ROS: Controller + the core's kinematic model + a limited camera.
 
 The robot is the core's holonomic point (:func:`apf_planner_ros.core.motion.step_motion`) plus
-an integrated yaw; the camera reports what :func:`~apf_planner_ros.planner.sim_world.detect` sees
+an integrated yaw; the camera reports what :func:`~apf_planner_ros.planner.view_sim.detect` sees
 at ``detection_rate_hz``, each frame delivered ``latency_s`` after its capture (its stamp), so the
 world model's pose-at-stamp placement is exercised. Odometry is exact, at every control tick.
 """
@@ -13,13 +13,15 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from apf_common.geometry import Pose2D, wrap_angle
+from apf_common.world import World
 
 from apf_planner_ros.core.motion import KinematicLimits, MotionState, step_motion
 from apf_planner_ros.planner.command import ZERO
 from apf_planner_ros.planner.controller import Controller, Decision, PlannerState
 from apf_planner_ros.planner.params import PlannerParams
-from apf_planner_ros.planner.sim_world import CameraModel, SimWorld, detect
-from apf_planner_ros.planner.world_model import Detection, Pose2D, wrap_angle
+from apf_planner_ros.planner.view_sim import ViewModel, detect
+from apf_planner_ros.planner.world_model import Detection
 
 
 @dataclass(frozen=True)
@@ -59,7 +61,7 @@ class LoopResult:
             else 0.0
 
 
-def run_closed_loop(world: SimWorld, params: PlannerParams, camera: CameraModel | None = None,
+def run_closed_loop(world: World, params: PlannerParams, camera: ViewModel | None = None,
                     *, max_time_s: float = 60.0, detection_rate_hz: float = 15.0,
                     latency_s: float = 0.06, seed: int | None = None,
                     settle_s: float = 1.0,
@@ -71,10 +73,9 @@ def run_closed_loop(world: SimWorld, params: PlannerParams, camera: CameraModel 
     or ``FAULT`` (so commands sent after arrival are counted), or at ``max_time_s``.
     ``on_tick(t, controller, decision)`` is called after every tick (for tests and plots).
     """
-    cam = camera or CameraModel(fov_rad=params.camera_fov_rad,
-                                min_range_m=params.camera_min_range_m,
-                                max_range_m=params.camera_max_range_m,
-                                camera_x_m=params.camera_x_m)
+    if world.target is None:
+        raise ValueError('run_closed_loop: the world has no target to drive to')
+    cam = camera or ViewModel.from_params(params)
     rng = np.random.default_rng(seed)
     ctl = Controller(params)
     dt = params.period_s
@@ -149,7 +150,7 @@ def main(argv: list[str] | None = None) -> int:
     """``python -m apf_planner_ros.planner.sim_loop``: the scaled paper worlds, closed loop."""
     import argparse  # noqa: PLC0415
 
-    from apf_planner_ros.planner.sim_world import scaled_paper_worlds  # noqa: PLC0415
+    from apf_planner_ros.planner.world_gen import scaled_paper_worlds  # noqa: PLC0415
 
     ap = argparse.ArgumentParser(description='Planner closed loop in the scaled paper worlds.')
     ap.add_argument('--methods', nargs='+', default=['robust'])
@@ -158,7 +159,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--noise-m', type=float, default=0.01, help='detection position noise σ [m]')
     ap.add_argument('--latency-s', type=float, default=0.06)
     ap.add_argument('--random', type=int, default=0, metavar='N',
-                    help='instead: N seeded random arena scenes (sim_world.random_arena_world)')
+                    help='instead: N seeded random arena scenes (world_gen.random_arena_world)')
     ap.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
                     help='override a planner parameter, e.g. --set apf_frame_yaw_rad=0.785')
     args = ap.parse_args(argv)
@@ -176,9 +177,7 @@ def main(argv: list[str] | None = None) -> int:
             for drive in args.drive_modes:
                 p = PlannerParams.from_mapping(
                     {**overrides, 'method': method, 'drive_mode': drive})
-                cam = CameraModel(fov_rad=p.camera_fov_rad, min_range_m=p.camera_min_range_m,
-                                  max_range_m=p.camera_max_range_m, camera_x_m=p.camera_x_m,
-                                  position_noise_m=args.noise_m)
+                cam = ViewModel.from_params(p, args.noise_m)
                 r = run_closed_loop(world, p, cam, seed=args.seed, latency_s=args.latency_s)
                 ok = r.state == PlannerState.REACHED and r.min_clearance_m > 0.0
                 failures += not ok
@@ -189,7 +188,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _random_summary(args: Any, overrides: dict[str, Any]) -> int:
-    from apf_planner_ros.planner.sim_world import random_arena_world  # noqa: PLC0415
+    from apf_planner_ros.planner.world_gen import random_arena_world  # noqa: PLC0415
 
     print('| method | drive | scenes | reached | collision, obstacle tracked | '
           'collision, obstacle never seen | other end | mean time s |')
@@ -204,9 +203,7 @@ def _random_summary(args: Any, overrides: dict[str, Any]) -> int:
                 world = random_arena_world(rng)
                 p = PlannerParams.from_mapping(
                     {**overrides, 'method': method, 'drive_mode': drive})
-                cam = CameraModel(fov_rad=p.camera_fov_rad, min_range_m=p.camera_min_range_m,
-                                  max_range_m=p.camera_max_range_m, camera_x_m=p.camera_x_m,
-                                  position_noise_m=args.noise_m)
+                cam = ViewModel.from_params(p, args.noise_m)
                 r = run_closed_loop(world, p, cam, seed=k, latency_s=args.latency_s)
                 if r.min_clearance_m <= 0.0:
                     counts['tracked' if r.closest_obstacle[1] else 'unseen'] += 1

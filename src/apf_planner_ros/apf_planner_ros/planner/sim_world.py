@@ -18,8 +18,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from apf_common.geometry import Pose2D, wrap_angle
 
-from apf_planner_ros.planner.world_model import Detection, ObjectKind, Pose2D, wrap_angle
+from apf_planner_ros.planner.world_model import Detection, ObjectKind
 
 
 @dataclass(frozen=True)

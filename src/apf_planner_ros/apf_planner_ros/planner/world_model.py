@@ -17,37 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
+from apf_common.geometry import Pose2D, wrap_angle
 
 from apf_planner_ros.planner.params import PlannerParams
-
-
-def wrap_angle(a: float) -> float:
-    """Angle wrapped to [-π, π) [rad]."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
-@dataclass(frozen=True)
-class Pose2D:
-    """Planar pose of base_link in odom: position [m], yaw [rad]."""
-
-    x: float
-    y: float
-    yaw: float
-
-    def to_world(self, bx: float, by: float) -> tuple[float, float]:
-        """A point in base_link expressed in odom."""
-        c, s = math.cos(self.yaw), math.sin(self.yaw)
-        return self.x + c * bx - s * by, self.y + s * bx + c * by
-
-    def to_body(self, wx: float, wy: float) -> tuple[float, float]:
-        """A point in odom expressed in base_link."""
-        c, s = math.cos(self.yaw), math.sin(self.yaw)
-        dx, dy = wx - self.x, wy - self.y
-        return c * dx + s * dy, -s * dx + c * dy
-
-    def is_finite(self) -> bool:
-        """True when no component is NaN or infinite."""
-        return math.isfinite(self.x) and math.isfinite(self.y) and math.isfinite(self.yaw)
 
 
 class PoseHistory:
