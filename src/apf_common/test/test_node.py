@@ -146,6 +146,6 @@ def test_run_nodes_exit_code_on_bad_parameters(tmp_path: object) -> None:
         main_for(N, 'n')(sys.argv)
     ''')
     r = subprocess.run([sys.executable, '-c', script, '--ros-args', '-p', 'rate_hz:=500.0'],
-                       capture_output=True, text=True, timeout=60)
+                       check=False, capture_output=True, text=True, timeout=60)
     assert r.returncode == EXIT_CONFIG, r.stderr
     assert 'rate_hz out of range Min: 1.0, Max: 200.0, value: 500.0' in r.stderr
