@@ -19,12 +19,12 @@ import sys
 import time
 from pathlib import Path
 
+from apf_common.world import find_world, load_world
 from apf_planner_ros.planner.controller import Controller
 from apf_planner_ros.planner.params import PlannerParams
-from apf_planner_ros.planner.sim_world import CameraModel, SimWorld, detect
+from apf_planner_ros.planner.view_sim import ViewModel, detect
 
 REPO = Path(__file__).resolve().parents[1]
-WORLDS = REPO / 'install' / 'apf_common' / 'share' / 'apf_common' / 'worlds'
 
 
 def run(cmd: list[str], timeout_s: float) -> str:
@@ -40,10 +40,10 @@ def run(cmd: list[str], timeout_s: float) -> str:
 
 def planner_tick_us(world: str, ticks: int) -> tuple[float, float]:
     """p50/p99 [µs] of ``Controller.tick`` with the detections the camera sees at the start."""
-    w = SimWorld.load(WORLDS / f'{world}.yaml')
+    w = load_world(find_world(world))
     params = PlannerParams(camera_x_m=0.16)
     ctl = Controller(params)
-    cam = CameraModel(camera_x_m=0.16)
+    cam = ViewModel(camera_x_m=0.16)
     dets = detect(w, w.start, cam)
     odom = w.odom_pose(w.start)
     dt = params.period_s

@@ -1,6 +1,6 @@
 """Closed loop in process: Controller + the core's kinematic model + a limited-view camera.
 
-Detections come from a known world through ``sim_world.detect`` (~60° view, 0.4–2.5 m, 15 Hz,
+Detections come from a known world through ``view_sim.detect`` (~60° view, 0.4–2.5 m, 15 Hz,
 60 ms late, seeded noise); the robot is the core's ``step_motion`` model. Success = REACHED with
 one zero command, no collision (robot circle never touches an obstacle circle).
 """
@@ -11,32 +11,29 @@ import math
 
 import numpy as np
 import pytest
-from apf_common.geometry import Pose2D
+from apf_common.geometry import Cylinder, Pose2D
+from apf_common.world import World
 from apf_planner_ros.planner.controller import Controller, Decision, PlannerState
 from apf_planner_ros.planner.params import PlannerParams
-from apf_planner_ros.planner.sim_loop import run_closed_loop
-from apf_planner_ros.planner.sim_world import (
-    CameraModel,
-    Cylinder,
-    SimWorld,
-    random_arena_world,
-    scaled_paper_worlds,
-)
+from apf_planner_ros.planner.sim_loop import LoopResult, run_closed_loop
+from apf_planner_ros.planner.view_sim import ViewModel
+from apf_planner_ros.planner.world_gen import ARENA, random_arena_world, scaled_paper_worlds
 
 WORLDS = scaled_paper_worlds()
-CLUTTER = SimWorld(Pose2D(0.3, 1.0, 0.0), Cylinder(2.7, 1.0, 0.05),
-                   (Cylinder(1.0, 0.85, 0.06), Cylinder(1.4, 1.25, 0.06), Cylinder(1.9, 0.9, 0.06),
-                    Cylinder(2.2, 1.3, 0.06), Cylinder(1.5, 0.5, 0.06)))
+CLUTTER = World(ARENA, Pose2D(0.3, 1.0, 0.0), Cylinder(2.7, 1.0, 0.05),
+                (Cylinder(1.0, 0.85, 0.06), Cylinder(1.4, 1.25, 0.06), Cylinder(1.9, 0.9, 0.06),
+                 Cylinder(2.2, 1.3, 0.06), Cylinder(1.5, 0.5, 0.06)))
 
 
-def assert_arrived(r, p: PlannerParams, world: SimWorld) -> None:
+def assert_arrived(r: LoopResult, p: PlannerParams, world: World) -> None:
     assert r.state == PlannerState.REACHED, (r.state, r.detail, r.states)
     assert r.min_clearance_m > 0.0, f'collision: clearance {r.min_clearance_m:.3f} m'
+    assert world.target is not None
     arrive = p.goal_tolerance_m + p.robot_radius_m + world.target.radius
     assert r.final_distance_m <= arrive + 0.01
     assert r.zero_commands_after_arrival == 1
     assert r.commands_after_arrival == 1
-    ax0, ax1, ay0, ay1 = world.arena
+    ax0, ax1, ay0, ay1 = world.arena.as_tuple()
     assert (r.path[:, 0].min() >= ax0 and r.path[:, 0].max() <= ax1 and
             r.path[:, 1].min() >= ay0 and r.path[:, 1].max() <= ay1), 'left the arena'
 
@@ -46,10 +43,11 @@ def assert_arrived(r, p: PlannerParams, world: SimWorld) -> None:
 def test_robust_reaches_target_without_collision(name: str, drive_mode: str) -> None:
     world = CLUTTER if name == 'clutter' else WORLDS[name]
     p = PlannerParams(drive_mode=drive_mode)
-    cam = CameraModel(position_noise_m=0.01)
+    cam = ViewModel(position_noise_m=0.01)
     r = run_closed_loop(world, p, cam, seed=7, max_time_s=60.0)
     assert_arrived(r, p, world)
     # Straight-line distance less the arrival distance is the least it could drive.
+    assert world.target is not None
     straight = math.hypot(world.target.x - world.start.x, world.target.y - world.start.y) - 0.34
     assert r.path_length_m < 1.6 * straight
 
@@ -117,7 +115,7 @@ def test_random_arena_scenes(drive_mode: str) -> None:
     reached = unseen_hits = 0
     for k in range(25):
         world = random_arena_world(rng)
-        r = run_closed_loop(world, p, CameraModel(position_noise_m=0.01), seed=k)
+        r = run_closed_loop(world, p, ViewModel(position_noise_m=0.01), seed=k)
         if r.min_clearance_m <= 0.0:
             assert not r.closest_obstacle[1], f'scene {k}: hit a tracked obstacle'
             unseen_hits += 1

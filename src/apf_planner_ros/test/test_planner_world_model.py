@@ -6,8 +6,11 @@ import math
 
 import numpy as np
 import pytest
+from apf_common.geometry import Cylinder
+from apf_common.world import World, parse_world
 from apf_planner_ros.planner.params import PlannerParams
-from apf_planner_ros.planner.sim_world import CameraModel, Cylinder, SimWorld, detect
+from apf_planner_ros.planner.view_sim import ViewModel, detect
+from apf_planner_ros.planner.world_gen import ARENA
 from apf_planner_ros.planner.world_model import (
     Detection,
     ObjectKind,
@@ -171,18 +174,19 @@ def test_target_moved_is_followed() -> None:
     assert (t.x_m, t.y_m) == pytest.approx((1.5, 0.8))
 
 
-def test_sim_world_detect_field_of_view_range_and_occlusion() -> None:
-    world = SimWorld(Pose2D(0.0, 0.0, 0.0), Cylinder(2.0, 0.0, 0.05),
-                     (Cylinder(1.0, 0.0, 0.1, 0.4),  # taller than the camera: hides the target
-                      Cylinder(1.0, 1.5, 0.06),     # 56° left of the axis: outside ±30°
-                      Cylinder(0.2, 0.0, 0.06),     # too near
-                      Cylinder(1.5, -0.3, 0.06)))   # visible
-    cam = CameraModel(camera_x_m=0.0)
+def test_view_sim_detect_field_of_view_range_and_occlusion() -> None:
+    world = World(ARENA, Pose2D(0.0, 0.0, 0.0), Cylinder(2.0, 0.0, 0.05),
+                  (Cylinder(1.0, 0.0, 0.1, 0.4),  # taller than the camera: hides the target
+                   Cylinder(1.0, 1.5, 0.06),     # 56° left of the axis: outside ±30°
+                   Cylinder(0.2, 0.0, 0.06),     # too near
+                   Cylinder(1.5, -0.3, 0.06)))   # visible
+    cam = ViewModel(camera_x_m=0.0)
     dets = detect(world, Pose2D(0.0, 0.0, 0.0), cam)
     got = sorted((d.kind, round(d.x_m, 3), round(d.y_m, 3)) for d in dets)
     assert got == [(ObjectKind.OBSTACLE, 1.0, 0.0), (ObjectKind.OBSTACLE, 1.5, -0.3)]
     # Same height as the target: the camera (0.25 m) sees the target's top above it.
-    low = dataclasses.replace(world, obstacles=(Cylinder(1.0, 0.0, 0.1, 0.2),))
+    low = dataclasses.replace(world, obstacles=(Cylinder(1.0, 0.0, 0.1, 0.2),),
+                              obstacle_motions=())
     assert {d.kind for d in detect(low, Pose2D(0.0, 0.0, 0.0), cam)} == \
         {ObjectKind.TARGET, ObjectKind.OBSTACLE}
     # Turned towards the one that was at 56°, the robot sees only it, straight ahead.
@@ -191,15 +195,16 @@ def test_sim_world_detect_field_of_view_range_and_occlusion() -> None:
         [(ObjectKind.OBSTACLE, round(math.hypot(1.0, 1.5), 3), 0.0)]
 
 
-def test_sim_world_odom_world_round_trip_and_yaml_errors() -> None:
-    world = SimWorld.from_mapping({'start': [0.3, 0.3, 0.785], 'target': [2.0, 1.5, 0.05, 0.2],
-                                   'obstacles': [[1.5, 1.1, 0.06, 0.2]]})
-    wp = Pose2D(1.0, 0.7, 0.2)
-    back = world.world_pose(world.odom_pose(wp))
-    assert (back.x, back.y, back.yaw) == pytest.approx((wp.x, wp.y, wp.yaw))
-    assert world.world_pose(Pose2D(0.0, 0.0, 0.0)) == Pose2D(0.3, 0.3, pytest.approx(0.785))
-    with pytest.raises(ValueError, match='missing key'):
-        SimWorld.from_mapping({'start': [0.0, 0.0, 0.0]})
+def test_view_sim_detects_a_moving_world_where_it_is_at_t() -> None:
+    """``detect(world.at(t), ...)``: a moving obstacle is reported at its position then."""
+    world = parse_world({'arena': {'x_min': -1, 'x_max': 3, 'y_min': -2, 'y_max': 2},
+                         'start': [0.0, 0.0, 0.0], 'target': [2.0, 0.0, 0.05, 0.2],
+                         'obstacles': [{'at': [1.2, -0.5], 'radius': 0.06,
+                                        'velocity': [0.0, 0.2]}]})
+    cam = ViewModel(camera_x_m=0.0)
+    for t, y in ((0.0, -0.5), (2.5, 0.0), (5.0, 0.5)):
+        obs = [d for d in detect(world.at(t), world.start, cam) if d.kind == ObjectKind.OBSTACLE]
+        assert [(round(d.x_m, 3), round(d.y_m, 3)) for d in obs] == [(1.2, y)]
 
 
 def test_unplaceable_detections_do_not_count_as_fresh_input() -> None:
