@@ -22,11 +22,11 @@ from typing import Any
 import numpy as np
 import pytest
 import yaml
-from apf_planner_ros.bag.typedefs import TypeRegistry
+from apf_bag.typedefs import TypeRegistry
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 
 SCRIPTS = Path(__file__).resolve().parent / 'scripts'
-BAG = [sys.executable, '-m', 'apf_planner_ros.bag']
+BAG = [sys.executable, '-m', 'apf_bag']
 REG = TypeRegistry()
 for _t in ('apf_msgs/msg/Detections', 'nav_msgs/msg/Odometry', 'sensor_msgs/msg/Image'):
     REG.ensure(_t)
@@ -185,7 +185,8 @@ def test_play_reproduces_sequence_and_timing(procs, tmp_path: Path) -> None:
     probe = _probe(procs, log, ['/apf/detections:apf_msgs/msg/Detections',
                                 '/odom:nav_msgs/msg/Odometry'], len(written))
     # --delay: Fast DDS completes the subscriber's side of the match a little after the player
-    # sees it; reliable messages sent in between arrive ~100 ms late (repaired), see docs/bag.md.
+    # sees it; reliable messages sent in between arrive ~100 ms late (repaired), see
+    # src/apf_bag/README.md.
     player = procs.start([*BAG, 'play', bag, '--wait-for-subscribers', '30', '--delay', '0.3'],
                          'player')
     assert probe.wait(90) == 0, procs.dump()
@@ -213,7 +214,7 @@ def test_play_reproduces_sequence_and_timing(procs, tmp_path: Path) -> None:
     # Within 5 ms. On this shared 2-core machine (load average 3-5 from the other engineers'
     # work) any process can wait a few ms for a CPU, and one late message spoils two gaps: so
     # 95 % of the sent gaps within 5 ms, none over 30 ms, and the median, as received, within 2 ms.
-    # Measured numbers: docs/bag.md.
+    # Measured numbers: src/apf_bag/README.md.
     assert np.mean(sent_err <= 5.0) >= 0.95 and sent_err.max() < 30.0, summary
     assert np.median(arr_err) < 2.0, summary
 

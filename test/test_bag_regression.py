@@ -1,6 +1,6 @@
 """Offline regression: replay the committed sample run through a fresh detector and planner.
 
-The sample bag (src/apf_planner_ros/test/data/sample_run, made by test/scripts/bag_make_sample.py)
+The sample bag (src/apf_bag/test/data/sample_run, made by test/scripts/bag_make_sample.py)
 holds a closed-loop simulated run: camera images, camera_info and odometry (the inputs) and what
 the detector and planner produced from them (/apf/detections, /cmd_vel, /apf/status). Here
 ``apf_bag play --clock`` feeds the inputs, on the bag's own time, to detector_node and planner_node
@@ -27,13 +27,13 @@ import numpy as np
 import pytest
 import rclpy
 import rclpy.context
-from apf_planner_ros.bag.typedefs import TypeRegistry
+from apf_bag.typedefs import TypeRegistry
 from rosbags.rosbag2 import Reader
 
 REPO = Path(__file__).resolve().parents[1]
-SAMPLE = REPO / 'src' / 'apf_planner_ros' / 'test' / 'data' / 'sample_run'
+SAMPLE = REPO / 'src' / 'apf_bag' / 'test' / 'data' / 'sample_run'
 INSTALL = REPO / 'install'
-BAG = [sys.executable, '-m', 'apf_planner_ros.bag']
+BAG = [sys.executable, '-m', 'apf_bag']
 OUTPUTS = ['/apf/detections', '/cmd_vel', '/apf/status']
 INPUTS = ['/camera/image_raw', '/camera/camera_info', '/odom']
 REG = TypeRegistry()

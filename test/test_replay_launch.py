@@ -11,7 +11,7 @@ import pytest
 from procs import ProcessGroup
 
 REPO = Path(__file__).resolve().parents[1]
-SAMPLE = REPO / 'src' / 'apf_planner_ros' / 'test' / 'data' / 'sample_run'
+SAMPLE = REPO / 'src' / 'apf_bag' / 'test' / 'data' / 'sample_run'
 SCRIPTS = Path(__file__).resolve().parent / 'scripts'
 STOPPED, MOVING, REACHED = 5, 1, 2
 

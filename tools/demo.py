@@ -5,7 +5,7 @@
 
 Starts ``python -m apf_bringup.launch sim`` (fake camera, detector, planner, driver, mock MCU as
 separate processes), records the run to ``artifacts/demo/bag`` (MCAP) with
-``python -m apf_planner_ros.bag record``, and runs ``mission_monitor`` until the planner says
+``python -m apf_bag record``, and runs ``mission_monitor`` until the planner says
 REACHED (or TRAPPED / FAULT, a collision, or the timeout). Writes ``artifacts/demo/summary.json``,
 ``track.json``, ``run.png`` and the logs; exit status 0 only if the target was reached without a
 collision.
@@ -92,7 +92,7 @@ def main() -> int:
     status = 1
     try:
         topics = [t for t in RECORDED if not (ns.no_images and t == '/camera/image_raw')]
-        recorder = start([py, '-m', 'apf_planner_ros.bag', 'record', '-o', str(out / 'bag'),
+        recorder = start([py, '-m', 'apf_bag', 'record', '-o', str(out / 'bag'),
                           '-s', 'mcap', '-t', *topics], 'record.log')
         launch = start([py, '-m', 'apf_bringup.launch', 'sim', f'world:={world}',
                         f'method:={ns.method}', f'mcu_link:={tmp / "mcu"}'], 'launch.log')

@@ -26,7 +26,6 @@ setup(
     extras_require={'test': ['pytest']},
     entry_points={
         'console_scripts': [
-            'apf_bag = apf_planner_ros.bag.__main__:main',
             'planner_node = apf_planner_ros.planner_node:main',
         ],
     },

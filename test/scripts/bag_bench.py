@@ -83,7 +83,7 @@ def main() -> int:
         for size in ns.sizes:
             w, h = (int(x) for x in size.split('x'))
             bag = Path(tmp) / f'bench_{size}'
-            rec = subprocess.Popen([sys.executable, '-m', 'apf_planner_ros.bag', 'record', '-o',
+            rec = subprocess.Popen([sys.executable, '-m', 'apf_bag', 'record', '-o',
                                     str(bag), '/camera/image_raw'], env=env,
                                    stderr=subprocess.PIPE, text=True)
             talker = subprocess.run([sys.executable, '-c', TALKER, str(w), str(h), str(ns.rate),
@@ -101,7 +101,7 @@ def main() -> int:
             assert lis.stdout is not None
             lis.stdout.readline()
             t0 = time.monotonic()
-            subprocess.run([sys.executable, '-m', 'apf_planner_ros.bag', 'play', str(bag),
+            subprocess.run([sys.executable, '-m', 'apf_bag', 'play', str(bag),
                             '--rate', '0', '--wait-for-subscribers', '30', '--delay', '0.3'],
                            env=env, check=True, capture_output=True)
             play_s = time.monotonic() - t0 - 0.3

@@ -1,6 +1,6 @@
 """Make the sample bag: a closed-loop simulated run recorded with ``apf_bag record``.
 
-    source env.sh && python test/scripts/bag_make_sample.py src/apf_planner_ros/test/data/sample_run
+    source env.sh && python test/scripts/bag_make_sample.py src/apf_bag/test/data/sample_run
 
 fake_camera_node renders the world (``--world``, default apf_bringup's fig4.yaml) at a small size
 from the pose on /odom; detector_node and planner_node (method ``--method``) run with their
@@ -77,7 +77,7 @@ def main() -> int:
         return p.returncode
 
     try:
-        start('recorder', [sys.executable, '-m', 'apf_planner_ros.bag', 'record', '-o',
+        start('recorder', [sys.executable, '-m', 'apf_bag', 'record', '-o',
                            str(ns.out), '--storage-preset-profile', 'zstd_fast', *TOPICS])
         start('base', [sys.executable, str(REPO / 'test' / 'scripts' / 'bag_kinematic_base.py')])
         start('detector', node_cmd('apf_vision', 'detector_node', {}))

@@ -4,7 +4,7 @@
 #   ros2 launch apf_bringup replay.launch.yaml bag:=artifacts/demo/bag method:=sun
 #   python -m apf_bringup.launch replay bag:=artifacts/demo/bag                   (here)
 launch:
-- arg: {name: bag, description: Bag directory (MCAP) written by python -m apf_planner_ros.bag record}
+- arg: {name: bag, description: Bag directory (MCAP) written by python -m apf_bag record}
 - arg: {name: method, default: robust,
         description: 'APF force model: khatib, krogh, sfeir, sun_gauss, sun, robust'}
 - arg: {name: namespace, default: '', description: ROS namespace of every node (e.g. robot1)}
@@ -13,7 +13,7 @@ launch:
 
 - executable:
     name: bag_play
-    cmd: python3 -m apf_planner_ros.bag play $(var bag) --clock 100 --wait-for-subscribers 10 --delay 0.5 --topics /camera/image_raw /camera/camera_info /odom
+    cmd: python3 -m apf_bag play $(var bag) --clock 100 --wait-for-subscribers 10 --delay 0.5 --topics /camera/image_raw /camera/camera_info /odom
 - node:
     pkg: apf_vision
     exec: detector_node

@@ -5,8 +5,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from .bagio import open_bag
 from .core import NS_PER_S
+from .reader import open_bag
 
 
 @dataclass(frozen=True)
@@ -33,27 +33,32 @@ class BagSummary:
     duration_ns: int
     message_count: int
     topics: tuple[TopicSummary, ...]
+    version: int = 9
+    compression_mode: str = ''
+    notes: tuple[str, ...] = ()
+    from_metadata_file: bool = True
 
 
 def summarize(path: Path) -> BagSummary:
-    """Read the summary of the bag at ``path`` (raises BagError subclasses, see ``open_bag``)."""
-    with open_bag(path) as reader:
-        files = ([p for p in sorted(path.iterdir()) if p.suffix in ('.mcap', '.db3')]
-                 if path.is_dir() else [path])
-        storage = {'.mcap': 'mcap', '.db3': 'sqlite3'}.get(files[0].suffix, '?') if files else '?'
+    """What the bag at ``path`` holds (raises BagError subclasses, see ``open_bag``).
+
+    Counts, topics and times are the bag's metadata (``metadata.yaml``, or rebuilt from the storage
+    files when it is missing), the same numbers ``play`` checks what it published against. The
+    storage files are opened and their structure checked, so a damaged bag is an error here too.
+    """
+    with open_bag(path) as bag:
+        meta = bag.metadata
         topics = []
-        for name, info in sorted(reader.topics.items()):
-            conn = info.connections[0]
-            qos = getattr(conn.ext, 'offered_qos_profiles', [])
-            topics.append(TopicSummary(
-                name, info.msgtype or '?', info.msgcount,
-                getattr(conn.ext, 'serialization_format', 'cdr'),
-                qos[0].reliability.name.lower() if qos else ''))
-        count = reader.message_count
+        for name, t in sorted(bag.topics.items()):
+            qos = t.offered_qos
+            topics.append(TopicSummary(name, t.msgtype, t.message_count, t.serialization_format,
+                                       qos[0].reliability.name.lower() if qos else ''))
+        notes = tuple(bag.check_storage())
         return BagSummary(
-            path, tuple(f.name for f in files), sum(f.stat().st_size for f in files), storage,
-            reader.ros_distro or '', reader.start_time if count else 0,
-            max(0, reader.end_time - reader.start_time - 1) if count else 0, count, tuple(topics))
+            path, tuple(f.name for f in bag.files), sum(f.stat().st_size for f in bag.files),
+            meta.storage_identifier, meta.ros_distro, meta.start_ns if meta.message_count else 0,
+            meta.duration_ns if meta.message_count else 0, meta.message_count, tuple(topics),
+            meta.version, meta.compression_mode, notes, bag.from_metadata_file)
 
 
 def _size(n: int) -> str:
@@ -76,6 +81,8 @@ def format_summary(s: BagSummary) -> str:
         f'Bag size:          {_size(s.size_bytes)}',
         f'Storage id:        {s.storage}',
         f'ROS Distro:        {s.ros_distro or "unknown"}',
+        f'Metadata:          version {s.version}'
+        + ('' if s.from_metadata_file else ' (no metadata.yaml: rebuilt from the storage files)'),
         f'Duration:          {s.duration_ns / NS_PER_S:.3f}s',
     ]
     if s.message_count:
@@ -91,4 +98,7 @@ def format_summary(s: BagSummary) -> str:
                      f'Count: {t.count} | Serialization Format: {t.serialization_format}{qos}')
     if not s.topics:
         lines.append('Topic information: (none)')
+    if s.compression_mode:
+        lines.insert(3, f'Compression:       zstd ({s.compression_mode} mode)')
+    lines += [f'Warning:           {n}' for n in s.notes]
     return '\n'.join(lines)

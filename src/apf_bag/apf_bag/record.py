@@ -6,7 +6,6 @@ up, and SIGINT/SIGTERM finalise the bag (pending messages drained, metadata writ
 """
 from __future__ import annotations
 
-import importlib
 import signal
 import sys
 import time
@@ -26,6 +25,7 @@ from rosbags.interfaces import QosReliability
 from .core import QosOverride, SplitPolicy, select_topics, subscription_qos
 from .errors import BagError, UnknownTypeError
 from .qos import to_bag_qos, to_rclpy_qos
+from .typenames import message_class
 from .writer import SplitBagWriter
 
 
@@ -56,22 +56,6 @@ class RecordOptions:
     qos_depth: int = 100
     compress: bool = False
     qos_overrides: Mapping[str, QosOverride] = field(default_factory=dict)
-
-
-def message_class(msgtype: str) -> type:
-    """The installed Python message class for ``pkg/msg/Name``.
-
-    Raises:
-        UnknownTypeError: The package's Python messages are not installed.
-    """
-    pkg, _, name = msgtype.rpartition('/msg/')
-    try:
-        cls: type = getattr(importlib.import_module(f'{pkg}.msg'), name)
-        return cls
-    except (ImportError, AttributeError):
-        raise UnknownTypeError(
-            f'message type {msgtype} has no installed Python class ({pkg}.msg.{name}): build and '
-            'source the package that defines it') from None
 
 
 def _hidden(topic: str) -> bool:

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from rosbags.interfaces import (
     Qos,
@@ -18,7 +18,7 @@ from rosbags.interfaces import (
     QosTime,
 )
 
-from .errors import InvalidArgumentError
+from .errors import BagError, IncompletePlaybackError, InvalidArgumentError
 
 NS_PER_S = 1_000_000_000
 # rmw's "infinite" duration, as rosbag2 on Jazzy writes it into metadata.yaml.
@@ -61,6 +61,84 @@ def select_topics(available: Iterable[str], requested: Sequence[str] | None,
     if requested is not None:
         names &= {_absolute(t) for t in requested}
     return sorted(t for t in names if not (excl and excl.search(t)))
+
+
+def match_topics(available: Iterable[str], requested: Sequence[str] | None,
+                 source: str) -> list[str]:
+    """The bag's topic names that ``requested`` names (all if None), sorted.
+
+    A bag keeps names as they were recorded, and rosbag2 records relative names (``AAA``) as they
+    are; ``AAA`` and ``/AAA`` name the same topic, so they are compared without the leading slash.
+
+    Raises:
+        BagError: a requested topic is not in the bag (naming it and what the bag has).
+    """
+    names = sorted(set(available))
+    if requested is None:
+        return names
+    by_abs: dict[str, list[str]] = {}
+    for n in names:
+        by_abs.setdefault(_absolute(n), []).append(n)
+    chosen: set[str] = set()
+    absent = []
+    for r in requested:
+        hits = [r] if r in names else by_abs.get(_absolute(r.strip()), [])
+        if not hits:
+            absent.append(r)
+        chosen.update(hits)
+    if absent:
+        raise BagError(f'bag {source} has no topic {", ".join(absent)} (it has '
+                       f'{", ".join(names) or "no topics"})')
+    return sorted(chosen)
+
+
+@dataclass
+class PlayCount:
+    """What one pass of ``play`` published per topic, against what the selection holds.
+
+    Attributes:
+        expected: Messages per topic the bag's metadata says the selection holds.
+        sent: Messages published per topic.
+        held: Messages read but not published because they lie before ``--start-offset``.
+    """
+
+    expected: Mapping[str, int]
+    sent: dict[str, int] = field(default_factory=dict)
+    held: dict[str, int] = field(default_factory=dict)
+
+    def published(self, topic: str) -> None:
+        """Count one published message."""
+        self.sent[topic] = self.sent.get(topic, 0) + 1
+
+    def skipped(self, topic: str) -> None:
+        """Count one message before the start offset."""
+        self.held[topic] = self.held.get(topic, 0) + 1
+
+    def shortfall(self) -> dict[str, tuple[int, int]]:
+        """Topics that got fewer messages than expected: ``(read, expected)``."""
+        return {t: (self.sent.get(t, 0) + self.held.get(t, 0), n)
+                for t, n in sorted(self.expected.items())
+                if self.sent.get(t, 0) + self.held.get(t, 0) < n}
+
+    def summary(self) -> str:
+        """``played X of Y messages`` of the selection."""
+        want = sum(self.expected.values()) - sum(self.held.values())
+        return f'played {sum(self.sent.values())} of {max(0, want)} messages'
+
+    def check(self, source: str) -> None:
+        """Fail unless every topic got all its messages.
+
+        Raises:
+            IncompletePlaybackError: naming each short topic.
+        """
+        short = self.shortfall()
+        if short:
+            detail = ', '.join(f'{t} {got} of {n}' for t, n_got in short.items()
+                               for got, n in [n_got])
+            raise IncompletePlaybackError(
+                f'bag {source}: {self.summary()} the selection holds; the storage files hold '
+                f'fewer than the metadata lists ({detail}): the bag is incomplete or its '
+                'metadata.yaml does not belong to it')
 
 
 @dataclass(frozen=True)

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import pytest
-from apf_planner_ros.bag.core import (
+from apf_bag.core import (
     INFINITE_QOS_TIME,
     NS_PER_S,
     PlaybackTiming,
@@ -15,7 +15,7 @@ from apf_planner_ros.bag.core import (
     select_topics,
     subscription_qos,
 )
-from apf_planner_ros.bag.errors import InvalidArgumentError
+from apf_bag.errors import InvalidArgumentError
 from hypothesis import given
 from hypothesis import strategies as st
 from rosbags.interfaces import (

@@ -10,12 +10,13 @@ from pathlib import Path
 import pytest
 import yaml
 from ament_index_python.packages import get_package_share_directory
-from apf_planner_ros.bag.__main__ import main
-from apf_planner_ros.bag.core import NS_PER_S, SplitPolicy, subscription_qos
-from apf_planner_ros.bag.errors import UnknownTypeError
-from apf_planner_ros.bag.info import summarize
-from apf_planner_ros.bag.typedefs import TypeRegistry
-from apf_planner_ros.bag.writer import SplitBagWriter
+from apf_bag.__main__ import main
+from apf_bag.core import NS_PER_S, SplitPolicy, subscription_qos
+from apf_bag.errors import UnknownTypeError
+from apf_bag.info import summarize
+from apf_bag.reader import open_bag
+from apf_bag.typedefs import TypeRegistry
+from apf_bag.writer import SplitBagWriter
 from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.interfaces import MessageDefinitionFormat
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
@@ -162,7 +163,7 @@ def test_info_reads_older_metadata_versions(tmp_path: Path, capsys: pytest.Captu
 
 
 def _cli(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, '-m', 'apf_planner_ros.bag', *args],
+    return subprocess.run([sys.executable, '-m', 'apf_bag', *args],
                           capture_output=True, text=True, timeout=60, env=dict(os.environ),
                           check=False)
 
@@ -176,12 +177,26 @@ def _assert_one_line_error(proc: subprocess.CompletedProcess[str], *needles: str
         assert needle in lines[0], lines[0]
 
 
-def test_missing_metadata_is_one_clear_line(tmp_path: Path) -> None:
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_missing_metadata_is_rebuilt_from_the_storage_files(tmp_path: Path, storage: str) -> None:
+    # As `ros2 bag reindex` would: the split files' own indexes give topics and counts.
     bag = tmp_path / 'run'
-    write_bag(bag, 'mcap', 3)
+    written = write_bag(bag, storage, 60, SplitPolicy(max_bytes=1500))
+    full = summarize(bag)
     (bag / 'metadata.yaml').unlink()
-    for verb in ('info', 'play'):
-        _assert_one_line_error(_cli(verb, str(bag)), 'has no metadata.yaml', 'run_0.mcap')
+    rebuilt = summarize(bag)
+    assert len(rebuilt.files) > 1 and rebuilt.files == full.files
+    assert (rebuilt.message_count, rebuilt.start_ns, rebuilt.duration_ns) == (
+        full.message_count, full.start_ns, full.duration_ns)
+    assert [(t.name, t.msgtype, t.count) for t in rebuilt.topics] == [
+        (t.name, t.msgtype, t.count) for t in full.topics]
+    assert not rebuilt.from_metadata_file
+    with open_bag(bag) as b:
+        assert list(b.messages()) == sorted(written, key=lambda m: m[1])
+    (bag / 'notes.txt').write_text('x')
+    for f in bag.glob('run_*'):
+        f.unlink()
+    _assert_one_line_error(_cli('info', str(bag)), 'has no metadata.yaml', 'not a bag directory')
 
 
 @pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])

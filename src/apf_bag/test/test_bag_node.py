@@ -8,11 +8,11 @@ from pathlib import Path
 
 import pytest
 import rclpy
-from apf_planner_ros.bag.core import parse_qos_overrides
-from apf_planner_ros.bag.errors import TruncatedBagError
-from apf_planner_ros.bag.play import Player, PlayOptions, prefetch
-from apf_planner_ros.bag.record import Recorder, RecordOptions
-from apf_planner_ros.bag.writer import SplitBagWriter
+from apf_bag.core import parse_qos_overrides
+from apf_bag.errors import TruncatedBagError
+from apf_bag.play import Player, PlayOptions, prefetch
+from apf_bag.record import Recorder, RecordOptions
+from apf_bag.writer import SplitBagWriter
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data

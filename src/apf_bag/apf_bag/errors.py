@@ -7,7 +7,11 @@ class BagError(Exception):
 
 
 class MissingMetadataError(BagError):
-    """The bag directory has no metadata.yaml (or is not a bag at all)."""
+    """The bag directory has no metadata.yaml and no storage file to rebuild it from."""
+
+
+class BadMetadataError(BagError):
+    """metadata.yaml (or the copy a storage file embeds) is not a valid rosbag2 document."""
 
 
 class TruncatedBagError(BagError):
@@ -20,3 +24,7 @@ class UnknownTypeError(BagError):
 
 class InvalidArgumentError(BagError):
     """A command-line argument is malformed (bad remap, negative rate, ...)."""
+
+
+class IncompletePlaybackError(BagError):
+    """``play`` published fewer messages than the selection holds."""

@@ -25,15 +25,21 @@ from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
-from rosbags.interfaces import Connection
-from rosbags.rosbag2 import Reader
 from rosgraph_msgs.msg import Clock
 
-from .bagio import messages, open_bag
-from .core import NS_PER_S, PlaybackTiming, QosOverride, playback_qos, select_topics
-from .errors import BagError, UnknownTypeError
+from .core import (
+    NS_PER_S,
+    PlaybackTiming,
+    PlayCount,
+    QosOverride,
+    match_topics,
+    playback_qos,
+)
+from .errors import UnknownTypeError
+from .metadata import TopicMetadata
 from .qos import to_rclpy_qos
-from .record import message_class
+from .reader import Bag, open_bag
+from .typenames import message_class
 
 READ_AHEAD = 64  # messages read ahead of playback
 ACK_TIMEOUT_S = 2.0  # longest wait for reliable subscribers to acknowledge [s]
@@ -77,9 +83,17 @@ class PlayOptions:
 
 @dataclass
 class PlayStats:
-    """What a run of ``play`` did; lateness = publish time minus due time [s]."""
+    """What a run of ``play`` did; lateness = publish time minus due time [s].
+
+    Attributes:
+        published: Messages published, over all loops.
+        count: What the last pass published, per topic, against what the selection holds.
+        interrupted: Stopped by SIGINT/SIGTERM before the end.
+    """
 
     published: int = 0
+    count: PlayCount = field(default_factory=lambda: PlayCount({}))
+    interrupted: bool = False
     lateness_s: deque[float] = field(default_factory=lambda: deque(maxlen=100_000))  # latest
 
     def line(self) -> str:
@@ -158,26 +172,31 @@ class Player:
                           if opts.clock_hz > 0 else None)
 
     def run(self) -> PlayStats:
-        """Play until the end of the bag (every loop, with ``loop``) or until ``stop`` is set."""
-        with open_bag(self.opts.bag) as reader:
-            available = {c.topic for c in reader.connections}
-            if self.opts.topics is not None:
-                absent = sorted(set(select_topics(self.opts.topics, None)) - available)
-                if absent:
-                    raise BagError(f'bag {self.opts.bag} has no topic {", ".join(absent)} '
-                                   f'(it has {", ".join(sorted(available))})')
-            chosen = set(select_topics(available, self.opts.topics))
-            conns = [c for c in reader.connections if c.topic in chosen]
-            self._create_publishers(conns)
+        """Play until the end of the bag (every loop, with ``loop``) or until ``stop`` is set.
+
+        Raises:
+            IncompletePlaybackError: a pass published fewer messages than the selection holds.
+        """
+        with open_bag(self.opts.bag) as bag:
+            topics = bag.topics
+            chosen = match_topics(topics, self.opts.topics, str(self.opts.bag))
+            self._create_publishers([topics[name] for name in chosen])
             self._wait_for_subscribers()
             if self.opts.delay_s > 0 and self.stop.wait(self.opts.delay_s):
+                self.stats.interrupted = True
                 return self.stats
-            if reader.message_count == 0 or not conns:
-                return self.stats
-            timing = PlaybackTiming(reader.start_time, self.opts.rate,
+            expected = {name: topics[name].message_count for name in chosen}
+            start = bag.metadata.start_ns
+            timing = PlaybackTiming(start, self.opts.rate,
                                     round(self.opts.start_offset_s * NS_PER_S))
             while not self.stop.is_set():
-                self._play_once(reader, conns, timing)
+                self.stats.count = PlayCount(expected)
+                if chosen:
+                    self._play_once(bag, chosen, timing)
+                if self.stop.is_set():
+                    self.stats.interrupted = True
+                    break
+                self.stats.count.check(str(self.opts.bag))
                 if not self.opts.loop:
                     break
         # Reliable messages still in flight would be lost when the process exits right away.
@@ -186,28 +205,21 @@ class Player:
             pub.wait_for_all_acked(Duration(seconds=max(0.0, deadline - time.monotonic())))
         return self.stats
 
-    def _create_publishers(self, conns: list[Connection]) -> None:
-        by_topic: dict[str, list[Connection]] = {}
-        for c in conns:
-            by_topic.setdefault(c.topic, []).append(c)
-        for topic, cs in sorted(by_topic.items()):
-            types = {c.msgtype for c in cs}
-            if len(types) > 1:
-                raise BagError(f'topic {topic} has several types in the bag {sorted(types)}; '
-                               'play it with --topics and --remap to separate them')
-            msgtype = types.pop()
+    def _create_publishers(self, topics: list[TopicMetadata]) -> None:
+        for t in topics:
             try:
-                cls = message_class(msgtype)
+                cls = message_class(t.msgtype)
             except UnknownTypeError as exc:
-                raise UnknownTypeError(f'cannot play {topic}: {exc} (or leave the topic out '
+                raise UnknownTypeError(f'cannot play {t.name}: {exc} (or leave the topic out '
                                        'with --topics)') from None
-            recorded = [q for c in cs for q in getattr(c.ext, 'offered_qos_profiles', [])]
-            bag_qos = playback_qos(recorded)
-            if topic in self.opts.qos_overrides:
-                bag_qos = self.opts.qos_overrides[topic].apply(bag_qos)
-            qos = to_rclpy_qos(bag_qos)
-            out = self.opts.remaps.get(topic, topic)
-            self.publishers[topic] = self.node.create_publisher(cls, out, qos)
+            bag_qos = playback_qos(list(t.offered_qos))
+            if t.name in self.opts.qos_overrides:
+                bag_qos = self.opts.qos_overrides[t.name].apply(bag_qos)
+            elif '/' + t.name in self.opts.qos_overrides:
+                bag_qos = self.opts.qos_overrides['/' + t.name].apply(bag_qos)
+            out = self.opts.remaps.get(t.name) or self.opts.remaps.get('/' + t.name.lstrip('/'),
+                                                                       t.name)
+            self.publishers[t.name] = self.node.create_publisher(cls, out, to_rclpy_qos(bag_qos))
 
     def _wait_for_subscribers(self) -> None:
         if self.opts.wait_for_subscribers_s <= 0:
@@ -221,14 +233,16 @@ class Player:
         if lonely:
             self.node.get_logger().warning(f'no subscriber on {", ".join(lonely)}; playing anyway')
 
-    def _play_once(self, reader: Reader, conns: list[Connection],
-                   timing: PlaybackTiming) -> None:
+    def _play_once(self, bag: Bag, chosen: list[str], timing: PlaybackTiming) -> None:
         clock_period_s = 1.0 / self.opts.clock_hz if self.opts.clock_hz > 0 else 0.0
         t0 = time.monotonic()
         next_clock_s = 0.0
         fast = timing.rate <= 0.0
-        for conn, stamp_ns, data in prefetch(messages(reader, conns, timing.start_ns),
-                                             READ_AHEAD, self.stop):
+        count = self.stats.count
+        for topic, stamp_ns, data in prefetch(bag.messages(chosen), READ_AHEAD, self.stop):
+            if stamp_ns < timing.start_ns:  # before --start-offset: held, not played
+                count.skipped(topic)
+                continue
             due_s = timing.due_s(stamp_ns)
             if not fast:
                 while True:
@@ -247,8 +261,9 @@ class Player:
                 return
             elif self.clock_pub is not None:
                 self._publish_clock(stamp_ns)
-            pub = self.publishers[conn.topic]
-            pub.publish(bytes(data))
+            pub = self.publishers[topic]
+            pub.publish(data)
+            count.published(topic)
             self.stats.published += 1
             if fast:
                 self._flow_control(pub)
@@ -301,4 +316,6 @@ def run_play(opts: PlayOptions, args: list[str] | None = None) -> int:
         for s, handler in previous.items():
             signal.signal(s, handler)
     print(stats.line(), file=sys.stderr, flush=True)
+    if stats.interrupted:
+        print(f'interrupted by the user: {stats.count.summary()}', file=sys.stderr, flush=True)
     return 0
