@@ -252,6 +252,9 @@ class _Reader:
                 value = p['value']
                 text = (self._text(value, scope, w) if isinstance(value, str)
                         else _yaml_scalar(value))
+                # An empty string (e.g. an empty launch argument) stays a string, as in
+                # launch_ros; `-p name:=` alone is refused by rcl.
+                text = text or "''"
                 ros += ['-p', f'{self._text(p["name"], scope, w)}:={text}']
             else:
                 raise LaunchFileError(

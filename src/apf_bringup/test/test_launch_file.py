@@ -226,3 +226,13 @@ def test_sim_namespace_reaches_every_node() -> None:
     assert 'method:=sun' in planner.cmd
     (mcu,) = [p for p in plan.processes if p.kind == 'executable']
     assert mcu.name == 'mock_mcu' and '--ros-args' not in mcu.cmd
+
+
+def test_empty_string_parameter_stays_a_string(tmp_path: Path, ctx: Context) -> None:
+    f = write(tmp_path, """
+launch:
+- arg: {name: token, default: ''}
+- node: {pkg: pkg, exec: talker, param: [{name: token, value: $(var token)}]}
+""")
+    assert read_launch_file(f, {}, ctx).processes[0].cmd[-2:] == ('-p', "token:=''")
+    assert read_launch_file(f, {'token': 's3'}, ctx).processes[0].cmd[-2:] == ('-p', 'token:=s3')
