@@ -70,7 +70,8 @@ def allowed_approach_mps(room_m: npt.NDArray[np.float64], reaction_s: float,
 
 def safety_filter(cmd: Twist2D, pose: Pose2D, obstacles: npt.NDArray[np.float64],
                   params: PlannerParams, *, previous: Twist2D,
-                  velocity_odom: tuple[float, float]) -> SafetyResult:
+                  velocity_odom: tuple[float, float],
+                  walls: npt.NDArray[np.float64] | None = None) -> SafetyResult:
     """Limit ``cmd`` so the footprint keeps ``safety_margin_m`` to every obstacle.
 
     Args:
@@ -80,15 +81,23 @@ def safety_filter(cmd: Twist2D, pose: Pose2D, obstacles: npt.NDArray[np.float64]
         params: planner parameters.
         previous: the command published last tick (base_link).
         velocity_odom: the robot's measured velocity in odom (from odometry) [m/s].
+        walls: (K, 3) boundary half-planes ``(nx, ny, d)``, inward unit normal, inside where
+            ``n·p − d > 0`` (``planner.boundary``, issue 12); treated like obstacles.
     """
-    if obstacles.shape[0] == 0:
+    has_walls = walls is not None and walls.shape[0] > 0
+    if obstacles.shape[0] == 0 and not has_walls:
         return SafetyResult(cmd, False, False, math.inf)
     p = params
     diff = np.array([pose.x, pose.y]) - obstacles[:, :2]          # obstacle → robot
     dist = np.hypot(diff[:, 0], diff[:, 1])
     clearance = dist - obstacles[:, 2] - p.robot_radius_m
-    min_clearance = float(clearance.min())
     n = diff / np.maximum(dist, 1e-9)[:, None]
+    if has_walls:
+        assert walls is not None
+        clearance = np.concatenate([clearance, walls[:, 0] * pose.x + walls[:, 1] * pose.y
+                                    - walls[:, 2] - p.robot_radius_m])
+        n = np.vstack([n, walls[:, :2]])
+    min_clearance = float(clearance.min())
     allowed = allowed_approach_mps(clearance - p.safety_margin_m, p.safety_reaction_s,
                                    p.max_accel_mps2)
     c, s = math.cos(pose.yaw), math.sin(pose.yaw)
