@@ -12,6 +12,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -44,16 +45,22 @@ class SimStack:
     @classmethod
     def launch(cls, procs: ProcessGroup, tmp: Path, world: str, method: str = 'robust', *,
                corrupt_rate: float = 0.0, on_exit: str = 'continue',
-               namespace: str = '') -> SimStack:
-        """Start ``sim.launch.yaml`` on ``world`` with ``method``; wait until all five started."""
+               namespace: str = '', extra_args: Sequence[str] = (),
+               processes: int = 5) -> SimStack:
+        """Start ``sim.launch.yaml`` on ``world`` with ``method``; wait until all started.
+
+        ``extra_args``: more ``name:=value`` launch arguments (e.g. ``view:=true``);
+        ``processes``: how many the launch starts with them (5 without the view).
+        """
         frame_log = tmp / 'set_rates.jsonl'
         runner = procs.start([
             sys.executable, '-m', 'apf_bringup.launch', 'sim', f'world:={world_file(world)}',
             f'method:={method}', f'mcu_link:={tmp / "mcu"}', f'mcu_corrupt_rate:={corrupt_rate}',
-            f'mcu_frame_log:={frame_log}', f'namespace:={namespace}', '--on-exit', on_exit,
-            '--sigterm-timeout', '3'], 'launch')
+            f'mcu_frame_log:={frame_log}', f'namespace:={namespace}', *extra_args,
+            '--on-exit', on_exit, '--sigterm-timeout', '3'], 'launch')
         stack = cls(procs, world, runner, frame_log, tmp / 'mission', namespace)
-        procs.wait_for(lambda: len(stack._read_pids()) == 5, 20.0, 'the five processes of sim')
+        procs.wait_for(lambda: len(stack._read_pids()) == processes, 20.0,
+                       f'the {processes} processes of sim')
         return stack
 
     def _read_pids(self) -> dict[str, int]:

@@ -18,6 +18,14 @@ launch:
         description: File the mock MCU appends one JSON line per SET_RATES received to}
 - arg: {name: params_file, default: $(find-pkg-share apf_bringup)/config/sim.yaml,
         description: Parameters of all nodes for the simulation}
+- arg: {name: view, default: 'false',
+        description: 'true: also start view_node (Foxglove WebSocket + the live page)'}
+- arg: {name: view_address, default: 127.0.0.1,
+        description: 'Address the view binds to; 0.0.0.0 opens it to the network'}
+- arg: {name: view_token, default: '',
+        description: 'Token the page buttons need (required for them off loopback)'}
+- arg: {name: view_port, default: '8080', description: TCP port of the live page}
+- arg: {name: foxglove_port, default: '8765', description: TCP port of the Foxglove WebSocket}
 
 - executable:
     name: mock_mcu
@@ -58,3 +66,15 @@ launch:
     - {from: $(var params_file)}
     - {name: port, value: $(var port)}
     # cmd_vel, odom, base/state are relative names: namespace:=robot1 moves them, no remaps.
+- node:
+    pkg: apf_view
+    exec: view_node
+    name: view_node
+    namespace: $(var namespace)
+    if: $(var view)
+    param:
+    - {from: $(find-pkg-share apf_view)/config/view.yaml}
+    - {name: address, value: $(var view_address)}
+    - {name: token, value: $(var view_token)}
+    - {name: page_port, value: $(var view_port)}
+    - {name: foxglove_port, value: $(var foxglove_port)}
