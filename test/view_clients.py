@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import os
 import socket
 import struct
 import time
@@ -193,3 +194,28 @@ class PageSocket:
                     self.last_state = msg
                     if cond(msg):
                         return dict(msg)
+
+
+# --- the real browser ------------------------------------------------------------------------
+# Debian's chromium, never a browser download (there is no internet here, and `playwright
+# install` is not used): tools/ensure_chromium.sh installs it.
+CHROMIUM_FLAGS = ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic',
+                  '--no-first-run', '--disable-background-networking',
+                  '--disable-component-update', '--disable-sync']
+
+
+def chromium_path() -> str | None:
+    """Debian's chromium, if installed (``tools/ensure_chromium.sh`` installs it)."""
+    for p in ('/usr/bin/chromium', '/usr/bin/chromium-browser'):
+        if os.access(p, os.X_OK):
+            return p
+    return None
+
+
+def port_open(port: int) -> bool:
+    """Whether something accepts TCP connections on 127.0.0.1:``port``."""
+    try:
+        with socket.create_connection(('127.0.0.1', port), timeout=0.5):
+            return True
+    except OSError:
+        return False

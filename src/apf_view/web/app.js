@@ -275,8 +275,6 @@
     g.fillRect(-L / 2, -Wd / 2, L, Wd); g.strokeRect(-L / 2, -Wd / 2, L, Wd);
     g.beginPath(); g.moveTo(0, 0); g.lineTo(L / 2, 0); g.stroke();   // heading
     g.restore();
-    g.fillStyle = COLORS.robot;
-    g.beginPath(); g.arc(px, py, 4, 0, 2 * Math.PI); g.fill();
     const st = s.status;
     if (st && st.forces) {
       const f = st.forces;
@@ -290,6 +288,8 @@
         }
       }
     }
+    g.fillStyle = COLORS.robot;                         // the robot's centre, on top
+    g.beginPath(); g.arc(px, py, 4, 0, 2 * Math.PI); g.fill();
     view.robotPx = [px, py];
     $('topview').dataset.robotPx = px.toFixed(1) + ',' + py.toFixed(1);
   }
