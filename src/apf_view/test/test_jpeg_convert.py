@@ -6,8 +6,9 @@ from types import SimpleNamespace
 import cv2
 import numpy as np
 import pytest
-from apf_view import ros_convert
 from apf_view.jpeg import ImageFormatError, RawImage, to_jpeg
+
+from apf_view import ros_convert
 
 NS = SimpleNamespace
 
