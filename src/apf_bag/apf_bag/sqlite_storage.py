@@ -23,6 +23,8 @@ from .storage import Limits, StorageContents, corrupt
 from .typenames import normalize_type
 
 SQLITE_MAGIC = b'SQLite format 3\x00'
+# sqlite reports a damaged schema with an error text Python may fail to decode.
+_SQL_ERRORS = (sqlite3.Error, UnicodeDecodeError)
 
 
 class Sqlite3Storage:
@@ -51,9 +53,11 @@ class Sqlite3Storage:
             self._db = sqlite3.connect(uri, uri=True, check_same_thread=False)
         except sqlite3.Error as exc:
             raise corrupt(path, f'sqlite cannot open it ({exc})') from None
+        # Damaged text must not raise UnicodeDecodeError in the middle of a query.
+        self._db.text_factory = lambda b: b.decode('utf-8', 'replace')
         try:
             self._layout()
-        except sqlite3.Error as exc:
+        except _SQL_ERRORS as exc:
             self._db.close()
             raise corrupt(path, f'sqlite: {exc}') from None
         except BaseException:
@@ -109,7 +113,7 @@ class Sqlite3Storage:
         if self._contents is None:
             try:
                 self._contents = self._summarise()
-            except sqlite3.Error as exc:
+            except _SQL_ERRORS as exc:
                 raise corrupt(self.path, f'sqlite: {exc}') from None
         return self._contents
 
@@ -177,5 +181,5 @@ class Sqlite3Storage:
                         raise corrupt(self.path, f'a message of {names[tid]} at {stamp!r} has '
                                       'no binary data')
                     yield names[tid], stamp, data
-        except sqlite3.Error as exc:
+        except _SQL_ERRORS as exc:
             raise corrupt(self.path, f'sqlite: {exc}') from None

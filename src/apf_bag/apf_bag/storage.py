@@ -72,6 +72,9 @@ class StorageReader(Protocol):
 
 def corrupt(path: Path, what: str) -> TruncatedBagError:
     """The one-line error for a storage file that is cut short or damaged."""
+    what = ' '.join(what.split())
+    if len(what) > 300:
+        what = what[:297] + '...'
     return TruncatedBagError(
         f'bag file {path} is truncated or corrupt: {what}. Was the recorder killed or the copy '
         'interrupted? Re-record or re-copy it')
