@@ -1,5 +1,6 @@
 """fake_camera_node → detector_node as separate processes over real DDS: the world's objects come
-back in base_link for the pose set on /odom (world = start ∘ odom)."""
+back in base_link for the pose set on /odom (world = start ∘ odom), in detections stamped with the
+frame's capture time."""
 from __future__ import annotations
 
 import math
@@ -65,10 +66,10 @@ def unobstructed(c: Cylinder, others: list[Cylinder]) -> bool:
     return True
 
 
-def odom_msg(pose: Pose2D, sec: int) -> Odometry:
+def odom_msg(pose: Pose2D, stamp: object) -> Odometry:
     m = Odometry()
     m.header.frame_id, m.child_frame_id = 'odom', 'base_link'
-    m.header.stamp.sec = sec
+    m.header.stamp = stamp
     m.pose.pose.position.x, m.pose.pose.position.y = pose.x, pose.y
     m.pose.pose.orientation.z = math.sin(pose.yaw / 2)
     m.pose.pose.orientation.w = math.cos(pose.yaw / 2)
@@ -92,9 +93,11 @@ def test_fake_camera_to_detector_round_trip(procs, ros_env, tmp_path: Path) -> N
     node.create_subscription(Detections, 'apf/detections', got.append, 10)
     pub = node.create_publisher(Odometry, 'odom', 10)
     try:
-        # Poses in odom; each is published with its own stamp, which comes back on the detections.
-        for sec, odom_pose in ((1001, Pose2D(0.0, 0.0, 0.0)), (1002, Pose2D(0.6, 0.2, 0.15)),
-                               (1003, Pose2D(0.9, 0.8, -0.3))):
+        # Poses in odom, each published repeatedly stamped now (as a driver would while the robot
+        # stands); a frame captured after the third sample of a pose shows that pose (the
+        # camera interpolates its odometry history to the capture time).
+        for odom_pose in (Pose2D(0.0, 0.0, 0.0), Pose2D(0.6, 0.2, 0.15),
+                          Pose2D(0.9, 0.8, -0.3)):
             robot = world.start.compose(odom_pose)
             in_base = objects_in_base(world, robot)
             cylinders = [c for _, c in in_base]
@@ -102,11 +105,20 @@ def test_fake_camera_to_detector_round_trip(procs, ros_env, tmp_path: Path) -> N
             assert expected, 'test pose sees nothing'
             deadline = time.monotonic() + 20.0
             match = None
+            sent = 0
+            settled_ns: int | None = None
+            got.clear()
             while time.monotonic() < deadline and match is None:
-                pub.publish(odom_msg(odom_pose, sec))
+                now = node.get_clock().now()
+                pub.publish(odom_msg(odom_pose, now.to_msg()))
+                sent += 1
+                if sent == 3:
+                    settled_ns = now.nanoseconds
                 executor.spin_once(timeout_sec=0.05)
-                match = next((d for d in got if d.header.stamp.sec == sec), None)
-            assert match is not None, f'no detections for the pose stamped {sec}\n{procs.dump()}'
+                if settled_ns is not None:
+                    match = next((d for d in got if d.header.stamp.sec * 1_000_000_000
+                                  + d.header.stamp.nanosec > settled_ns), None)
+            assert match is not None, f'no detections for the pose {odom_pose}\n{procs.dump()}'
             assert match.header.frame_id == 'base_link'
             # Every object fully in view 0.4–2.5 m ahead is found, accurately ...
             for is_target, c in expected:
@@ -115,7 +127,7 @@ def test_fake_camera_to_detector_round_trip(procs, ros_env, tmp_path: Path) -> N
                 best = min((o for o in match.objects if o.kind == kind),
                            key=lambda o, c=c: math.hypot(o.position.x - c.x, o.position.y - c.y))
                 err = math.hypot(best.position.x - c.x, best.position.y - c.y)
-                assert err <= max(0.03, 0.03 * rng), (sec, c, best.position, err)
+                assert err <= max(0.03, 0.03 * rng), (odom_pose, c, best.position, err)
                 assert abs(best.radius - c.radius) <= 0.2 * c.radius
                 assert best.confidence >= 0.5
             # ... and nothing is reported that is not in the world (farther or cut-off objects
@@ -137,6 +149,6 @@ def test_bad_world_file_exits_with_a_clear_message(procs, tmp_path: Path) -> Non
     bad.write_text('arena: {x_min: 0, x_max: 1, y_min: 0, y_max: 1}\nstart: [0, 0]\n')
     proc = procs.start([BIN / 'fake_camera_node', '--ros-args', '-p', f'world_file:={bad}'],
                        'fake_camera')
-    assert proc.wait(timeout=30) == 1
+    assert proc.wait(timeout=30) == 2  # EXIT_CONFIG: fix the configuration
     log = procs.log(proc)
     assert 'start: expected a list of 3 numbers' in log and 'Traceback' not in log

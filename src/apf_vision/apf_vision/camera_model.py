@@ -21,10 +21,79 @@ import yaml
 # (x forward, y left, z up).
 _BODY_FROM_OPTICAL = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
 SUPPORTED_DISTORTION = ('plumb_bob', 'rational_polynomial', '')
+MIN_IMAGE_SIDE_PX = 16  # smaller images cannot show an object the detector could measure
+MAX_IMAGE_SIDE_PX = 8192
+# Focal length per image width: 0.01 is a 178.9 deg field of view, 100 is 0.57 deg [1].
+MIN_FOCAL_PER_WIDTH, MAX_FOCAL_PER_WIDTH = 0.01, 100.0
+MAX_DISTORTION_COEFF = 1e4  # |k_i|, |p_i|: real lenses are within tens
+MAX_MOUNT_OFFSET_M = 10.0
+MAX_MOUNT_HEIGHT_M = 10.0
 
 
 class CameraModelError(ValueError):
     """Camera intrinsics or a calibration file are unusable."""
+
+
+def _finite(values: tuple[float, ...]) -> bool:
+    return all(isinstance(v, int | float) and math.isfinite(v) for v in values)
+
+
+def intrinsics_problem(intr: Intrinsics) -> str:
+    """Why ``intr`` cannot be used, or ``''``: every check of the camera model core.
+
+    Image size within [MIN_IMAGE_SIDE_PX, MAX_IMAGE_SIDE_PX], K finite with fx, fy > 0 and a
+    plausible field of view, no skew, bottom row (0, 0, 1), the principal point inside the image,
+    a supported distortion model with finite coefficients of a length OpenCV knows.
+    """
+    w, h = intr.width, intr.height
+    if not (isinstance(w, int) and isinstance(h, int)) or not (
+            MIN_IMAGE_SIDE_PX <= w <= MAX_IMAGE_SIDE_PX
+            and MIN_IMAGE_SIDE_PX <= h <= MAX_IMAGE_SIDE_PX):
+        return (f'image size {w}x{h} outside {MIN_IMAGE_SIDE_PX}..{MAX_IMAGE_SIDE_PX} px per '
+                'side: send the camera_info of the images')
+    k = intr.k
+    if len(k) != 9 or not _finite(k):
+        return f'K must be 9 finite numbers, got {k}: recalibrate the camera'
+    fx, skew, cx, fy, cy = k[0], k[1], k[2], k[4], k[5]
+    lo, hi = MIN_FOCAL_PER_WIDTH * w, MAX_FOCAL_PER_WIDTH * w
+    if not (lo <= fx <= hi and lo <= fy <= hi):
+        return (f'focal lengths fx={fx}, fy={fy} outside {lo:g}..{hi:g} px for a {w} px wide '
+                'image (fx, fy > 0, a field of view of 0.6..179 deg): recalibrate the camera')
+    if not 0.2 <= fy / fx <= 5.0:
+        return f'pixel aspect fy/fx = {fy / fx:.3g} outside 0.2..5: recalibrate the camera'
+    if abs(skew) > 1e-6 * fx or k[3] != 0.0 or (k[6], k[7], k[8]) != (0.0, 0.0, 1.0):
+        return (f'K must be [fx 0 cx; 0 fy cy; 0 0 1] (no skew), got {k}: recalibrate the '
+                'camera')
+    if not (-0.5 <= cx <= w - 0.5 and -0.5 <= cy <= h - 0.5):
+        return (f'principal point ({cx}, {cy}) outside the {w}x{h} image: recalibrate the '
+                'camera')
+    if intr.distortion_model not in SUPPORTED_DISTORTION:
+        return (f'distortion model {intr.distortion_model!r} unsupported: use plumb_bob or '
+                'rational_polynomial (rectify fisheye images first)')
+    if len(intr.d) not in (0, 4, 5, 8, 12, 14):
+        return f'D must have 0, 4, 5, 8, 12 or 14 numbers, got {len(intr.d)}'
+    if not _finite(intr.d) or any(abs(c) > MAX_DISTORTION_COEFF for c in intr.d):
+        return (f'distortion coefficients must be finite and within +-{MAX_DISTORTION_COEFF:g},'
+                f' got {intr.d}: recalibrate the camera')
+    return ''
+
+
+def mounting_problem(m: Mounting) -> str:
+    """Why a camera mounting cannot be used, or ``''``."""
+    values = (m.x_m, m.y_m, m.height_m, m.pitch_rad, m.yaw_rad)
+    if not _finite(values):
+        return (f'camera mounting must be finite, got x={m.x_m}, y={m.y_m}, '
+                f'height={m.height_m}, pitch={m.pitch_rad}, yaw={m.yaw_rad}')
+    if abs(m.x_m) > MAX_MOUNT_OFFSET_M or abs(m.y_m) > MAX_MOUNT_OFFSET_M:
+        return (f'camera position ({m.x_m}, {m.y_m}) m is more than {MAX_MOUNT_OFFSET_M:g} m '
+                'from base_link')
+    if not 0.0 < m.height_m <= MAX_MOUNT_HEIGHT_M:
+        return f'camera height must be in (0, {MAX_MOUNT_HEIGHT_M:g}] m, got {m.height_m}'
+    if not -math.pi / 2 < m.pitch_rad < math.pi / 2:
+        return f'camera pitch must be in (-pi/2, pi/2), got {m.pitch_rad}'
+    if not -math.pi <= m.yaw_rad <= math.pi:
+        return f'camera yaw must be in [-pi, pi], got {m.yaw_rad}'
+    return ''
 
 
 @dataclass(frozen=True)
@@ -38,16 +107,9 @@ class Intrinsics:
     distortion_model: str = 'plumb_bob'
 
     def __post_init__(self) -> None:
-        if self.width <= 0 or self.height <= 0:
-            raise CameraModelError(f'image size must be positive, got {self.width}x{self.height}')
-        if len(self.k) != 9 or self.k[0] <= 0.0 or self.k[4] <= 0.0:
-            raise CameraModelError(f'K must be 9 numbers with fx, fy > 0, got {self.k}')
-        if self.distortion_model not in SUPPORTED_DISTORTION:
-            raise CameraModelError(
-                f'distortion model {self.distortion_model!r} unsupported: use plumb_bob or '
-                'rational_polynomial (rectify fisheye images first)')
-        if len(self.d) not in (0, 4, 5, 8, 12, 14):
-            raise CameraModelError(f'D must have 0, 4, 5, 8, 12 or 14 numbers, got {len(self.d)}')
+        problem = intrinsics_problem(self)
+        if problem:
+            raise CameraModelError(problem)
 
     @property
     def k_matrix(self) -> np.ndarray:
@@ -81,7 +143,7 @@ def pinhole_from_fov(width: int, height: int, hfov_rad: float) -> Intrinsics:
         height: image height [px].
         hfov_rad: horizontal field of view [rad], in (0, π).
     """
-    if not 0.0 < hfov_rad < math.pi:
+    if not 0.0 < hfov_rad < math.pi:  # also refuses NaN
         raise CameraModelError(f'hfov_rad must be in (0, pi), got {hfov_rad}')
     f = (width / 2.0) / math.tan(hfov_rad / 2.0)
     return Intrinsics(width, height, (f, 0.0, (width - 1) / 2.0, 0.0, f, (height - 1) / 2.0,
@@ -105,11 +167,11 @@ def parse_camera_info_yaml(data: Any) -> Intrinsics:
                                    + (f' of {n} numbers' if n else ''))
         try:
             return tuple(float(v) for v in values)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise CameraModelError(f'camera info YAML: {key}.data holds a non-number') from None
 
     for key in ('image_width', 'image_height'):
-        if not isinstance(data.get(key), int):
+        if not isinstance(data.get(key), int) or isinstance(data.get(key), bool):
             raise CameraModelError(f'camera info YAML: {key} must be an integer')
     return Intrinsics(int(data['image_width']), int(data['image_height']),
                       matrix('camera_matrix', 9), matrix('distortion_coefficients', None),
@@ -119,11 +181,55 @@ def parse_camera_info_yaml(data: Any) -> Intrinsics:
 def load_camera_info_yaml(path: str | Path) -> Intrinsics:
     """Read a camera_calibration YAML file (see :func:`parse_camera_info_yaml`)."""
     try:
-        return parse_camera_info_yaml(yaml.safe_load(Path(path).read_text()))
+        raw = Path(path).read_bytes()[:CAMERA_INFO_MAX_BYTES + 1]
     except OSError as err:
         raise CameraModelError(f'cannot read camera info {path}: {err.strerror}') from None
+    if len(raw) > CAMERA_INFO_MAX_BYTES:
+        raise CameraModelError(f'camera info {path} is larger than {CAMERA_INFO_MAX_BYTES} '
+                               'bytes: not a calibration file')
+    try:
+        text = raw.decode('utf-8')
+    except UnicodeDecodeError:
+        raise CameraModelError(f'camera info {path} is not text (binary file?)') from None
+    try:
+        data = yaml.safe_load(text)
     except yaml.YAMLError as err:
-        raise CameraModelError(f'camera info {path} is not valid YAML: {err}') from None
+        raise CameraModelError(f'camera info {path} is not valid YAML: {err}'[:300]) from None
+    except RecursionError:
+        raise CameraModelError(f'camera info {path}: nested too deeply') from None
+    try:
+        return parse_camera_info_yaml(data)
+    except CameraModelError as err:
+        raise CameraModelError(f'{path}: {err}') from None
+
+
+CAMERA_INFO_MAX_BYTES = 1_000_000
+
+
+def resolve_url(url: str) -> Path:
+    """``file:///abs``, ``package://pkg/rel`` or a plain path → a filesystem path.
+
+    Raises:
+        CameraModelError: a ``package://`` URL naming a package that is not installed.
+    """
+    if url.startswith('file://'):
+        return Path(url[len('file://'):])
+    if url.startswith('package://'):
+        from ament_index_python.packages import (  # noqa: PLC0415 — only for package:// URLs
+            PackageNotFoundError,
+            get_package_share_directory,
+        )
+        pkg, _, rel = url[len('package://'):].partition('/')
+        try:
+            return Path(get_package_share_directory(pkg)) / rel
+        except PackageNotFoundError:
+            raise CameraModelError(f'camera_info_url {url}: package {pkg!r} not found') from None
+    return Path(url)
+
+
+def load_camera_info_url(url: str) -> Intrinsics:
+    """Intrinsics from a camera_info_url (a camera_calibration YAML; see :func:`resolve_url`)."""
+    return load_camera_info_yaml(resolve_url(url))
 
 
 @dataclass(frozen=True)
@@ -137,10 +243,9 @@ class Mounting:
     yaw_rad: float = 0.0
 
     def __post_init__(self) -> None:
-        if self.height_m <= 0.0:
-            raise CameraModelError(f'camera height must be > 0 m, got {self.height_m}')
-        if not -math.pi / 2 < self.pitch_rad < math.pi / 2:
-            raise CameraModelError(f'camera pitch must be in (-pi/2, pi/2), got {self.pitch_rad}')
+        problem = mounting_problem(self)
+        if problem:
+            raise CameraModelError(problem)
 
 
 @dataclass(frozen=True)

@@ -1,20 +1,22 @@
 """camera_node: an OpenCV camera (index, device path or video file) as ROS image topics.
 
-A lifecycle node (it owns hardware): configure → activate starts capturing, deactivate releases
-the camera.
+A lifecycle node (it owns hardware): configure loads the calibration, activate opens the camera
+and starts capturing, deactivate releases the camera.
 
-Publishes /camera/image_raw (bgr8) and /camera/camera_info with sensor-data QoS, stamped with the
+Publishes camera/image_raw (bgr8) and camera/camera_info with sensor-data QoS, stamped with the
 time the frame was read. When the camera fails (unplugged, end of a file) it releases it, reports
-WARN on /diagnostics and tries to reopen every ``reopen_period_s``; the node stays up.
+WARN on /diagnostics and tries to reopen every ``reopen_period_s``; the node stays up. With
+``autostart`` (the default) ``main()`` configures and activates it: a calibration that cannot be
+used exits with EXIT_CONFIG (2), a camera that cannot be opened at all with EXIT_FAILURE (1).
 """
 from __future__ import annotations
 
 import math
-import sys
 import time
 from typing import Any
 
-import rclpy
+import numpy as np
+from apf_common.node import CallbackGuard, ConfigError, ParamBinding, StartupError, main_for
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
@@ -24,29 +26,16 @@ from rclpy.timer import Timer
 from sensor_msgs.msg import CameraInfo, Image
 
 from apf_vision import qos
-from apf_vision.camera_model import CameraModelError, Intrinsics, pinhole_from_fov
+from apf_vision.camera_model import (
+    CameraModelError,
+    Intrinsics,
+    load_camera_info_url,
+    pinhole_from_fov,
+)
 from apf_vision.capture import FrameSource, OpenCvSource
 from apf_vision.diagnostics import ERROR, OK, WARN, status_array
-from apf_vision.node_params import Spec, declare, merged
-from apf_vision.ros_convert import camera_info_msg, image_msg, load_camera_info_url
-from apf_vision.spin import spin_until_shutdown
-
-SPECS = (
-    Spec('device', '0', 'Camera index ("0"), device path (/dev/video2) or video file',
-         read_only=True),
-    Spec('width', 640, 'Requested frame width [px]', 16, 4096, read_only=True),
-    Spec('height', 480, 'Requested frame height [px]', 16, 4096, read_only=True),
-    Spec('fps', 30.0, 'Requested and published frame rate [1/s]', 0.5, 240.0, read_only=True),
-    Spec('frame_id', 'camera_optical', 'frame_id of the images', read_only=True),
-    Spec('camera_info_url', '', 'camera_calibration YAML (file://, package:// or a path); '
-         'empty = an uncalibrated pinhole with default_hfov_deg'),
-    Spec('default_hfov_deg', 60.0, 'Horizontal FOV assumed without calibration [deg]', 10.0,
-         170.0),
-    Spec('reopen_period_s', 1.0, 'Wait between attempts to reopen a failed camera [s]', 0.05,
-         60.0),
-    Spec('autostart', True, 'Configure and activate at start-up (false: wait for a lifecycle '
-         'manager)', read_only=True),
-)
+from apf_vision.node_params import CameraNodeParams
+from apf_vision.ros_convert import ImageMsgBuffer, camera_info_msg
 
 
 class CameraNode(LifecycleNode):
@@ -59,13 +48,17 @@ class CameraNode(LifecycleNode):
     """
 
     def __init__(self, source: FrameSource | None = None, **kwargs: Any) -> None:
+        kwargs.setdefault('allow_undeclared_parameters', True)
         super().__init__('camera_node', **kwargs)
-        declare(self, SPECS)
+        self._guard = CallbackGuard(self)
+        self._binding = ParamBinding(self, CameraNodeParams, self._on_params)
         self._given_source = source
-        self._frame_id = str(self.get_parameter('frame_id').value)
+        self._frame_id = self._binding.values.frame_id
         self._source: FrameSource | None = None
         self._calibration: Intrinsics | None = None
         self._info_for_size: Intrinsics | None = None
+        self._info_msg: CameraInfo | None = None
+        self._buffer: ImageMsgBuffer | None = None
         self._pub_image: Publisher | None = None
         self._pub_info: Publisher | None = None
         self._capture: Timer | None = None
@@ -77,21 +70,34 @@ class CameraNode(LifecycleNode):
         self._reconnects = 0
         self._failures = 0
         self._last_diag = (time.monotonic(), 0)
-        self.add_on_set_parameters_callback(self._on_set)
-        self.create_timer(1.0, self._diagnose)
+        self.configure_error = ''  # why the last configure failed
+        # The calibration is a file: a set request for a new one is checked by loading it.
+        self.add_on_set_parameters_callback(self._check_calibration)
+        self.create_timer(1.0, self._guard.wrap('diagnostics', self._diagnose))
+
+    @property
+    def params(self) -> CameraNodeParams:
+        """The current parameter values."""
+        return self._binding.values
+
+    @property
+    def camera_open(self) -> bool:
+        """True while frames can be read from the camera."""
+        return self._open
 
     # -- lifecycle -------------------------------------------------------------------------
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Load the calibration, create the source and the (lifecycle) publishers."""
-        v = merged(self, SPECS)
+        p = self._binding.values
         try:
-            self._calibration = self._load_calibration(v)
-        except (CameraModelError, LookupError) as err:
+            self._calibration = self._load_calibration(p.camera_info_url)
+        except CameraModelError as err:
+            self.configure_error = str(err)
             self.get_logger().error(f'configure failed: {err}')
             return TransitionCallbackReturn.FAILURE
-        self._frame_id = str(v['frame_id'])
-        self._source = self._given_source or OpenCvSource(str(v['device']), int(v['width']),
-                                                          int(v['height']), float(v['fps']))
+        self.configure_error = ''
+        self._frame_id = p.frame_id
+        self._source = self._given_source or OpenCvSource(p.device, p.width, p.height, p.fps)
         self._pub_image = self.create_lifecycle_publisher(Image, 'camera/image_raw', qos.SENSOR)
         self._pub_info = self.create_lifecycle_publisher(CameraInfo, 'camera/camera_info',
                                                          qos.SENSOR)
@@ -105,9 +111,9 @@ class CameraNode(LifecycleNode):
         self._next_open = time.monotonic()
         if not self._open:
             self.get_logger().warning(
-                f'cannot open camera {self.get_parameter("device").value!r}: will retry')
-        self._capture = self.create_timer(1.0 / float(self.get_parameter('fps').value),
-                                          self._tick)
+                f'cannot open camera {self._binding.values.device!r}: will retry')
+        self._capture = self.create_timer(1.0 / self._binding.values.fps,
+                                          self._guard.wrap('capture', self._tick))
         self._state = 'active'
         return super().on_activate(state)
 
@@ -142,19 +148,23 @@ class CameraNode(LifecycleNode):
             self._source.close()
         self._open = False
 
-    def _load_calibration(self, v: dict[str, Any]) -> Intrinsics | None:
-        if not v['camera_info_url']:
-            return None
-        return load_camera_info_url(str(v['camera_info_url']))
+    @staticmethod
+    def _load_calibration(url: str) -> Intrinsics | None:
+        return load_camera_info_url(url) if url else None
 
-    def _on_set(self, params: list[Parameter]) -> SetParametersResult:
-        v = merged(self, SPECS, params)
-        try:
-            self._calibration = self._load_calibration(v)
-        except (CameraModelError, LookupError) as err:
-            return SetParametersResult(successful=False, reason=str(err))
-        self._info_for_size = None
+    def _check_calibration(self, params: list[Parameter]) -> SetParametersResult:
+        for prm in params:
+            if prm.name == 'camera_info_url' and isinstance(prm.value, str):
+                try:
+                    self._load_calibration(prm.value)
+                except CameraModelError as err:
+                    return SetParametersResult(successful=False, reason=str(err))
         return SetParametersResult(successful=True)
+
+    def _on_params(self, old: CameraNodeParams, new: CameraNodeParams) -> None:
+        if new.camera_info_url != old.camera_info_url and self._state != 'unconfigured':
+            self._calibration = self._load_calibration(new.camera_info_url)
+        self._info_for_size = None
 
     def _intrinsics(self, width: int, height: int) -> Intrinsics:
         """Calibration for this frame size (scaled if the camera picked another mode)."""
@@ -166,8 +176,7 @@ class CameraNode(LifecycleNode):
             self.get_logger().warning('no camera_info_url: publishing an uncalibrated pinhole '
                                       'camera_info; calibrate for metric accuracy')
             intr = pinhole_from_fov(width, height,
-                                    math.radians(float(self.get_parameter('default_hfov_deg')
-                                                       .value)))
+                                    math.radians(self._binding.values.default_hfov_deg))
         elif (cal.width, cal.height) != (width, height):
             self.get_logger().warning(f'calibration is {cal.width}x{cal.height}, frames are '
                                       f'{width}x{height}: scaling K')
@@ -175,34 +184,43 @@ class CameraNode(LifecycleNode):
         else:
             intr = cal
         self._info_for_size = intr
+        self._info_msg = None
         return intr
 
     def _tick(self) -> None:
         if self._source is None or self._pub_image is None or self._pub_info is None:
             return
         now = time.monotonic()
+        reopen_s = self._binding.values.reopen_period_s
         if not self._open:
             if now < self._next_open:
                 return
             self._open = self._source.open()
-            self._next_open = now + float(self.get_parameter('reopen_period_s').value)
+            self._next_open = now + reopen_s
             if not self._open:
                 return
             self._reconnects += 1
             self.get_logger().info('camera reopened')
         frame = self._source.read()
         stamp = self.get_clock().now().to_msg()
-        if frame is None:
+        if frame is None or frame.ndim != 3 or frame.shape[2] != 3 or frame.dtype != np.uint8:
             self._failures += 1
             self._open = False
             self._source.close()
-            self._next_open = now + float(self.get_parameter('reopen_period_s').value)
+            self._next_open = now + reopen_s
             self.get_logger().warning('camera read failed (unplugged?): reopening',
                                       throttle_duration_sec=2.0)
             return
         h, w = frame.shape[:2]
-        self._pub_image.publish(image_msg(frame, self._frame_id, stamp))
-        self._pub_info.publish(camera_info_msg(self._intrinsics(w, h), self._frame_id, stamp))
+        intr = self._intrinsics(w, h)
+        if self._buffer is None or (self._buffer.width, self._buffer.height) != (w, h):
+            self._buffer = ImageMsgBuffer(w, h, self._frame_id)
+        np.copyto(self._buffer.pixels, frame)
+        self._pub_image.publish(self._buffer.message(stamp))
+        if self._info_msg is None:
+            self._info_msg = camera_info_msg(intr, self._frame_id, stamp)
+        self._info_msg.header.stamp = stamp
+        self._pub_info.publish(self._info_msg)
         self._frames += 1
 
     def _diagnose(self) -> None:
@@ -217,9 +235,12 @@ class CameraNode(LifecycleNode):
                 (WARN, 'camera lost: reopening')
         else:
             level, text = OK, 'streaming'
+        if self._guard.total:
+            level = max(level, WARN)
+            text += f'; callback exceptions: {self._guard.last_error}'
         self._pub_diag.publish(status_array(self, 'capture', level, text, {
             'frames': self._frames, 'rate_hz': f'{rate:.1f}', 'reconnects': self._reconnects,
-            'read_failures': self._failures,
+            'read_failures': self._failures, 'callback_errors': self._guard.total,
             'calibrated': self._calibration is not None}))
 
     def destroy_node(self) -> None:
@@ -228,20 +249,31 @@ class CameraNode(LifecycleNode):
         super().destroy_node()
 
 
-def main(args: list[str] | None = None) -> None:
-    """Run the camera driver until shut down (configured and activated unless autostart:=false)."""
-    rclpy.init(args=args)
+def start_camera_node() -> CameraNode:
+    """The node as ``main()`` runs it: configured and activated unless ``autostart`` is false.
+
+    Raises:
+        ConfigError: the calibration cannot be used (exit code EXIT_CONFIG).
+        StartupError: the camera cannot be opened at all (exit code EXIT_FAILURE).
+    """
     node = CameraNode()
-    if node.get_parameter('autostart').value:
-        if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:
-            # Start-up configuration error (bad calibration): the reason is logged; exit 1.
-            node.get_logger().fatal('cannot configure: see the error above')
-            node.destroy_node()
-            rclpy.try_shutdown()
-            sys.exit(1)
-        node.trigger_activate()
-    spin_until_shutdown(node)
+    if not node.params.autostart:
+        return node
+    if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+        reason = node.configure_error or 'see the error above'
+        node.destroy_node()
+        raise ConfigError(f'cannot configure camera_node: {reason}')
+    if node.trigger_activate() != TransitionCallbackReturn.SUCCESS or not node.camera_open:
+        device = node.params.device
+        node.destroy_node()
+        raise StartupError(f'cannot open camera {device!r}: check the device parameter, the '
+                           'cable and the permissions (or start with autostart:=false and let a '
+                           'lifecycle manager retry)')
+    return node
+
+
+main = main_for(start_camera_node, 'camera_node')
 
 
 if __name__ == '__main__':
-    main()
+    main(None)

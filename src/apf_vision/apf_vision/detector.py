@@ -19,7 +19,30 @@ import cv2
 import numpy as np
 
 from apf_vision.camera_model import CameraModel, cylinder_from_silhouette
-from apf_vision.segmentation import Blob, Colour, SegmentationParams, segment
+from apf_vision.segmentation import Blob, Colour, SegmentationParams, find_blobs
+
+
+class ImageError(ValueError):
+    """An image the detector cannot use (shape, type, or a size other than the camera's)."""
+
+
+def _keep(blobs: list[Blob], n: int) -> tuple[list[Blob], int]:
+    """At most ``n`` blobs: the largest red one (the target) and then the largest of any colour.
+
+    Returns the kept blobs (red first, each colour largest first, as :func:`find_blobs` orders
+    them) and how many were dropped.
+    """
+    if len(blobs) <= n:
+        return blobs, 0
+    reds = [b for b in blobs if b.colour is Colour.RED]
+    ranked = sorted(blobs, key=lambda b: -b.area_px)
+    keep_ids = {id(reds[0])} if reds else set()
+    for b in ranked:
+        if len(keep_ids) >= n:
+            break
+        keep_ids.add(id(b))
+    kept = [b for b in blobs if id(b) in keep_ids]
+    return kept, len(blobs) - len(kept)
 
 
 class Fit(enum.Enum):
@@ -41,6 +64,8 @@ class DetectorParams:
         default_radius_m: radius assumed when it cannot be measured [m].
         max_range_m: detections farther than this from base_link are dropped [m].
         min_confidence: detections below this confidence are dropped.
+        max_objects: blobs examined per frame (the largest; the largest red one always), and
+            detections reported; bounds the cost of a frame full of specks.
     """
 
     segmentation: SegmentationParams = field(default_factory=SegmentationParams)
@@ -49,8 +74,11 @@ class DetectorParams:
     default_radius_m: float = 0.06
     max_range_m: float = 6.0
     min_confidence: float = 0.1
+    max_objects: int = 32
 
     def __post_init__(self) -> None:
+        if not self.max_objects >= 1:
+            raise ValueError(f'max_objects must be >= 1, got {self.max_objects}')
         if not 0.0 < self.min_radius_m <= self.default_radius_m <= self.max_radius_m:
             raise ValueError('need 0 < min_radius_m <= default_radius_m <= max_radius_m, got '
                              f'{self.min_radius_m}, {self.default_radius_m}, {self.max_radius_m}')
@@ -86,13 +114,24 @@ class Detection:
     truncated: bool
     fit: Fit
 
+    def is_valid(self) -> bool:
+        """Finite position, a finite radius > 0 and a confidence in [0, 1]: publishable."""
+        return (math.isfinite(self.x_m) and math.isfinite(self.y_m)
+                and math.isfinite(self.radius_m) and self.radius_m > 0.0
+                and 0.0 <= self.confidence <= 1.0)
+
 
 @dataclass(frozen=True, eq=False)
 class DetectionFrame:
-    """Everything found in one image: detections (most confident first) and the raw blobs."""
+    """Everything found in one image: detections (most confident first) and the raw blobs.
+
+    ``clipped`` counts the blobs (or coarse regions) left out because the frame held more than
+    ``max_objects``: when it is > 0, some smaller objects in view are not reported.
+    """
 
     detections: tuple[Detection, ...]
     blobs: tuple[Blob, ...]
+    clipped: int = 0
 
 
 @dataclass(frozen=True, eq=False)
@@ -135,22 +174,36 @@ class Detector:
         self._cos_yaw, self._sin_yaw = math.cos(m.yaw_rad), math.sin(m.yaw_rad)
 
     def detect(self, bgr: np.ndarray) -> DetectionFrame:
-        """Detections in one BGR image whose size matches the camera model."""
+        """Detections in one BGR image whose size matches the camera model.
+
+        Raises:
+            ImageError: not an H×W×3 uint8 image of the camera model's size.
+        """
         intr = self.model.intrinsics
+        if not isinstance(bgr, np.ndarray) or bgr.ndim != 3 or bgr.shape[2] != 3 or \
+                bgr.dtype != np.uint8:
+            raise ImageError(f'expected an H×W×3 uint8 BGR image, got '
+                             f'{getattr(bgr, "shape", "?")} {getattr(bgr, "dtype", "?")}')
         if bgr.shape[:2] != (intr.height, intr.width):
-            raise ValueError(f'image is {bgr.shape[1]}x{bgr.shape[0]}, camera model is '
+            raise ImageError(f'image is {bgr.shape[1]}x{bgr.shape[0]}, camera model is '
                              f'{intr.width}x{intr.height}: send the matching camera_info')
-        blobs = segment(bgr, self.params.segmentation)
+        p = self.params
+        found = find_blobs(bgr, p.segmentation, 2 * p.max_objects)
+        blobs, clipped = _keep(found.blobs, p.max_objects)
+        clipped += found.clipped
         out: list[Detection] = []
         for blob in blobs:
             others = [b for b in blobs if b.colour is not blob.colour]
             prof = self._profile(blob, others)
             for seg in self._split(blob, prof):
                 det = self._fit(seg, prof, others)
-                if det is not None and det.confidence >= self.params.min_confidence:
+                if det is not None and det.confidence >= p.min_confidence and det.is_valid():
                     out.append(det)
         out.sort(key=lambda d: -d.confidence)
-        return DetectionFrame(tuple(out), tuple(blobs))
+        if len(out) > p.max_objects:
+            clipped += len(out) - p.max_objects
+            out = out[:p.max_objects]
+        return DetectionFrame(tuple(out), tuple(blobs), clipped)
 
     # -- geometry helpers ------------------------------------------------------------------
     def _heading(self, xy: np.ndarray) -> np.ndarray:

@@ -1,203 +1,200 @@
 """detector_node: camera images → red target and green obstacles on the floor, in base_link.
 
-Subscribes /camera/image_raw (bgr8 or rgb8) and /camera/camera_info; publishes /apf/detections
-(apf_msgs/Detections, frame ``base_frame_id``, the image's stamp) and /apf/debug_image. Frames are
-processed in the image callback: the frame *is* the event, processing takes ~1-2 ms, and the
-subscription keeps only the newest frame, so a slow moment drops frames instead of adding latency.
+Subscribes camera/image_raw (bgr8 or rgb8) and camera/camera_info; publishes apf/detections
+(apf_msgs/Detections, frame ``base_frame_id``, the image's stamp) and apf/debug_image (only while
+subscribed, at most ``debug_image_max_rate_hz``). Frames are processed in the image callback: the
+frame *is* the event, processing takes ~1-2 ms, and the subscription keeps only the newest frame,
+so a slow moment drops frames instead of adding latency.
+
+Hostile input: an image or camera_info the cores refuse is dropped with the reason (log,
+rate-limited, and WARN/ERROR on /diagnostics); a refused camera_info leaves the last good camera
+model in use; any other exception in a callback is caught at the node boundary
+(:class:`apf_common.node.CallbackGuard`), counted on /diagnostics, and the node goes on. Nothing
+is published for a frame that was not fully processed.
 """
 from __future__ import annotations
 
-import sys
 import time
 from typing import Any
 
 import cv2
-import rclpy
+from apf_common.node import CallbackGuard, ParamBinding, main_for
 from diagnostic_msgs.msg import DiagnosticArray
-from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from sensor_msgs.msg import CameraInfo, Image
 
 from apf_msgs.msg import Detections
 from apf_vision import qos
-from apf_vision.camera_model import CameraModel, CameraModelError, Intrinsics
+from apf_vision.camera_model import (
+    CameraModel,
+    CameraModelError,
+    Intrinsics,
+    load_camera_info_url,
+)
 from apf_vision.debug_draw import draw_debug
-from apf_vision.detector import Detector, DetectorParams
+from apf_vision.detector import Detector, ImageError
 from apf_vision.diagnostics import ERROR, OK, WARN, status_array
 from apf_vision.image_codec import ImageFormatError
-from apf_vision.node_params import MOUNTING_SPECS, Spec, declare, merged, mounting_from
+from apf_vision.node_params import DetectorNodeParams
 from apf_vision.ros_convert import (
+    camera_info_key,
     detections_msg,
     image_from_msg,
     image_msg,
     intrinsics_from_msg,
-    load_camera_info_url,
 )
-from apf_vision.segmentation import HsvRange, SegmentationParams
-from apf_vision.spin import spin_until_shutdown
+from apf_vision.stats import Window
 
-SPECS = (
-    Spec('red_hue_low_max', 10, 'Red, lower hue range 0..this (OpenCV hue 0..179)', 0, 179),
-    Spec('red_hue_high_min', 168, 'Red, upper hue range this..179 (red wraps around 0)', 0, 179),
-    Spec('red_sat_min', 110, 'Red, minimum saturation', 0, 255),
-    Spec('red_val_min', 50, 'Red, minimum value (brightness)', 0, 255),
-    Spec('green_hue_min', 40, 'Green, minimum hue', 0, 179),
-    Spec('green_hue_max', 85, 'Green, maximum hue', 0, 179),
-    Spec('green_sat_min', 90, 'Green, minimum saturation', 0, 255),
-    Spec('green_val_min', 40, 'Green, minimum value (brightness)', 0, 255),
-    Spec('open_ksize', 3, 'Morphological opening kernel [px] (removes specks), 0 = off', 0, 15),
-    Spec('close_ksize', 3, 'Morphological closing kernel [px] (fills holes), 0 = off', 0, 15),
-    Spec('min_area_px', 40, 'Smallest blob kept [px^2]', 1, 1000000),
-    Spec('downscale', 4, 'Coarse pass on an image this many times smaller (1 = off)', 1, 4),
-    Spec('min_radius_m', 0.01, 'Smallest plausible object radius [m]', 0.001, 2.0),
-    Spec('max_radius_m', 0.5, 'Largest plausible object radius [m]', 0.001, 5.0),
-    Spec('default_radius_m', 0.06, 'Radius assumed when it cannot be measured [m]', 0.001, 5.0),
-    Spec('max_range_m', 6.0, 'Detections farther from base_link are dropped [m]', 0.1, 100.0),
-    Spec('min_confidence', 0.1, 'Detections below this confidence are dropped', 0.0, 1.0),
-    *MOUNTING_SPECS,
-    Spec('camera_info_url', '', 'Calibration YAML used until /camera/camera_info arrives '
-         '(file://, package:// or a path); empty = wait for the topic'),
-    Spec('publish_debug_image', True, 'Publish /apf/debug_image (only while subscribed)'),
-    Spec('base_frame_id', 'base_link', 'frame_id of the detections', read_only=True),
-    Spec('num_threads', 1, 'OpenCV threads (1 leaves the other cores to the stack)', 1, 16),
-)
-
-
-def detector_params(v: dict[str, Any]) -> DetectorParams:
-    """DetectorParams from merged parameter values (raises ValueError when inconsistent)."""
-    seg = SegmentationParams(
-        red=(HsvRange(0, int(v['red_hue_low_max']), int(v['red_sat_min']), 255,
-                      int(v['red_val_min']), 255),
-             HsvRange(int(v['red_hue_high_min']), 179, int(v['red_sat_min']), 255,
-                      int(v['red_val_min']), 255)),
-        green=(HsvRange(int(v['green_hue_min']), int(v['green_hue_max']),
-                        int(v['green_sat_min']), 255, int(v['green_val_min']), 255),),
-        open_ksize=int(v['open_ksize']), close_ksize=int(v['close_ksize']),
-        min_area_px=int(v['min_area_px']), downscale=int(v['downscale']))
-    return DetectorParams(seg, float(v['min_radius_m']), float(v['max_radius_m']),
-                          float(v['default_radius_m']), float(v['max_range_m']),
-                          float(v['min_confidence']))
+LOG_PERIOD_S = 2.0  # the same kind of problem is logged at most this often [s]
 
 
 class DetectorNode(Node):
     """HSV detector of the red target and green obstacles, metric on the floor."""
 
     def __init__(self, **kwargs: Any) -> None:
+        kwargs.setdefault('allow_undeclared_parameters', True)
         super().__init__('detector_node', **kwargs)
-        declare(self, SPECS)
-        v = merged(self, SPECS)
-        self._params = detector_params(v)
-        self._mounting = mounting_from(v)
-        cv2_threads(int(v['num_threads']))
-        self._intrinsics: Intrinsics | None = None
+        self._guard = CallbackGuard(self, log_period_s=LOG_PERIOD_S)
+        self._binding = ParamBinding(self, DetectorNodeParams, self._on_params)
+        p = self._binding.values
+        cv2.setNumThreads(p.num_threads)
+        self._intrinsics: Intrinsics | None = (
+            load_camera_info_url(p.camera_info_url) if p.camera_info_url else None)
+        self._info_key: tuple[object, ...] | None = None
+        self._info_problem = ''  # why the newest camera_info was refused ('' = it was not)
         self._detector: Detector | None = None
-        if v['camera_info_url']:
-            self._intrinsics = load_camera_info_url(str(v['camera_info_url']))
-        self._frame_id = str(v['base_frame_id'])
         self._pub = self.create_publisher(Detections, 'apf/detections', qos.DETECTIONS)
         self._pub_debug = self.create_publisher(Image, 'apf/debug_image', qos.SENSOR)
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.DIAGNOSTICS)
-        self.create_subscription(Image, 'camera/image_raw', self._on_image, qos.SENSOR_LATEST)
-        self.create_subscription(CameraInfo, 'camera/camera_info', self._on_info, qos.SENSOR)
-        self.create_timer(1.0, self._diagnose)
-        self.add_on_set_parameters_callback(self._on_set)
+        self.create_subscription(Image, 'camera/image_raw',
+                                 self._guard.wrap('image', self._on_image), qos.SENSOR_LATEST)
+        self.create_subscription(CameraInfo, 'camera/camera_info',
+                                 self._guard.wrap('camera_info', self._on_info), qos.SENSOR)
+        self.create_timer(1.0, self._guard.wrap('diagnostics', self._diagnose))
         self._frames = 0
         self._rejected = 0
+        self._clipped_frames = 0
         self._busy_s = 0.0
-        self._last_problem = ''
+        self._problems: dict[str, str] = {}  # kind → newest text, since the last diagnostics
+        self._last_log: dict[str, float] = {}
+        self._last_debug = -1e9
+        self._errors_seen = 0
+        self._latency = Window()  # frame stamp → detections published [ms]
+        self._callback = Window()  # image callback start → detections published [ms]
         self._last_diag = (time.monotonic(), 0)
 
-    # -- inputs ----------------------------------------------------------------------------
-    def _on_set(self, params: list[Parameter]) -> SetParametersResult:
-        v = merged(self, SPECS, params)
-        try:
-            new_params = detector_params(v)
-            new_mount = mounting_from(v)
-        except (ValueError, CameraModelError) as err:
-            return SetParametersResult(successful=False, reason=str(err))
-        self._params, self._mounting = new_params, new_mount
+    # -- parameters ------------------------------------------------------------------------
+    def _on_params(self, old: DetectorNodeParams, new: DetectorNodeParams) -> None:
         self._detector = None  # rebuilt with the new settings on the next frame
-        cv2_threads(int(v['num_threads']))
-        return SetParametersResult(successful=True)
+        if new.num_threads != old.num_threads:
+            cv2.setNumThreads(new.num_threads)
+        if new.camera_info_url != old.camera_info_url and new.camera_info_url:
+            self._intrinsics = load_camera_info_url(new.camera_info_url)  # validated already
+            self._info_key = None  # the topic's next camera_info applies again
+
+    # -- inputs ----------------------------------------------------------------------------
+    def _problem(self, kind: str, text: str) -> None:
+        """Remember ``text`` for /diagnostics; log it at most every LOG_PERIOD_S per kind."""
+        self._problems[kind] = text
+        now = time.monotonic()
+        if now - self._last_log.get(kind, -1e9) >= LOG_PERIOD_S:
+            self._last_log[kind] = now
+            self.get_logger().warning(text)
 
     def _on_info(self, msg: CameraInfo) -> None:
+        key = camera_info_key(msg)
+        if key == self._info_key:
+            return  # the same camera as the last one (accepted or refused): nothing to do
+        self._info_key = key
         try:
             intr = intrinsics_from_msg(msg)
-        except CameraModelError as err:
-            self._problem(f'camera_info rejected: {err}')
+        except (CameraModelError, ValueError, TypeError, OverflowError) as err:
+            keep = ('keeping the last good camera model' if self._intrinsics is not None
+                    else 'no camera model yet: images are dropped')
+            self._info_problem = f'camera_info refused: {err} ({keep})'
+            self._problem('camera_info', self._info_problem)
             return
+        self._info_problem = ''
         if intr != self._intrinsics:
             self._intrinsics = intr
             self._detector = None
 
-    def _problem(self, text: str) -> None:
-        self._last_problem = text
-        self.get_logger().warning(text, throttle_duration_sec=2.0)
+    def _reject(self, text: str) -> None:
+        self._rejected += 1
+        self._problem('image', f'image rejected: {text}')
 
     def _on_image(self, msg: Image) -> None:
         t0 = time.perf_counter()
         try:
             bgr = image_from_msg(msg)
         except ImageFormatError as err:
-            self._rejected += 1
-            self._problem(f'image rejected: {err}')
+            self._reject(str(err))
             return
         if self._intrinsics is None:
-            self._rejected += 1
-            self._problem('no camera_info yet (topic camera/camera_info or camera_info_url): '
-                          'image dropped')
+            self._reject(self._info_problem or 'no camera_info yet (topic camera/camera_info or '
+                         'camera_info_url): image dropped')
             return
+        p = self._binding.values
         if self._detector is None:
-            self._detector = Detector(CameraModel(self._intrinsics, self._mounting), self._params)
+            self._detector = Detector(CameraModel(self._intrinsics, p.mounting()),
+                                      p.detector_params())
         try:
             frame = self._detector.detect(bgr)
-        except ValueError as err:  # image size != camera_info size
-            self._rejected += 1
-            self._problem(f'image rejected: {err}')
+        except ImageError as err:  # image size != camera_info size
+            self._reject(str(err))
             return
-        self._pub.publish(detections_msg(frame.detections, self._frame_id, msg.header.stamp))
-        if self.get_parameter('publish_debug_image').value and \
-                self._pub_debug.get_subscription_count() > 0:
-            self._pub_debug.publish(image_msg(draw_debug(bgr, frame), msg.header.frame_id,
-                                              msg.header.stamp))
+        if frame.clipped:
+            self._clipped_frames += 1
+            self._problem('clipped', f'{frame.clipped} blobs beyond max_objects '
+                          f'({p.max_objects}) left out (the largest are kept)')
+        stamp = msg.header.stamp
+        self._pub.publish(detections_msg(frame.detections, p.base_frame_id, stamp))
+        now_ns = self.get_clock().now().nanoseconds
+        self._latency.add(1e-6 * (now_ns - (stamp.sec * 1_000_000_000 + stamp.nanosec)))
+        busy = time.perf_counter() - t0
+        self._callback.add(1e3 * busy)
         self._frames += 1
-        self._busy_s += time.perf_counter() - t0
+        self._busy_s += busy
+        if p.publish_debug_image and self._pub_debug.get_subscription_count() > 0:
+            mono = time.monotonic()
+            if mono - self._last_debug >= 1.0 / p.debug_image_max_rate_hz:
+                self._last_debug = mono
+                self._pub_debug.publish(image_msg(draw_debug(bgr, frame), msg.header.frame_id,
+                                                  stamp))
 
+    # -- diagnostics -----------------------------------------------------------------------
     def _diagnose(self) -> None:
         now = time.monotonic()
         t_prev, n_prev = self._last_diag
         rate = (self._frames - n_prev) / max(1e-6, now - t_prev)
         self._last_diag = (now, self._frames)
+        errors = self._guard.total
+        if errors > self._errors_seen:
+            self._problems['exception'] = (f'{errors - self._errors_seen} callback exception(s) '
+                                           f'caught: {self._guard.last_error}')
+            self._errors_seen = errors
         if self._intrinsics is None:
-            level, text = ERROR, 'no camera_info'
-        elif self._last_problem:
-            level, text = WARN, self._last_problem
+            level = ERROR
+            text = self._info_problem or 'no camera_info'
+        elif self._problems:
+            level, text = WARN, '; '.join(self._problems.values())
         else:
             level, text = OK, 'detecting'
-        self._last_problem = ''
-        self._pub_diag.publish(status_array(self, 'detector', level, text, {
+        self._problems = {}
+        lat, cb = self._latency.take(), self._callback.take()
+        self._pub_diag.publish(status_array(self, 'detector', level, text[:500], {
             'frames': self._frames, 'rejected': self._rejected, 'rate_hz': f'{rate:.1f}',
-            'ms_per_frame': f'{1e3 * self._busy_s / max(1, self._frames):.2f}'}))
+            'ms_per_frame': f'{1e3 * self._busy_s / max(1, self._frames):.2f}',
+            'callback_ms_p50': f'{cb.p50:.2f}', 'callback_ms_p99': f'{cb.p99:.2f}',
+            'stamp_to_publish_ms_p50': f'{lat.p50:.2f}',
+            'stamp_to_publish_ms_p99': f'{lat.p99:.2f}',
+            'clipped_frames': self._clipped_frames, 'callback_errors': errors,
+            'camera_model': 'none' if self._intrinsics is None else
+            f'{self._intrinsics.width}x{self._intrinsics.height} fx={self._intrinsics.k[0]:.1f}'}))
 
 
-def cv2_threads(n: int) -> None:
-    """Limit OpenCV's worker threads (the stack shares few cores)."""
-    cv2.setNumThreads(n)
-
-
-def main(args: list[str] | None = None) -> None:
-    """Run the detector until shut down."""
-    rclpy.init(args=args)
-    try:
-        node = DetectorNode()
-    except (CameraModelError, ValueError, LookupError) as err:
-        # Start-up configuration error (bad calibration or parameter): say what is wrong, exit 1.
-        rclpy.logging.get_logger('detector_node').fatal(str(err))
-        rclpy.try_shutdown()
-        sys.exit(1)
-    spin_until_shutdown(node)
+main = main_for(DetectorNode, 'detector_node')
 
 
 if __name__ == '__main__':
-    main()
+    main(None)

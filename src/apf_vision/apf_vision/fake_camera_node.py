@@ -1,155 +1,161 @@
 """fake_camera_node: renders what the camera sees of a world file, from the robot's pose on /odom.
 
-Publishes /camera/image_raw (bgr8) and /camera/camera_info (sensor-data QoS) at ``fps``, stamped
-with the time of the odometry pose it rendered (the current time before any /odom arrives, when
-the robot is drawn at the world's start pose). World pose = start ∘ odom (docs/CONTRACTS.md).
+At ``fps`` it takes a frame: the stamp is the capture time (the node's clock when the frame is
+taken), the robot is drawn at its odometry pose at that time (interpolated between /odom samples,
+extrapolated at most ``odom_extrapolation_max_s`` past the newest; the start pose before any
+/odom), and moving objects of the world file at their position at that time. World pose = start ∘
+odom (docs/CONTRACTS.md). World time 0 is ``world_start_s``, or the stamp of the first /odom
+(until then the world stands still).
+
+Publishes camera/image_raw (bgr8) and camera/camera_info (sensor-data QoS): a frame nobody
+subscribes to is neither rendered nor sent. The image is rendered into the message's own buffer
+(no per-frame copies in Python).
 """
 from __future__ import annotations
 
-import math
-import sys
 import time
 from typing import Any
 
 import cv2
-import rclpy
-from apf_common.world import Pose2D, WorldError, find_world, load_world
-from builtin_interfaces.msg import Time
+from apf_common.geometry import Pose2D
+from apf_common.node import CallbackGuard, ParamBinding, main_for
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from sensor_msgs.msg import CameraInfo, Image
 
 from apf_vision import qos
-from apf_vision.camera_model import CameraModel, CameraModelError, pinhole_from_fov
+from apf_vision.camera_model import CameraModel
 from apf_vision.diagnostics import OK, WARN, status_array
-from apf_vision.node_params import MOUNTING_SPECS, Spec, declare, merged, mounting_from
-from apf_vision.render import Renderer, RenderOptions
-from apf_vision.ros_convert import camera_info_msg, image_msg, load_camera_info_url, pose_from_odom
-from apf_vision.spin import spin_until_shutdown
+from apf_vision.node_params import FakeCameraParams
+from apf_vision.pose_history import PoseHistory
+from apf_vision.render import Renderer
+from apf_vision.ros_convert import ImageMsgBuffer, camera_info_msg, pose_from_odom
 
-SPECS = (
-    Spec('world_file', '', 'World YAML (docs/CONTRACTS.md); empty = the package\'s '
-         'share/apf_common/worlds/default.yaml'),
-    Spec('fps', 15.0, 'Frame rate [1/s]', 0.5, 120.0),
-    Spec('width', 640, 'Image width [px] (ignored when camera_info_url is set)', 16, 4096),
-    Spec('height', 480, 'Image height [px] (ignored when camera_info_url is set)', 16, 4096),
-    Spec('hfov_deg', 60.0, 'Horizontal field of view of the ideal pinhole [deg]', 10.0, 170.0),
-    Spec('camera_info_url', '', 'camera_calibration YAML to use instead of width/height/hfov '
-         '(file://, package:// or a path)'),
-    *MOUNTING_SPECS,
-    Spec('noise_sigma', 0.0, 'Gaussian image noise standard deviation [grey levels]', 0.0, 50.0),
-    Spec('brightness', 1.0, 'Brightness multiplier on the world lighting', 0.1, 3.0),
-    Spec('blur_ksize', 0, 'Gaussian blur kernel [px], odd; 0 = off', 0, 31),
-    Spec('seed', 0, 'Seed of the image noise', 0, 2**31 - 1),
-    Spec('frame_id', 'camera_optical', 'frame_id of the images', read_only=True),
-    Spec('num_threads', 1, 'OpenCV threads (1 leaves the other cores to the stack)', 1, 16),
-)
+
+def _stamp_s(stamp: Any) -> float:
+    return float(stamp.sec) + 1e-9 * float(stamp.nanosec)
 
 
 class FakeCameraNode(Node):
     """Renders the world file from the pose on /odom and publishes it as a camera would."""
 
     def __init__(self, **kwargs: Any) -> None:
+        kwargs.setdefault('allow_undeclared_parameters', True)
         super().__init__('fake_camera_node', **kwargs)
-        declare(self, SPECS)
-        cv2.setNumThreads(int(self.get_parameter('num_threads').value))
-        self._renderer, self._start = self._build(merged(self, SPECS))
-        self._frame_id = str(self.get_parameter('frame_id').value)
-        self._odom_pose: Pose2D | None = None
-        self._odom_stamp: Time | None = None
+        self._guard = CallbackGuard(self)
+        self._binding = ParamBinding(self, FakeCameraParams, self._on_params)
+        p = self._binding.values
+        cv2.setNumThreads(p.num_threads)
+        self._build(p)
+        self._history = PoseHistory(p.odom_extrapolation_max_s)
+        self._world_start_s: float | None = p.world_start_s or None
         self._pub_image = self.create_publisher(Image, 'camera/image_raw', qos.SENSOR)
         self._pub_info = self.create_publisher(CameraInfo, 'camera/camera_info', qos.SENSOR)
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.DIAGNOSTICS)
-        self.create_subscription(Odometry, 'odom', self._on_odom, qos.ODOM)
-        self._timer = self.create_timer(1.0 / float(self.get_parameter('fps').value), self._tick)
-        self.create_timer(1.0, self._diagnose)
+        self.create_subscription(Odometry, 'odom', self._guard.wrap('odom', self._on_odom),
+                                 qos.ODOM)
+        self._tick_cb = self._guard.wrap('frame', self._tick)
+        self._timer = self.create_timer(1.0 / p.fps, self._tick_cb)
+        self.create_timer(1.0, self._guard.wrap('diagnostics', self._diagnose))
         self._frames = 0
+        self._idle_ticks = 0
+        self._bad_odom = 0
         self._render_s = 0.0
+        self._last_world_t = 0.0
+        self._last_odom_age_s = float('nan')
         self._last_diag = (time.monotonic(), 0)
-        self.add_on_set_parameters_callback(self._on_set)
         intr = self._renderer.model.intrinsics
-        self.get_logger().info(
-            f'rendering {intr.width}x{intr.height} at {self.get_parameter("fps").value} fps')
+        origin = 'the first /odom' if self._world_start_s is None else f'{self._world_start_s} s'
+        self.get_logger().info(f'rendering {intr.width}x{intr.height} at {p.fps} fps; world '
+                               f'time 0 = {origin}')
 
-    def _build(self, v: dict[str, Any]) -> tuple[Renderer, Pose2D]:
-        """Renderer from merged parameter values; raises WorldError/CameraModelError/ValueError."""
-        path = str(v['world_file']) or str(find_world('default'))
-        world = load_world(path)
-        if v['camera_info_url']:
-            intr = load_camera_info_url(str(v['camera_info_url']))
-        else:
-            intr = pinhole_from_fov(int(v['width']), int(v['height']),
-                                    math.radians(float(v['hfov_deg'])))
-        opts = RenderOptions(float(v['noise_sigma']), float(v['brightness']),
-                             int(v['blur_ksize']), int(v['seed']))
-        return Renderer(CameraModel(intr, mounting_from(v)), world, opts), world.start
+    def _build(self, p: FakeCameraParams) -> None:
+        """Renderer, image buffer and camera_info for the parameters (validated already)."""
+        world = p.world()
+        intr = p.intrinsics()
+        self._renderer = Renderer(CameraModel(intr, p.mounting()), world, p.render_options())
+        self._start: Pose2D = world.start
+        self._buffer = ImageMsgBuffer(intr.width, intr.height, p.frame_id)
+        self._info = camera_info_msg(intr, p.frame_id, self.get_clock().now().to_msg())
 
-    def _on_set(self, params: list[Parameter]) -> SetParametersResult:
-        try:
-            renderer, start = self._build(merged(self, SPECS, params))
-        except (WorldError, CameraModelError, ValueError) as err:
-            return SetParametersResult(successful=False, reason=str(err))
-        self._renderer, self._start = renderer, start
-        for p in params:
-            if p.name == 'num_threads':
-                cv2.setNumThreads(int(p.value))
-            if p.name == 'fps':
-                self._timer.cancel()
-                self.destroy_timer(self._timer)
-                self._timer = self.create_timer(1.0 / float(p.value), self._tick)
-        return SetParametersResult(successful=True)
+    def _on_params(self, old: FakeCameraParams, new: FakeCameraParams) -> None:
+        if new.num_threads != old.num_threads:
+            cv2.setNumThreads(new.num_threads)
+        self._build(new)
+        self._history.max_extrapolation_s = new.odom_extrapolation_max_s
+        if new.world_start_s != old.world_start_s:
+            self._world_start_s = new.world_start_s or None
+        if new.fps != old.fps:
+            self.destroy_timer(self._timer)
+            self._timer = self.create_timer(1.0 / new.fps, self._tick_cb)
 
     def _on_odom(self, msg: Odometry) -> None:
-        pose = pose_from_odom(msg)
-        if not all(math.isfinite(c) for c in (pose.x, pose.y, pose.yaw)):
-            self.get_logger().warning('odom pose is not finite: ignored, keeping the last pose',
-                                      throttle_duration_sec=2.0)
+        t_s = _stamp_s(msg.header.stamp)
+        if not self._history.add(t_s, pose_from_odom(msg)):
+            self._bad_odom += 1
+            self.get_logger().warning('odom pose not finite or older than the newest: ignored, '
+                                      'keeping the last pose', throttle_duration_sec=2.0)
             return
-        self._odom_pose = pose
-        self._odom_stamp = msg.header.stamp
+        if self._world_start_s is None:
+            self._world_start_s = t_s
+            self.get_logger().info(f'world time 0 = the first /odom stamp, {t_s:.3f} s')
+
+    def world_time(self, stamp_s: float) -> float:
+        """World time [s] of a frame stamped ``stamp_s`` (0 until the origin is known)."""
+        if self._world_start_s is None:
+            return 0.0
+        return max(0.0, stamp_s - self._world_start_s)
 
     def _tick(self) -> None:
-        odom, stamp = self._odom_pose, self._odom_stamp
-        pose = self._start if odom is None else self._start.compose(odom)
-        if stamp is None:
-            stamp = self.get_clock().now().to_msg()
-        t0 = time.perf_counter()
-        img = self._renderer.render(pose)
-        self._render_s += time.perf_counter() - t0
-        self._pub_image.publish(image_msg(img, self._frame_id, stamp))
-        self._pub_info.publish(camera_info_msg(self._renderer.model.intrinsics, self._frame_id,
-                                               stamp))
-        self._frames += 1
+        want_image = self._pub_image.get_subscription_count() > 0
+        want_info = self._pub_info.get_subscription_count() > 0
+        if not (want_image or want_info):
+            self._idle_ticks += 1
+            return
+        now = self.get_clock().now()  # the capture time: the frame shows the world now
+        stamp = now.to_msg()
+        if want_image:
+            t_s = now.nanoseconds * 1e-9
+            odom = self._history.at(t_s)
+            pose = self._start if odom is None else self._start.compose(odom)
+            newest = self._history.newest_t
+            self._last_odom_age_s = float('nan') if newest is None else t_s - newest
+            self._last_world_t = self.world_time(t_s)
+            t0 = time.perf_counter()
+            self._renderer.render(pose, self._last_world_t, out=self._buffer.pixels)
+            self._render_s += time.perf_counter() - t0
+            self._pub_image.publish(self._buffer.message(stamp))
+            self._frames += 1
+        else:
+            self._idle_ticks += 1
+        if want_info:
+            self._info.header.stamp = stamp
+            self._pub_info.publish(self._info)
 
     def _diagnose(self) -> None:
         now = time.monotonic()
         t_prev, n_prev = self._last_diag
         rate = (self._frames - n_prev) / max(1e-6, now - t_prev)
         self._last_diag = (now, self._frames)
-        level = OK if self._odom_pose is not None else WARN
-        msg = 'rendering from /odom' if self._odom_pose is not None else \
-            'no /odom yet: rendering the start pose'
+        if self._guard.total:
+            level, msg = WARN, f'callback exceptions: {self._guard.last_error}'
+        elif len(self._history) == 0:
+            level, msg = WARN, 'no /odom yet: rendering the start pose'
+        else:
+            level, msg = OK, 'rendering from /odom'
         self._pub_diag.publish(status_array(self, 'render', level, msg, {
             'frames': self._frames, 'rate_hz': f'{rate:.1f}',
-            'render_ms_mean': f'{1e3 * self._render_s / max(1, self._frames):.2f}'}))
+            'render_ms_mean': f'{1e3 * self._render_s / max(1, self._frames):.2f}',
+            'idle_ticks': self._idle_ticks, 'odom_rejected': self._bad_odom,
+            'odom_age_ms': f'{1e3 * self._last_odom_age_s:.1f}',
+            'world_start_s': 'first /odom (not yet)' if self._world_start_s is None
+            else f'{self._world_start_s:.3f}',
+            'world_time_s': f'{self._last_world_t:.3f}', 'callback_errors': self._guard.total}))
 
 
-def main(args: list[str] | None = None) -> None:
-    """Run the fake camera until shut down."""
-    rclpy.init(args=args)
-    try:
-        node = FakeCameraNode()
-    except (WorldError, CameraModelError, ValueError, LookupError) as err:
-        # Start-up configuration error (bad world file, calibration or parameter): say what
-        # is wrong, exit 1.
-        rclpy.logging.get_logger('fake_camera_node').fatal(str(err))
-        rclpy.try_shutdown()
-        sys.exit(1)
-    spin_until_shutdown(node)
+main = main_for(FakeCameraNode, 'fake_camera_node')
 
 
 if __name__ == '__main__':
-    main()
+    main(None)

@@ -128,8 +128,15 @@ class Renderer:
         circle = np.linspace(0.0, 2.0 * math.pi, _SEGMENTS, endpoint=False)
         self._cos, self._sin = np.cos(circle), np.sin(circle)
 
-    def render(self, robot: Pose2D) -> np.ndarray:
-        """The camera image (H×W×3 uint8, BGR) with base_link at world pose ``robot``."""
+    def render(self, robot: Pose2D, t_s: float = 0.0, out: np.ndarray | None = None) -> np.ndarray:
+        """The camera image (H×W×3 uint8, BGR) with base_link at world pose ``robot``.
+
+        Args:
+            robot: base_link's pose in the world frame.
+            t_s: world time [s]: moving objects are drawn where they are then
+                (:meth:`apf_common.world.World.at`).
+            out: if given, an H×W×3 uint8 array the image is written into (and returned).
+        """
         c, s = math.cos(robot.yaw), math.sin(robot.yaw)
         base_from_world = np.array([[c, s, -(c * robot.x + s * robot.y)],
                                     [-s, c, s * robot.x - c * robot.y],
@@ -138,10 +145,11 @@ class Renderer:
         img = cv2.warpPerspective(self._texture, h, self._size, flags=cv2.INTER_LINEAR,
                                   borderMode=cv2.BORDER_CONSTANT, borderValue=self._border)
         img[:self._sky_rows] = self._sky
+        world = self.world.at(t_s)
         items: list[tuple[Cylinder, tuple[int, int, int]]] = []
-        if self.world.target is not None:
-            items.append((self.world.target, TARGET_BGR))
-        items.extend((o, OBSTACLE_BGR) for o in self.world.obstacles)
+        if world.target is not None:
+            items.append((world.target, TARGET_BGR))
+        items.extend((o, OBSTACLE_BGR) for o in world.obstacles)
         cam = self.model.position_base
         placed: list[tuple[float, Cylinder, tuple[int, int, int]]] = []
         for cyl, color in items:
@@ -160,6 +168,9 @@ class Renderer:
         if self._noise:
             pos, neg = self._noise[int(self._rng.integers(len(self._noise)))]
             img = cv2.subtract(cv2.add(img, pos), neg)
+        if out is not None:
+            np.copyto(out, img)
+            return out
         return img
 
     def _draw_cylinder(self, img: np.ndarray, cyl: Cylinder, color: tuple[int, int, int]) -> None:

@@ -1,26 +1,37 @@
-"""Conversions between ROS messages and the vision cores' types (no node, no spinning)."""
+"""Conversions between ROS messages and the vision cores' types (no node, no spinning).
+
+Images cross here without Python-level copies: :func:`image_from_msg` is a numpy view of the
+message's buffer, and :class:`ImageMsgBuffer` renders into a buffer that becomes the message's
+``data`` by reference (assigning bytes or a numpy array would copy 0.9 MB per frame, a
+``memoryview`` even goes element by element: 29 ms for 640×480).
+"""
 from __future__ import annotations
 
+import array
 import math
-from pathlib import Path
 
 import numpy as np
-from ament_index_python.packages import get_package_share_directory
-from apf_common.world import Pose2D
+from apf_common.geometry import Pose2D
 from builtin_interfaces.msg import Time
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import CameraInfo, Image
 
 from apf_msgs.msg import DetectedObject, Detections
 from apf_vision import image_codec
-from apf_vision.camera_model import CameraModelError, Intrinsics, load_camera_info_yaml
+from apf_vision.camera_model import Intrinsics
 from apf_vision.detector import Detection
 
 
 def intrinsics_from_msg(msg: CameraInfo) -> Intrinsics:
-    """CameraInfo → Intrinsics (raises CameraModelError for unusable K, D or model)."""
+    """CameraInfo → Intrinsics (raises CameraModelError for unusable K, D, size or model)."""
     return Intrinsics(int(msg.width), int(msg.height), tuple(float(v) for v in msg.k),
                       tuple(float(v) for v in msg.d), str(msg.distortion_model))
+
+
+def camera_info_key(msg: CameraInfo) -> tuple[object, ...]:
+    """What makes two CameraInfo messages describe the same camera (cheap to compare)."""
+    return (msg.width, msg.height, msg.distortion_model, np.asarray(msg.k).tobytes(),
+            np.asarray(msg.d, dtype=np.float64).tobytes())
 
 
 def camera_info_msg(intr: Intrinsics, frame_id: str, stamp: Time) -> CameraInfo:
@@ -38,8 +49,35 @@ def camera_info_msg(intr: Intrinsics, frame_id: str, stamp: Time) -> CameraInfo:
     return msg
 
 
+class ImageMsgBuffer:
+    """One bgr8 Image message whose pixel buffer is rendered into in place and reused.
+
+    ``pixels`` is an H×W×3 numpy view of the message's ``data`` (an ``array('B')`` that the
+    message holds by reference: it is built with ``check_fields``, whose setter keeps an
+    ``array('B')`` as is). Write the frame into ``pixels``, then publish :meth:`message`;
+    rclpy copies the buffer into the C message during ``publish``, so the next frame may
+    overwrite it afterwards.
+    """
+
+    def __init__(self, width: int, height: int, frame_id: str) -> None:
+        self.width, self.height = width, height
+        self._data = array.array('B', bytes(width * height * 3))
+        self.pixels = np.frombuffer(self._data, dtype=np.uint8).reshape(height, width, 3)
+        msg = Image(check_fields=True)
+        msg.header.frame_id = frame_id
+        msg.height, msg.width, msg.encoding, msg.is_bigendian = height, width, 'bgr8', 0
+        msg.step = width * 3
+        msg.data = self._data
+        self._msg = msg
+
+    def message(self, stamp: Time) -> Image:
+        """The message with ``stamp``, holding the current ``pixels``."""
+        self._msg.header.stamp = stamp
+        return self._msg
+
+
 def image_msg(img: np.ndarray, frame_id: str, stamp: Time) -> Image:
-    """BGR array → sensor_msgs/Image (bgr8)."""
+    """BGR array → a new sensor_msgs/Image (bgr8); for a stream use :class:`ImageMsgBuffer`."""
     enc, w, h, step, data = image_codec.encode_bgr(img)
     msg = Image()
     msg.header.stamp = stamp
@@ -56,11 +94,17 @@ def image_from_msg(msg: Image) -> np.ndarray:
 
 
 def detections_msg(dets: tuple[Detection, ...], frame_id: str, stamp: Time) -> Detections:
-    """Core detections → apf_msgs/Detections."""
+    """Core detections → apf_msgs/Detections; a detection that is not valid is never included.
+
+    (The detector drops them already; this is the last line before the wire: a NaN, infinite or
+    non-positive radius or position must never be published.)
+    """
     out = Detections()
     out.header.stamp = stamp
     out.header.frame_id = frame_id
     for d in dets:
+        if not d.is_valid():
+            continue
         o = DetectedObject()
         o.kind = DetectedObject.TARGET if d.colour == 0 else DetectedObject.OBSTACLE
         o.position.x, o.position.y, o.position.z = d.x_m, d.y_m, 0.0
@@ -78,21 +122,3 @@ def pose_from_odom(msg: Odometry) -> Pose2D:
     p, q = msg.pose.pose.position, msg.pose.pose.orientation
     yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
     return Pose2D(float(p.x), float(p.y), yaw)
-
-
-def resolve_url(url: str) -> Path:
-    """``file:///abs``, ``package://pkg/rel`` or a plain path → a filesystem path."""
-    if url.startswith('file://'):
-        return Path(url[len('file://'):])
-    if url.startswith('package://'):
-        pkg, _, rel = url[len('package://'):].partition('/')
-        return Path(get_package_share_directory(pkg)) / rel
-    return Path(url)
-
-
-def load_camera_info_url(url: str) -> Intrinsics:
-    """Intrinsics from a camera_info_url (camera_calibration YAML)."""
-    try:
-        return load_camera_info_yaml(resolve_url(url))
-    except LookupError as err:  # ament_index PackageNotFoundError
-        raise CameraModelError(f'camera_info_url {url}: {err}') from None

@@ -9,9 +9,13 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass, field
+from typing import Any, NamedTuple
 
 import cv2
 import numpy as np
+
+_PAIRWISE_MERGE_MAX = 16  # more rectangles than this are merged on a canvas
+DEFAULT_MAX_BLOBS = 256  # per colour and frame, when the caller gives no bound
 
 
 class Colour(enum.IntEnum):
@@ -133,17 +137,35 @@ def threshold(hsv: np.ndarray, ranges: tuple[HsvRange, ...]) -> np.ndarray:
     return mask
 
 
-def _merge_rects(rects: list[list[int]]) -> list[list[int]]:
-    """Merge overlapping ``[x0, y0, x1, y1]`` rectangles (exclusive ends) until none overlap."""
-    merged = True
-    while merged and len(rects) > 1:
-        merged = False
+def _merge_rects(rects: list[list[int]], width: int, height: int) -> list[list[int]]:
+    """Merge overlapping ``[x0, y0, x1, y1]`` rectangles (exclusive ends) until none overlap.
+
+    A few rectangles are merged pairwise; many (a hedge of specks) on a canvas whose connected
+    regions give the merged boxes, so the cost stays linear in the image size.
+    """
+    if len(rects) > _PAIRWISE_MERGE_MAX:
+        canvas = np.zeros((height, width), dtype=np.uint8)
+        while True:
+            canvas[:] = 0
+            for x0, y0, x1, y1 in rects:
+                canvas[y0:y1, x0:x1] = 255
+            contours, _ = cv2.findContours(canvas, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+            merged = []
+            for c in contours:
+                x, y, w, h = cv2.boundingRect(c)
+                merged.append([x, y, x + w, y + h])
+            if len(merged) == len(rects):
+                return merged
+            rects = merged
+    merged_any = True
+    while merged_any and len(rects) > 1:
+        merged_any = False
         out: list[list[int]] = []
         for r in rects:
             for o in out:
                 if r[0] < o[2] and o[0] < r[2] and r[1] < o[3] and o[1] < r[3]:
                     o[:] = [min(o[0], r[0]), min(o[1], r[1]), max(o[2], r[2]), max(o[3], r[3])]
-                    merged = True
+                    merged_any = True
                     break
             else:
                 out.append(list(r))
@@ -155,8 +177,15 @@ def _kernel(ksize: int) -> np.ndarray | None:
     return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (ksize, ksize)) if ksize > 1 else None
 
 
+class BlobSet(NamedTuple):
+    """The blobs of one image and how many were left out to keep the cost bounded."""
+
+    blobs: list[Blob]
+    clipped: int  # regions or blobs dropped beyond max_blobs (the smallest)
+
+
 def segment(bgr: np.ndarray, params: SegmentationParams) -> list[Blob]:
-    """Red and green blobs of a BGR image.
+    """Red and green blobs of a BGR image (at most DEFAULT_MAX_BLOBS per colour).
 
     Args:
         bgr: H×W×3 uint8 image in BGR order.
@@ -165,10 +194,31 @@ def segment(bgr: np.ndarray, params: SegmentationParams) -> list[Blob]:
     Returns:
         Blobs of at least ``params.min_area_px`` pixels, red first, each largest first.
     """
-    if bgr.ndim != 3 or bgr.shape[2] != 3 or bgr.dtype != np.uint8:
+    return find_blobs(bgr, params, DEFAULT_MAX_BLOBS).blobs
+
+
+def _largest(items: list[tuple[int, ...]], n: int) -> tuple[list[tuple[int, ...]], int]:
+    """The ``n`` items with the largest area (item[0]) and how many were dropped."""
+    if len(items) <= n:
+        return items, 0
+    items.sort(key=lambda it: -it[0])
+    return items[:n], len(items) - n
+
+
+def find_blobs(bgr: np.ndarray, params: SegmentationParams, max_blobs: int) -> BlobSet:
+    """Red and green blobs of a BGR image, at most ``max_blobs`` of each colour (the largest).
+
+    The cost is bounded whatever the image holds: coarse regions and fine blobs beyond
+    ``max_blobs`` per colour are dropped (smallest first) before any per-blob work, and counted.
+
+    Raises:
+        ValueError: not an H×W×3 uint8 image.
+    """
+    if bgr.ndim != 3 or bgr.shape[2] != 3 or bgr.dtype != np.uint8 or min(bgr.shape[:2]) < 1:
         raise ValueError(f'expected an H×W×3 uint8 BGR image, got {bgr.shape} {bgr.dtype}')
     height, width = bgr.shape[:2]
-    ds = params.downscale
+    # A tiny image has no coarse pass to speak of (and a 0-pixel resize is an OpenCV error).
+    ds = max(1, min(params.downscale, height, width))
     small = bgr if ds == 1 else cv2.resize(bgr, (width // ds, height // ds),
                                            interpolation=cv2.INTER_NEAREST)
     hsv_small = cv2.cvtColor(small, cv2.COLOR_BGR2HSV)
@@ -176,19 +226,25 @@ def segment(bgr: np.ndarray, params: SegmentationParams) -> list[Blob]:
     min_small = max(1, params.min_area_px // (ds * ds) // 2)
     pad = ds + max(params.open_ksize, params.close_ksize) + 2
     blobs: list[Blob] = []
+    clipped = 0
     for colour in (Colour.RED, Colour.GREEN):
         ranges = params.ranges(colour)
         coarse = threshold(hsv_small, ranges)
         # findContours + boundingRect is ~30x cheaper than connectedComponentsWithStats here.
         contours, _ = cv2.findContours(coarse, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-        rects = []
+        boxes: list[tuple[int, ...]] = []
         for c in contours:
             x, y, w, h = cv2.boundingRect(c)
             if w * h >= min_small:
-                rects.append([max(0, x * ds - pad), max(0, y * ds - pad),
-                              min(width, (x + w) * ds + pad), min(height, (y + h) * ds + pad)])
-        found: list[Blob] = []
-        for x0, y0, x1, y1 in _merge_rects(rects):
+                boxes.append((w * h, x, y, w, h))
+        boxes, dropped = _largest(boxes, max_blobs)
+        clipped += dropped
+        rects = [[max(0, x * ds - pad), max(0, y * ds - pad),
+                  min(width, (x + w) * ds + pad), min(height, (y + h) * ds + pad)]
+                 for _, x, y, w, h in boxes]
+        candidates: list[tuple[int, ...]] = []
+        regions: list[tuple[Any, int, int]] = []  # (fine contours, region x0, y0)
+        for x0, y0, x1, y1 in _merge_rects(rects, width, height):
             hsv = cv2.cvtColor(bgr[y0:y1, x0:x1], cv2.COLOR_BGR2HSV)
             mask = threshold(hsv, ranges)
             if open_k is not None:
@@ -196,18 +252,24 @@ def segment(bgr: np.ndarray, params: SegmentationParams) -> list[Blob]:
             if close_k is not None:
                 mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, close_k)
             fine, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-            for c in fine:
+            regions.append((fine, x0, y0))
+            for j, c in enumerate(fine):
                 bx, by, bw, bh = cv2.boundingRect(c)
-                if bw * bh < params.min_area_px:
-                    continue
-                # The region inside this outer contour (holes filled), restricted to its box.
-                region = np.zeros((bh, bw), dtype=np.uint8)
-                cv2.drawContours(region, [c], -1, 255, thickness=cv2.FILLED,
-                                 offset=(-bx, -by))
-                crop = region > 0
-                area = int(np.count_nonzero(crop))
-                if area >= params.min_area_px:
-                    found.append(Blob(colour, crop, x0 + bx, y0 + by, area))
+                if bw * bh >= params.min_area_px:
+                    candidates.append((bw * bh, len(regions) - 1, j, x0 + bx, y0 + by, bw, bh))
+        candidates, dropped = _largest(candidates, max_blobs)
+        clipped += dropped
+        found: list[Blob] = []
+        for _, region, j, bx, by, bw, bh in candidates:
+            # The region inside this outer contour (holes filled), restricted to its box.
+            fine, rx0, ry0 = regions[region]
+            crop_mask = np.zeros((bh, bw), dtype=np.uint8)
+            cv2.drawContours(crop_mask, fine, j, 255, thickness=cv2.FILLED,
+                             offset=(rx0 - bx, ry0 - by))
+            crop = crop_mask > 0
+            area = int(np.count_nonzero(crop))
+            if area >= params.min_area_px:
+                found.append(Blob(colour, crop, bx, by, area))
         found.sort(key=lambda b: -b.area_px)
         blobs.extend(found)
-    return blobs
+    return BlobSet(blobs, clipped)

@@ -14,6 +14,7 @@ detector_node:
     close_ksize: 3            # [px]
     min_area_px: 40           # [px^2]
     downscale: 4              # coarse search pass on a 4x smaller image
+    max_objects: 32           # blobs examined per frame (the largest); more = a clipped frame
     min_radius_m: 0.01
     max_radius_m: 0.5
     default_radius_m: 0.06
@@ -26,4 +27,5 @@ detector_node:
     camera_yaw_rad: 0.0
     camera_info_url: ''
     publish_debug_image: true
+    debug_image_max_rate_hz: 5.0
     num_threads: 1

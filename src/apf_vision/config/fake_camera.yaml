@@ -16,4 +16,6 @@ fake_camera_node:
     brightness: 1.0           # 0.7 .. 1.3
     blur_ksize: 0             # 3 for a slightly soft image
     seed: 0
+    world_start_s: 0.0        # world time 0 [s, ROS time]; 0 = the first /odom stamp
+    odom_extrapolation_max_s: 0.5
     num_threads: 1

@@ -106,16 +106,19 @@ def test_fake_camera_renders_start_pose_before_odom_then_follows_odom(graph: Gra
     ref = Renderer(MODEL, world)
     pixels = np.frombuffer(img.data, np.uint8).reshape(480, 640, 3)
     assert np.array_equal(pixels, ref.render(world.start))
-    # Then from start ∘ odom, stamped with the odometry's stamp.
+    # Then from start ∘ odom (one sample: its pose), stamped with the capture time.
     pub = graph.probe.create_publisher(Odometry, 'odom', 10)
     graph.spin_until(lambda: pub.get_subscription_count() > 0, 5.0, 'odom subscriber')
     pub.publish(odom(0.4, 0.1, 0.3, stamp_s=1234))
-    graph.spin_until(lambda: images[-1].header.stamp.sec == 1234 and
-                     infos[-1].header.stamp.sec == 1234, 5.0, 'frame of the odom pose')
-    pixels = np.frombuffer(images[-1].data, np.uint8).reshape(480, 640, 3)
-    moved = world.start.compose(Pose2D(0.4, 0.1, 0.3))
-    assert np.array_equal(pixels, ref.render(moved))
-    assert not np.array_equal(pixels, ref.render(world.start))
+    moved = ref.render(world.start.compose(Pose2D(0.4, 0.1, 0.3)))
+    graph.spin_until(lambda: np.array_equal(
+        np.frombuffer(images[-1].data, np.uint8).reshape(480, 640, 3), moved), 5.0,
+        'frame of the odom pose')
+    assert not np.array_equal(moved, ref.render(world.start))
+    now = graph.probe.get_clock().now().nanoseconds * 1e-9
+    stamp = images[-1].header.stamp.sec + images[-1].header.stamp.nanosec * 1e-9
+    assert abs(stamp - now) < 1.0  # the capture time, not the odometry's
+    assert infos[-1].header.stamp.sec > 1234
 
 
 def test_fake_camera_rejects_bad_world_file_param(graph: Graph, tmp_path: Path) -> None:
@@ -315,12 +318,18 @@ def test_fake_camera_ignores_non_finite_odom(graph: Graph) -> None:
     images = graph.collect(Image, 'camera/image_raw', qos_profile_sensor_data)
     pub = graph.probe.create_publisher(Odometry, 'odom', 10)
     graph.spin_until(lambda: pub.get_subscription_count() > 0, 5.0, 'odom subscriber')
+    world = load_world(WORLDS / 'default.yaml')
+    want = Renderer(MODEL, world).render(world.start.compose(Pose2D(0.2, 0.0, 0.0)))
+
+    def shows_pose(m: Image) -> bool:
+        return np.array_equal(np.frombuffer(m.data, np.uint8).reshape(480, 640, 3), want)
+
     pub.publish(odom(0.2, 0.0, 0.0, stamp_s=77))
-    graph.spin_until(lambda: bool(images) and images[-1].header.stamp.sec == 77, 5.0, 'pose 77')
+    graph.spin_until(lambda: bool(images) and shows_pose(images[-1]), 5.0, 'pose 77')
     pub.publish(odom(float('nan'), 0.0, 0.0, stamp_s=78))
     n = len(images)
     graph.spin_until(lambda: len(images) > n + 5, 5.0, 'frames after a NaN pose')
-    assert all(m.header.stamp.sec == 77 for m in images[n:])  # kept the last good pose
+    assert all(shows_pose(m) for m in images[n:])  # kept the last good pose
 
 
 def test_detector_debug_image_only_while_subscribed(graph: Graph) -> None:

@@ -7,11 +7,11 @@ import cv2
 import numpy as np
 import pytest
 import yaml
+from apf_common.params import ParamTable
 from apf_common.world import Pose2D
 from apf_vision.detector import Detector, DetectorParams
-from apf_vision.detector_node import detector_params
 from apf_vision.image_codec import ImageFormatError, decode, encode_bgr
-from apf_vision.node_params import MOUNTING_SPECS
+from apf_vision.node_params import CameraNodeParams, DetectorNodeParams, FakeCameraParams
 from apf_vision.render import Renderer, RenderOptions
 from apf_vision.scenes import default_camera, polar, scene
 
@@ -34,11 +34,7 @@ def test_tune_writes_params_the_detector_works_with(tmp_path: Path) -> None:
     out = tmp_path / 'params.yaml'
     assert tune.main([str(path), '--out', str(out), '--preview', str(tmp_path / 'p.png')]) == 0
     values = yaml.safe_load(out.read_text())['detector_node']['ros__parameters']
-    defaults = {s.name: s.default for s in MOUNTING_SPECS}
-    from apf_vision.detector_node import SPECS
-
-    merged = {s.name: s.default for s in SPECS} | defaults | values
-    params = detector_params(merged)  # a valid parameter set for the node
+    params = DetectorNodeParams.from_mapping(values).detector_params()  # valid for the node
     dets = Detector(MODEL, params).detect(img).detections
     assert sorted(d.colour for d in dets) == [0, 1]
     for d in dets:
@@ -95,14 +91,15 @@ def test_image_codec_round_trip_padding_and_errors() -> None:
         decode('bgr8', w, h, 100, data)
 
 
-@pytest.mark.parametrize('name', ['detector', 'fake_camera', 'camera'])
-def test_shipped_param_files_match_the_declared_defaults(name: str) -> None:
-    import importlib
+TABLES: dict[str, type[ParamTable]] = {
+    'detector': DetectorNodeParams, 'fake_camera': FakeCameraParams, 'camera': CameraNodeParams}
 
-    module = importlib.import_module(f'apf_vision.{name}_node')
+
+@pytest.mark.parametrize('name', list(TABLES))
+def test_shipped_param_files_match_the_declared_defaults(name: str) -> None:
     path = Path(__file__).resolve().parents[1] / 'config' / f'{name}.yaml'
     values = yaml.safe_load(path.read_text())[f'{name}_node']['ros__parameters']
-    defaults = {s.name: s.default for s in module.SPECS}
+    defaults = {s.name: s.default for s in TABLES[name].specs()}
     assert set(values) <= set(defaults), set(values) - set(defaults)
     for k, v in values.items():
         assert v == defaults[k], k

@@ -1,0 +1,218 @@
+"""CPU per node and the detector's latency share during a launched simulated mission.
+
+``python -m apf_vision.bench_mission [--world fig10] [--runs 2] [--windows 2] [--window-s 5]``
+
+Starts ``python -m apf_bringup.launch sim`` (fake camera at its config's 15 fps 640×480, detector,
+planner, driver, mock MCU: separate processes) in a private ROS domain, waits for the first
+detections, then measures each node process's CPU time from ``/proc/<pid>/stat`` (utime + stime)
+over ``--windows`` windows of ``--window-s`` seconds (mid-mission: the fig10 mission takes ~12 s).
+This process subscribes only ``apf/detections`` (small) and ``/diagnostics``, never the images.
+
+Latency (wall clock, one machine): for every detections message, its receive time here minus its
+stamp (= the image's stamp, the capture time); and, from the detector's ``/diagnostics``, its own
+callback time and (when the detector reports it) stamp → publish.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import random
+import signal
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+NODES = ('fake_camera_node', 'detector_node', 'planner_node', 'driver_node', 'mock_mcu')
+
+
+@dataclass
+class Run:
+    """Results of one launched mission."""
+
+    cpu: dict[str, list[float]] = field(default_factory=dict)  # node -> % of one core per window
+    latency_ms: list[float] = field(default_factory=list)  # stamp -> detections received here
+    diag: dict[str, list[float]] = field(default_factory=dict)  # detector diagnostics values
+
+
+def _cpu_ticks(pid: int) -> int | None:
+    try:
+        text = Path(f'/proc/{pid}/stat').read_text()
+    except OSError:
+        return None
+    fields = text[text.rindex(')') + 2:].split()
+    return int(fields[11]) + int(fields[12])  # utime, stime (fields 14 and 15 of stat)
+
+
+def _session_pids(sid: int) -> dict[str, int]:
+    """Node name -> pid of the processes in session ``sid`` (the launch runner's)."""
+    found: dict[str, int] = {}
+    for entry in Path('/proc').iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            if os.getsid(int(entry.name)) != sid:
+                continue
+            cmd = (entry / 'cmdline').read_bytes().replace(b'\0', b' ').decode(errors='replace')
+        except (OSError, ProcessLookupError):
+            continue
+        for name in NODES:
+            if f'/{name} ' in cmd or cmd.endswith(f'/{name}') or f'/{name} --' in cmd:
+                found.setdefault(name, int(entry.name))
+    return found
+
+
+def _world_path(world: str) -> str:
+    from apf_common.world import find_world  # noqa: PLC0415
+    return str(find_world(world))
+
+
+def run_mission(world: str, windows: int, window_s: float, warmup_s: float,
+                profile_dir: Path | None = None) -> Run:
+    """One launched mission; CPU windows start ``warmup_s`` after the first detections.
+
+    With ``profile_dir``, py-spy samples the two vision nodes during the windows (collapsed
+    stacks in ``<profile_dir>/<node>.txt``; py-spy must be installed: ``pip install py-spy``).
+    """
+    import rclpy  # noqa: PLC0415
+    from diagnostic_msgs.msg import DiagnosticArray  # noqa: PLC0415
+    from rclpy.context import Context  # noqa: PLC0415
+    from rclpy.executors import SingleThreadedExecutor  # noqa: PLC0415
+
+    from apf_msgs.msg import Detections  # noqa: PLC0415
+
+    domain = int(os.environ.get('APF_BENCH_DOMAIN_ID', random.randint(150, 199)))
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               PYTHONUNBUFFERED='1')
+    tmp = Path(tempfile.mkdtemp(prefix='apf-vision-bench-'))
+    log = (tmp / 'launch.log').open('wb')
+    launch = subprocess.Popen([sys.executable, '-m', 'apf_bringup.launch', 'sim',
+                               f'world:={_world_path(world)}', f'mcu_link:={tmp / "mcu"}'],
+                              env=env, stdout=log, stderr=subprocess.STDOUT,
+                              start_new_session=True)
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    node = rclpy.create_node('vision_mission_bench', context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    out = Run()
+    measuring = [False]
+
+    def on_det(msg: Detections) -> None:
+        now = time.time()
+        if measuring[0]:
+            out.latency_ms.append(1e3 * (now - msg.header.stamp.sec
+                                         - msg.header.stamp.nanosec * 1e-9))
+
+    def on_diag(msg: DiagnosticArray) -> None:
+        if not measuring[0]:
+            return
+        for st in msg.status:
+            if st.hardware_id == 'detector_node':
+                for kv in st.values:
+                    try:
+                        out.diag.setdefault(kv.key, []).append(float(kv.value))
+                    except ValueError:
+                        pass
+
+    node.create_subscription(Detections, 'apf/detections', on_det, 10)
+    node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
+    got_first = [False]
+    first_sub = node.create_subscription(Detections, 'apf/detections',
+                                         lambda _m: got_first.__setitem__(0, True), 10)
+    try:
+        deadline = time.monotonic() + 60.0
+        while not got_first[0] and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.05)
+            if launch.poll() is not None:
+                raise RuntimeError(f'launch ended: {(tmp / "launch.log").read_text()[-2000:]}')
+        if not got_first[0]:
+            raise RuntimeError('no detections within 60 s')
+        node.destroy_subscription(first_sub)
+        t_end = time.monotonic() + warmup_s
+        while time.monotonic() < t_end:
+            ex.spin_once(timeout_sec=0.05)
+        pids = _session_pids(launch.pid)
+        measuring[0] = True
+        spies = []
+        if profile_dir is not None:
+            profile_dir.mkdir(parents=True, exist_ok=True)
+            for n in ('fake_camera_node', 'detector_node'):
+                if n in pids:
+                    spies.append(subprocess.Popen(
+                        ['py-spy', 'record', '-p', str(pids[n]), '-d',
+                         str(int(windows * window_s)), '-r', '200', '-f', 'raw', '--nonblocking',
+                         '-o', str(profile_dir / f'{n}.txt')],
+                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        tick = os.sysconf('SC_CLK_TCK')
+        for _ in range(windows):
+            before = {n: _cpu_ticks(p) for n, p in pids.items()}
+            t0 = time.monotonic()
+            while time.monotonic() - t0 < window_s:
+                ex.spin_once(timeout_sec=0.05)
+            dt = time.monotonic() - t0
+            for n, p in pids.items():
+                a, b = before[n], _cpu_ticks(p)
+                if a is not None and b is not None:
+                    out.cpu.setdefault(n, []).append(100.0 * (b - a) / tick / dt)
+        for spy in spies:
+            spy.wait(30)
+        return out
+    finally:
+        ex.remove_node(node)
+        node.destroy_node()
+        ex.shutdown()
+        rclpy.shutdown(context=ctx)
+        if launch.poll() is None:
+            os.killpg(launch.pid, signal.SIGTERM)
+            try:
+                launch.wait(15)
+            except subprocess.TimeoutExpired:
+                os.killpg(launch.pid, signal.SIGKILL)
+                launch.wait()
+        log.close()
+
+
+def _pct(xs: list[float], q: float) -> float:
+    s = sorted(xs)
+    return s[min(len(s) - 1, round(q * (len(s) - 1)))] if s else float('nan')
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Run the missions and print the tables."""
+    ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    ap.add_argument('--world', default='fig10')
+    ap.add_argument('--runs', type=int, default=2)
+    ap.add_argument('--windows', type=int, default=2)
+    ap.add_argument('--window-s', type=float, default=5.0)
+    ap.add_argument('--warmup-s', type=float, default=1.0)
+    ap.add_argument('--profile', type=Path, help='py-spy the vision nodes into this directory')
+    args = ap.parse_args(argv)
+    runs = [run_mission(args.world, args.windows, args.window_s, args.warmup_s, args.profile)
+            for _ in range(args.runs)]
+    print(f'# launched sim mission, world {args.world}: {args.runs} runs x {args.windows} '
+          f'windows of {args.window_s:g} s; {os.cpu_count()} CPUs, load '
+          f'{os.getloadavg()[0]:.1f}')
+    print('\n| process | CPU of one core, per window [%] | median |')
+    print('|---|---|---|')
+    for name in NODES:
+        xs = [x for r in runs for x in r.cpu.get(name, [])]
+        if xs:
+            print(f'| {name} | {", ".join(f"{x:.1f}" for x in xs)} | {statistics.median(xs):.1f} |')
+    lat = [x for r in runs for x in r.latency_ms]
+    print('\n| latency | n | p50 [ms] | p99 [ms] |')
+    print('|---|---|---|---|')
+    print(f'| frame stamp -> detections received here | {len(lat)} | {_pct(lat, 0.5):.1f} | '
+          f'{_pct(lat, 0.99):.1f} |')
+    for key in sorted({k for r in runs for k in r.diag}):
+        vals = [x for r in runs for x in r.diag.get(key, [])]
+        if key.endswith('_ms') or key.startswith('ms_') or '_ms_' in key:
+            print(f'| detector diagnostics {key} (1 Hz values) | {len(vals)} | '
+                  f'{statistics.median(vals):.2f} | {max(vals):.2f} |')
+
+
+if __name__ == '__main__':
+    main()
