@@ -1,7 +1,7 @@
 # APF robot stack. `make demo` runs the simulated mission; `make test` runs every test.
 SHELL := /bin/bash
 .SHELLFLAGS := -eo pipefail -c
-VENV := .venv
+VENV := $(or $(APF_VENV),.venv)
 STAMP := $(VENV)/.apf-installed
 WORLD ?=
 METHOD ?=

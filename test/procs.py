@@ -1,72 +1,59 @@
-"""Start and stop node processes for integration tests, with bounded, condition-based waits."""
+"""The integration tests' view of the stack's process harness (:mod:`apf_bringup.processes`).
+
+A thin fixture: ``start`` returns the ``Popen`` (tests wait on it and read its status), every
+process logs to ``<tmp_path>/<name>.log``, waits are condition-based with a bound, and
+everything still running is stopped with SIGTERM, then SIGKILL, when the test ends.
+"""
 from __future__ import annotations
 
 import os
-import signal
 import subprocess
-import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from apf_bringup.processes import Managed
+from apf_bringup.processes import ProcessGroup as Harness
+
 
 class ProcessGroup:
-    """Processes started by one test; each one's stdout/stderr go to a log file in ``log_dir``."""
+    """Processes started by one test; ``harness`` is the underlying :class:`Harness`."""
 
     def __init__(self, env: dict[str, str], log_dir: Path) -> None:
         self.env = env
         self.log_dir = log_dir
-        self._procs: list[tuple[subprocess.Popen[bytes], Path]] = []
+        self.harness = Harness(env, log_dir)
+
+    def managed(self, proc: subprocess.Popen[bytes] | Managed) -> Managed:
+        """The harness's record of ``proc``."""
+        if isinstance(proc, Managed):
+            return proc
+        for m in self.harness.procs:
+            if m.popen is proc:
+                return m
+        raise KeyError('not a process of this group')
 
     def start(self, args: Sequence[str | os.PathLike[str]], name: str,
               extra_env: dict[str, str] | None = None) -> subprocess.Popen[bytes]:
         """Start ``args`` in its own process group; output goes to ``<log_dir>/<name>.log``."""
-        log = self.log_dir / f'{name}.log'
-        env = dict(self.env, **(extra_env or {}))
-        with log.open('wb') as out:
-            proc = subprocess.Popen([str(a) for a in args], env=env, stdout=out,
-                                    stderr=subprocess.STDOUT, start_new_session=True)
-        self._procs.append((proc, log))
-        return proc
+        return self.harness.start(args, name, env=extra_env).popen
 
-    def log(self, proc: subprocess.Popen[bytes]) -> str:
+    def log(self, proc: subprocess.Popen[bytes] | Managed) -> str:
         """What ``proc`` printed so far."""
-        for p, log in self._procs:
-            if p is proc:
-                return log.read_text(errors='replace')
-        raise KeyError('not a process of this group')
+        return self.managed(proc).output()
 
     def wait_for(self, condition: Callable[[], bool], timeout_s: float, what: str,
                  poll_s: float = 0.02) -> None:
         """Poll ``condition`` until it holds; fail with ``what`` and the logs after a timeout."""
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            if condition():
-                return
-            time.sleep(poll_s)
-        raise AssertionError(f'timed out after {timeout_s} s waiting for {what}\n{self.dump()}')
+        self.harness.wait_for(condition, timeout_s, what, poll_s)
 
     def dump(self) -> str:
         """All logs, for failure messages."""
-        return '\n'.join(
-            f'--- {log.name} (rc={p.poll()}) ---\n{log.read_text(errors="replace")[-4000:]}'
-            for p, log in self._procs)
+        return self.harness.dump()
 
-    @staticmethod
-    def terminate(proc: subprocess.Popen[bytes], timeout_s: float = 5.0) -> int:
+    def terminate(self, proc: subprocess.Popen[bytes] | Managed, timeout_s: float = 5.0) -> int:
         """SIGTERM the process's group (rclpy shuts down cleanly on it), SIGKILL after a timeout."""
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGTERM)
-            try:
-                proc.wait(timeout_s)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
-                proc.wait()
-        return proc.returncode
+        return self.harness.stop(self.managed(proc), timeout_s=timeout_s)
 
     def stop_all(self) -> None:
         """Stop every process still running, newest first."""
-        for proc, _ in reversed(self._procs):
-            try:
-                self.terminate(proc)
-            except ProcessLookupError:
-                pass
+        self.harness.stop_all()

@@ -10,13 +10,13 @@ import math
 import os
 import signal
 import subprocess
-import sys
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from apf_bringup.processes import ProcessGroup as Harness
 from procs import ProcessGroup
 
 REPO = Path(__file__).resolve().parents[1]
@@ -46,28 +46,27 @@ class SimStack:
     def launch(cls, procs: ProcessGroup, tmp: Path, world: str, method: str = 'robust', *,
                corrupt_rate: float = 0.0, on_exit: str = 'continue',
                namespace: str = '', extra_args: Sequence[str] = (),
-               processes: int = 5) -> SimStack:
+               processes: int | None = None, container: bool = False) -> SimStack:
         """Start ``sim.launch.yaml`` on ``world`` with ``method``; wait until all started.
 
         ``extra_args``: more ``name:=value`` launch arguments (e.g. ``view:=true``);
-        ``processes``: how many the launch starts with them (5 without the view).
+        ``processes``: how many the launch starts with them (default: 5, or 3 with
+        ``container``: detector, planner and driver in one ``robot_container`` process).
         """
         frame_log = tmp / 'set_rates.jsonl'
-        runner = procs.start([
-            sys.executable, '-m', 'apf_bringup.launch', 'sim', f'world:={world_file(world)}',
-            f'method:={method}', f'mcu_link:={tmp / "mcu"}', f'mcu_corrupt_rate:={corrupt_rate}',
-            f'mcu_frame_log:={frame_log}', f'namespace:={namespace}', *extra_args,
-            '--on-exit', on_exit, '--sigterm-timeout', '3'], 'launch')
-        stack = cls(procs, world, runner, frame_log, tmp / 'mission', namespace)
-        procs.wait_for(lambda: len(stack._read_pids()) == processes, 20.0,
-                       f'the {processes} processes of sim')
+        expected = processes if processes is not None else (3 if container else 5)
+        launch = procs.harness.start_launch([
+            'sim', f'world:={world_file(world)}', f'method:={method}', f'mcu_link:={tmp / "mcu"}',
+            f'mcu_corrupt_rate:={corrupt_rate}', f'mcu_frame_log:={frame_log}',
+            f'namespace:={namespace}', f'container:={str(container).lower()}', *extra_args,
+            '--on-exit', on_exit, '--sigterm-timeout', '3'])
+        stack = cls(procs, world, launch.popen, frame_log, tmp / 'mission', namespace)
+        procs.wait_for(lambda: len(stack._read_pids()) == expected, 20.0,
+                       f'the {expected} processes of sim')
         return stack
 
     def _read_pids(self) -> dict[str, int]:
-        for line in self.procs.log(self.runner).splitlines():
-            if line.startswith('[launch] started '):
-                name, rest = line.removeprefix('[launch] started ').split(' pid ', 1)
-                self.pids[name] = int(rest.split(':', 1)[0])
+        self.pids.update(Harness.launched_pids(self.procs.managed(self.runner)))
         return self.pids
 
     def start_monitor(self, timeout_s: float) -> subprocess.Popen[bytes]:
@@ -82,8 +81,7 @@ class SimStack:
     def wait_mission(self, timeout_s: float) -> dict[str, Any]:
         """Run the monitor until the mission ends; return its summary.json."""
         mon = self.start_monitor(timeout_s)
-        self.procs.wait_for(lambda: mon.poll() is not None, timeout_s + 25.0,
-                            'mission_monitor to finish')
+        self.procs.harness.wait_exit(self.procs.managed(mon), timeout_s + 25.0)
         summary = self.out_dir / 'summary.json'
         assert summary.is_file(), f'no summary (monitor rc {mon.returncode})\n{self.procs.dump()}'
         return dict(json.loads(summary.read_text()))

@@ -48,3 +48,17 @@ def test_namespaced_robot_reaches_the_target(procs, tmp_path: Path) -> None:
     stack = SimStack.launch(procs, tmp_path, 'fig4', 'robust', namespace='robot1')
     s = stack.wait_mission(TIME_BOUND_S)
     assert s['outcome'] == 'REACHED' and s['success'], f'{s}\n{procs.dump()}'
+
+
+def test_robot_in_one_process_reaches_the_target(procs, tmp_path: Path) -> None:
+    """container:=true: detector, planner and driver in one robot_container process, one executor.
+
+    Same launch file, topics and parameters: the mission is judged exactly as the separate-process
+    one, and the launch really started three processes (mock MCU, fake camera, the container).
+    """
+    stack = SimStack.launch(procs, tmp_path, 'fig10', 'robust', container=True)
+    assert set(stack.pids) == {'mock_mcu', 'fake_camera_node', 'robot_container'}, stack.pids
+    s = stack.wait_mission(TIME_BOUND_S)
+    assert s['outcome'] == 'REACHED' and s['success'], f'{s}\n{procs.dump()}'
+    assert s['min_clearance_m'] > 0.0 and s['final_distance_m'] < 0.6, s
+    assert s['method'] == 'robust'   # the per-node --param reached the planner in the container

@@ -12,7 +12,18 @@ ruff check src test tools
 echo "== mypy"
 mypy
 
+echo "== package layout (every directory with .py files is installed by a plain colcon build)"
+python tools/install_check.py layout src
+
 [ "$lint_only" = --lint-only ] && exit 0
+
+# The robot's set-up path and a plain (non-symlink) install, on a stand-in for /opt/ros/jazzy
+# (tools/check_robot_path.sh). It runs beside the unit tests at the lowest CPU priority, so it
+# only takes idle time, and must pass before the integration tests start.
+robot_log=$(mktemp "${TMPDIR:-/tmp}/apf-robot-path-log.XXXXXX")
+setsid nice -n 19 tools/check_robot_path.sh >"$robot_log" 2>&1 &
+robot_pid=$!
+trap 'kill -- -"$robot_pid" 2>/dev/null || true' EXIT  # a failed step stops it too
 
 echo "== colcon test (unit and node tests of every package)"
 rm -rf build/*/pytest.xml build/*/test_results
@@ -20,6 +31,14 @@ colcon --log-base log test --base-paths src --return-code-on-test-failure \
   --event-handlers console_direct+ --pytest-args -q -p no:cacheprovider
 colcon test-result --test-result-base build --verbose
 python tools/check_test_counts.py build src
+
+echo "== robot set-up path and plain install (tools/check_robot_path.sh)"
+if ! wait "$robot_pid"; then
+  cat "$robot_log" >&2
+  echo "== FAILED: the robot set-up path / plain install (tools/check_robot_path.sh)" >&2
+  exit 1
+fi
+cat "$robot_log"
 
 echo "== integration tests (separate processes over DDS on loopback)"
 # One pytest process per file: in-process rclpy state (contexts, executors) never leaks from one

@@ -27,6 +27,7 @@ setup(
         'console_scripts': [
             'launch = apf_bringup.launch:main',
             'mission_monitor = apf_bringup.mission_monitor:main',
+            'robot_container = apf_bringup.robot_container:main',
         ],
     },
 )

@@ -17,19 +17,17 @@ running.
 from __future__ import annotations
 
 import argparse
-import os
 import shlex
 import signal
-import subprocess
 import sys
 import threading
-import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import IO
 
 from apf_bringup.errors import LaunchFileError
-from apf_bringup.launch_file import LaunchPlan, ProcessSpec, read_launch_file
+from apf_bringup.launch_file import LaunchPlan, read_launch_file
+from apf_bringup.processes import ProcessGroup
 from apf_bringup.substitutions import Context, ament_package_prefix
 
 
@@ -65,51 +63,33 @@ def parse_launch_arguments(words: Sequence[str]) -> dict[str, str]:
 
 
 class Runner:
-    """Starts the processes of a plan, relays their output, and stops them."""
+    """Starts the processes of a plan, relays their output, and stops them (one ProcessGroup)."""
 
     def __init__(self, plan: LaunchPlan, out: IO[str], sigterm_timeout_s: float = 5.0) -> None:
         self.plan = plan
-        self.out = out
         self.sigterm_timeout_s = sigterm_timeout_s
-        self.procs: list[tuple[ProcessSpec, subprocess.Popen[bytes]]] = []
-        self._lock = threading.Lock()
-        self._threads: list[threading.Thread] = []
+        # Children stay in the runner's process group: a terminal's Ctrl-C reaches every node,
+        # and whoever kills the runner's group kills the whole launch, as with ros2 launch.
+        self.group = ProcessGroup(relay=out, own_groups=False, keep_output=False)
         self.stop_requested = threading.Event()
 
     def say(self, text: str) -> None:
         """One line of the runner's own output."""
-        with self._lock:
-            self.out.write(f'[launch] {text}\n')
-            self.out.flush()
-
-    def _relay(self, name: str, stream: IO[bytes]) -> None:
-        for raw in iter(stream.readline, b''):
-            line = raw.decode(errors='replace').rstrip('\n')
-            with self._lock:
-                self.out.write(f'[{name}] {line}\n')
-                self.out.flush()
-        stream.close()
+        self.group.say('launch', text)
 
     def start(self) -> None:
         """Start every process of the plan, in file order."""
         for spec in self.plan.processes:
-            env = dict(os.environ, PYTHONUNBUFFERED='1', **dict(spec.env))
-            proc = subprocess.Popen(list(spec.cmd), cwd=spec.cwd, env=env, stdin=subprocess.DEVNULL,
-                                    stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
-            assert proc.stdout is not None
-            t = threading.Thread(target=self._relay, args=(spec.name, proc.stdout), daemon=True)
-            t.start()
-            self._threads.append(t)
-            self.procs.append((spec, proc))
-            self.say(f'started {spec.name} pid {proc.pid}: {shlex.join(spec.cmd)}')
+            proc = self.group.start(spec.cmd, spec.name, env=dict(spec.env), cwd=spec.cwd)
+            self.say(f'started {proc.name} pid {proc.pid}: {shlex.join(spec.cmd)}')
 
     def supervise(self, on_exit: str, poll_s: float = 0.05) -> int:
         """Wait until a stop request, a process exit (``shutdown``) or all exits; return status."""
         reported: set[int] = set()
         while not self.stop_requested.wait(poll_s):
             alive = 0
-            for spec, proc in self.procs:
-                rc = proc.poll()
+            for proc in self.group.procs:
+                rc = proc.returncode
                 if rc is None:
                     alive += 1
                     continue
@@ -118,11 +98,11 @@ class Runner:
                 reported.add(proc.pid)
                 failed = rc != 0
                 how = f'killed by signal {-rc}' if rc < 0 else f'exit status {rc}'
-                self.say(f'process {spec.name} (pid {proc.pid}) '
+                self.say(f'process {proc.name} (pid {proc.pid}) '
                          f'{"died" if failed else "finished"}: {how}')
                 if on_exit == 'shutdown':
                     if failed:
-                        self.say(f'required process {spec.name} died: stopping the launch')
+                        self.say(f'required process {proc.name} died: stopping the launch')
                     return 1 if failed else 0
             if alive == 0:
                 return 0
@@ -130,22 +110,7 @@ class Runner:
 
     def stop(self) -> None:
         """SIGTERM every running process, SIGKILL the ones still alive after the timeout."""
-        running = [(s, p) for s, p in self.procs if p.poll() is None]
-        for _, p in running:
-            try:
-                p.send_signal(signal.SIGTERM)
-            except ProcessLookupError:
-                pass
-        deadline = time.monotonic() + self.sigterm_timeout_s
-        for spec, p in running:
-            try:
-                p.wait(max(0.0, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                self.say(f'{spec.name} ignored SIGTERM for {self.sigterm_timeout_s} s: SIGKILL')
-                p.kill()
-                p.wait()
-        for t in self._threads:
-            t.join(1.0)
+        self.group.stop_all(signal.SIGTERM, self.sigterm_timeout_s)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

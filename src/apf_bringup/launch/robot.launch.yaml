@@ -10,6 +10,8 @@ launch:
 - arg: {name: namespace, default: '', description: ROS namespace of every node (e.g. robot1)}
 - arg: {name: params_file, default: $(find-pkg-share apf_bringup)/config/robot.yaml,
         description: Parameters of all nodes on the robot}
+- arg: {name: container, default: 'false',
+        description: 'true: detector, planner and driver in one process on one executor (robot_container), same topics and parameters'}
 - arg: {name: view, default: 'false',
         description: 'true: also start view_node (Foxglove WebSocket + the live page)'}
 - arg: {name: view_address, default: 127.0.0.1,
@@ -27,33 +29,47 @@ launch:
     param:
     - {from: $(find-pkg-share apf_vision)/config/camera.yaml}
     - {from: $(var params_file)}
-- node:
-    pkg: apf_vision
-    exec: detector_node
-    name: detector_node
+# cmd_vel, odom, base/state are relative names: namespace:=robot1 moves them, no remaps.
+- group:        # the robot-side nodes as separate processes (the default)
+    unless: $(var container)
+    children:
+    - node:
+        pkg: apf_vision
+        exec: detector_node
+        name: detector_node
+        namespace: $(var namespace)
+        param:
+        - {from: $(find-pkg-share apf_vision)/config/detector.yaml}
+        - {from: $(var params_file)}
+    - node:
+        pkg: apf_planner_ros
+        exec: planner_node
+        name: planner_node
+        namespace: $(var namespace)
+        param:
+        - {from: $(find-pkg-share apf_planner_ros)/config/planner.yaml}
+        - {from: $(var params_file)}
+        - {name: method, value: $(var method)}
+    - node:
+        pkg: apf_base_driver
+        exec: driver_node
+        name: driver_node
+        namespace: $(var namespace)
+        param:
+        - {from: $(find-pkg-share apf_base_driver)/config/driver.yaml}
+        - {from: $(var params_file)}
+        - {name: port, value: $(var port)}
+- node:         # container:=true: the same nodes, names, topics and parameters in one process
+    pkg: apf_bringup
+    exec: robot_container
     namespace: $(var namespace)
+    if: $(var container)
+    args: --nodes detector,planner,driver --param planner_node:method:=$(var method) --param driver_node:port:=$(var port)
     param:
     - {from: $(find-pkg-share apf_vision)/config/detector.yaml}
-    - {from: $(var params_file)}
-- node:
-    pkg: apf_planner_ros
-    exec: planner_node
-    name: planner_node
-    namespace: $(var namespace)
-    param:
     - {from: $(find-pkg-share apf_planner_ros)/config/planner.yaml}
-    - {from: $(var params_file)}
-    - {name: method, value: $(var method)}
-- node:
-    pkg: apf_base_driver
-    exec: driver_node
-    name: driver_node
-    namespace: $(var namespace)
-    param:
     - {from: $(find-pkg-share apf_base_driver)/config/driver.yaml}
     - {from: $(var params_file)}
-    - {name: port, value: $(var port)}
-    # cmd_vel, odom, base/state are relative names: namespace:=robot1 moves them, no remaps.
 - node:
     pkg: apf_view
     exec: view_node

@@ -18,6 +18,12 @@ launch:
         description: File the mock MCU appends one JSON line per SET_RATES received to}
 - arg: {name: params_file, default: $(find-pkg-share apf_bringup)/config/sim.yaml,
         description: Parameters of all nodes for the simulation}
+- arg: {name: container, default: 'false',
+        description: 'true: detector, planner and driver in one process on one executor (robot_container), same topics and parameters'}
+- arg: {name: camera, default: 'true',
+        description: 'false: no fake camera and detector (detections come from a bag, a test or a benchmark)'}
+- arg: {name: driver_odom, default: odom,
+        description: 'Topic the driver publishes its odometry on (a benchmark moves it away to hold the pose)'}
 - arg: {name: view, default: 'false',
         description: 'true: also start view_node (Foxglove WebSocket + the live page)'}
 - arg: {name: view_address, default: 127.0.0.1,
@@ -35,37 +41,70 @@ launch:
     exec: fake_camera_node
     name: fake_camera_node
     namespace: $(var namespace)
+    if: $(var camera)
     param:
     - {from: $(find-pkg-share apf_vision)/config/fake_camera.yaml}
     - {from: $(var params_file)}
     - {name: world_file, value: $(var world)}
-- node:
-    pkg: apf_vision
-    exec: detector_node
-    name: detector_node
-    namespace: $(var namespace)
-    param:
-    - {from: $(find-pkg-share apf_vision)/config/detector.yaml}
-    - {from: $(var params_file)}
-- node:
-    pkg: apf_planner_ros
-    exec: planner_node
-    name: planner_node
-    namespace: $(var namespace)
-    param:
-    - {from: $(find-pkg-share apf_planner_ros)/config/planner.yaml}
-    - {from: $(var params_file)}
-    - {name: method, value: $(var method)}
-- node:
-    pkg: apf_base_driver
-    exec: driver_node
-    name: driver_node
-    namespace: $(var namespace)
-    param:
-    - {from: $(find-pkg-share apf_base_driver)/config/driver.yaml}
-    - {from: $(var params_file)}
-    - {name: port, value: $(var port)}
-    # cmd_vel, odom, base/state are relative names: namespace:=robot1 moves them, no remaps.
+# cmd_vel, odom, base/state are relative names: namespace:=robot1 moves them, no remaps.
+- group:        # the robot-side nodes as separate processes (the default)
+    unless: $(var container)
+    children:
+    - node:
+        pkg: apf_vision
+        exec: detector_node
+        name: detector_node
+        namespace: $(var namespace)
+        if: $(var camera)
+        param:
+        - {from: $(find-pkg-share apf_vision)/config/detector.yaml}
+        - {from: $(var params_file)}
+    - node:
+        pkg: apf_planner_ros
+        exec: planner_node
+        name: planner_node
+        namespace: $(var namespace)
+        param:
+        - {from: $(find-pkg-share apf_planner_ros)/config/planner.yaml}
+        - {from: $(var params_file)}
+        - {name: method, value: $(var method)}
+    - node:
+        pkg: apf_base_driver
+        exec: driver_node
+        name: driver_node
+        namespace: $(var namespace)
+        param:
+        - {from: $(find-pkg-share apf_base_driver)/config/driver.yaml}
+        - {from: $(var params_file)}
+        - {name: port, value: $(var port)}
+        remap:
+        - {from: odom, to: $(var driver_odom)}
+- group:        # container:=true: the same nodes, names, topics and parameters in one process
+    if: $(var container)
+    children:
+    - node:
+        pkg: apf_bringup
+        exec: robot_container
+        namespace: $(var namespace)
+        if: $(var camera)
+        args: --nodes detector,planner,driver --param planner_node:method:=$(var method) --param driver_node:port:=$(var port)
+        ros_args: -r driver_node:odom:=$(var driver_odom)
+        param:
+        - {from: $(find-pkg-share apf_vision)/config/detector.yaml}
+        - {from: $(find-pkg-share apf_planner_ros)/config/planner.yaml}
+        - {from: $(find-pkg-share apf_base_driver)/config/driver.yaml}
+        - {from: $(var params_file)}
+    - node:
+        pkg: apf_bringup
+        exec: robot_container
+        namespace: $(var namespace)
+        unless: $(var camera)
+        args: --nodes planner,driver --param planner_node:method:=$(var method) --param driver_node:port:=$(var port)
+        ros_args: -r driver_node:odom:=$(var driver_odom)
+        param:
+        - {from: $(find-pkg-share apf_planner_ros)/config/planner.yaml}
+        - {from: $(find-pkg-share apf_base_driver)/config/driver.yaml}
+        - {from: $(var params_file)}
 - node:
     pkg: apf_view
     exec: view_node

@@ -1,0 +1,287 @@
+"""The stack's one process harness: start nodes or a launch file, wait, stop in bounded time.
+
+Used by the launch runner (:mod:`apf_bringup.launch`), the integration tests (``test/procs.py``),
+``make demo`` (``tools/demo.py``) and ``make bench`` (``tools/bench_e2e.py``,
+``tools/bench_cpu.py``)::
+
+    with ProcessGroup(env, log_dir) as group:
+        launch = group.start_launch(['sim', 'world:=/w.yaml', 'method:=robust'])
+        group.wait_for(lambda: len(group.launched_pids(launch)) == 5, 20.0, 'the sim processes')
+        ...
+    # leaving the block: SIGTERM to every process, SIGKILL to those still alive after the bound
+
+Every process gets its output in ``log_dir/<name>.log`` (or, with ``relay``, each line prefixed
+``[name]`` on a shared stream, as ``ros2 launch`` prints). Waits are on conditions with a time
+bound; a timeout raises :class:`WaitTimeoutError` carrying the tail of every log. No rclpy.
+"""
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from types import TracebackType
+from typing import IO
+
+STOP_TIMEOUT_S = 5.0  # default bound between SIGTERM and SIGKILL [s]
+_STARTED = re.compile(r'^\[launch\] started (\S+) pid (\d+):', re.M)
+
+
+class WaitTimeoutError(AssertionError):
+    """A condition did not hold in time (an ``AssertionError``, so a test reports it plainly)."""
+
+
+class Managed:
+    """One started process: its name, ``Popen`` and where its output goes."""
+
+    def __init__(self, name: str, popen: subprocess.Popen[bytes], log_path: Path | None,
+                 own_group: bool) -> None:
+        self.name = name
+        self.popen = popen
+        self.log_path = log_path
+        self.own_group = own_group
+        self.relay: threading.Thread | None = None
+        self.lines: list[str] = []  # relayed output kept in memory when there is no log file
+
+    @property
+    def pid(self) -> int:
+        """Process id."""
+        return self.popen.pid
+
+    @property
+    def returncode(self) -> int | None:
+        """Exit status (negative: killed by that signal), or None while it runs."""
+        return self.popen.poll()
+
+    def alive(self) -> bool:
+        """Still running."""
+        return self.popen.poll() is None
+
+    def output(self) -> str:
+        """Everything it printed so far."""
+        if self.log_path is not None and self.log_path.is_file():
+            return self.log_path.read_text(errors='replace')
+        return ''.join(self.lines)
+
+    def signal(self, sig: int) -> None:
+        """Send ``sig`` to the process (to its whole group when it has its own)."""
+        if self.popen.poll() is not None:
+            return
+        try:
+            if self.own_group:
+                os.killpg(self.popen.pid, sig)
+            else:
+                self.popen.send_signal(sig)
+        except ProcessLookupError:
+            pass
+
+
+class ProcessGroup:
+    """Processes started together and stopped together.
+
+    Args:
+        env: environment of every process (default: this process's).
+        log_dir: directory for ``<name>.log`` files (created); None with ``relay``: memory only.
+        relay: stream that gets every output line as ``[name] line`` (the launch runner's
+            console), in addition to the log file.
+        own_groups: start each process in its own session and signal its whole process group
+            (tests, tools); False keeps them in this process's group, so a terminal's Ctrl-C
+            reaches them as with ``ros2 launch``.
+        keep_output: with ``relay`` and no ``log_dir``, keep the output in memory for
+            :meth:`log` (False for long runs: the launch runner).
+    """
+
+    def __init__(self, env: Mapping[str, str] | None = None, log_dir: Path | None = None, *,
+                 relay: IO[str] | None = None, own_groups: bool = True,
+                 keep_output: bool = True) -> None:
+        self.env = dict(os.environ if env is None else env)
+        self.log_dir = log_dir
+        if log_dir is not None:
+            log_dir.mkdir(parents=True, exist_ok=True)
+        self.relay = relay
+        self.own_groups = own_groups
+        self.keep_output = keep_output
+        self.procs: list[Managed] = []
+        self._lock = threading.Lock()
+
+    # --- starting ----------------------------------------------------------------------------
+    def _unique(self, name: str) -> str:
+        taken = {p.name for p in self.procs}
+        if name not in taken:
+            return name
+        n = 2
+        while f'{name}-{n}' in taken:
+            n += 1
+        return f'{name}-{n}'
+
+    def start(self, cmd: Sequence[str | os.PathLike[str]], name: str, *,
+              env: Mapping[str, str] | None = None, cwd: str | os.PathLike[str] | None = None,
+              ) -> Managed:
+        """Start ``cmd``; its output goes to ``<log_dir>/<name>.log`` and/or the relay.
+
+        Raises:
+            OSError: the executable cannot be started (missing, not executable).
+        """
+        name = self._unique(name)
+        full_env = dict(self.env, PYTHONUNBUFFERED='1', **(env or {}))
+        argv = [str(a) for a in cmd]
+        log_path = self.log_dir / f'{name}.log' if self.log_dir is not None else None
+        if self.relay is None:
+            out: IO[bytes] | int = log_path.open('wb') if log_path else subprocess.DEVNULL
+            try:
+                popen = subprocess.Popen(argv, env=full_env, cwd=cwd, stdin=subprocess.DEVNULL,
+                                         stdout=out, stderr=subprocess.STDOUT,
+                                         start_new_session=self.own_groups)
+            finally:
+                if not isinstance(out, int):
+                    out.close()
+            proc = Managed(name, popen, log_path, self.own_groups)
+        else:
+            popen = subprocess.Popen(argv, env=full_env, cwd=cwd, stdin=subprocess.DEVNULL,
+                                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                     start_new_session=self.own_groups)
+            proc = Managed(name, popen, log_path, self.own_groups)
+            proc.relay = threading.Thread(target=self._relay, args=(proc,), daemon=True)
+            proc.relay.start()
+        self.procs.append(proc)
+        return proc
+
+    def start_launch(self, words: Sequence[str], name: str = 'launch', *,
+                     env: Mapping[str, str] | None = None) -> Managed:
+        """Start the launch runner: ``python -m apf_bringup.launch WORDS...``."""
+        return self.start([sys.executable, '-m', 'apf_bringup.launch', *words], name, env=env)
+
+    def say(self, name: str, text: str) -> None:
+        """One line on the relay stream as ``[name] text``."""
+        if self.relay is not None:
+            with self._lock:
+                self.relay.write(f'[{name}] {text}\n')
+                self.relay.flush()
+
+    def _relay(self, proc: Managed) -> None:
+        stream = proc.popen.stdout
+        assert stream is not None
+        log = proc.log_path.open('a', errors='replace') if proc.log_path else None
+        try:
+            for raw in iter(stream.readline, b''):
+                line = raw.decode(errors='replace').rstrip('\n')
+                if log is not None:
+                    log.write(line + '\n')
+                    log.flush()
+                elif self.keep_output:
+                    proc.lines.append(line + '\n')
+                self.say(proc.name, line)
+        finally:
+            stream.close()
+            if log is not None:
+                log.close()
+
+    # --- waiting -----------------------------------------------------------------------------
+    def wait_for(self, condition: Callable[[], bool], timeout_s: float, what: str,
+                 poll_s: float = 0.02) -> None:
+        """Poll ``condition`` until it holds.
+
+        Raises:
+            WaitTimeoutError: it did not hold within ``timeout_s`` (the message has the logs).
+        """
+        deadline = time.monotonic() + timeout_s
+        while True:
+            if condition():
+                return
+            if time.monotonic() >= deadline:
+                raise WaitTimeoutError(f'timed out after {timeout_s} s waiting for {what}\n'
+                                  f'{self.dump()}')
+            time.sleep(poll_s)
+
+    def wait_exit(self, proc: Managed, timeout_s: float) -> int:
+        """Wait until ``proc`` exits; return its status.
+
+        Raises:
+            WaitTimeoutError: still running after ``timeout_s``.
+        """
+        try:
+            return proc.popen.wait(timeout_s)
+        except subprocess.TimeoutExpired:
+            raise WaitTimeoutError(f'{proc.name} still running after {timeout_s} s\n'
+                              f'{self.dump()}') from None
+
+    def wait_any_exit(self, poll_s: float = 0.05, stop: threading.Event | None = None,
+                      ) -> Managed | None:
+        """Block until one process exits (returned) or ``stop`` is set (None)."""
+        while stop is None or not stop.is_set():
+            for p in self.procs:
+                if p.popen.poll() is not None:
+                    return p
+            if stop is not None:
+                stop.wait(poll_s)
+            else:
+                time.sleep(poll_s)
+        return None
+
+    # --- stopping ----------------------------------------------------------------------------
+    def stop(self, proc: Managed, sig: int = signal.SIGTERM,
+             timeout_s: float = STOP_TIMEOUT_S) -> int:
+        """Send ``sig``; SIGKILL after ``timeout_s`` if still running. Returns the exit status."""
+        return self.stop_many([proc], sig, timeout_s)[proc.name]
+
+    def stop_many(self, procs: Sequence[Managed], sig: int = signal.SIGTERM,
+                  timeout_s: float = STOP_TIMEOUT_S) -> dict[str, int]:
+        """Signal all of ``procs`` at once, then wait for them under one shared bound."""
+        for p in procs:
+            p.signal(sig)
+        deadline = time.monotonic() + timeout_s
+        codes: dict[str, int] = {}
+        for p in procs:
+            try:
+                codes[p.name] = p.popen.wait(max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                self.say('launch', f'{p.name} ignored signal {sig} for {timeout_s} s: SIGKILL')
+                p.signal(signal.SIGKILL)
+                codes[p.name] = p.popen.wait()
+        for p in procs:
+            if p.relay is not None:
+                p.relay.join(1.0)
+        return codes
+
+    def stop_all(self, sig: int = signal.SIGTERM, timeout_s: float = STOP_TIMEOUT_S,
+                 ) -> dict[str, int]:
+        """Stop every process of the group (newest first); return their exit statuses."""
+        return self.stop_many(list(reversed(self.procs)), sig, timeout_s)
+
+    def __enter__(self) -> ProcessGroup:
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self.stop_all()
+
+    # --- logs --------------------------------------------------------------------------------
+    def get(self, name: str) -> Managed:
+        """The process started as ``name``.
+
+        Raises:
+            KeyError: no such process in this group.
+        """
+        for p in self.procs:
+            if p.name == name:
+                return p
+        raise KeyError(f'no process {name!r} in this group: {[p.name for p in self.procs]}')
+
+    def log(self, proc: Managed) -> str:
+        """What ``proc`` printed so far."""
+        return proc.output()
+
+    def dump(self, tail_chars: int = 4000) -> str:
+        """The tail of every log, for failure messages."""
+        return '\n'.join(f'--- {p.name} (pid {p.pid}, rc={p.popen.poll()}) ---\n'
+                         f'{p.output()[-tail_chars:]}' for p in self.procs)
+
+    @staticmethod
+    def launched_pids(launch: Managed) -> dict[str, int]:
+        """Name → pid of every process the launch runner ``launch`` reported as started."""
+        return {m.group(1): int(m.group(2)) for m in _STARTED.finditer(launch.output())}
