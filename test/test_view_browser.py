@@ -48,13 +48,15 @@ def _view(page: Any) -> dict[str, Any]:
                               'textContent, seen: window.apfView.statesSeen})'))
 
 
-def _wait(page: Any, cond: Any, timeout_s: float, what: str) -> dict[str, Any]:
-    """Poll the page's view until ``cond(view)``; fail naming ``what`` and the last view."""
+def _wait(page: Any, cond: Any, timeout_s: float, what: str,
+          logs: Any = lambda: '') -> dict[str, Any]:
+    """Poll the page's view until ``cond(view)``; fail naming ``what``, the view and ``logs()``."""
     deadline = page.evaluate('() => Date.now()') + timeout_s * 1000.0
     v = _view(page)
     while not cond(v):
         if page.evaluate('() => Date.now()') > deadline:
-            raise AssertionError(f'timed out after {timeout_s} s waiting for {what}; page: {v}')
+            raise AssertionError(f'timed out after {timeout_s} s waiting for {what}; page: {v}'
+                                 f'\n{logs()}')
         page.wait_for_timeout(100)
         v = _view(page)
     return v
@@ -107,19 +109,20 @@ def test_live_page_in_chromium_during_a_mission(procs, tmp_path: Path, browser: 
     _wait(page, lambda v: v['state'] == 'MOVING', 10.0, 'MOVING after resume')
     _wait(page, lambda v: math.dist(v['robotPx'], still_px) > 3.0, 10.0,
           'the drawn robot to move after resume')
-    v = _wait(page, lambda v: v['state'] == 'REACHED', 60.0, 'the page to show REACHED')
+    v = _wait(page, lambda v: v['state'] == 'REACHED', 60.0, 'the page to show REACHED',
+              procs.dump)
     assert math.dist(v['robotPx'], start_px) > 40.0, 'the drawn robot barely moved'
     assert _robot_pixel_is_drawn(page)
     assert 'REACHED' in page.text_content('#state')
-    seen = v['seen']
-    assert seen.index('MOVING') < seen.index('STOPPED') < len(seen) - 1
-    assert seen[-1] == 'REACHED'
+    seen = v['seen'][v['seen'].index('MOVING'):]
+    assert seen[:2] == ['MOVING', 'STOPPED'] and seen[-2:] == ['MOVING', 'REACHED'], seen
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
     page.screenshot(path=str(ARTIFACTS / 'page_reached.png'), full_page=True)
 
     # view_node goes away: the page says so; a new one comes up: the page reconnects itself.
     stack.kill('view_node', signal.SIGTERM)
-    _wait(page, lambda v: not v['connected'], 10.0, 'the page to notice the lost connection')
+    _wait(page, lambda v: not v['connected'], 10.0, 'the page to notice the lost connection',
+          procs.dump)
     procs.wait_for(lambda: 'process view_node' in procs.log(stack.runner), 10.0,
                    'view_node to exit')
     assert page.get_attribute('#conn', 'data-state') in ('disconnected', 'connecting')

@@ -137,7 +137,8 @@ class PageServer:
         # compression=None: JPEG does not compress, and deflate would cost CPU per frame.
         async with serve(self._handle, self.host, self._port, process_request=self._http,
                          compression=None, max_size=64 * 1024, ping_interval=5.0,
-                         ping_timeout=10.0, logger=_forwarding_logger(self._log)) as server:
+                         ping_timeout=10.0, close_timeout=2.0,
+                         logger=_forwarding_logger(self._log)) as server:
             self._server = server
             self._port = int(next(iter(server.sockets)).getsockname()[1])
             ready.set_result(None)
