@@ -28,7 +28,7 @@ class Outcome(enum.Enum):
 
 # PlannerStatus.state values (apf_msgs/PlannerStatus), by name.
 PLANNER_STATES = {0: 'IDLE', 1: 'MOVING', 2: 'REACHED', 3: 'TRAPPED', 4: 'TARGET_LOST',
-                  5: 'STOPPED', 6: 'FAULT'}
+                  5: 'STOPPED', 6: 'FAULT', 7: 'SEARCHING'}
 
 
 @dataclass(frozen=True)

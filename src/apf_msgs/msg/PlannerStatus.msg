@@ -8,6 +8,7 @@ uint8 TRAPPED=3       # local minimum or oscillation that recovery could not esc
 uint8 TARGET_LOST=4   # target not seen for target_timeout_s
 uint8 STOPPED=5       # inputs stale, paused or shutting down
 uint8 FAULT=6         # invalid input or internal error; see detail
+uint8 SEARCHING=7     # no target known: turning in place to find it (issue 12)
 
 uint8 state
 

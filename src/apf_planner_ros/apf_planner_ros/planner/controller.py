@@ -5,10 +5,16 @@
 timer; the closed-loop tests and the benchmark drive the same object.
 
 Command publication policy (what the node does with :attr:`Decision.publish`): while ``MOVING``
-a command is published every tick; on every transition into a stopping state (``REACHED``,
+or ``SEARCHING`` a command is published every tick; on every transition into a stopping state (``REACHED``,
 ``STOPPED``, ``FAULT``, ``TRAPPED``, ``TARGET_LOST``, ``IDLE``) exactly one zero command is
 published and then nothing, so the driver's ``cmd_timeout`` watchdog, not a stream of zeros, holds
 the robot, and any other source of ``/cmd_vel`` (teleop) is not fought.
+
+What the camera has not seen (issue 12): with no target known the robot turns in place to find
+it (``SEARCHING``, :mod:`~apf_planner_ros.planner.search`); it translates only through floor the
+camera has observed free (:mod:`~apf_planner_ros.planner.seen_space`), turning to look first
+where it has not; and an optional boundary (:mod:`~apf_planner_ros.planner.boundary`) enters
+the navigator, the goal and the safety filter like an obstacle.
 """
 from __future__ import annotations
 
@@ -27,8 +33,17 @@ from apf_planner_ros.planner.command import (
     guard_twist,
     limit_twist,
 )
+from apf_planner_ros.planner.boundary import Boundary
 from apf_planner_ros.planner.params import PlannerParams
-from apf_planner_ros.planner.safety import safety_filter
+from apf_planner_ros.planner.prediction import nearest_on_path, sweep_cover
+from apf_planner_ros.planner.safety import safety_filter, stopping_horizon_s
+from apf_planner_ros.planner.search import (
+    RANGE_EDGE_M,
+    VIEW_EDGE_RAD,
+    LookAhead,
+    Search,
+)
+from apf_planner_ros.planner.seen_space import SeenSpace, ViewWedge
 from apf_planner_ros.planner.world_model import (
     Detection,
     DetectionReport,
@@ -51,6 +66,7 @@ class PlannerState(enum.IntEnum):
     TARGET_LOST = 4
     STOPPED = 5
     FAULT = 6
+    SEARCHING = 7
 
 
 @dataclass(frozen=True)
@@ -111,8 +127,34 @@ class Controller:
         self._reached_goal: tuple[float, float] | None = None
         self._trapped: tuple[tuple[float, float], str] | None = None
         self._standoff: tuple[tuple[float, float], np.ndarray] | None = None
+        # Issue 12: search, observed floor, boundary.
+        self.search = Search()
+        self.look = LookAhead()
+        self._lost_at_s: float | None = None  # target ignored until seen after this time
+        self._looking: NavOutput | None = None  # navigator output held while looking
+        self.seen = self._make_seen(params)
+        self.boundary = Boundary.from_params(params)
+        self._walls, self._wall_circles = self._boundary_arrays(params)
 
     # ------------------------------------------------------------------ configuration
+    @staticmethod
+    def _make_seen(p: PlannerParams) -> SeenSpace:
+        return SeenSpace(p.seen_cell_m, p.seen_window_m, p.seen_memory_s, p.seen_object_radius_m)
+
+    def _boundary_arrays(self, p: PlannerParams) -> tuple[np.ndarray, np.ndarray]:
+        """Walls for the safety filter (margin boundary_margin_m) and circles for the navigator."""
+        if self.boundary is None:
+            return np.zeros((0, 3)), np.zeros((0, 3))
+        # The filter keeps safety_margin_m to a constraint: shift the walls so that it keeps
+        # boundary_margin_m to the boundary.
+        return (self.boundary.inner(p.boundary_margin_m - p.safety_margin_m),
+                self.boundary.wall_circles())
+
+    def _wedge(self) -> ViewWedge:
+        p = self.params
+        return ViewWedge(p.camera_x_m, 0.5 * p.camera_fov_rad - VIEW_EDGE_RAD,
+                         p.camera_min_range_m + RANGE_EDGE_M, p.camera_max_range_m - 0.1)
+
     def _make_navigator(self, p: PlannerParams) -> Navigator:
         # Distance to stop from full speed: braking v²/2a plus one period of reaction [m].
         stop = p.max_speed_mps ** 2 / (2.0 * p.max_accel_mps2) + p.max_speed_mps * p.period_s
@@ -128,6 +170,13 @@ class Controller:
                  params.rate_hz):
             self._navigator = self._make_navigator(params)
             self._trapped = None
+        if (old.seen_cell_m, old.seen_window_m) != (params.seen_cell_m, params.seen_window_m):
+            self.seen = self._make_seen(params)  # a new grid: the next pose is a new start
+        else:
+            self.seen.memory_s = params.seen_memory_s
+            self.seen.object_radius_m = params.seen_object_radius_m
+        self.boundary = Boundary.from_params(params)
+        self._walls, self._wall_circles = self._boundary_arrays(params)
 
     def pause(self) -> None:
         """Stop (one zero command) and stay stopped until :meth:`resume`."""
@@ -152,6 +201,8 @@ class Controller:
             self.report_fault(recv_s, reason)
             return reason
         self.world.add_odometry(stamp_s, pose)
+        if not self.seen.started:
+            self.seen.start(stamp_s, pose, self.params.seen_start_free_m)
         self._odom_recv_s = recv_s
         return None
 
@@ -161,6 +212,11 @@ class Controller:
         report = self.world.add_detections(stamp_s, detections)
         if report.placed:
             self._det_recv_s = recv_s
+            pose = self.world.poses.at(stamp_s, self.params.max_pose_extrapolation_s)
+            if pose is not None:  # the floor this frame saw free (every object casts a shadow)
+                self.seen.mark_frame(stamp_s, pose, self._wedge(),
+                                     [(d.x_m, d.y_m, max(d.radius_m, 0.0)) for d in detections
+                                      if d.is_finite()])
         else:
             self._det_unplaced = report.rejected[0]
         return report
@@ -178,7 +234,7 @@ class Controller:
         dt = min(max(dt, 0.0), 2.0 * p.period_s)
         self._last_tick_s = now_s
         d = self._decide(now_s, dt)
-        if d.state == PlannerState.MOVING:
+        if d.state in (PlannerState.MOVING, PlannerState.SEARCHING):
             self._last_cmd = d.command
             publish = True
         else:
@@ -276,6 +332,22 @@ class Controller:
                         **kw)  # type: ignore[arg-type]
 
     def _decide(self, now_s: float, dt: float) -> Decision:
+        stopped = self._check_inputs(now_s)
+        if stopped is not None:
+            return stopped
+        latest = self.world.poses.latest()
+        assert latest is not None  # odometry was received
+        world_t, pose = latest
+        self.world.update(world_t, pose)
+        self.seen.mark_body(now_s, pose, self.params.robot_radius_m)
+        target = self._known_target(pose)
+        if target is None:
+            return self._search_for_target(now_s, dt, pose)
+        self.search.reset()
+        return self._drive(now_s, dt, pose, target)
+
+    def _check_inputs(self, now_s: float) -> Decision | None:
+        """A stop for a fault, a pause or missing/stale inputs; None when all is well."""
         p = self.params
         if now_s < self._fault_until_s:
             return self._stop(PlannerState.FAULT, self._fault_detail)
@@ -294,15 +366,54 @@ class Controller:
                               f'{now_s - self._det_recv_s:.2f} s > {p.input_timeout_s} s'
                               f'{unplaced}')
         self._det_unplaced = ''
-        latest = self.world.poses.latest()
-        assert latest is not None  # odometry was received
-        world_t, pose = latest
-        self.world.update(world_t, pose)
+        return None
+
+    def _known_target(self, pose: Pose2D) -> TrackedObject | None:
+        """The target to drive to; None when there is none, or it is lost and being searched.
+
+        A target in view but not seen for ``target_timeout_s`` counts as lost (with
+        ``search_on_target_lost``) until a detection newer than the loss updates its track.
+        """
+        p = self.params
         target = self.world.target
         if target is None:
-            if self._had_target:
-                return self._stop(PlannerState.TARGET_LOST, 'target forgotten', pose=pose)
-            return self._stop(PlannerState.IDLE, 'no target seen yet', pose=pose)
+            return None
+        if self._lost_at_s is not None:
+            if target.last_seen_s <= self._lost_at_s:
+                return None
+            self._lost_at_s = None  # seen again
+        if target.unseen_in_view_s > p.target_timeout_s and p.search_enabled and \
+                p.search_on_target_lost:
+            self._lost_at_s = target.last_seen_s
+            self._had_target = True
+            return None
+        return target
+
+    def _search_for_target(self, now_s: float, dt: float, pose: Pose2D) -> Decision:
+        """No target to drive to: search by turning in place, or stop (IDLE / TARGET_LOST)."""
+        p = self.params
+        self._looking = None
+        lost_state = PlannerState.TARGET_LOST if self._had_target else PlannerState.IDLE
+        if not p.search_enabled or (self._had_target and not p.search_on_target_lost):
+            detail = 'target forgotten' if self._had_target else 'no target seen yet'
+            return self._stop(lost_state, detail, pose=pose)
+        if not self.search.active:
+            last = self.world.target
+            self.search.start(now_s, pose, (last.x_m, last.y_m) if last is not None else None)
+        turn = self.search.update(pose, p)
+        if turn is None:
+            return self._stop(lost_state, self.search.detail(p), pose=pose)
+        cmd = limit_twist(turn, self._last_cmd, dt, p)
+        # Translation left over from driving brakes under the safety filter; rotation is free.
+        cmd = safety_filter(cmd, pose, self.world.obstacle_array(), p, previous=self._last_cmd,
+                            velocity_odom=self._measured_velocity(), walls=self._walls,
+                            velocities=self.world.obstacle_velocities()).command
+        return Decision(PlannerState.SEARCHING, cmd, True, self.search.detail(p), pose=pose,
+                        obstacles_tracked=len(self.world))
+
+    def _drive(self, now_s: float, dt: float, pose: Pose2D, target: TrackedObject) -> Decision:
+        """Arrival, trap latch, navigator step, command shaping, safety filter, look-ahead."""
+        p = self.params
         self._had_target = True
         dist = math.hypot(target.x_m - pose.x, target.y_m - pose.y)
         info = {'pose': pose, 'target': target, 'distance_to_goal_m': dist}
@@ -320,8 +431,14 @@ class Controller:
         arrive_m = p.goal_tolerance_m + \
             (p.robot_radius_m + target.radius_m if p.stop_at_target_surface else 0.0)
         remaining = dist - arrive_m
+        if remaining <= 0.0 and target.moving:  # issue 17: arrive only once it stops
+            return Decision(PlannerState.MOVING, ZERO, True, f'following the target (moving '
+                            f'{target.speed_mps:.2f} m/s): waiting for it to stop', pose=pose,
+                            target=target, distance_to_goal_m=dist,
+                            obstacles_tracked=len(self.world))
         if remaining <= 0.0:
             self._reached_goal = goal
+            self._looking = None
             return self._stop(PlannerState.REACHED, f'target reached ({dist:.3f} m from its '
                               'centre)', **info)
         if self._trapped is not None:
@@ -329,26 +446,75 @@ class Controller:
                 return self._stop(PlannerState.TRAPPED, self._trapped[1], **info)
             self._trapped = None
             self._navigator.reset()
-        obstacles = self.world.obstacle_array()
+        tracked = self.world.obstacle_array()
+        velocities = self.world.obstacle_velocities()
+        # The boundary's walls are obstacles for the navigator and the goal (issue 12).
+        obstacles = np.vstack([tracked, self._wall_circles]) if len(self._wall_circles) \
+            else tracked
         nav_goal = self._navigation_goal(pose, target, obstacles)
-        out = self._step_navigator(np.array([pose.x, pose.y]), nav_goal, obstacles)
+        # Issue 17: the navigator avoids where moving obstacles are going (prediction_horizon_s),
+        # the guard where they come nearest within the stopping horizon.
+        here = np.array([pose.x, pose.y])
+        ahead = sweep_cover(tracked, velocities, p.prediction_horizon_s,
+                            keep_clear=np.array([here, nav_goal]),
+                            clear_m=p.robot_radius_m + p.safety_margin_m)
+        nearest = nearest_on_path(tracked, velocities, here, stopping_horizon_s(p))
+        if len(self._wall_circles):
+            ahead = np.vstack([ahead, self._wall_circles])
+            nearest = np.vstack([nearest, self._wall_circles])
+        if self._looking is not None:
+            out = self._looking  # standing still to look: do not feed the stuck detector
+        else:
+            out = self._step_navigator(here, nav_goal, ahead)
         direction = np.asarray(out.direction, dtype=np.float64)
         if not (np.all(np.isfinite(direction)) and np.all(np.isfinite(out.forces.total))):
             self.report_fault(now_s, f'non-finite force from the core: {out.forces}')
             return self._stop(PlannerState.FAULT, self._fault_detail, **info)
+        if out.state in (NavState.LOCAL_MINIMUM, NavState.OSCILLATION) and \
+                self.world.moving_count():
+            # Blocked while obstacles move: wait for the way to clear, do not latch TRAPPED.
+            self._navigator.reset()
+            return Decision(PlannerState.MOVING, ZERO, True, f'yielding: no free path while '
+                            f'obstacles move ({out.state.value})', out.forces, direction, pose,
+                            target, dist, len(self.world))
         if out.state in (NavState.LOCAL_MINIMUM, NavState.OSCILLATION):
             detail = f'{out.state.value}: {out.detail}'
             self._trapped = (goal, detail)
             return self._stop(PlannerState.TRAPPED, detail, forces=out.forces,
                               direction=direction, **info)
         want = desired_twist(direction, pose, goal, remaining, p)
-        cmd = guard_twist(limit_twist(want, self._last_cmd, dt, p), pose, obstacles, p)
-        # Last: the method-independent safety filter (margin to every tracked obstacle).
-        cmd = safety_filter(cmd, pose, obstacles, p, previous=self._last_cmd,
-                            velocity_odom=self._measured_velocity()).command
+        cmd = guard_twist(limit_twist(want, self._last_cmd, dt, p), pose, nearest, p)
+        # Last: the method-independent safety filter (margin to every tracked obstacle and wall).
+        cmd = safety_filter(cmd, pose, tracked, p, previous=self._last_cmd,
+                            velocity_odom=self._measured_velocity(), walls=self._walls,
+                            velocities=velocities).command
+        # And only through floor the camera has observed free.
+        objects = tracked if target is None else np.vstack(
+            [tracked, [[target.x_m, target.y_m, target.radius_m]]])
+        look = self.look.filter(now_s, cmd, pose, self.seen, p, objects,
+                                (float(direction[0]), float(direction[1])))
+        if look.stuck:
+            detail = f'unobserved floor: {look.detail} for {self.look.TIMEOUT_S:.0f} s'
+            self._trapped = (goal, detail)
+            self._looking = None
+            self.look.reset()
+            return self._stop(PlannerState.TRAPPED, detail, forces=out.forces,
+                              direction=direction, **info)
+        if look.looking:
+            self._looking = out
+            wz = self._last_cmd.wz + max(-p.max_angular_accel_radps2 * dt,
+                                         min(p.max_angular_accel_radps2 * dt,
+                                             look.command.wz - self._last_cmd.wz))
+            cmd = Twist2D(0.0, 0.0, wz)
+        else:
+            self._looking = None
+            cmd = look.command
         if not cmd.is_finite():
             self.report_fault(now_s, f'non-finite command {cmd}')
             return self._stop(PlannerState.FAULT, self._fault_detail, **info)
-        detail = 'moving' if out.state == NavState.MOVING else f'recovering: {out.detail}'
+        if look.detail:
+            detail = look.detail
+        else:
+            detail = 'moving' if out.state == NavState.MOVING else f'recovering: {out.detail}'
         return Decision(PlannerState.MOVING, cmd, True, detail, out.forces, direction, pose,
                         target, dist, len(self.world))

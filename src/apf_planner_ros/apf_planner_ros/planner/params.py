@@ -111,6 +111,54 @@ class PlannerParams:
     camera_min_range_m: float = _p(0.4, 'Nearest floor distance the camera sees [m].', 0.0, 10.0)
     camera_max_range_m: float = _p(2.5, 'Farthest distance the detector reports [m].', 0.1, 50.0)
 
+    # Search, seen space, boundary (issue 12).
+    search_enabled: bool = _p(True, 'With no target known (at start, or lost), turn in place to '
+                              'look for it (state SEARCHING); off: wait in IDLE.')
+    search_turn_rate_radps: float = _p(0.8, 'Yaw rate of the search turn [rad/s] (the camera '
+                                       'needs ~0.1 rad per frame or less to detect).', 0.05, 5.0)
+    search_max_angle_rad: float = _p(6.2832, 'Turn at most this far looking for the target, then '
+                                     'stop with "searched N deg: no target in view" (2*pi = a '
+                                     'full turn) [rad].', 0.1, 62.9)
+    search_on_target_lost: bool = _p(True, 'A lost target (in view but not seen for '
+                                     'target_timeout_s, or forgotten) starts a search instead '
+                                     'of stopping in TARGET_LOST.')
+    look_before_move: bool = _p(True, 'Translate only through floor the camera has observed '
+                                'free (the footprint swept over the stopping distance); turn to '
+                                'look first where it has not.')
+    seen_cell_m: float = _p(0.04, 'Cell size of the observed-floor memory [m].', 0.01, 0.5)
+    seen_window_m: float = _p(8.0, 'Side of the square observed-floor memory kept around the '
+                              'robot [m] (memory: (side/cell)^2 x 4 bytes).', 1.0, 100.0)
+    seen_memory_s: float = _p(120.0, 'Observed floor counts as free for this long [s].',
+                              0.5, 3600.0)
+    seen_object_radius_m: float = _p(0.1, 'Largest radius of an obstacle that may stand on '
+                                     'unobserved floor; the swept footprint is widened by it '
+                                     '(>= obstacle radius + half a cell diagonal) [m].',
+                                     0.0, 1.0)
+    seen_start_free_m: float = _p(0.65, 'Floor within this distance of the first pose counts '
+                                  'as observed free: the camera cannot observe its blind zone '
+                                  '(camera_x_m + camera_min_range_m = 0.56 m, plus margins), so '
+                                  'no obstacle centre may be there when the robot is put down '
+                                  '[m].', 0.0, 5.0)
+    boundary_frame: str = _p('none', 'Frame of the boundary rectangle: none (no boundary), '
+                             'world (the world file frame, with boundary_start_* the start pose '
+                             'in it) or odom.', choices=('none', 'world', 'odom'))
+    boundary_x_min_m: float = _p(0.0, 'Boundary rectangle: smallest x [m].', -1000.0, 1000.0)
+    boundary_x_max_m: float = _p(3.0, 'Boundary rectangle: largest x [m].', -1000.0, 1000.0)
+    boundary_y_min_m: float = _p(0.0, 'Boundary rectangle: smallest y [m].', -1000.0, 1000.0)
+    boundary_y_max_m: float = _p(2.0, 'Boundary rectangle: largest y [m].', -1000.0, 1000.0)
+    boundary_start_x_m: float = _p(0.0, "Robot's start x in the boundary's world frame "
+                                   '(boundary_frame world) [m].', -1000.0, 1000.0)
+    boundary_start_y_m: float = _p(0.0, "Robot's start y in the boundary's world frame "
+                                   '(boundary_frame world) [m].', -1000.0, 1000.0)
+    boundary_start_yaw_rad: float = _p(0.0, "Robot's start yaw in the boundary's world frame "
+                                       '(boundary_frame world) [rad].', -3.1416, 3.1416)
+    boundary_world_file: str = _p('', 'World file (apf_common format) whose arena is the '
+                                  'boundary, with its start pose as the origin of odom (what '
+                                  'the simulation launch passes); empty: use boundary_frame.',
+                                  read_only=True)
+    boundary_margin_m: float = _p(0.05, "Clearance the robot's circle keeps to the boundary [m] "
+                                  '(covers odometry drift).', 0.0, 1.0)
+
     # Output.
     markers_rate_hz: float = _p(5.0, 'Rate of /apf/markers (0 = off) [Hz].', 0.0, 50.0)
 
@@ -167,6 +215,22 @@ class PlannerParams:
         if self.pose_history_s < self.input_timeout_s:
             errs.append(f'pose_history_s ({self.pose_history_s}) must cover input_timeout_s '
                         f'({self.input_timeout_s}) so every fresh detection can be placed')
+        # Search, seen space, boundary (issue 12).
+        if self.seen_window_m < 2.0 * (self.camera_max_range_m + self.camera_x_m) + \
+                4.0 * self.seen_cell_m:
+            errs.append(f'seen_window_m ({self.seen_window_m}) must hold the camera view on '
+                        f'both sides: at least 2 x (camera_max_range_m + camera_x_m) + 4 cells')
+        if self.seen_window_m / self.seen_cell_m > 2000.0:
+            errs.append(f'seen_window_m / seen_cell_m = {self.seen_window_m / self.seen_cell_m:.0f}'
+                        ' cells per side > 2000 (memory and time): use larger cells')
+        blind = self.camera_x_m + self.camera_min_range_m + 0.03 + self.seen_cell_m
+        if self.look_before_move and self.seen_start_free_m < blind:
+            errs.append(f'seen_start_free_m ({self.seen_start_free_m}) must reach the nearest '
+                        f'floor the camera can observe (camera_x_m + camera_min_range_m + 0.03 + '
+                        f'seen_cell_m = {blind:.3f} m), else the robot can never leave its start')
+        from apf_planner_ros.planner.boundary import boundary_errors  # noqa: PLC0415 (cycle)
+
+        errs.extend(boundary_errors(self))
         return errs
 
     # ------------------------------------------------------------------ conversions
