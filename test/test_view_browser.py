@@ -15,9 +15,8 @@ from typing import Any
 
 import pytest
 from sim_stack import REPO, SimStack, wheels_at_rest
-from view_clients import CHROMIUM_FLAGS, chromium_path, free_port, port_open
+from view_clients import chromium, chromium_path, free_port, port_open
 
-playwright_sync = pytest.importorskip('playwright.sync_api')
 ARTIFACTS = REPO / 'artifacts' / 'view'
 VIEW_NODE = REPO / 'install' / 'apf_view' / 'lib' / 'apf_view' / 'view_node'
 VIEW_YAML = REPO / 'install' / 'apf_view' / 'share' / 'apf_view' / 'config' / 'view.yaml'
@@ -25,18 +24,11 @@ VIEW_YAML = REPO / 'install' / 'apf_view' / 'share' / 'apf_view' / 'config' / 'v
 
 @pytest.fixture
 def browser(tmp_path: Path) -> Iterator[Any]:
-    """A Playwright browser context of Debian's chromium with a new, empty profile."""
-    exe = chromium_path()
-    if exe is None:
+    """Debian's chromium (Playwright, new empty profile)."""
+    if chromium_path() is None:
         pytest.skip('Debian chromium is not installed: run tools/ensure_chromium.sh as root')
-    with playwright_sync.sync_playwright() as pw:
-        ctx = pw.chromium.launch_persistent_context(
-            str(tmp_path / 'chromium-profile'), executable_path=exe, headless=True,
-            args=CHROMIUM_FLAGS, viewport={'width': 1280, 'height': 1000})
-        try:
-            yield ctx
-        finally:
-            ctx.close()
+    with chromium(tmp_path / 'chromium-profile') as ctx:
+        yield ctx
 
 
 def _view(page: Any) -> dict[str, Any]:

@@ -9,13 +9,15 @@ Foxglove app with no ROS installed would.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
 import os
 import socket
 import struct
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import websockets
@@ -219,3 +221,19 @@ def port_open(port: int) -> bool:
             return True
     except OSError:
         return False
+
+
+@contextlib.contextmanager
+def chromium(profile_dir: Path) -> Iterator[Any]:
+    """A Playwright context of Debian's chromium with a new, empty profile in ``profile_dir``."""
+    from playwright.sync_api import sync_playwright
+    exe = chromium_path()
+    assert exe is not None, 'Debian chromium is not installed: run tools/ensure_chromium.sh'
+    with sync_playwright() as pw:
+        ctx = pw.chromium.launch_persistent_context(
+            str(profile_dir), executable_path=exe, headless=True, args=CHROMIUM_FLAGS,
+            viewport={'width': 1280, 'height': 1000})
+        try:
+            yield ctx
+        finally:
+            ctx.close()
