@@ -56,6 +56,20 @@ class CodecCli:
             parsed.append((int(words[1]), int(words[2]), [int(w) for w in words[3:]]))
         return parsed, int(end[4:])
 
+    def timed(self, chunks: list[tuple[int, bytes]],
+              end_ms: int) -> tuple[list[tuple[int, int, list[int]]], int, int]:
+        """Chunks fed at their times [ms] with the inter-byte timeout: frames, CRC errors,
+        timeouts."""
+        out = self.ask(f'timed {end_ms} ' + ' '.join(f'{t} {d.hex() or "-"}' for t, d in chunks))
+        *frames, end = out.split('|')
+        assert end.startswith('end '), out
+        parsed = []
+        for f in frames:
+            words = f.split()
+            parsed.append((int(words[1]), int(words[2]), [int(w) for w in words[3:]]))
+        crc, timeouts = (int(w) for w in end.split()[1:3])
+        return parsed, crc, timeouts
+
     def close(self) -> None:
         assert self.proc.stdin is not None
         self.proc.stdin.close()
@@ -112,6 +126,16 @@ def test_stream_vector(cli: CodecCli, vec: dict[str, Any]) -> None:
     assert crc_errors == vec['crc_errors']
 
 
+@pytest.mark.parametrize('vec', VECTORS['timed_streams'], ids=lambda v: v['name'])
+def test_timed_stream_vector(cli: CodecCli, vec: dict[str, Any]) -> None:
+    """The inter-byte timeout (a cut frame does not hide the ESTOP behind it) in C."""
+    assert VECTORS['interbyte_timeout_ms'] == round(p.MCU_INTERBYTE_TIMEOUT_S * 1000)
+    chunks = [(c['t_ms'], bytes.fromhex(c['hex'])) for c in vec['chunks']]
+    frames, crc_errors, timeouts = cli.timed(chunks, vec['end_ms'])
+    want = [(int(vector_msg(e).TYPE), e['seq'], flatten(vector_msg(e))) for e in vec['expect']]
+    assert (frames, crc_errors, timeouts) == (want, vec['crc_errors'], vec['timeouts'])
+
+
 def random_msg(rng: random.Random) -> p.Message:
     i32 = lambda: rng.choice([0, 1, -1, 2**31 - 1, -2**31, rng.randint(-2**31, 2**31 - 1)])  # noqa: E731
     u8 = lambda: rng.randrange(256)  # noqa: E731
@@ -153,6 +177,37 @@ def test_random_streams_decode_like_python(cli: CodecCli) -> None:
         want = [(int(f.msg.TYPE), f.seq, flatten(f.msg)) for f in dec.feed(data)]
         frames, crc_errors = cli.decode(data)
         assert (frames, crc_errors) == (want, dec.crc_errors), data.hex()
+
+
+def python_timed(chunks: list[tuple[int, bytes]],
+                 end_ms: int) -> tuple[list[tuple[int, int, list[int]]], int, int]:
+    dec = p.Decoder(p.MCU_INTERBYTE_TIMEOUT_S)
+    frames: list[p.Frame] = []
+    for t, data in chunks:
+        frames += dec.expire(t / 1000.0)
+        frames += dec.feed(data, t / 1000.0)
+    frames += dec.expire(end_ms / 1000.0)
+    return ([(int(f.msg.TYPE), f.seq, flatten(f.msg)) for f in frames], dec.crc_errors,
+            dec.timeouts)
+
+
+def test_random_timed_streams_decode_like_python(cli: CodecCli) -> None:
+    """Random streams cut into chunks with random gaps around the timeout: C == Python."""
+    rng = random.Random(20261214)
+    timeouts = 0
+    for _ in range(300):
+        data = random_stream(rng)
+        chunks, t, i = [], 0, 0
+        while i < len(data):
+            n = rng.randint(1, 30)
+            chunks.append((t, data[i:i + n]))
+            i += n
+            t += rng.choice([0, 1, 9, 10, 11, 50])
+        end_ms = t + rng.choice([0, 9, 10, 100])
+        want = python_timed(chunks, end_ms)
+        assert cli.timed(chunks, end_ms) == want, (chunks, end_ms)
+        timeouts += want[2]
+    assert timeouts > 50  # the timeout was exercised
 
 
 def test_random_messages_encode_like_python(cli: CodecCli) -> None:

@@ -26,6 +26,12 @@ every STATUS): drivers disabled → ``ENABLE 1``; an ESTOP the host did not ask 
 ESTOP (cleared only by :meth:`clear_estop`). A link that drops is a fault: zero, then ESTOP
 (best effort), then reconnect; the handshake of the new link clears that ESTOP itself, because the
 driver sent it, so motion resumes without a restart.
+
+Hostile input: a command too large for the arithmetic is scaled (direction kept) and a NaN one
+is zero (:class:`~apf_base_driver.kinematics.CommandLimit`, with an event saying why); a STATUS
+that repeats, is older than, or moved further than the wheels can turn since the last accepted
+one is refused before it reaches the odometry (:mod:`apf_base_driver.status_check`); an
+unfinished frame is dropped after ``HOST_INTERBYTE_TIMEOUT_S`` of silence.
 """
 from __future__ import annotations
 
@@ -38,6 +44,7 @@ from dataclasses import dataclass, field, replace
 from apf_base_driver import kinematics as kin
 from apf_base_driver import protocol as p
 from apf_base_driver.link import ByteLink, LinkError
+from apf_base_driver.status_check import GateLimits, StatusGate, Verdict
 
 
 class Phase(enum.Enum):
@@ -106,8 +113,10 @@ class _Stats:
     crc_errors_mcu: int = 0
     reconnects: int = 0
     nak: int = 0
+    nak_stale: int = 0  # SET_RATES/ENABLE/CLEAR_ESTOP the MCU refused as stale (NAK STALE_SEQ)
     acks: int = 0
     status_frames: int = 0
+    commands_limited: int = 0  # cmd_vel scaled beyond representable, or NaN/inf replaced
     rtt_s: deque[float] = field(default_factory=lambda: deque(maxlen=500))
 
 
@@ -136,7 +145,8 @@ class DriverCore:
         self.commanded: tuple[int, int, int, int] = (0, 0, 0, 0)  # last rates sent [steps/s]
         self.command_scale = 1.0
         self._link: ByteLink | None = None
-        self._decoder = p.Decoder()
+        self._decoder = p.Decoder(p.HOST_INTERBYTE_TIMEOUT_S)
+        self.status_gate = StatusGate(GateLimits(max_step_rate=kinematics.max_step_rate))
         self._seq = 0
         self._cmd = kin.Twist2D()
         self._cmd_t: float | None = None
@@ -151,7 +161,6 @@ class DriverCore:
         self._expect_estop = True
         self._write_error = ''
         self._sent: dict[int, float] = {}  # SET_RATES seq → send time, for the ACK round trip
-        self._prev_uptime_ms: int | None = None
         self._timed_out = False
         self._last_rates_t = -math.inf  # when the last SET_RATES was written [s]
         self._last_immediate_t = -math.inf  # when send_command last wrote one [s]
@@ -160,17 +169,28 @@ class DriverCore:
     # --- inputs ------------------------------------------------------------------------------
 
     def set_command(self, twist: kin.Twist2D, now_s: float) -> bool:
-        """Store the latest velocity command; a non-finite one becomes zero (returns False).
+        """Store the latest velocity command; False when it had to be changed (event says why).
 
-        The node calls :meth:`send_command` next, so a changed command goes out at once.
+        A non-finite command becomes zero; one beyond :data:`~kinematics.MAX_TWIST` is kept and
+        scaled down (direction kept) when converted. The node calls :meth:`send_command` next, so
+        a changed command goes out at once.
         """
-        ok = all(math.isfinite(v) for v in (twist.vx, twist.vy, twist.wz))
+        ok = twist.is_finite()
         self._cmd = twist if ok else kin.Twist2D()
         self._cmd_t = now_s
         if not ok:
+            self.stats.commands_limited += 1
             self._event('warn', f'non-finite cmd_vel ({twist.vx}, {twist.vy}, {twist.wz}) '
                                 'replaced by zero; fix the publisher')
-        return ok
+            return False
+        big = max(abs(twist.vx), abs(twist.vy), abs(twist.wz))
+        if big > kin.MAX_TWIST:
+            self.stats.commands_limited += 1
+            self._event('warn', f'cmd_vel ({twist.vx:g}, {twist.vy:g}, {twist.wz:g}) beyond '
+                                f'{kin.MAX_TWIST:g} m/s or rad/s: scaled to max_step_rate, '
+                                'direction kept; fix the publisher')
+            return False
+        return True
 
     def send_command(self, now_s: float) -> bool:
         """Write the stored command now if it changes the step rates (call after set_command).
@@ -195,6 +215,15 @@ class DriverCore:
         if self._write_error:
             self._lose_link(now_s, self._write_error)
         return True
+
+    def zero_command(self, now_s: float) -> None:
+        """Forget the command and write zero rates now (the safe output after a fault)."""
+        self._cmd = kin.Twist2D()
+        self._cmd_t = now_s
+        self._pending = False
+        if self._link is not None and self.phase is Phase.RUNNING and not self.estop_latched:
+            self._write_rates(kin.twist_to_step_rates(self.kin, self._cmd), now_s)
+            self._last_immediate_t = now_s
 
     def pending_delay_s(self, now_s: float) -> float | None:
         """Seconds until a pending command may be sent (call :meth:`flush` then), or None."""
@@ -251,7 +280,9 @@ class DriverCore:
         except LinkError as exc:
             self._lose_link(now_s, str(exc))
             return reports
-        for frame in self._decoder.feed(data):
+        # Only a read that brought nothing can prove the line went quiet inside a frame.
+        frames = self._decoder.feed(data, now_s) if data else self._decoder.expire(now_s)
+        for frame in frames:
             report = self._handle(frame, now_s)
             if report is not None:
                 reports.append(report)
@@ -296,6 +327,11 @@ class DriverCore:
     def crc_errors(self) -> int:
         """Bad-CRC frames: host receiver plus the microcontroller's own count."""
         return self._decoder.crc_errors + self.stats.crc_errors_mcu
+
+    @property
+    def decoder_timeouts(self) -> int:
+        """Unfinished frames from the MCU dropped by the host's inter-byte timeout."""
+        return self._decoder.timeouts
 
     def command_age_s(self, now_s: float) -> float:
         """Age of the latest /cmd_vel [s] (inf if none yet)."""
@@ -423,6 +459,8 @@ class DriverCore:
                 self.stats.rtt_s.append(now_s - sent)
         elif isinstance(msg, p.Nak):
             self.stats.nak += 1
+            if msg.error == p.NakError.STALE_SEQ:
+                self.stats.nak_stale += 1
             self._sent.pop(msg.seq, None)
         elif isinstance(msg, p.Status):
             return self._on_status(msg, now_s)
@@ -432,13 +470,18 @@ class DriverCore:
         if msg.protocol_version != p.PROTOCOL_VERSION or msg.wheel_count != p.WHEEL_COUNT:
             self.fault_text = (f'microcontroller speaks protocol version {msg.protocol_version} '
                                f'with {msg.wheel_count} wheels, this driver needs version '
-                               f'{p.PROTOCOL_VERSION} with {p.WHEEL_COUNT}: update the firmware '
-                               'or the driver; motors stay stopped')
+                               f'{p.PROTOCOL_VERSION} with {p.WHEEL_COUNT}: flash the firmware '
+                               'of this driver\'s source tree (make firmware, then upload '
+                               'src/apf_base_driver/firmware/build/<board>/apf_firmware.hex as '
+                               'firmware/README.md says) or run a driver that speaks version '
+                               f'{msg.protocol_version}; motors stay stopped')
             self._stop_motors(now_s)
             self.phase = Phase.FAULT
             self._event('error', self.fault_text)
             return
         self.hello = msg
+        self.status_gate.limits = replace(self.status_gate.limits,
+                                          max_step_rate=float(msg.max_step_rate))
         if msg.max_step_rate < self.kin.max_step_rate:
             self._event('warn', f'microcontroller max_step_rate {msg.max_step_rate} < configured '
                                 f'{self.kin.max_step_rate:g} steps/s: using the smaller')
@@ -457,15 +500,22 @@ class DriverCore:
                             f'max {msg.max_step_rate} steps/s, {msg.max_step_accel} steps/s², '
                             f'watchdog {msg.watchdog_ms} ms')
 
-    def _on_status(self, st: p.Status, now_s: float) -> McuReport:
+    def _on_status(self, st: p.Status, now_s: float) -> McuReport | None:
         self.stats.status_frames += 1
-        self._last_status_t = now_s
+        self._last_status_t = now_s  # a CRC-good frame: the link is alive, believable or not
+        verdict = self.status_gate.check(st, now_s)
+        if not verdict.integrate:
+            # Not believed: neither its counters, rates nor flags are acted on.
+            self._event('warn', f'implausible STATUS refused ({verdict.value}): '
+                                f'{self.status_gate.last_reason}')
+            return None
         self.stats.crc_errors_mcu = st.crc_errors
-        # Odometry from the counters the MCU really made. After a reconnect the first STATUS is
-        # a new baseline unless the MCU's uptime shows it did not restart.
-        if self._prev_uptime_ms is not None and st.uptime_ms < self._prev_uptime_ms:
+        # Odometry from the counters the MCU really made. A baseline (first STATUS, a restarted
+        # MCU, a resync) only sets the reference; across a reconnect the motion is kept.
+        if verdict is Verdict.BASELINE:
+            if self.odometry.has_reference:
+                self._event('warn', f'odometry baseline: {self.status_gate.last_reason}')
             self.odometry.reset_counters()
-        self._prev_uptime_ms = st.uptime_ms
         self.odometry.update(st.position, now_s)
         self.odometry.twist = kin.step_rates_to_twist(self.kin, st.rate)
         self._reconcile(st.status_flags, now_s)

@@ -7,133 +7,101 @@ A fresh ``cmd_vel`` that changes the rates is written at once (at most one SET_R
 ``min_send_interval_s``); the timer's SET_RATES is the heartbeat. Topic names are relative
 (``cmd_vel``, ``odom``, ``base/state``), so ``-r __ns:=/robot1`` moves them; ``/diagnostics`` stays
 absolute (the ROS convention). All protocol and state-machine logic is in
-:mod:`apf_base_driver.driver_core`.
+:mod:`apf_base_driver.driver_core`; the parameters are one table, :mod:`apf_base_driver.params`.
+
+Every callback runs inside :class:`apf_common.node.CallbackGuard`: whatever one message makes it
+raise is logged (rate-limited), counted in ``/diagnostics`` (``callback_faults``), answered with
+zero rates, and the node goes on. ``main`` is :func:`apf_common.node.main_for`: exit 2 for invalid
+parameters, 1 when configure/activate fail; zero then ESTOP on every fault and on shutdown.
 """
 from __future__ import annotations
 
 import math
-import signal
 import statistics
 import time
-from dataclasses import replace
-from types import FrameType
 from typing import Any
 
-import rclpy
+from apf_common.node import CallbackGuard, ParamBinding, StartupError, main_for
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
-    ParameterDescriptor,
-    SetParametersResult,
-)
-from rclpy.executors import ExternalShutdownException
 from rclpy.lifecycle import LifecycleState, TransitionCallbackReturn
 from rclpy.lifecycle import Node as LifecycleNode
-from rclpy.parameter import Parameter
 from rclpy.service import Service
-from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 from std_srvs.srv import Trigger
 
 from apf_base_driver import kinematics as kin
 from apf_base_driver import qos
-from apf_base_driver.config import kinematics_from_params
-from apf_base_driver.driver_core import DriverCore, DriverParams, Phase, check_params
+from apf_base_driver.driver_core import DriverCore, Phase
 from apf_base_driver.link import ByteLink, SerialLink, SimLink
 from apf_base_driver.mcu_sim import McuConfig, McuSim
+from apf_base_driver.params import DriverTable
+from apf_base_driver.protocol import StatusFlag
 from apf_msgs.msg import StepperState
 
-KIN_PARAMS = ('drive', 'wheel_radius_m', 'wheel_separation_x_m', 'wheel_separation_y_m',
-              'steps_per_rev', 'microsteps', 'gear_ratio', 'max_step_rate', 'max_step_accel',
-              'wheel_order', 'invert')
-CORE_PARAMS = ('send_rate_hz', 'min_send_interval_s', 'cmd_timeout_s', 'status_timeout_s')
 
-
-def _float(lo: float, hi: float, text: str, read_only: bool = False) -> ParameterDescriptor:
-    return ParameterDescriptor(description=text, read_only=read_only, floating_point_range=[
-        FloatingPointRange(from_value=lo, to_value=hi, step=0.0)])
-
-
-def _int(lo: int, hi: int, text: str) -> ParameterDescriptor:
-    return ParameterDescriptor(description=text,
-                               integer_range=[IntegerRange(from_value=lo, to_value=hi, step=1)])
+def _covariance(diagonal: tuple[float, ...]) -> list[float]:
+    """A 6x6 row-major covariance with ``diagonal`` on its diagonal."""
+    return [float(diagonal[i // 6]) if i % 7 == 0 else 0.0 for i in range(36)]
 
 
 class DriverNode(LifecycleNode):
     """The base driver node; see the module docstring and README.md."""
 
     def __init__(self, **kwargs: Any) -> None:
+        # Undeclared names reach the table's check, which names the nearest valid one.
+        kwargs.setdefault('allow_undeclared_parameters', True)
         super().__init__('driver_node', **kwargs)
-        d = kin.KinematicsParams()
-        dp = DriverParams()
-        dec = self.declare_parameter
-        dec('port', '/dev/apf_base', ParameterDescriptor(
-            description='serial device (udev symlink), a pty path printed by mock_mcu, or "mock" '
-                        'for the in-process simulator', read_only=True))
-        dec('baud', 115200, ParameterDescriptor(description='UART speed [bit/s]', read_only=True))
-        dec('autostart', True, ParameterDescriptor(
-            description='configure and activate at start-up', read_only=True))
-        dec('drive', d.drive.value, ParameterDescriptor(
-            description='"mecanum" (holonomic) or "differential" (skid-steer, vy ignored)'))
-        dec('wheel_radius_m', d.wheel_radius_m, _float(0.005, 0.5, 'wheel radius [m]'))
-        dec('wheel_separation_x_m', d.wheel_separation_x_m,
-            _float(0.01, 3.0, 'front axle to rear axle [m]'))
-        dec('wheel_separation_y_m', d.wheel_separation_y_m,
-            _float(0.01, 3.0, 'left to right wheel centres (effective track for skid-steer) [m]'))
-        dec('steps_per_rev', d.steps_per_rev, _int(1, 100000, 'motor full steps per revolution'))
-        dec('microsteps', d.microsteps, _int(1, 256, 'driver microstep setting'))
-        dec('gear_ratio', d.gear_ratio, _float(0.01, 1000.0, 'motor revs per wheel rev'))
-        dec('max_step_rate', d.max_step_rate,
-            _float(1.0, 1e6, 'step rate limit [steps/s]; all wheels scale together above it'))
-        dec('max_step_accel', d.max_step_accel, _float(
-            1.0, 1e7, 'acceleration the firmware ramps with [steps/s^2]; for port=mock the '
-                      'simulator uses it'))
-        dec('wheel_order', list(d.wheel_order), ParameterDescriptor(
-            description='logical wheel (front_left, front_right, rear_left, rear_right) driven by '
-                        'microcontroller channel 0..3'))
-        dec('invert', list(d.invert), ParameterDescriptor(
-            description='per channel: true if the motor turns backwards for a forward wheel'))
-        dec('send_rate_hz', dp.send_rate_hz, _float(
-            5.0, 200.0, 'SET_RATES heartbeat rate [Hz]; a changed cmd_vel is sent at once'))
-        dec('min_send_interval_s', dp.min_send_interval_s, _float(
-            0.001, 0.2, 'minimum gap between two command-driven SET_RATES [s] (>= one frame '
-                        'on the wire, <= 1/send_rate_hz): bounds the line load when cmd_vel '
-                        'floods'))
-        dec('cmd_timeout_s', dp.cmd_timeout_s,
-            _float(0.05, 10.0, 'no cmd_vel for this long → zero rates [s]'))
-        dec('status_timeout_s', dp.status_timeout_s,
-            _float(0.05, 5.0, 'no STATUS for this long → link lost, reconnect [s]'))
-        dec('odom_frame_id', 'odom', ParameterDescriptor(description='odometry frame',
-                                                         read_only=True))
-        dec('base_frame_id', 'base_link', ParameterDescriptor(description='robot frame',
-                                                              read_only=True))
-        dec('pose_covariance_diagonal', [1e-3, 1e-3, 1e6, 1e6, 1e6, 3e-3], ParameterDescriptor(
-            description='odom pose variances x, y, z, roll, pitch, yaw [m^2, rad^2] (open-loop '
-                        'stepper odometry; 1e6 = not measured)'))
-        dec('twist_covariance_diagonal', [1e-4, 1e-4, 1e6, 1e6, 1e6, 1e-3], ParameterDescriptor(
-            description='odom twist variances vx, vy, vz, wx, wy, wz [(m/s)^2, (rad/s)^2]'))
-        self.add_on_set_parameters_callback(self._on_set_parameters)
         self.core: DriverCore | None = None
         self._timer: Any = None
         self._flush_timer: Any = None  # one-shot: sends a command held back by the gap
         self._entities: list[Any] = []
         self._last_diag = 0.0
         self._warned_at: dict[str, float] = {}
+        self._configure_error = ''
+        self._fault_t = -math.inf  # last callback fault [s, monotonic]
+        self.guard = CallbackGuard(self, on_fault=self._safe_output)
+        self.params = ParamBinding(self, DriverTable, self._on_params)
+        self._derive(self.params.values)
+
+    def _derive(self, table: DriverTable) -> None:
+        """Per-message constants computed once per parameter change, not once per message."""
+        self._pose_cov = _covariance(table.pose_covariance_diagonal)
+        self._twist_cov = _covariance(table.twist_covariance_diagonal)
+
+    def startup(self) -> None:
+        """With ``autostart``: configure, then activate (called by ``run_nodes``).
+
+        Raises:
+            StartupError: a transition failed; the message says which and why.
+        """
+        if not self.params.values.autostart:
+            self.get_logger().info('autostart is false: waiting for lifecycle transitions')
+            return
+        if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+            raise StartupError(f'driver_node: configure failed: {self._configure_error or "?"}; '
+                               'fix it and start again (motors stay stopped)')
+        if self.trigger_activate() != TransitionCallbackReturn.SUCCESS:
+            raise StartupError('driver_node: activate failed; motors stay stopped')
+
+    def stop_safely(self) -> None:
+        """Shutdown's safe output: zero, then ESTOP (``run_nodes`` calls it)."""
+        self.stop_motors()
 
     # --- lifecycle ---------------------------------------------------------------------------
 
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Build the core; the port is opened (and retried) by the loop."""
+        table = self.params.values
         try:
-            kinematics = kinematics_from_params(self._values(KIN_PARAMS))
-        except kin.KinematicsError as exc:
-            self.get_logger().error(f'bad kinematics parameters: {exc}')
+            kinematics = table.kinematics()
+        except kin.KinematicsError as exc:  # the table checked it; kept as a last guard
+            self._configure_error = f'bad kinematics parameters: {exc}'
+            self.get_logger().error(self._configure_error)
             return TransitionCallbackReturn.FAILURE
-        port = str(self.get_parameter('port').value)
-        baud = int(self.get_parameter('baud').value)
+        self._configure_error = ''
+        port, baud = table.port, table.baud
         if port == 'mock':
             sim = McuSim(McuConfig(max_step_rate=int(kinematics.max_step_rate),
                                    max_step_accel=int(kinematics.max_step_accel)),
@@ -144,12 +112,8 @@ class DriverNode(LifecycleNode):
         else:
             def open_link() -> ByteLink:
                 return SerialLink(port, baud)
-        params = self._driver_params()
-        why = check_params(params, baud)
-        if why:
-            self.get_logger().error(f'bad timing parameters: {why}')
-            return TransitionCallbackReturn.FAILURE
-        self.core = DriverCore(open_link, kinematics, params)
+        self.core = DriverCore(open_link, kinematics, table.driver_params())
+        g = self.guard.wrap
         # Relative names: a namespace (-r __ns:=/robot1) moves them; /diagnostics is global by
         # ROS convention (one aggregator per system).
         self._pub_odom = self.create_publisher(Odometry, 'odom', qos.odom())
@@ -157,9 +121,10 @@ class DriverNode(LifecycleNode):
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.state())
         self._entities = [
             self._pub_odom, self._pub_state, self._pub_diag,
-            self.create_subscription(Twist, 'cmd_vel', self._on_cmd_vel, qos.cmd_vel()),
-            self.create_service(Trigger, '~/estop', self._on_estop),
-            self.create_service(Trigger, '~/clear_estop', self._on_clear_estop),
+            self.create_subscription(Twist, 'cmd_vel', g('cmd_vel', self._on_cmd_vel),
+                                     qos.cmd_vel()),
+            self.create_service(Trigger, '~/estop', g('estop', self._on_estop)),
+            self.create_service(Trigger, '~/clear_estop', g('clear_estop', self._on_clear_estop)),
         ]
         self.get_logger().info(f'configured: port {port!r}, {kinematics.drive.value}, '
                                f'{kinematics.max_wheel_speed_mps:.2f} m/s wheel speed limit')
@@ -204,50 +169,34 @@ class DriverNode(LifecycleNode):
             self.core.shutdown(time.monotonic())
             self._log_events()
 
+    def _safe_output(self) -> None:
+        """After a callback fault: zero rates at once; the node goes on (no ESTOP latch)."""
+        self._fault_t = time.monotonic()
+        if self.core is not None:
+            self.core.zero_command(time.monotonic())
+
     # --- parameters --------------------------------------------------------------------------
 
-    def _values(self, names: tuple[str, ...], new: dict[str, Any] | None = None) -> dict[str, Any]:
-        vals = {n: self.get_parameter(n).value for n in names}
-        vals.update({k: v for k, v in (new or {}).items() if k in names})
-        return vals
+    def _on_params(self, old: DriverTable, new: DriverTable) -> None:
+        """A validated change of the table: hand the derived params to the core."""
+        changed = old.changed(new)
+        self._derive(new)
+        if self.core is None:
+            return
+        if DriverTable.kinematics_changed(changed):
+            self.core.set_kinematics(new.kinematics())
+        if DriverTable.timing_changed(changed):
+            self.core.set_params(new.driver_params())
+            if 'send_rate_hz' in changed and self._timer is not None:
+                self.destroy_timer(self._timer)
+                self._timer = None
+                self._start_timer()
 
-    def _driver_params(self, new: dict[str, Any] | None = None) -> DriverParams:
-        v = self._values(CORE_PARAMS, new)
-        return replace(DriverParams(), send_rate_hz=float(v['send_rate_hz']),
-                       min_send_interval_s=float(v['min_send_interval_s']),
-                       cmd_timeout_s=float(v['cmd_timeout_s']),
-                       status_timeout_s=float(v['status_timeout_s']))
-
-    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
-        new = {p.name: p.value for p in params}
-        try:
-            kinematics = kinematics_from_params(self._values(KIN_PARAMS, new))
-        except (kin.KinematicsError, TypeError, ValueError) as exc:
-            return SetParametersResult(successful=False, reason=str(exc))
-        driver_params = self._driver_params(new)
-        why = check_params(driver_params, int(self.get_parameter('baud').value))
-        if why:
-            return SetParametersResult(successful=False, reason=why)
-        for name in ('pose_covariance_diagonal', 'twist_covariance_diagonal'):
-            if name in new and len(new[name]) != 6:
-                return SetParametersResult(successful=False, reason=f'{name} needs 6 values')
-        if self.core is not None:
-            if any(n in new for n in KIN_PARAMS):
-                self.core.set_kinematics(kinematics)
-            if any(n in new for n in CORE_PARAMS):
-                rate_changed = 'send_rate_hz' in new
-                self.core.set_params(driver_params)
-                if rate_changed and self._timer is not None:
-                    self.destroy_timer(self._timer)
-                    self._timer = None
-                    self._start_timer(float(new['send_rate_hz']))
-        return SetParametersResult(successful=True)
-
-    def _start_timer(self, rate_hz: float | None = None) -> None:
-        hz = rate_hz if rate_hz is not None else float(self.get_parameter('send_rate_hz').value)
-        self._timer = self.create_timer(1.0 / hz, self._tick)
+    def _start_timer(self) -> None:
+        period = 1.0 / self.params.values.send_rate_hz
+        self._timer = self.create_timer(period, self.guard.wrap('tick', self._tick))
         if self._flush_timer is None:
-            self._flush_timer = self.create_timer(1.0 / hz, self._flush)
+            self._flush_timer = self.create_timer(period, self.guard.wrap('flush', self._flush))
             self._flush_timer.cancel()
 
     def _arm_flush(self, now: float) -> None:
@@ -282,7 +231,8 @@ class DriverNode(LifecycleNode):
         # 50 Hz) for the timer. It stays cheap and bounded: one kinematics call (~30 us), one
         # 22-byte non-blocking write, at most one per min_send_interval_s (a faster command is
         # left pending for the one-shot flush timer); reading, the watchdog, the heartbeat and
-        # all publishing stay in the timer. NaN/inf was already replaced by zero above.
+        # all publishing stay in the timer. NaN/inf was already replaced by zero above, and a
+        # huge finite command is scaled (direction kept) before any arithmetic can overflow.
         core.send_command(now)
         self._arm_flush(now)
 
@@ -310,14 +260,18 @@ class DriverNode(LifecycleNode):
         now = time.monotonic()
         reports = core.tick(now)
         self._arm_flush(now)
-        self._log_events()
-        stamp = self.get_clock().now().to_msg()
+        if core.events:
+            self._log_events()
+        stamp = None
         if reports:
+            stamp = self.get_clock().now().to_msg()
             self._publish_odom(stamp)
-        self._publish_state(stamp)
+        # base/state is for people and tests: only when someone listens.
+        if self._pub_state.get_subscription_count():
+            self._publish_state(stamp or self.get_clock().now().to_msg())
         if now - self._last_diag >= 1.0:
             self._last_diag = now
-            self._publish_diagnostics(stamp, now)
+            self._publish_diagnostics(stamp or self.get_clock().now().to_msg(), now)
 
     def _log_events(self) -> None:
         if self.core is None:
@@ -341,11 +295,12 @@ class DriverNode(LifecycleNode):
 
     def _publish_odom(self, stamp: Any) -> None:
         assert self.core is not None
+        table = self.params.values
         pose, tw = self.core.odometry.pose, self.core.odometry.twist
         msg = Odometry()
         msg.header.stamp = stamp
-        msg.header.frame_id = str(self.get_parameter('odom_frame_id').value)
-        msg.child_frame_id = str(self.get_parameter('base_frame_id').value)
+        msg.header.frame_id = table.odom_frame_id
+        msg.child_frame_id = table.base_frame_id
         msg.pose.pose.position.x = pose.x
         msg.pose.pose.position.y = pose.y
         msg.pose.pose.orientation.z = math.sin(pose.yaw / 2.0)
@@ -353,10 +308,8 @@ class DriverNode(LifecycleNode):
         msg.twist.twist.linear.x = tw.vx
         msg.twist.twist.linear.y = tw.vy
         msg.twist.twist.angular.z = tw.wz
-        pc = list(self.get_parameter('pose_covariance_diagonal').value)
-        tc = list(self.get_parameter('twist_covariance_diagonal').value)
-        msg.pose.covariance = [float(pc[i // 6]) if i % 7 == 0 else 0.0 for i in range(36)]
-        msg.twist.covariance = [float(tc[i // 6]) if i % 7 == 0 else 0.0 for i in range(36)]
+        msg.pose.covariance = self._pose_cov
+        msg.twist.covariance = self._twist_cov
         self._pub_odom.publish(msg)
 
     def _publish_state(self, stamp: Any) -> None:
@@ -364,17 +317,17 @@ class DriverNode(LifecycleNode):
         assert core is not None
         msg = StepperState()
         msg.header.stamp = stamp
-        msg.header.frame_id = str(self.get_parameter('base_frame_id').value)
+        msg.header.frame_id = self.params.values.base_frame_id
         rep = core.last_report
+        flags = rep.status.status_flags if rep is not None else StatusFlag(0)
         if rep is not None:
             msg.position_steps = list(rep.status.position)
             msg.rate_steps_per_s = [float(r) for r in rep.status.rate]
-            flags = rep.status.flags
-            msg.enabled = bool(flags & 1) and core.link_up
-            msg.watchdog_tripped = bool(flags & 4)
+            msg.enabled = StatusFlag.ENABLED in flags and core.link_up
+            msg.watchdog_tripped = StatusFlag.WATCHDOG_TRIPPED in flags
         msg.commanded_steps_per_s = [float(r) for r in core.commanded]
         msg.link_up = core.link_up
-        msg.estop = core.estop_latched or bool(rep is not None and rep.status.flags & 2)
+        msg.estop = core.estop_latched or StatusFlag.ESTOP in flags
         msg.crc_errors = core.crc_errors
         msg.reconnects = core.stats.reconnects
         self._pub_state.publish(msg)
@@ -382,23 +335,33 @@ class DriverNode(LifecycleNode):
     def _publish_diagnostics(self, stamp: Any, now: float) -> None:
         core = self.core
         assert core is not None
-        st = DiagnosticStatus(name='apf_base_driver: base link', hardware_id=str(
-            self.get_parameter('port').value))
+        st = DiagnosticStatus(name='apf_base_driver: base link',
+                              hardware_id=self.params.values.port)
         if core.phase is Phase.FAULT:
             st.level, st.message = DiagnosticStatus.ERROR, core.fault_text
         elif not core.link_up:
             st.level, st.message = DiagnosticStatus.ERROR, 'link down, reconnecting'
         elif core.estop_latched:
             st.level, st.message = DiagnosticStatus.WARN, 'ESTOP latched'
+        elif now - self._fault_t < 5.0:
+            st.level, st.message = DiagnosticStatus.WARN, f'callback fault: {self.guard.last_error}'
         elif core.command_scale < 1.0:
             st.level, st.message = DiagnosticStatus.WARN, 'command saturated at max_step_rate'
         else:
             st.level, st.message = DiagnosticStatus.OK, 'running'
         rtt = list(core.stats.rtt_s)
+        gate = core.status_gate
         values = {
             'phase': core.phase.value, 'link_up': core.link_up,
             'reconnects': core.stats.reconnects, 'crc_errors': core.crc_errors,
-            'nak': core.stats.nak, 'status_frames': core.stats.status_frames,
+            'nak': core.stats.nak, 'nak_stale_seq': core.stats.nak_stale,
+            'status_frames': core.stats.status_frames,
+            'status_refused': gate.refused,
+            'status_refused_last': gate.last_reason if gate.refused else '',
+            'frames_timed_out': core.decoder_timeouts,
+            'commands_limited': core.stats.commands_limited,
+            'callback_faults': self.guard.total,
+            'callback_fault_last': self.guard.last_error,
             'cmd_age_s': f'{core.command_age_s(now):.3f}',
             'ack_rtt_p50_ms (tick-quantised)': f'{statistics.median(rtt) * 1e3:.1f}' if rtt
             else 'n/a',
@@ -410,29 +373,9 @@ class DriverNode(LifecycleNode):
         self._pub_diag.publish(msg)
 
 
-def _interrupt(signum: int, frame: FrameType | None) -> None:
-    raise KeyboardInterrupt
-
-
 def main(args: list[str] | None = None) -> None:
-    """Console script ``driver_node``."""
-    # SIGTERM/SIGINT become KeyboardInterrupt in the main thread, so the context stays valid until
-    # the finally block has sent zero + ESTOP (rclpy's own handler invalidates it mid-callback).
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGTERM, _interrupt)
-    signal.signal(signal.SIGINT, _interrupt)
-    node = DriverNode()
-    try:
-        if node.get_parameter('autostart').value:
-            node.trigger_configure()
-            node.trigger_activate()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.stop_motors()
-        node.destroy_node()
-        rclpy.try_shutdown()
+    """Console script ``driver_node``: exit 0, 2 (invalid parameters) or 1 (could not start)."""
+    main_for(DriverNode, 'driver_node')(args)
 
 
 if __name__ == '__main__':

@@ -36,6 +36,21 @@ class KinematicsError(ValueError):
     """Inconsistent kinematics parameters."""
 
 
+class CommandLimit(enum.Enum):
+    """What :func:`twist_to_step_rates` had to do to the requested twist."""
+
+    NONE = 'none'  # within max_step_rate
+    SATURATED = 'saturated'  # all wheels scaled by one factor to respect max_step_rate
+    OUT_OF_RANGE = 'out_of_range'  # a component beyond MAX_TWIST: scaled first, then saturated
+    NON_FINITE = 'non_finite'  # NaN or infinite component: zero rates
+
+
+# Largest twist component the wheel arithmetic sees [m/s, rad/s]. Beyond it a finite request
+# (1e308) would overflow to inf and then NaN (inf * 0); it is scaled down, direction kept, first.
+# Any real base saturates far below it, so the result is the same saturated command.
+MAX_TWIST = 1.0e6
+
+
 @dataclass(frozen=True)
 class KinematicsParams:
     """Geometry and motor parameters of the base."""
@@ -88,6 +103,16 @@ class StepCommand:
     rates: tuple[int, int, int, int]  # [steps/s], channel order
     scale: float  # factor applied to every wheel to respect max_step_rate (1.0 = none)
     twist: Twist2D  # the twist these rates really produce
+    limit: CommandLimit = CommandLimit.NONE  # what was done to the request, and why
+
+    @property
+    def reason(self) -> str:
+        """Why the rates differ from the request, or ''."""
+        return {CommandLimit.NONE: '',
+                CommandLimit.SATURATED: 'scaled to max_step_rate (direction kept)',
+                CommandLimit.OUT_OF_RANGE: f'a component beyond {MAX_TWIST:g} m/s or rad/s: '
+                                           'scaled to max_step_rate (direction kept)',
+                CommandLimit.NON_FINITE: 'NaN or infinite component: zero rates'}[self.limit]
 
     @property
     def saturated(self) -> bool:
@@ -144,22 +169,32 @@ def twist_to_step_rates(p: KinematicsParams, t: Twist2D) -> StepCommand:
     """Step rates per channel for twist ``t``, scaled so no wheel exceeds ``max_step_rate``.
 
     Saturation scales every wheel by the same factor, so the direction of motion (and the ratio of
-    turning to driving) is kept. Non-finite input gives zero rates and scale 0.
+    turning to driving) is kept. Non-finite input gives zero rates and scale 0
+    (:attr:`CommandLimit.NON_FINITE`). A finite request too large for the arithmetic (a component
+    beyond :data:`MAX_TWIST`) is scaled down to it first, direction kept
+    (:attr:`CommandLimit.OUT_OF_RANGE`); it then saturates like any fast request.
     """
-    if not all(math.isfinite(v) for v in (t.vx, t.vy, t.wz)):
-        return StepCommand((0, 0, 0, 0), 0.0, Twist2D())
+    if not (math.isfinite(t.vx) and math.isfinite(t.vy) and math.isfinite(t.wz)):
+        return StepCommand((0, 0, 0, 0), 0.0, Twist2D(), CommandLimit.NON_FINITE)
     if p.drive is DriveType.DIFFERENTIAL:
         t = Twist2D(t.vx, 0.0, t.wz)
+    big = max(abs(t.vx), abs(t.vy), abs(t.wz))
+    pre = 1.0
+    if big > MAX_TWIST:
+        pre = MAX_TWIST / big  # < 1; each product stays finite (|v| * pre <= MAX_TWIST)
+        t = Twist2D(t.vx * pre, t.vy * pre, t.wz * pre)
     spr = p.steps_per_rad
     rates = [w * spr for w in logical_to_channel(p, twist_to_wheel_speeds(p, t))]
     peak = max(abs(v) for v in rates)
     scale = 1.0 if peak <= p.max_step_rate else p.max_step_rate / peak
     ints = tuple(round(v * scale) for v in rates)
+    limit = (CommandLimit.OUT_OF_RANGE if pre < 1.0 else
+             CommandLimit.SATURATED if scale < 1.0 else CommandLimit.NONE)
     # Rounding could push a wheel at the limit 0.5 step/s over it.
     lim = int(p.max_step_rate)
     clipped = (max(-lim, min(lim, ints[0])), max(-lim, min(lim, ints[1])),
                max(-lim, min(lim, ints[2])), max(-lim, min(lim, ints[3])))
-    return StepCommand(clipped, scale, step_rates_to_twist(p, clipped))
+    return StepCommand(clipped, scale * pre, step_rates_to_twist(p, clipped), limit)
 
 
 def step_rates_to_twist(p: KinematicsParams, rates: tuple[float, ...]) -> Twist2D:
@@ -205,6 +240,11 @@ class Odometry:
         self.twist = Twist2D()  # last body velocity estimate [m/s, rad/s]
         self._last: tuple[int, ...] | None = None
         self._last_t: float | None = None
+
+    @property
+    def has_reference(self) -> bool:
+        """Whether counters were seen (the next update integrates motion)."""
+        return self._last is not None
 
     def reset_counters(self) -> None:
         """Forget the last counters (after a reconnect: the MCU may have restarted)."""

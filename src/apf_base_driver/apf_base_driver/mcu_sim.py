@@ -5,8 +5,9 @@ runs in-process (``port: mock``), behind a pseudo-terminal (``mock_mcu``) and in
 
 Physics is exact for any call rate: rates ramp linearly at ``max_step_accel`` (at ``stop_decel``
 after a watchdog trip) and positions are the integral of the ramps, so a coarse ``advance`` gives
-the same counters as a fine one. STATUS frames are produced at their exact 20 ms instants and the
-watchdog trips at its exact instant.
+the same counters as a fine one. STATUS frames are produced at their exact 20 ms instants, the
+watchdog trips at its exact instant, and an unfinished frame is dropped at the exact end of its
+inter-byte timeout (the frames buffered behind it are then acted on at that instant).
 """
 from __future__ import annotations
 
@@ -29,6 +30,9 @@ class McuConfig:
     # the firmware's STOP_DECEL. Not in HELLO_REPLY.
     stop_decel: int = 40000
     status_period_s: float = 0.02  # unsolicited STATUS stream period [s]
+    # An unfinished frame is dropped after this long without a byte [s] (firmware:
+    # APF_INTERBYTE_TIMEOUT_MS).
+    interbyte_timeout_s: float = p.MCU_INTERBYTE_TIMEOUT_S
     protocol_version: int = p.PROTOCOL_VERSION
     wheel_count: int = p.WHEEL_COUNT
 
@@ -40,7 +44,7 @@ class SetRatesEvent:
     t_s: float  # receive time on the simulator's clock [s]
     seq: int
     rates: tuple[int, int, int, int]  # as received [steps/s]
-    applied: bool  # False when NAKed
+    applied: bool  # False when NAKed (ESTOP active, not enabled, stale SEQ)
 
 
 @dataclass(frozen=True)
@@ -95,7 +99,7 @@ class McuSim:
         self._t0 = t0_s
         self._t = t0_s
         self._ch = _Channels()
-        self._decoder = p.Decoder()
+        self._decoder = p.Decoder(self.config.interbyte_timeout_s)
         self._out = bytearray()
         self._seq = 0
         self.enabled = False
@@ -105,6 +109,10 @@ class McuSim:
         self.rate_clamped = False
         self.last_rx_seq = 0
         self.frames_rx = 0
+        # SEQ of the newest state-changing frame (SET_RATES, ENABLE, CLEAR_ESTOP, ESTOP); one
+        # that repeats it or is older is not applied. None after power-up, HELLO, a watchdog trip.
+        self.cmd_seq: int | None = None
+        self.stale_rx = 0  # state-changing frames refused as duplicates or stale
         self._last_rx_t = t0_s
         self._status_n = 1
         self._next_status_t = t0_s + self.config.status_period_s
@@ -148,13 +156,22 @@ class McuSim:
             events = [now_s, self._next_status_t]
             if not self.watchdog_tripped:
                 events.append(wd_t)
+            expire_t = self._decoder.expire_at_s
+            if expire_t is not None:
+                events.append(expire_t)
             t_next = min(events)
             if t_next > now_s:
                 break
             self._physics(max(self._t, t_next))
+            if expire_t is not None and expire_t <= self._t:
+                # The line went quiet inside a frame: drop it, act on what was behind it.
+                for frame in self._decoder.expire(self._t):
+                    self._handle(frame)
+                continue  # a frame handled here may have fed the watchdog
             if not self.watchdog_tripped and wd_t <= self._t:
                 self.watchdog_tripped = True
                 self.watchdog_trip_t = wd_t
+                self.cmd_seq = None  # the host is gone: its successor starts a new sequence
                 self._ch.target = [0.0] * 4  # ramp to rest, at stop_decel
             if self._next_status_t <= self._t:
                 self._send(self.status())
@@ -165,15 +182,16 @@ class McuSim:
 
     @property
     def next_event_s(self) -> float:
-        """Time of the next STATUS frame [s] (a caller can sleep until then)."""
-        return self._next_status_t
+        """Time of the next STATUS frame or inter-byte timeout [s] (a caller can sleep until)."""
+        expire_t = self._decoder.expire_at_s
+        return self._next_status_t if expire_t is None else min(expire_t, self._next_status_t)
 
     # --- bytes -------------------------------------------------------------------------------
 
     def receive(self, data: bytes, now_s: float) -> None:
         """Bytes from the host arriving at ``now_s``; replies are queued for :meth:`take_output`."""
         self.advance(now_s)
-        for frame in self._decoder.feed(data):
+        for frame in self._decoder.feed(data, now_s):
             self._handle(frame)
 
     def take_output(self) -> bytes:
@@ -206,7 +224,15 @@ class McuSim:
         self.last_rx_seq = frame.seq
         self._last_rx_t = self._t
         ack = p.Ack(frame.seq, int(msg.TYPE))
+        if isinstance(msg, p.SetRates | p.Enable | p.ClearEstop) and not self._fresh(frame.seq):
+            # A duplicated or replayed command is not applied twice (PROTOCOL.md, sequence).
+            self.stale_rx += 1
+            if isinstance(msg, p.SetRates) and self._on_set_rates is not None:
+                self._on_set_rates(SetRatesEvent(self._t, frame.seq, msg.rate, False))
+            self._send(p.Nak(frame.seq, int(msg.TYPE), p.NakError.STALE_SEQ))
+            return
         if isinstance(msg, p.Hello):
+            self.cmd_seq = None  # a new host session: its own sequence
             c = self.config
             self._send(p.HelloReply(c.protocol_version, c.wheel_count, c.max_step_rate,
                                     c.max_step_accel, c.watchdog_ms))
@@ -215,6 +241,7 @@ class McuSim:
         elif isinstance(msg, p.Heartbeat):
             self._send(ack)
         elif isinstance(msg, p.Estop):
+            self._fresh(frame.seq)  # always obeyed, even stale; a newer one moves the window
             self._estop()
             self._send(ack)
         elif isinstance(msg, p.ClearEstop):
@@ -234,6 +261,17 @@ class McuSim:
         elif isinstance(msg, p.SetRates):
             self._set_rates(frame.seq, msg)
         # Replies (HELLO_REPLY, STATUS, ACK, NAK) sent to the MCU are ignored, as in the firmware.
+
+    def _fresh(self, seq: int) -> bool:
+        """Whether ``seq`` is newer than the last state-changing frame's; if so it becomes it.
+
+        Newer: 1..127 ahead modulo 256. The same SEQ (a duplicate) or one up to 128 behind (a
+        replay) is stale.
+        """
+        if self.cmd_seq is not None and not 0 < (seq - self.cmd_seq) & 0xFF < 128:
+            return False
+        self.cmd_seq = seq
+        return True
 
     def _set_rates(self, seq: int, msg: p.SetRates) -> None:
         error = None

@@ -1,26 +1,35 @@
-"""Framed serial protocol between the host and the stepper microcontroller (PROTOCOL.md, version 1).
+"""Framed serial protocol between the host and the stepper microcontroller (PROTOCOL.md, version 2).
 
 Pure bytes in, frozen dataclasses out: no serial port, no clock, no ROS. A frame is::
 
     0xA5 | LEN | SEQ | TYPE | PAYLOAD (LEN bytes) | CRC-16/CCITT-FALSE (little-endian)
 
 with the CRC over LEN, SEQ, TYPE and PAYLOAD. :class:`Decoder` turns an arbitrary byte stream
-(garbage, split reads, corrupted frames) into the valid frames it contains.
+(garbage, split reads, corrupted frames) into the valid frames it contains; with an inter-byte
+timeout it also drops a frame that stopped arriving, so the frames behind its start are read.
 """
 from __future__ import annotations
 
 import enum
 import struct
+import typing
 from dataclasses import dataclass, fields
 from typing import Any, ClassVar
 
 START = 0xA5
 MAX_PAYLOAD = 64
-PROTOCOL_VERSION = 1
+PROTOCOL_VERSION = 2
 WHEEL_COUNT = 4
 HEADER_SIZE = 4  # START, LEN, SEQ, TYPE
 CRC_SIZE = 2
 OVERHEAD = HEADER_SIZE + CRC_SIZE  # frame size = LEN + OVERHEAD [bytes]
+# A frame whose next byte does not come for this long is dropped by the microcontroller (its
+# start byte is skipped and the bytes behind it are scanned again) [s]. 115 byte times at 115200
+# baud: far above any gap inside one frame written at once, far below the 300 ms watchdog.
+MCU_INTERBYTE_TIMEOUT_S = 0.010
+# The host reads in ticks and through USB-serial adapters that hold bytes up to 16 ms, so it
+# drops an unfinished frame only after a longer silence [s].
+HOST_INTERBYTE_TIMEOUT_S = 0.050
 
 
 class ProtocolError(ValueError):
@@ -58,6 +67,7 @@ class NakError(enum.IntEnum):
     ESTOP_ACTIVE = 1
     NOT_ENABLED = 2
     BAD_PAYLOAD = 3
+    STALE_SEQ = 4  # SET_RATES/ENABLE/CLEAR_ESTOP whose SEQ repeats or is older than the last one
 
 
 def crc16_ccitt_false(data: bytes | bytearray | memoryview) -> int:
@@ -229,17 +239,39 @@ class Frame:
     msg: Message
 
 
+def _field_arity(cls: type[Any]) -> tuple[tuple[str, int | None], ...]:
+    """(name, element count) per payload field, from the declared types.
+
+    ``tuple[int, int, int, int]`` is 4 wire values; a scalar ``int`` is one (count None).
+    """
+    hints = typing.get_type_hints(cls)
+    out: list[tuple[str, int | None]] = []
+    for f in fields(cls):
+        hint = hints[f.name]
+        if typing.get_origin(hint) is tuple:
+            out.append((f.name, len(typing.get_args(hint))))
+        elif hint is int:
+            out.append((f.name, None))
+        else:
+            raise TypeError(f'{cls.__name__}.{f.name}: wire fields are int or tuple[int, ...], '
+                            f'not {hint}')
+    return tuple(out)
+
+
+FIELD_ARITY: dict[type[Any], tuple[tuple[str, int | None], ...]] = {
+    cls: _field_arity(cls) for cls in MESSAGE_CLASSES.values()}
+
+
 def _flatten(msg: Message) -> list[int]:
     values: list[int] = []
-    for f in fields(msg):
-        v = getattr(msg, f.name)
-        if isinstance(v, tuple):
-            if len(v) != WHEEL_COUNT:
-                raise ProtocolError(f'{type(msg).__name__}.{f.name} needs {WHEEL_COUNT} values, '
-                                    f'got {len(v)}')
-            values.extend(int(x) for x in v)
-        else:
+    for name, count in FIELD_ARITY[type(msg)]:
+        v = getattr(msg, name)
+        if count is None:
             values.append(int(v))
+            continue
+        if len(v) != count:
+            raise ProtocolError(f'{type(msg).__name__}.{name} needs {count} values, got {len(v)}')
+        values.extend(int(x) for x in v)
     return values
 
 
@@ -285,14 +317,16 @@ def decode_payload(msg_type: int, payload: bytes) -> Message:
     want = PAYLOAD_SIZE[msg_type]
     if len(payload) != want:
         raise ProtocolError(f'{cls.__name__} payload is {want} bytes, got {len(payload)}')
-    values = list(struct.unpack(cls.FORMAT, payload))
+    values = struct.unpack(cls.FORMAT, payload)
     kwargs: dict[str, Any] = {}
-    for f in fields(cls):
-        if str(f.type).startswith('tuple'):
-            kwargs[f.name] = tuple(values[:WHEEL_COUNT])
-            del values[:WHEEL_COUNT]
+    i = 0
+    for name, count in FIELD_ARITY[cls]:
+        if count is None:
+            kwargs[name] = values[i]
+            i += 1
         else:
-            kwargs[f.name] = values.pop(0)
+            kwargs[name] = values[i:i + count]
+            i += count
     msg: Message = cls(**kwargs)
     return msg
 
@@ -330,19 +364,32 @@ def message_from_fields(msg_type: MsgType, values: dict[str, Any]) -> Message:
 
 
 class Decoder:
-    """Streaming frame decoder that resynchronises after garbage and corrupted frames.
+    """Streaming frame decoder that resynchronises after garbage, corrupted and unfinished frames.
 
     Feed it whatever bytes arrive; it returns the complete valid frames and keeps the remainder.
     Follows PROTOCOL.md's receive rules: an implausible header (LEN > 64, unknown TYPE, LEN not
     the TYPE's size) drops the start byte; a CRC mismatch counts an error and drops only the
     start byte, so a real frame hidden inside a corrupted one is still found.
+
+    Inter-byte timeout (``interbyte_timeout_s``, None = none): a frame whose next byte has not
+    arrived ``interbyte_timeout_s`` after the last one is unfinished for good (a cut cable, a
+    SET_RATES cut to its header): :meth:`expire` drops its start byte, counts it in
+    ``timeouts``, and scans the bytes behind it again, so an ESTOP that followed the cut frame is
+    acted on at once instead of waiting inside it for bytes that never come. Call :meth:`expire`
+    when a read brought nothing (a read that brings bytes only proves the line is alive).
+
+    Args:
+        interbyte_timeout_s: the gap after which an unfinished frame is dropped [s], or None.
     """
 
-    def __init__(self) -> None:
+    def __init__(self, interbyte_timeout_s: float | None = None) -> None:
         self._buf = bytearray()
+        self.interbyte_timeout_s = interbyte_timeout_s
+        self._last_byte_s: float | None = None  # when the last byte was fed [s]
         self.crc_errors = 0  # frames whose CRC failed
         self.bytes_skipped = 0  # bytes discarded while hunting for a start byte
         self.frames = 0  # valid frames decoded
+        self.timeouts = 0  # unfinished frames dropped by the inter-byte timeout
 
     def reset(self) -> None:
         """Forget buffered bytes (after a reconnect); counters are kept."""
@@ -353,10 +400,39 @@ class Decoder:
         """Bytes buffered waiting for the rest of a frame."""
         return len(self._buf)
 
-    def feed(self, data: bytes | bytearray | memoryview) -> list[Frame]:
-        """Add ``data`` to the stream; return the frames completed by it, in order."""
+    @property
+    def expire_at_s(self) -> float | None:
+        """When the buffered unfinished frame is dropped if no byte comes [s], or None."""
+        if not self._buf or self._last_byte_s is None or self.interbyte_timeout_s is None:
+            return None
+        # 1 ns of slack: the firmware compares whole milliseconds, tests give ms as floats.
+        return self._last_byte_s + self.interbyte_timeout_s - 1e-9
+
+    def feed(self, data: bytes | bytearray | memoryview,
+             now_s: float | None = None) -> list[Frame]:
+        """Add ``data`` (received at ``now_s`` [s]); return the frames it completes."""
+        if data and now_s is not None:
+            self._last_byte_s = now_s
+        self._buf.extend(data)
+        return self._scan()
+
+    def expire(self, now_s: float) -> list[Frame]:
+        """No byte since the last feed: drop an unfinished frame older than the timeout.
+
+        Returns the frames found behind it (their bytes were already received).
+        """
+        out: list[Frame] = []
+        due = self.expire_at_s
+        while due is not None and now_s >= due and self._buf:
+            # The buffer starts with the unfinished frame's start byte (the scan invariant).
+            del self._buf[0]
+            self.timeouts += 1
+            self.bytes_skipped += 1
+            out += self._scan()
+        return out
+
+    def _scan(self) -> list[Frame]:
         buf = self._buf
-        buf.extend(data)
         out: list[Frame] = []
         i = 0
         n = len(buf)

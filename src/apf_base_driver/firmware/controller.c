@@ -96,12 +96,34 @@ void apf_ctl_send_status(struct apf_controller *c, uint32_t now_ms)
     send(c, APF_STATUS, p, sizeof(p));
 }
 
+/*
+ * Whether seq is newer (1..127 ahead, modulo 256) than the last state-changing frame's; if so
+ * it becomes the last one. A repeat (duplicate) or a SEQ up to 128 behind (replay) is stale.
+ */
+static bool fresh_seq(struct apf_controller *c, uint8_t seq)
+{
+    uint8_t d = (uint8_t)(seq - c->cmd_seq);
+    if (c->cmd_seq_valid && (d == 0 || d >= 128u)) {
+        return false;
+    }
+    c->cmd_seq = seq;
+    c->cmd_seq_valid = true;
+    return true;
+}
+
 void apf_ctl_on_frame(struct apf_controller *c, const struct apf_frame *f, uint32_t now_ms)
 {
     c->last_rx_ms = now_ms; /* any valid frame feeds the watchdog */
     c->last_rx_seq = f->seq;
+    if ((f->type == APF_SET_RATES || f->type == APF_ENABLE || f->type == APF_CLEAR_ESTOP) &&
+        !fresh_seq(c, f->seq)) {
+        c->stale_rx++;
+        nak(c, f, APF_NAK_STALE_SEQ); /* a duplicated or replayed command is not applied twice */
+        return;
+    }
     switch (f->type) {
     case APF_HELLO: {
+        c->cmd_seq_valid = false; /* a new host session: its own sequence */
         struct apf_hello_reply h = {APF_PROTOCOL_VERSION, APF_WHEEL_COUNT, c->lim.max_step_rate,
                                     c->lim.max_step_accel, c->lim.watchdog_ms};
         uint8_t p[APF_HELLO_REPLY_SIZE];
@@ -129,6 +151,7 @@ void apf_ctl_on_frame(struct apf_controller *c, const struct apf_frame *f, uint3
         ack(c, f);
         break;
     case APF_ESTOP:
+        (void)fresh_seq(c, f->seq); /* always obeyed, even stale; a newer one moves the window */
         stop_now(c);
         hal_drivers_enable(false);
         c->flags = (uint8_t)((c->flags | APF_FLAG_ESTOP) & ~APF_FLAG_ENABLED);
@@ -183,6 +206,7 @@ void apf_ctl_poll(struct apf_controller *c, uint32_t now_ms)
         !(c->flags & APF_FLAG_WATCHDOG_TRIPPED)) {
         memset(c->target, 0, sizeof(c->target)); /* ramp to rest at stop_decel */
         c->flags |= APF_FLAG_WATCHDOG_TRIPPED;
+        c->cmd_seq_valid = false; /* the host is gone: its successor starts a new sequence */
     }
     /* A fault stop (watchdog) ramps at stop_decel, every other ramp at max_step_accel. */
     bool fault = (c->flags & APF_FLAG_WATCHDOG_TRIPPED) != 0;

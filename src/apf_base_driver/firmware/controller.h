@@ -37,6 +37,12 @@ struct apf_controller {
     uint8_t flags;                   /* APF_FLAG_* */
     uint8_t tx_seq;
     uint8_t last_rx_seq;
+    /* SEQ of the newest state-changing frame (SET_RATES, ENABLE, CLEAR_ESTOP, ESTOP); a
+     * SET_RATES/ENABLE/CLEAR_ESTOP repeating it or older is NAKed STALE_SEQ, not applied.
+     * Forgotten (cmd_seq_valid false) at power-up, on HELLO and on a watchdog trip. */
+    uint8_t cmd_seq;
+    bool cmd_seq_valid;
+    uint16_t stale_rx; /* frames refused as stale (wraps) */
     uint32_t last_rx_ms;     /* time of the last valid frame [ms] */
     uint32_t last_ramp_ms;   /* [ms] */
     uint32_t last_status_ms; /* [ms] */

@@ -1,5 +1,5 @@
 /*
- * Four-stepper mecanum base firmware, protocol version 1 (../PROTOCOL.md).
+ * Four-stepper mecanum base firmware, protocol version 2 (../PROTOCOL.md).
  *
  * Interrupts: Timer1 compare (step pulses, STEP_TICK_HZ), Timer0 compare (1 ms clock), USART0
  * RX and UDRE (ring buffers). The main loop decodes frames, runs the controller (replies, ramps,
@@ -78,7 +78,15 @@ int main(void)
         wdt_reset();
         while (uart_read(&b)) {
             busy = true;
-            apf_decoder_push(&s_dec, b);
+            apf_decoder_push(&s_dec, b, millis());
+            while (apf_decoder_next(&s_dec, &s_frame)) {
+                apf_ctl_on_frame(&s_ctl, &s_frame, millis());
+            }
+        }
+        /* The RX ring is empty: a frame that stopped arriving APF_INTERBYTE_TIMEOUT_MS ago is
+         * dropped, and the frames behind its start byte (an ESTOP) are acted on now. */
+        while (apf_decoder_expire(&s_dec, millis())) {
+            busy = true;
             while (apf_decoder_next(&s_dec, &s_frame)) {
                 apf_ctl_on_frame(&s_ctl, &s_frame, millis());
             }

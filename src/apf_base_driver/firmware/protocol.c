@@ -1,4 +1,4 @@
-/* Protocol codec, version 1: see protocol.h and ../PROTOCOL.md. Portable C99. */
+/* Protocol codec, version 2: see protocol.h and ../PROTOCOL.md. Portable C99. */
 #include "protocol.h"
 
 #include <string.h>
@@ -69,8 +69,9 @@ void apf_decoder_init(struct apf_decoder *d)
     memset(d, 0, sizeof(*d));
 }
 
-void apf_decoder_push(struct apf_decoder *d, uint8_t byte)
+void apf_decoder_push(struct apf_decoder *d, uint8_t byte, uint32_t now_ms)
 {
+    d->last_byte_ms = now_ms;
     if (d->n == 0 && byte != APF_START) {
         d->bytes_skipped++; /* hunting for a start byte: nothing to keep */
         return;
@@ -97,6 +98,18 @@ static void drop(struct apf_decoder *d, uint8_t k, bool skipped)
     }
     d->n = (uint8_t)(d->n - i);
     memmove(d->buf, d->buf + i, d->n);
+}
+
+bool apf_decoder_expire(struct apf_decoder *d, uint32_t now_ms)
+{
+    if (d->n == 0 || (uint32_t)(now_ms - d->last_byte_ms) < APF_INTERBYTE_TIMEOUT_MS) {
+        return false;
+    }
+    /* buf[0] is the unfinished frame's start byte (the invariant): the line went quiet inside
+     * it, so it was not a frame; rescan the bytes behind it (an ESTOP may be there). */
+    d->timeouts++;
+    drop(d, 1, true);
+    return true;
 }
 
 bool apf_decoder_next(struct apf_decoder *d, struct apf_frame *out)

@@ -1,6 +1,6 @@
 /*
- * Host <-> microcontroller serial protocol, version 1 (../PROTOCOL.md): CRC, frame encoder,
- * streaming decoder with resynchronisation, and payload (un)packing.
+ * Host <-> microcontroller serial protocol, version 2 (../PROTOCOL.md): CRC, frame encoder,
+ * streaming decoder with resynchronisation and an inter-byte timeout, and payload (un)packing.
  *
  * Portable C99, no AVR specifics: the firmware and the host unit tests
  * (test/test_firmware_codec.py) compile this same file and run the same test vectors as the
@@ -19,7 +19,9 @@
 #define APF_CRC_SIZE 2u
 #define APF_OVERHEAD (APF_HEADER_SIZE + APF_CRC_SIZE)
 #define APF_MAX_FRAME (APF_MAX_PAYLOAD + APF_OVERHEAD)
-#define APF_PROTOCOL_VERSION 1u
+#define APF_PROTOCOL_VERSION 2u
+/* An unfinished frame is dropped after this long without a byte [ms] (PROTOCOL.md). */
+#define APF_INTERBYTE_TIMEOUT_MS 10u
 #define APF_WHEEL_COUNT 4u
 
 /* Message types (TYPE byte). */
@@ -56,6 +58,7 @@ enum apf_nak_error {
     APF_NAK_ESTOP_ACTIVE = 1,
     APF_NAK_NOT_ENABLED = 2,
     APF_NAK_BAD_PAYLOAD = 3,
+    APF_NAK_STALE_SEQ = 4, /* SET_RATES/ENABLE/CLEAR_ESTOP repeating or older than the last */
 };
 
 /* CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, no reflection, xorout 0). */
@@ -89,11 +92,20 @@ struct apf_decoder {
     uint16_t crc_errors;   /* frames whose CRC failed (wraps) */
     uint32_t bytes_skipped; /* bytes discarded while hunting for a frame start */
     uint32_t frames;       /* valid frames decoded */
+    uint32_t last_byte_ms; /* when the last byte was pushed [ms] */
+    uint16_t timeouts;     /* unfinished frames dropped by the inter-byte timeout (wraps) */
 };
 
 void apf_decoder_init(struct apf_decoder *d);
-/* Add one received byte. Then call apf_decoder_next() until it returns false. */
-void apf_decoder_push(struct apf_decoder *d, uint8_t byte);
+/* Add one byte received at now_ms. Then call apf_decoder_next() until it returns false. */
+void apf_decoder_push(struct apf_decoder *d, uint8_t byte, uint32_t now_ms);
+/*
+ * Call when no byte is waiting: if the buffered unfinished frame's last byte came
+ * APF_INTERBYTE_TIMEOUT_MS or more before now_ms, drop its start byte (counted in timeouts) and
+ * return true; then call apf_decoder_next() until it returns false (frames that were behind the
+ * dropped start), and apf_decoder_expire() again until it returns false.
+ */
+bool apf_decoder_expire(struct apf_decoder *d, uint32_t now_ms);
 /* Take the next complete valid frame out of the buffered bytes; false when none is complete. */
 bool apf_decoder_next(struct apf_decoder *d, struct apf_frame *out);
 

@@ -113,10 +113,12 @@ def test_nonfinite_command_is_zero_with_warning() -> None:
 
 
 def test_version_mismatch_is_a_clear_fault_and_motors_stay_off() -> None:
-    rig = Rig(config=McuConfig(protocol_version=2))
+    rig = Rig(config=McuConfig(protocol_version=1))
     rig.run(1.0, kin.Twist2D(0.2, 0, 0))
     assert rig.core.phase is Phase.FAULT
-    assert 'protocol version 2' in rig.core.fault_text and 'version 1' in rig.core.fault_text
+    text = rig.core.fault_text
+    assert 'protocol version 1' in text and f'needs version {p.PROTOCOL_VERSION}' in text
+    assert 'make firmware' in text and 'speaks version 1' in text  # what to do, both ways
     assert not rig.sim.snapshot().enabled
     assert rig.sim.snapshot().target == (0, 0, 0, 0)
 

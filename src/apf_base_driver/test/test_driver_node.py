@@ -2,6 +2,10 @@
 from __future__ import annotations
 
 import math
+import os
+import re
+import subprocess
+import sys
 import time
 from collections.abc import Callable, Iterator
 
@@ -9,10 +13,13 @@ import pytest
 import rclpy
 from apf_base_driver.driver_node import DriverNode
 from apf_base_driver.link import SimLink
+from apf_common.node import EXIT_CONFIG, EXIT_FAILURE, run_nodes
+from apf_common.params import ParamError
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.lifecycle import LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
@@ -199,3 +206,122 @@ def test_fresh_cmd_vel_is_written_by_the_callback_not_the_timer(h: Harness) -> N
     assert isinstance(core._link, SimLink)
     sent = core._link.sim.frames_rx - frames
     assert 2 <= sent < 20 + 1  # not one frame per message of the burst
+
+
+# --- hostile input: huge commands, callback faults, bad parameters, a failing start --------
+
+
+def _diag(h: Harness) -> dict[str, str]:
+    return {kv.key: kv.value for kv in h.diag[-1].status[0].values}
+
+
+@pytest.mark.parametrize('cmd', [(1e308, 0.0, 0.0), (-1e308, 1e308, 0.0), (0.0, 0.0, 1e308),
+                                 (7e305, 7e305, 7e305), (1.7976931348623157e308, 0.0, -1e-300)])
+def test_huge_finite_cmd_vel_saturates_in_its_direction_and_the_node_goes_on(
+        h: Harness, cmd: tuple[float, float, float]) -> None:
+    h.until(lambda: bool(h.state) and h.state[-1].link_up, 5.0, 'link up')
+    n = len(h.odom)
+    want = kin.twist_to_step_rates(kin.KinematicsParams(), kin.Twist2D(*cmd))
+    assert want.limit is kin.CommandLimit.OUT_OF_RANGE and max(map(abs, want.rates)) == 4000
+    h.until(lambda: h.state[-1].commanded_steps_per_s.tolist() == [float(r) for r in want.rates],
+            3.0, 'the saturated command', cmd=cmd)
+    h.until(lambda: len(h.odom) > n + 20, 3.0, 'odom still published', cmd=cmd)
+    assert h.driver.guard.total == 0  # handled by the core, not by the guard
+    h.until(lambda: bool(h.diag) and int(_diag(h)['commands_limited']) > 0, 3.0,
+            'commands_limited in /diagnostics', cmd=cmd)
+    h.until(lambda: h.state[-1].commanded_steps_per_s.tolist() == [0.0] * 4, 3.0, 'zero again',
+            cmd=(0.0, 0.0, 0.0))
+
+
+def test_an_exception_in_a_callback_is_caught_counted_and_answered_with_zero(
+        h: Harness, monkeypatch: pytest.MonkeyPatch) -> None:
+    h.until(lambda: bool(h.state) and h.state[-1].link_up
+            and max(h.state[-1].commanded_steps_per_s) > 0, 5.0, 'moving', cmd=(0.2, 0.0, 0.0))
+    core = h.driver.core
+    assert core is not None
+
+    def boom(twist: kin.Twist2D, now_s: float) -> bool:
+        raise ValueError('cannot convert float NaN to integer')
+
+    monkeypatch.setattr(core, 'set_command', boom)
+    h.until(lambda: h.state[-1].commanded_steps_per_s.tolist() == [0.0] * 4, 3.0,
+            'zero rates after the fault', cmd=(0.2, 0.0, 0.0))
+    n = len(h.odom)
+    h.until(lambda: len(h.odom) > n + 10, 3.0, 'odom still published', cmd=(0.2, 0.0, 0.0))
+    h.until(lambda: bool(h.diag) and int(_diag(h)['callback_faults']) > 0, 3.0,
+            'callback_faults in /diagnostics', cmd=(0.2, 0.0, 0.0))
+    d = _diag(h)
+    assert 'cmd_vel: ValueError: cannot convert float NaN' in d['callback_fault_last']
+    assert h.diag[-1].status[0].message.startswith('callback fault')
+    monkeypatch.undo()
+    h.until(lambda: max(h.state[-1].commanded_steps_per_s) > 0, 3.0, 'moving again',
+            cmd=(0.2, 0.0, 0.0))
+
+
+@pytest.mark.parametrize(('name', 'value', 'match'), [
+    ('pose_covariance_diagonal', [math.nan] * 6, 'must be finite'),
+    ('twist_covariance_diagonal', [1.0, 1.0, math.inf, 1.0, 1.0, 1.0], 'must be finite'),
+    ('pose_covariance_diagonal', [-1.0] * 6, 'outside'),
+    ('pose_covariance_diagonal', [1.0] * 5, 'expected 6'),
+    ('wheel_radius_m', math.nan, 'wheel_radius_m.*(must be finite|out of range)'),
+    ('max_step_rate', -1.0, 'max_step_rate.*(outside|out of range)'),
+    ('wheel_order', ['front_left', 'front_right', 'rear_left', 'rear_rihgt'], 'rear_rihgt'),
+    ('invert', [True, False], 'expected 4'),
+    ('min_send_interval_s', 0.1, 'exceeds the heartbeat period'),
+    ('send_rate_hz', math.inf, 'send_rate_hz.*(must be finite|out of range)'),
+    ('cmd_timout_s', 1.0, 'did you mean cmd_timeout_s'),
+])
+def test_bad_parameter_sets_are_refused_with_the_reason(h: Harness, name: str, value: object,
+                                                        match: str) -> None:
+    res = h.driver.set_parameters([Parameter(name, value=value)])
+    assert not res[0].successful
+    assert re.search(match, res[0].reason), res[0].reason
+    assert h.driver.params.values.pose_covariance_diagonal == (1e-3, 1e-3, 1e6, 1e6, 1e6, 3e-3)
+
+
+def test_integer_for_a_float_parameter_is_accepted(h: Harness) -> None:
+    assert h.driver.set_parameters([Parameter('send_rate_hz', value=25)])[0].successful
+    assert h.driver.params.values.send_rate_hz == 25.0
+
+
+def test_bad_start_up_parameter_is_a_param_error() -> None:
+    rclpy.init()
+    try:
+        with pytest.raises(ParamError, match='pose_covariance_diagonal: must be finite'):
+            DriverNode(parameter_overrides=[
+                Parameter('port', value='mock'),
+                Parameter('pose_covariance_diagonal', value=[math.nan] * 6)])
+    finally:
+        rclpy.try_shutdown()
+
+
+class _FailingConfigure(DriverNode):
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self._configure_error = 'port /dev/nowhere: no such device'
+        return TransitionCallbackReturn.FAILURE
+
+
+def test_run_nodes_exits_failure_when_configure_fails() -> None:
+    code = run_nodes([lambda: _FailingConfigure(parameter_overrides=[
+        Parameter('port', value='mock')])], 'driver_node', args=[])
+    assert code == EXIT_FAILURE
+
+
+def _run_cli(*ros_args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, '-m', 'apf_base_driver.driver_node', '--ros-args',
+                           '-p', 'port:=mock', *ros_args], capture_output=True, text=True,
+                          timeout=60, env=dict(os.environ), check=False)
+
+
+@pytest.mark.parametrize(('arg', 'match'), [
+    ('pose_covariance_diagonal:=[.nan, .nan, .nan, .nan, .nan, .nan]', 'must be finite'),
+    ('max_step_rate:=-1.0', 'max_step_rate out of range'),
+    ('drive:=tank', 'not one of mecanum, differential'),
+    ('wheel_radus_m:=0.05', 'did you mean wheel_radius_m'),
+])
+def test_cli_bad_parameter_exits_2_with_a_one_line_reason(arg: str, match: str) -> None:
+    res = _run_cli('-p', arg)
+    assert res.returncode == EXIT_CONFIG, res.stdout + res.stderr
+    out = res.stdout + res.stderr
+    assert match in out
+    assert 'Traceback' not in out

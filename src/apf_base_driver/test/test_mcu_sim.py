@@ -1,6 +1,8 @@
 """The simulated microcontroller follows PROTOCOL.md's behaviour section."""
 from __future__ import annotations
 
+import itertools
+
 import pytest
 from apf_base_driver.mcu_sim import McuConfig, McuSim, SetRatesEvent
 from hypothesis import given, settings
@@ -29,7 +31,7 @@ class Host:
 def test_hello_reply_and_power_up_state() -> None:
     sim = McuSim(McuConfig(max_step_rate=5000, max_step_accel=7000, watchdog_ms=250))
     h = Host(sim)
-    assert h.send(p.Hello(), 0.001) == [p.HelloReply(1, 4, 5000, 7000, 250)]
+    assert h.send(p.Hello(), 0.001) == [p.HelloReply(p.PROTOCOL_VERSION, 4, 5000, 7000, 250)]
     s = sim.snapshot()
     assert (s.enabled, s.estop, s.position) == (False, False, (0, 0, 0, 0))
 
@@ -208,3 +210,82 @@ def test_only_rates_of_intact_frames_are_ever_applied(
         stream += junk + raw
     sim.receive(bytes(stream), 0.01)
     assert {e.rates for e in events if e.applied} <= intact
+
+
+def _enabled_sim() -> tuple[McuSim, Host]:
+    sim = McuSim()
+    h = Host(sim)
+    h.send(p.Hello(), 0.001)
+    h.send(p.Enable(1), 0.002)
+    return sim, h
+
+
+def test_duplicated_or_stale_set_rates_is_not_applied_twice() -> None:
+    sim, h = _enabled_sim()
+    h.replies()
+    fast, slow = p.encode(p.SetRates((3000,) * 4), 10), p.encode(p.SetRates((100,) * 4), 11)
+    sim.receive(fast, 0.010)
+    sim.receive(slow, 0.011)
+    assert sim.snapshot().target == (100,) * 4
+    sim.receive(fast, 0.012)  # replay of the older frame
+    sim.receive(slow, 0.013)  # duplicate of the newest
+    assert sim.snapshot().target == (100,) * 4
+    naks = [m for m in h.replies() if isinstance(m, p.Nak)]
+    assert [(n.seq, n.error) for n in naks] == [(10, p.NakError.STALE_SEQ),
+                                                (11, p.NakError.STALE_SEQ)]
+    assert sim.stale_rx == 2
+
+
+def test_an_old_clear_estop_cannot_undo_a_newer_estop_but_an_old_estop_still_stops() -> None:
+    sim, _ = _enabled_sim()
+    sim.receive(p.encode(p.ClearEstop(), 20), 0.01)
+    sim.receive(p.encode(p.Estop(), 21), 0.02)
+    sim.receive(p.encode(p.ClearEstop(), 20), 0.03)  # replayed
+    assert sim.estop
+    sim.receive(p.encode(p.ClearEstop(), 22), 0.04)
+    sim.receive(p.encode(p.Estop(), 3), 0.05)  # stale, obeyed anyway
+    assert sim.estop
+
+
+def test_hello_and_watchdog_start_a_new_sequence() -> None:
+    sim, h = _enabled_sim()
+    sim.receive(p.encode(p.SetRates((100,) * 4), 200), 0.01)
+    h.seq = 5  # a restarted host
+    h.send(p.Hello(), 0.02)
+    h.send(p.Enable(1), 0.03)
+    h.send(p.SetRates((200,) * 4), 0.04)
+    assert sim.snapshot().target == (200,) * 4
+    sim.advance(0.5)  # watchdog trips
+    sim.receive(p.encode(p.SetRates((300,) * 4), 0), 0.51)
+    assert sim.snapshot().target == (300,) * 4
+
+
+@given(st.lists(st.integers(0, 255), min_size=1, max_size=60))
+def test_no_set_rates_seq_is_applied_twice_without_a_new_session(seqs: list[int]) -> None:
+    applied: list[int] = []
+    sim = McuSim(on_set_rates=lambda ev: applied.append(ev.seq) if ev.applied else None)
+    sim.receive(p.encode(p.Enable(1), (seqs[0] - 1) & 0xFF), 0.001)
+    for i, seq in enumerate(seqs):
+        sim.receive(p.encode(p.SetRates((i, 0, 0, 0)), seq), 0.002 + i * 1e-3)
+    # Each applied SEQ is newer (1..127 ahead) than the one applied before it: no duplicate or
+    # older frame gets in. (After 128+ frames an 8-bit SEQ comes round again: not a replay.)
+    assert all(0 < (b - a) & 0xFF < 128 for a, b in itertools.pairwise(applied))
+    assert applied and applied[0] == seqs[0]
+
+
+def test_set_rates_cut_to_its_header_then_estop_then_silence_stops_at_the_timeout() -> None:
+    sim, h = _enabled_sim()
+    h.send(p.SetRates((3000,) * 4), 0.01)
+    sim.advance(0.5 - 0.2)  # keep it fed
+    h.send(p.SetRates((3000,) * 4), 0.3)
+    sim.advance(1.0)
+    h.send(p.SetRates((3000,) * 4), 1.0)
+    assert not sim.estop
+    cut = p.encode(p.SetRates((0,) * 4), h.seq)[:4]
+    sim.receive(cut + p.encode(p.Estop(), (h.seq + 1) & 0xFF), 1.05)
+    sim.advance(1.05 + p.MCU_INTERBYTE_TIMEOUT_S * 0.9)
+    assert not sim.estop  # still waiting for the rest of the frame
+    assert sim.next_event_s == pytest.approx(1.05 + p.MCU_INTERBYTE_TIMEOUT_S)
+    sim.advance(1.05 + p.MCU_INTERBYTE_TIMEOUT_S)
+    assert sim.estop and sim.snapshot().rate == (0.0,) * 4  # long before the 300 ms watchdog
+    assert not sim.watchdog_tripped

@@ -157,3 +157,66 @@ def test_frame_survives_split_reads(msg: p.Message, seq: int, junk: bytes, chunk
     got = [f for i in range(0, len(data), chunk) for f in dec.feed(data[i:i + chunk])]
     assert got == [p.Frame(seq, msg)]
     assert dec.pending == 0
+
+
+@pytest.mark.parametrize('vec', VECTORS['timed_streams'], ids=lambda v: v['name'])
+def test_timed_stream_vectors(vec: dict[str, Any]) -> None:
+    dec = p.Decoder(VECTORS['interbyte_timeout_ms'] / 1000.0)
+    got: list[p.Frame] = []
+    for c in vec['chunks']:
+        got += dec.expire(c['t_ms'] / 1000.0)
+        got += dec.feed(bytes.fromhex(c['hex']), c['t_ms'] / 1000.0)
+    got += dec.expire(vec['end_ms'] / 1000.0)
+    want = [p.Frame(e['seq'], p.message_from_fields(p.MsgType[e['type']], e['fields']))
+            for e in vec['expect']]
+    assert got == want
+    assert (dec.crc_errors, dec.timeouts) == (vec['crc_errors'], vec['timeouts'])
+
+
+def test_cut_frame_does_not_hide_the_estop_behind_it() -> None:
+    """SET_RATES cut to its header, ESTOP, silence: the ESTOP comes out at the timeout."""
+    dec = p.Decoder(0.01)
+    data = p.encode(p.SetRates((1, 2, 3, 4)), 7)[:4] + p.encode(p.Estop(), 8)
+    assert dec.feed(data, 5.0) == []
+    assert dec.expire_at_s == pytest.approx(5.01)
+    assert dec.expire(5.009) == []
+    assert dec.expire(5.01) == [p.Frame(8, p.Estop())]
+    assert dec.pending == 0 and dec.timeouts == 1
+    assert p.Decoder().feed(data) == []  # without a timeout it would wait for ever
+
+
+@settings(max_examples=300)
+@given(st.lists(st.tuples(messages(), U8, st.integers(1, 21)), min_size=1, max_size=5),
+       messages(), U8)
+def test_after_silence_every_whole_frame_behind_cut_frames_comes_out(
+        cuts: list[tuple[p.Message, int, int]], last: p.Message, seq: int) -> None:
+    """Any run of cut frames followed by one whole frame, then silence: the whole one is read.
+
+    (The cut frames may accidentally contain a valid frame; only the last one is asserted.)
+    """
+    dec = p.Decoder(0.01)
+    stream = b''.join(p.encode(m, s)[:min(n, p.PAYLOAD_SIZE[m.TYPE] + p.OVERHEAD - 1)]
+                      for m, s, n in cuts) + p.encode(last, seq)
+    got = dec.feed(stream, 0.0) + dec.expire(1.0)
+    assert got and got[-1] == p.Frame(seq, last)
+    assert dec.pending == 0
+
+
+@given(messages(), U8, st.integers(1, 30), st.floats(0.0, 0.0099))
+def test_a_frame_split_by_a_gap_below_the_timeout_is_kept(
+        msg: p.Message, seq: int, cut: int, gap_s: float) -> None:
+    raw = p.encode(msg, seq)
+    cut = min(cut, len(raw) - 1)
+    dec = p.Decoder(0.01)
+    assert dec.feed(raw[:cut], 1.0) == []
+    assert dec.expire(1.0 + gap_s) == []
+    assert dec.feed(raw[cut:], 1.0 + gap_s) == [p.Frame(seq, msg)]
+
+
+def test_field_codecs_come_from_declared_types() -> None:
+    assert p.FIELD_ARITY[p.Status] == (('position', 4), ('rate', 4), ('flags', None),
+                                       ('crc_errors', None), ('last_rx_seq', None),
+                                       ('uptime_ms', None))
+    assert p.FIELD_ARITY[p.Hello] == ()
+    with pytest.raises(p.ProtocolError, match='rate needs 4 values, got 3'):
+        p.encode(p.SetRates((1, 2, 3)), 0)  # type: ignore[arg-type]

@@ -79,6 +79,12 @@ def descriptor(spec: ParamSpec) -> ParameterDescriptor:
         d.type = ParameterType.PARAMETER_INTEGER
         if lo is not None and hi is not None:
             d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
+    elif kind == 'bool_array':
+        d.type = ParameterType.PARAMETER_BOOL_ARRAY
+    elif kind == 'str_array':
+        d.type = ParameterType.PARAMETER_STRING_ARRAY
+        if spec.choices:
+            d.additional_constraints = f'each one of: {", ".join(spec.choices)}'
     elif kind in ('float', 'float_array'):
         d.dynamic_typing = True
         if lo is not None and hi is not None:
@@ -93,7 +99,7 @@ def descriptor(spec: ParamSpec) -> ParameterDescriptor:
 
 
 def _default_value(spec: ParamSpec) -> Any:
-    return list(spec.default) if spec.kind == 'float_array' else spec.default
+    return list(spec.default) if spec.kind.endswith('_array') else spec.default
 
 
 class ParamBinding(Generic[P]):
@@ -224,7 +230,10 @@ def run_nodes(factories: Sequence[Callable[[], Node]], name: str,
     Own signal handling: rclpy's would shut the context down before ``finally`` could still send
     the safe output. Every node that has ``stop_safely`` gets it called (while the context is
     still up) before it is destroyed. With several factories this is a component container: the
-    nodes share one process and one executor, with the same topics and parameters.
+    nodes share one process and one executor, with the same topics and parameters. A node with a
+    ``startup()`` method (a lifecycle node configuring and activating itself) has it called once it
+    is in the executor; it raises :class:`StartupError` (exit :data:`EXIT_FAILURE`) or
+    :class:`~apf_common.params.ParamError` (exit :data:`EXIT_CONFIG`) when the node cannot run.
 
     Returns:
         The exit code: :data:`EXIT_OK`, :data:`EXIT_CONFIG` for invalid parameters or
@@ -242,6 +251,9 @@ def run_nodes(factories: Sequence[Callable[[], Node]], name: str,
             node = factory()
             nodes.append(node)
             executor.add_node(node)
+            startup = getattr(node, 'startup', None)
+            if startup is not None:
+                startup()
         while rclpy.ok():
             executor.spin_once(timeout_sec=SPIN_WAKE_S)
     except (ParamError, ConfigError, InvalidParameterValueException,

@@ -40,11 +40,11 @@ def param(default: Any, description: str, lo: float | None = None, hi: float | N
 
     Args:
         default: the default value; its Python type is the parameter's type (float, int, bool,
-            str, or a tuple of floats for a double array).
+            str, or a tuple of floats, bools or strings for a double, bool or string array).
         description: one line with the unit in brackets, e.g. ``'Control rate [Hz].'``.
         lo: smallest accepted value (numbers, and every element of an array), or None.
         hi: largest accepted value, or None.
-        choices: for strings, the accepted values.
+        choices: for strings (and each element of a string array), the accepted values.
         read_only: ports, frame ids and other values that cannot change while running.
         length: for arrays, the required number of elements.
     """
@@ -70,7 +70,7 @@ class ParamSpec:
 
     @property
     def kind(self) -> str:
-        """``'bool'``, ``'int'``, ``'float'``, ``'str'`` or ``'float_array'``."""
+        """``'bool'``, ``'int'``, ``'float'``, ``'str'`` or ``'float|bool|str_array'``."""
         return _kind(self.default)
 
 
@@ -82,6 +82,10 @@ def _kind(default: Any) -> str:
     if isinstance(default, float):
         return 'float'
     if isinstance(default, tuple):
+        if default and all(isinstance(v, bool) for v in default):
+            return 'bool_array'
+        if default and all(isinstance(v, str) for v in default):
+            return 'str_array'
         return 'float_array'
     return 'str'
 
@@ -100,6 +104,17 @@ def _field_errors(name: str, spec: ParamSpec, value: Any) -> list[str]:
             return [f'{name}: expected a string, got {value!r}']
         if spec.choices and value not in spec.choices:
             return [f'{name}: {value!r} is not one of {", ".join(spec.choices)}']
+        return []
+    if kind in ('bool_array', 'str_array'):
+        want = bool if kind == 'bool_array' else str
+        if not isinstance(value, tuple) or not all(isinstance(v, want) for v in value):
+            what = 'true/false values' if want is bool else 'strings'
+            return [f'{name}: expected a list of {what}, got {value!r}']
+        if spec.length is not None and len(value) != spec.length:
+            return [f'{name}: expected {spec.length} values, got {len(value)}']
+        bad = [v for v in value if spec.choices and v not in spec.choices]
+        if bad:
+            return [f'{name}: {bad[0]!r} is not one of {", ".join(spec.choices)}']
         return []
     if kind == 'float_array':
         if not isinstance(value, tuple) or not all(_is_number(v) for v in value):
@@ -196,6 +211,8 @@ class ParamTable:
             elif kind == 'float_array' and isinstance(raw, list | tuple):
                 value = tuple(float(v) if isinstance(v, int) and not isinstance(v, bool) else v
                               for v in raw)
+            elif kind in ('bool_array', 'str_array') and isinstance(raw, list):
+                value = tuple(raw)
             merged[name] = value
         return cls(**merged)
 

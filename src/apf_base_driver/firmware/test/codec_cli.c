@@ -3,8 +3,12 @@
  * Reads commands on stdin, one per line, answers one line each:
  *   crc HEX                  -> HEX4 (CRC-16/CCITT-FALSE of the bytes)
  *   encode TYPE SEQ V...     -> frame HEX; V are the message's fields in protocol.py's order
- *   decode HEX               -> fresh decoder fed byte by byte: "frame TYPE SEQ V..." per frame,
- *                               then "end CRC_ERRORS"
+ *   decode HEX               -> fresh decoder fed byte by byte: "frame TYPE SEQ V... |" per
+ *                               frame, then "end CRC_ERRORS"
+ *   timed END T1 HEX1 T2 HEX2 ... -> fresh decoder; at each time Ti [ms] the expired frames are
+ *                               dropped (apf_decoder_expire), then HEXi is fed byte by byte; at END
+ *                               the same expiry: frames as for decode, then
+ *                               "end CRC_ERRORS TIMEOUTS"
  */
 #include <inttypes.h>
 #include <stdio.h>
@@ -127,6 +131,44 @@ static void encode(char *args)
     printf("\n");
 }
 
+static void print_frames(struct apf_decoder *d)
+{
+    struct apf_frame f;
+    while (apf_decoder_next(d, &f)) {
+        printf("frame %u %u", f.type, f.seq);
+        print_fields(f.type, f.payload);
+        printf(" |");
+    }
+}
+
+static void expire(struct apf_decoder *d, uint32_t now_ms)
+{
+    while (apf_decoder_expire(d, now_ms)) {
+        print_frames(d);
+    }
+}
+
+static void timed(char *args, uint8_t *bytes, size_t cap)
+{
+    struct apf_decoder d;
+    apf_decoder_init(&d);
+    char *tok = strtok(args, " \n");
+    uint32_t end_ms = tok ? (uint32_t)strtoul(tok, NULL, 10) : 0;
+    while ((tok = strtok(NULL, " \n")) != NULL) {
+        uint32_t t = (uint32_t)strtoul(tok, NULL, 10);
+        char *hex = strtok(NULL, " \n");
+        if (hex == NULL) break;
+        expire(&d, t);
+        size_t n = unhex(hex, bytes, cap);
+        for (size_t i = 0; i < n; i++) {
+            apf_decoder_push(&d, bytes[i], t);
+            print_frames(&d);
+        }
+    }
+    expire(&d, end_ms);
+    printf("end %u %u\n", d.crc_errors, d.timeouts);
+}
+
 int main(void)
 {
     static char line[1 << 20];
@@ -143,7 +185,7 @@ int main(void)
             struct apf_frame f;
             apf_decoder_init(&d);
             for (size_t i = 0; i < n; i++) {
-                apf_decoder_push(&d, bytes[i]);
+                apf_decoder_push(&d, bytes[i], 0);
                 while (apf_decoder_next(&d, &f)) {
                     printf("frame %u %u", f.type, f.seq);
                     print_fields(f.type, f.payload);
@@ -151,6 +193,8 @@ int main(void)
                 }
             }
             printf("end %u\n", d.crc_errors);
+        } else if (strncmp(line, "timed ", 6) == 0) {
+            timed(line + 6, bytes, sizeof(bytes));
         } else {
             printf("error unknown command\n");
         }

@@ -32,7 +32,7 @@ static int n_out;
 void hal_send(const uint8_t *frame, uint8_t len)
 {
     for (uint8_t i = 0; i < len; i++) {
-        apf_decoder_push(&out_dec, frame[i]);
+        apf_decoder_push(&out_dec, frame[i], 0);
         while (n_out < 256 && apf_decoder_next(&out_dec, &out[n_out])) n_out++;
     }
 }
@@ -118,7 +118,7 @@ static void test_power_up_and_hello(void)
     CHECK(host(APF_HELLO, NULL, 0, NULL) == APF_HELLO_REPLY);
     struct apf_hello_reply h;
     apf_unpack_hello_reply(out[n_out - 1].payload, &h);
-    CHECK(h.protocol_version == 1 && h.wheel_count == 4 && h.max_step_rate == 20000 &&
+    CHECK(h.protocol_version == APF_PROTOCOL_VERSION && h.wheel_count == 4 && h.max_step_rate == 20000 &&
           h.max_step_accel == 4000 && h.watchdog_ms == 300);
     CHECK(out[n_out - 1].seq == 0); /* the controller's own SEQ starts at 0 */
 }
@@ -284,8 +284,87 @@ static void test_estop_and_enable_rules(void)
     CHECK(ctl.target[0] == 0);
 }
 
+/* Send a host frame with an explicit SEQ (host_seq is left alone). */
+static uint8_t host_at(uint8_t seq, uint8_t type, const uint8_t *payload, uint8_t len,
+                       uint8_t *error)
+{
+    uint8_t saved = host_seq;
+    host_seq = seq;
+    uint8_t reply = host(type, payload, len, error);
+    host_seq = saved;
+    return reply;
+}
+
+static void test_stale_and_duplicate_commands_are_not_applied(void)
+{
+    uint8_t err;
+    uint8_t p[16];
+    int32_t fast[4] = {3000, 3000, 3000, 3000};
+    int32_t slow[4] = {100, 100, 100, 100};
+    setup(4000);
+    enable(1, NULL);                    /* seq 0 */
+    apf_pack_rates(p, fast);
+    CHECK(host_at(10, APF_SET_RATES, p, 16, &err) == APF_ACK && ctl.target[0] == 3000);
+    apf_pack_rates(p, slow);
+    CHECK(host_at(11, APF_SET_RATES, p, 16, &err) == APF_ACK && ctl.target[0] == 100);
+    apf_pack_rates(p, fast);
+    /* The seq-10 frame again (a replay) and seq 11 again (a duplicate): refused, not applied. */
+    CHECK(host_at(10, APF_SET_RATES, p, 16, &err) == APF_NAK && err == APF_NAK_STALE_SEQ);
+    CHECK(host_at(11, APF_SET_RATES, p, 16, &err) == APF_NAK && err == APF_NAK_STALE_SEQ);
+    CHECK(ctl.target[0] == 100 && ctl.stale_rx == 2);
+    /* ESTOP is obeyed even with an old SEQ; an old CLEAR_ESTOP cannot undo a newer ESTOP. */
+    CHECK(host_at(12, APF_ESTOP, NULL, 0, NULL) == APF_ACK && (ctl.flags & APF_FLAG_ESTOP));
+    CHECK(host_at(5, APF_CLEAR_ESTOP, NULL, 0, &err) == APF_NAK && err == APF_NAK_STALE_SEQ);
+    CHECK(ctl.flags & APF_FLAG_ESTOP);
+    CHECK(host_at(9, APF_ESTOP, NULL, 0, NULL) == APF_ACK);
+    CHECK(host_at(13, APF_CLEAR_ESTOP, NULL, 0, NULL) == APF_ACK && !(ctl.flags & APF_FLAG_ESTOP));
+    /* Wrap-around: 250 -> 4 is newer. */
+    CHECK(host_at(100, APF_ENABLE, (const uint8_t *)"\x01", 1, NULL) == APF_ACK);
+    CHECK(host_at(200, APF_SET_RATES, p, 16, NULL) == APF_ACK);
+    CHECK(host_at(250, APF_SET_RATES, p, 16, NULL) == APF_ACK);
+    apf_pack_rates(p, slow);
+    CHECK(host_at(4, APF_SET_RATES, p, 16, NULL) == APF_ACK && ctl.target[0] == 100);
+    apf_pack_rates(p, fast);
+    CHECK(host_at(200, APF_SET_RATES, p, 16, &err) == APF_NAK && err == APF_NAK_STALE_SEQ);
+    /* HELLO starts a new session: a restarted host may begin at any SEQ. */
+    CHECK(host_at(200, APF_HELLO, NULL, 0, NULL) == APF_HELLO_REPLY);
+    CHECK(host_at(1, APF_SET_RATES, p, 16, NULL) == APF_ACK && ctl.target[0] == 3000);
+    apf_pack_rates(p, slow);
+    /* So does a watchdog trip (the host is gone). */
+    run_to(now + 300);
+    CHECK(ctl.flags & APF_FLAG_WATCHDOG_TRIPPED);
+    CHECK(host_at(0, APF_SET_RATES, p, 16, NULL) == APF_ACK && ctl.target[0] == 100);
+}
+
+/* Decoder: a SET_RATES cut to its header, then ESTOP, then silence. */
+static void test_cut_frame_then_estop_is_read_after_the_interbyte_timeout(void)
+{
+    struct apf_decoder d;
+    struct apf_frame f;
+    uint8_t rates[APF_MAX_FRAME], estop[APF_MAX_FRAME], payload[16] = {0};
+    size_t nr = apf_encode(rates, 7, APF_SET_RATES, payload, 16);
+    size_t ne = apf_encode(estop, 8, APF_ESTOP, NULL, 0);
+    CHECK(nr == 22 && ne == 6);
+    apf_decoder_init(&d);
+    for (size_t i = 0; i < 4; i++) apf_decoder_push(&d, rates[i], 1000);
+    for (size_t i = 0; i < ne; i++) apf_decoder_push(&d, estop[i], 1000);
+    CHECK(!apf_decoder_next(&d, &f)); /* the ESTOP waits inside the unfinished SET_RATES */
+    CHECK(!apf_decoder_expire(&d, 1000 + APF_INTERBYTE_TIMEOUT_MS - 1));
+    CHECK(apf_decoder_expire(&d, 1000 + APF_INTERBYTE_TIMEOUT_MS));
+    CHECK(apf_decoder_next(&d, &f) && f.type == APF_ESTOP && f.seq == 8);
+    CHECK(!apf_decoder_expire(&d, 2000) && d.timeouts == 1 && d.n == 0);
+    /* A whole frame pushed byte by byte within the timeout is not dropped. */
+    for (size_t i = 0; i < nr; i++) {
+        CHECK(!apf_decoder_expire(&d, 3000 + (uint32_t)i));
+        apf_decoder_push(&d, rates[i], 3000 + (uint32_t)i);
+    }
+    CHECK(apf_decoder_next(&d, &f) && f.type == APF_SET_RATES && d.timeouts == 1);
+}
+
 int main(void)
 {
+    test_stale_and_duplicate_commands_are_not_applied();
+    test_cut_frame_then_estop_is_read_after_the_interbyte_timeout();
     test_power_up_and_hello();
     test_ramps_are_exact();
     test_watchdog_instant_and_resume();

@@ -39,6 +39,20 @@ def stream_entry(name: str, data: bytes, note: str) -> dict[str, Any]:
             'crc_errors': d.crc_errors}
 
 
+def timed_entry(name: str, chunks: list[tuple[int, bytes]], end_ms: int,
+                note: str) -> dict[str, Any]:
+    """A stream with arrival times: the microcontroller's inter-byte timeout applies."""
+    d = p.Decoder(p.MCU_INTERBYTE_TIMEOUT_S)
+    frames: list[p.Frame] = []
+    for t_ms, data in chunks:
+        frames += d.expire(t_ms / 1000.0)
+        frames += d.feed(data, t_ms / 1000.0)
+    frames += d.expire(end_ms / 1000.0)
+    return {'name': name, 'note': note,
+            'chunks': [{'t_ms': t, 'hex': data.hex()} for t, data in chunks], 'end_ms': end_ms,
+            'expect': expect(frames), 'crc_errors': d.crc_errors, 'timeouts': d.timeouts}
+
+
 def flip(data: bytes, byte: int, bit: int) -> bytes:
     b = bytearray(data)
     b[byte] ^= 1 << bit
@@ -61,7 +75,7 @@ def main() -> None:
         frame_entry('enable_1', p.Enable(1), 4),
         frame_entry('enable_0', p.Enable(0), 5),
         frame_entry('get_status', p.GetStatus(), 6),
-        frame_entry('hello_reply', p.HelloReply(1, 4, 8000, 16000, 300), 0),
+        frame_entry('hello_reply', p.HelloReply(p.PROTOCOL_VERSION, 4, 8000, 16000, 300), 0),
         frame_entry('status', status, 42),
         frame_entry('status_power_up', p.Status((0, 0, 0, 0), (0, 0, 0, 0), 0, 0, 0, 0), 0),
         frame_entry('ack_set_rates', p.Ack(seq=7, type=int(p.MsgType.SET_RATES)), 9),
@@ -69,6 +83,8 @@ def main() -> None:
                                               error=int(p.NakError.ESTOP_ACTIVE)), 10),
         frame_entry('nak_bad_payload', p.Nak(seq=4, type=int(p.MsgType.ENABLE),
                                              error=int(p.NakError.BAD_PAYLOAD)), 11),
+        frame_entry('nak_stale_seq', p.Nak(seq=7, type=int(p.MsgType.SET_RATES),
+                                           error=int(p.NakError.STALE_SEQ)), 12),
     ]
     hello = p.encode(p.Hello(), 0)
     hb = p.encode(p.Heartbeat(), 1)
@@ -106,15 +122,38 @@ def main() -> None:
         stream_entry('incomplete_tail', hello + rates[:12],
                      'HELLO, then the first 12 bytes of a SET_RATES: only HELLO (tail waits)'),
     ]
+    estop = p.encode(p.Estop(), 8)
+    timeout_ms = round(p.MCU_INTERBYTE_TIMEOUT_S * 1000)
+    timed = [
+        timed_entry('cut_set_rates_then_estop', [(1000, rates[:4] + estop)], 1000 + timeout_ms,
+                    'a SET_RATES cut to its header, an ESTOP, then silence: at the inter-byte '
+                    'timeout the cut frame is dropped and the ESTOP behind it is read'),
+        timed_entry('cut_set_rates_then_estop_before_timeout', [(1000, rates[:4] + estop)],
+                    999 + timeout_ms, 'the same, 1 ms before the timeout: nothing yet'),
+        timed_entry('split_within_timeout', [(0, rates[:10]), (timeout_ms - 1, rates[10:] + hb)],
+                    100, 'a frame split by a gap just under the timeout decodes whole'),
+        timed_entry('split_beyond_timeout', [(0, rates[:10]), (timeout_ms, rates[10:] + hb)],
+                    100, 'the same gap reaching the timeout: the first part is dropped before '
+                         'the rest arrives; the HEARTBEAT after it decodes'),
+        timed_entry('header_then_late_estop', [(0, rates[:4]), (50, estop)], 100,
+                    'a lone header, then an ESTOP 50 ms later: the header expired first'),
+        timed_entry('start_bytes_then_quiet', [(0, b'\xa5\x10\x07')], 100,
+                    'an unfinished header expires too'),
+    ]
     doc = {
         'protocol_version': p.PROTOCOL_VERSION,
         'description': 'Test vectors for PROTOCOL.md. frames: each message encoded with the given '
                        'seq and fields must give hex, and decoding hex must give them back. '
                        'streams: feeding hex to a fresh decoder (all at once or byte by byte) '
-                       'must yield exactly expect, and count crc_errors CRC failures.',
+                       'must yield exactly expect, and count crc_errors CRC failures. '
+                       'timed_streams: chunks arrive at t_ms; before each chunk and at end_ms an '
+                       'unfinished frame whose last byte is interbyte_timeout_ms old is dropped '
+                       '(timeouts counts them); expect, crc_errors and timeouts as for streams.',
+        'interbyte_timeout_ms': timeout_ms,
         'crc_check': {'input_ascii': '123456789', 'crc16_ccitt_false': '0x29b1'},
         'frames': frames,
         'streams': streams,
+        'timed_streams': timed,
     }
     (HERE / 'protocol_vectors.json').write_text(json.dumps(doc, indent=1) + '\n')
 

@@ -1,0 +1,122 @@
+"""``python -m apf_base_driver.bench_cpu``: CPU of ``driver_node`` during a simulated drive.
+
+Starts ``mock_mcu`` on a pty (UART modelled at 115200 baud) and ``driver_node`` on it as separate
+processes, publishes ``cmd_vel`` from this process the way the planner does (``--cmd-hz``, a
+command that changes every message: a gentle curve), waits until the link is up and the wheels
+turn, then reads the driver's utime + stime from ``/proc/<pid>/stat`` over ``--window-s``
+windows. Prints a markdown table: CPU of one core [%] per window.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import rclpy
+from geometry_msgs.msg import Twist
+from rclpy.executors import SingleThreadedExecutor
+
+from apf_msgs.msg import StepperState
+
+CLK_TCK = os.sysconf('SC_CLK_TCK')
+
+
+def cpu_s(pid: int) -> float:
+    """CPU time (utime + stime) of process ``pid`` [s], all its threads."""
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / CLK_TCK
+
+
+def _wait(cond: object, ex: SingleThreadedExecutor, timeout_s: float, what: str) -> None:
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        ex.spin_once(timeout_sec=0.05)
+        if cond():  # type: ignore[operator]
+            return
+    raise SystemExit(f'bench_cpu: timed out after {timeout_s} s waiting for {what}')
+
+
+def measure(windows: int, window_s: float, cmd_hz: float, extra: list[str]) -> list[float]:
+    """CPU of one core [%] of driver_node in each window."""
+    tmp = Path(tempfile.mkdtemp(prefix='apf_cpu_'))
+    link = tmp / 'mcu'
+    procs: list[subprocess.Popen[bytes]] = []
+    try:
+        procs.append(subprocess.Popen(
+            [sys.executable, '-m', 'apf_base_driver.mock_mcu', '--link', str(link)],
+            stdout=subprocess.DEVNULL, start_new_session=True))
+        end = time.monotonic() + 10.0
+        while not link.exists() and time.monotonic() < end:
+            time.sleep(0.02)
+        drv = subprocess.Popen(
+            [sys.executable, '-m', 'apf_base_driver.driver_node', '--ros-args', '-p',
+             f'port:={link}', *extra], stdout=(tmp / 'driver.log').open('wb'),
+            stderr=subprocess.STDOUT, start_new_session=True)
+        procs.append(drv)
+        rclpy.init()
+        node = rclpy.create_node('bench_cpu_cmd')
+        state: list[StepperState] = []
+        node.create_subscription(StepperState, 'base/state', state.append, 10)
+        pub = node.create_publisher(Twist, 'cmd_vel', 1)
+        k = [0]
+
+        def publish() -> None:
+            k[0] += 1
+            msg = Twist()
+            msg.linear.x = 0.2 + 0.02 * math.sin(k[0] * 0.1)
+            msg.angular.z = 0.3 * math.sin(k[0] * 0.05)
+            pub.publish(msg)
+
+        node.create_timer(1.0 / cmd_hz, publish)
+        ex = SingleThreadedExecutor()
+        ex.add_node(node)
+        _wait(lambda: any(s.link_up and max(abs(r) for r in s.rate_steps_per_s) > 200
+                          for s in state[-5:]), ex, 30.0, 'the wheels to turn')
+        out = []
+        for _ in range(windows):
+            c0, t0 = cpu_s(drv.pid), time.monotonic()
+            end = t0 + window_s
+            while time.monotonic() < end:
+                ex.spin_once(timeout_sec=0.05)
+            out.append(100.0 * (cpu_s(drv.pid) - c0) / (time.monotonic() - t0))
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+        return out
+    finally:
+        for proc in procs:
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGTERM)
+        for proc in procs:
+            try:
+                proc.wait(5.0)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Run the measurement and print the table."""
+    ap = argparse.ArgumentParser(prog='python -m apf_base_driver.bench_cpu',
+                                 description=__doc__.split('\n\n')[0])
+    ap.add_argument('--windows', type=int, default=3, choices=range(1, 21), metavar='1..20')
+    ap.add_argument('--window-s', type=float, default=5.0)
+    ap.add_argument('--cmd-hz', type=float, default=20.0, help='cmd_vel rate [Hz]')
+    ap.add_argument('driver_args', nargs='*', help='extra --ros-args for driver_node')
+    a = ap.parse_args(argv)
+    res = measure(a.windows, a.window_s, a.cmd_hz, a.driver_args)
+    print(f'## driver_node CPU (mock_mcu pty, cmd_vel {a.cmd_hz:g} Hz, {a.window_s:g} s windows)'
+          '\n')
+    print('| window | CPU of one core [%] |\n|---|---|')
+    for i, v in enumerate(res):
+        print(f'| {i + 1} | {v:.1f} |')
+    print(f'| mean | {sum(res) / len(res):.1f} |')
+
+
+if __name__ == '__main__':
+    main()
