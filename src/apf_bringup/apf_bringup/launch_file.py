@@ -10,7 +10,10 @@ files use, with the meaning ``ros2 launch`` gives it on a Jazzy robot:
 - ``group`` (a list of children, or children + scoped + if/unless) and ``push-ros-namespace``
 - substitutions: see :mod:`apf_bringup.substitutions`
 
-Anything else raises :class:`LaunchFileError` naming the construct, so nothing is silently ignored.
+Anything else raises :class:`LaunchFileError` naming the construct (and the nearest supported
+one), so nothing is silently ignored. Files are read with :mod:`apf_common.yamlio` (strict YAML,
+bounded size, binary content refused with one line); a parameters file given with ``from`` must
+be a node-keyed ``ros__parameters`` file.
 """
 from __future__ import annotations
 
@@ -24,6 +27,10 @@ import yaml
 
 from apf_bringup.errors import LaunchFileError
 from apf_bringup.substitutions import Context, split_command, substitute, truthy
+from apf_common import yamlio
+
+MAX_LAUNCH_FILE_BYTES = 256 * 1024  # ours are 2-5 kB
+MAX_PARAMS_FILE_BYTES = 1024 * 1024
 
 _OUTPUTS = ('screen', 'log', 'both')
 _COMMON = {'if', 'unless'}
@@ -97,11 +104,11 @@ class _Reader:
     def _fields(self, kind: str, body: Any, where: str) -> dict[str, Any]:
         if not isinstance(body, dict):
             raise LaunchFileError(f'{where}: `{kind}` must be a mapping, got {type(body).__name__}')
-        unknown = set(body) - _KEYS[kind]
+        unknown = sorted(str(k) for k in set(body) - _KEYS[kind])
         if unknown:
             raise LaunchFileError(
-                f'{where}: `{kind}` attribute(s) {sorted(unknown)} not supported by this runner '
-                f'(supported: {sorted(_KEYS[kind])})')
+                f'{where}: `{kind}` attribute(s) {unknown} not supported by this runner'
+                f'{yamlio.nearest(unknown[0], _KEYS[kind])} (supported: {sorted(_KEYS[kind])})')
         return body
 
     def _text(self, value: Any, scope: _Scope, where: str) -> str:
@@ -157,8 +164,9 @@ class _Reader:
             ((kind, body),) = entity.items()
             kind = 'push-ros-namespace' if kind == 'push_ros_namespace' else kind
             if kind not in _KEYS:
+                near = yamlio.nearest(str(kind), _KEYS)
                 raise LaunchFileError(
-                    f'{w}: `{kind}` is not supported by this runner (supported: '
+                    f'{w}: `{kind}` is not supported by this runner{near} (supported: '
                     f'{", ".join(sorted(_KEYS))}); run this file with `ros2 launch` instead')
             w = f'{w} ({kind})'
             getattr(self, '_' + kind.replace('-', '_'))(body, scope, w)
@@ -247,6 +255,7 @@ class _Reader:
                 file = self._text(p['from'], scope, w)
                 if not Path(file).is_file():
                     raise LaunchFileError(f'{w}: parameters file {file} does not exist')
+                check_params_file(Path(file), w)
                 ros += ['--params-file', file]
             elif isinstance(p, dict) and set(p) == {'name', 'value'}:
                 value = p['value']
@@ -259,7 +268,7 @@ class _Reader:
             else:
                 raise LaunchFileError(
                     f'{w}: a param is either {{from: FILE}} or {{name, value}}; nested '
-                    f'parameter groups are not supported by this runner, got {p!r}')
+                    f'parameter groups are not supported by this runner, got {_short(p)}')
         for i, r in enumerate(body.get('remap') or []):
             w = f'{where}.remap[{i}]'
             if not isinstance(r, dict) or set(r) != {'from', 'to'}:
@@ -269,6 +278,48 @@ class _Reader:
             cmd += ['--ros-args', *ros]
         self.processes.append(ProcessSpec(self._unique(name or exe), tuple(cmd), 'node', None,
                                           self._env(body, scope, where)))
+
+
+def _short(value: Any, limit: int = 120) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit] + '...'
+
+
+def _check_params(node: Any, where: str, depth: int = 0) -> bool:
+    """Node keys (any depth, for namespaces) down to ``ros__parameters`` mappings."""
+    if not isinstance(node, dict) or not node:
+        raise LaunchFileError(f'{where}: expected a mapping of node names to '
+                              f'{{ros__parameters: ...}}, got {_short(node)}')
+    found = False
+    for key, value in node.items():
+        here = f'{where}.{key}'
+        if key == 'ros__parameters':
+            if not isinstance(value, dict):
+                raise LaunchFileError(f'{here}: expected a mapping of parameters, got '
+                                      f'{_short(value)}')
+            found = True
+        elif not isinstance(value, dict) or depth >= 8:
+            raise LaunchFileError(
+                f'{here}: not a node name with ros__parameters below it'
+                f'{yamlio.nearest(str(key), ["ros__parameters"])}')
+        else:
+            found = _check_params(value, here, depth + 1) or found
+    return found
+
+
+def check_params_file(path: Path, where: str) -> None:
+    """Refuse a parameters file ``rcl`` would refuse or silently ignore, with one line.
+
+    Raises:
+        LaunchFileError: unreadable, binary, too large, not YAML, or not node-keyed
+            ``ros__parameters`` mappings (e.g. ``ros_parameters:``, which rcl ignores).
+    """
+    try:
+        doc = yamlio.load(path, MAX_PARAMS_FILE_BYTES, 'parameters file')
+    except yamlio.YamlError as exc:
+        raise LaunchFileError(f'{where}: {exc}') from None
+    if not _check_params(doc, f'{where}: {path.name}'):
+        raise LaunchFileError(f'{where}: {path} sets no parameters (no ros__parameters)')
 
 
 def read_launch_file(path: Path, cli_args: Mapping[str, str] | None = None,
@@ -290,16 +341,17 @@ def read_launch_file(path: Path, cli_args: Mapping[str, str] | None = None,
     ctx = ctx or Context()
     ctx = replace(ctx, launch_file=path, variables=dict(ctx.variables))
     try:
-        doc = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise LaunchFileError(f'cannot read launch file {path}: {exc}') from exc
+        doc = yamlio.load(path, MAX_LAUNCH_FILE_BYTES, 'launch file')
+    except yamlio.YamlError as exc:
+        raise LaunchFileError(str(exc)) from None
     if not isinstance(doc, dict) or set(doc) != {'launch'}:
         raise LaunchFileError(f'{path.name}: a YAML launch file is a mapping with one key `launch`')
     reader = _Reader(path, cli_args, ctx)
     reader.read(doc['launch'] or [], _Scope(ctx), path.name)
-    unknown = set(cli_args) - set(reader.declared)
+    unknown = sorted(set(cli_args) - set(reader.declared))
     if unknown:
         raise LaunchFileError(
-            f'{path.name}: unknown launch argument(s) {sorted(unknown)}; this file declares '
+            f'{path.name}: unknown launch argument(s) {unknown}'
+            f'{yamlio.nearest(unknown[0], reader.declared)}; this file declares '
             f'{sorted(reader.declared)}')
     return LaunchPlan(tuple(reader.processes), reader.declared)

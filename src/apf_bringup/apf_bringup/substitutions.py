@@ -5,7 +5,6 @@ Pure: no rclpy. Package look-ups go through an injectable resolver so tests need
 from __future__ import annotations
 
 import os
-import shlex
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -15,6 +14,81 @@ from ament_index_python.packages import PackageNotFoundError, get_package_prefix
 from apf_bringup.errors import LaunchFileError
 
 SUPPORTED = ('var', 'env', 'find-pkg-share', 'find-pkg-prefix', 'dirname', 'filename')
+# One argument of a command line: Linux refuses longer ones (MAX_ARG_STRLEN) [characters].
+MAX_TOKEN_CHARS = 131072
+MAX_NESTING = 8  # $(...) inside $(...)
+
+
+def shell_split(text: str, where: str = 'launch file') -> list[str]:
+    """Split ``text`` into words with shell quoting, in time linear in its length.
+
+    The same words as ``shlex.split`` (what ``ros2 launch`` uses), which is quadratic in a word's
+    length (one 1 MB word takes minutes): white space separates words; ``'...'`` is literal; in
+    ``"..."`` a backslash escapes ``"`` and itself only; outside quotes it escapes any character.
+
+    Raises:
+        LaunchFileError: an unclosed quote, a trailing backslash, or a word longer than
+            :data:`MAX_TOKEN_CHARS`.
+    """
+    words: list[str] = []
+    parts: list[str] = []  # pieces of the current word
+    size = 0  # characters in parts
+    in_word = False
+    i, n = 0, len(text)
+    while i < n:
+        c = text[i]
+        if c.isspace():
+            if in_word:
+                words.append(''.join(parts))
+                parts, size, in_word = [], 0, False
+            i += 1
+            continue
+        in_word = True
+        piece, i = _shell_piece(text, i, where)
+        parts.append(piece)
+        size += len(piece)
+        if size > MAX_TOKEN_CHARS:
+            raise LaunchFileError(f'{where}: a command-line word longer than {MAX_TOKEN_CHARS} '
+                                  'characters (Linux refuses such arguments)')
+    if in_word:
+        words.append(''.join(parts))
+    return words
+
+
+def _shell_piece(text: str, i: int, where: str) -> tuple[str, int]:
+    """The piece of a word that starts at ``text[i]`` (not white space), and where it ends."""
+    n = len(text)
+    c = text[i]
+    if c == "'":
+        end = text.find("'", i + 1)
+        if end < 0:
+            raise LaunchFileError(f"{where}: no closing quotation (') in {text[:80]!r}")
+        return text[i + 1:end], end + 1
+    if c == '"':
+        out: list[str] = []
+        i += 1
+        while True:
+            j = i
+            while j < n and text[j] not in '"\\':
+                j += 1
+            out.append(text[i:j])
+            if j >= n:
+                raise LaunchFileError(f'{where}: no closing quotation (") in {text[:80]!r}')
+            if text[j] == '"':
+                return ''.join(out), j + 1
+            if j + 1 < n and text[j + 1] in '"\\':
+                out.append(text[j + 1])
+            else:
+                out.append(text[j:j + 2])
+            i = j + 2
+    if c == '\\':
+        if i + 1 >= n:
+            raise LaunchFileError(f'{where}: a backslash at the end of {text[-80:]!r}')
+        return text[i + 1], i + 2
+    j = i
+    while j < n and not text[j].isspace() and text[j] not in '\'"\\':
+        j += 1
+    return text[i:j], j
 
 
 def ament_package_prefix(package: str) -> str:
@@ -91,7 +165,7 @@ def _apply(name: str, args: list[str], ctx: Context, where: str) -> str:
         f'(supported: {", ".join(SUPPORTED)})')
 
 
-def substitute(text: str, ctx: Context, where: str = 'launch file') -> str:
+def substitute(text: str, ctx: Context, where: str = 'launch file', _depth: int = 0) -> str:
     """Expand every ``$(name args...)`` in ``text``, innermost first.
 
     Args:
@@ -105,6 +179,8 @@ def substitute(text: str, ctx: Context, where: str = 'launch file') -> str:
     Raises:
         LaunchFileError: an unknown substitution, an unset variable or a missing package.
     """
+    if _depth > MAX_NESTING:
+        raise LaunchFileError(f'{where}: substitutions nested deeper than {MAX_NESTING}')
     out: list[str] = []
     i = 0
     while i < len(text):
@@ -114,11 +190,8 @@ def substitute(text: str, ctx: Context, where: str = 'launch file') -> str:
             break
         out.append(text[i:j])
         end = _closing_paren(text, j + 1)
-        inner = substitute(text[j + 2:end], ctx, where)
-        try:
-            words = shlex.split(inner)
-        except ValueError as exc:
-            raise LaunchFileError(f'{where}: bad substitution $({inner}): {exc}') from exc
+        inner = substitute(text[j + 2:end], ctx, where, _depth + 1)
+        words = shell_split(inner, f'{where}: substitution $({inner[:40]})')
         if not words:
             raise LaunchFileError(f'{where}: empty substitution $()')
         out.append(_apply(words[0], words[1:], ctx, where))
@@ -139,10 +212,7 @@ def split_command(cmd: str, ctx: Context, where: str) -> list[str]:
         j = cmd.find('$(', i)
         plain = cmd[i:] if j < 0 else cmd[i:j]
         if plain:
-            try:
-                tokens = shlex.split(plain)
-            except ValueError as exc:
-                raise LaunchFileError(f'{where}: bad quoting in cmd {cmd!r}: {exc}') from exc
+            tokens = shell_split(plain, where)
             if plain[0].isspace() and current:
                 argv.append(current)
                 current = []

@@ -236,3 +236,102 @@ launch:
 """)
     assert read_launch_file(f, {}, ctx).processes[0].cmd[-2:] == ('-p', "token:=''")
     assert read_launch_file(f, {'token': 's3'}, ctx).processes[0].cmd[-2:] == ('-p', 'token:=s3')
+
+
+# --- hostile input (issue 18): strict keys, bounded sizes, one-line errors ----------------------
+
+@pytest.mark.parametrize(('text', 'message'), [
+    ('launch:\n- node: {pkg: pkg, exec: talker, parm: []}\n',
+     r"\['parm'\] not supported by this runner \(did you mean param\?\)"),
+    ('launch:\n- nod: {pkg: pkg, exec: talker}\n', r'`nod` is not supported .*did you mean node\?'),
+    ('launch:\n- executable: {cmd: ls, nmae: x}\n', r'did you mean name\?'),
+    ('launch:\n- arg: {name: a, defualt: x}\n', r'did you mean default\?'),
+    ('launch:\n- group: {children: [], iff: x}\n', r'did you mean if\?'),
+    ('launch:\n- a: &x [1]\n- b: *x\n', r'aliases \(\*x\) are not supported'),
+    ('launch: [1]\nlaunch: [2]\n', 'duplicate key'),
+])
+def test_unknown_keys_name_the_nearest(tmp_path: Path, ctx: Context, text: str,
+                                       message: str) -> None:
+    with pytest.raises(LaunchFileError, match=message):
+        read_launch_file(write(tmp_path, text), {}, ctx)
+
+
+def test_unknown_cli_argument_names_the_nearest(tmp_path: Path, ctx: Context) -> None:
+    f = write(tmp_path, 'launch:\n- arg: {name: world, default: a}\n')
+    with pytest.raises(LaunchFileError, match=r"\['wrold'\] \(did you mean world\?\)"):
+        read_launch_file(f, {'wrold': 'b'}, ctx)
+
+
+@pytest.mark.parametrize('data', [b'\x00\x01\x02launch', b'launch:\n- arg: {name: \xff\xfe}\n',
+                                  bytes(range(256)) * 4])
+def test_binary_launch_file_is_one_line(tmp_path: Path, ctx: Context, data: bytes) -> None:
+    f = tmp_path / 'bin.launch.yaml'
+    f.write_bytes(data)
+    with pytest.raises(LaunchFileError) as err:
+        read_launch_file(f, {}, ctx)
+    assert '\n' not in str(err.value) and ('binary' in str(err.value)
+                                           or 'not UTF-8' in str(err.value)), err.value
+
+
+def test_huge_launch_file_is_refused_by_size(tmp_path: Path, ctx: Context) -> None:
+    f = write(tmp_path, 'launch:\n- executable: {cmd: "echo ' + 'x' * 1_000_000 + '"}\n')
+    with pytest.raises(LaunchFileError, match='larger than the limit'):
+        read_launch_file(f, {}, ctx)
+
+
+def test_word_longer_than_the_kernel_allows_is_refused(tmp_path: Path, ctx: Context) -> None:
+    # Below the file bound, above Linux's MAX_ARG_STRLEN: shlex took minutes on such a word.
+    f = write(tmp_path, 'launch:\n- executable: {cmd: "echo ' + 'x' * 200_000 + '"}\n')
+    with pytest.raises(LaunchFileError, match='longer than 131072 characters'):
+        read_launch_file(f, {}, ctx)
+
+
+def test_long_word_below_the_bound_is_kept_whole(tmp_path: Path, ctx: Context) -> None:
+    word = 'y' * 100_000
+    f = write(tmp_path, f'launch:\n- executable: {{cmd: "echo \'{word}\' z"}}\n')
+    assert read_launch_file(f, {}, ctx).processes[0].cmd == ('echo', word, 'z')
+
+
+def test_nested_substitutions_are_bounded() -> None:
+    c = Context(variables={'a': 'x'}, package_prefix=lambda p: p)
+    assert substitute('$(var $(var $(var a)))', Context(variables={'a': 'b', 'b': 'c', 'c': 'd'})) \
+        == 'd'
+    with pytest.raises(LaunchFileError, match='nested deeper than'):
+        substitute('$(var ' * 20 + 'a' + ')' * 20, c)
+
+
+@pytest.mark.parametrize(('text', 'message'), [
+    ('talker:\n  ros_parameters: {rate_hz: 1.0}\n',
+     r'ros_parameters.rate_hz: not a node name .*|ros_parameters: .*did you mean ros__parameters'),
+    ('talker:\n  ros__parameters: [1, 2]\n', 'expected a mapping of parameters'),
+    ('- 1\n- 2\n', 'expected a mapping of node names'),
+    ('talker: {}\n', 'expected a mapping of node names'),
+    ('a: &x {ros__parameters: {}}\nb: *x\n', 'aliases'),
+])
+def test_bad_params_file_is_one_line(tmp_path: Path, ctx: Context, text: str,
+                                     message: str) -> None:
+    params = tmp_path / 'p.yaml'
+    params.write_text(text)
+    f = write(tmp_path, f'launch:\n- node: {{pkg: pkg, exec: talker, param: [{{from: {params}}}]}}'
+                        '\n')
+    with pytest.raises(LaunchFileError, match=message) as err:
+        read_launch_file(f, {}, ctx)
+    assert '\n' not in str(err.value)
+
+
+def test_binary_params_file_is_one_line(tmp_path: Path, ctx: Context) -> None:
+    params = tmp_path / 'p.yaml'
+    params.write_bytes(b'\x89PNG\r\n\x1a\n\x00\x00')
+    f = write(tmp_path, f'launch:\n- node: {{pkg: pkg, exec: talker, param: [{{from: {params}}}]}}'
+                        '\n')
+    with pytest.raises(LaunchFileError, match='binary content'):
+        read_launch_file(f, {}, ctx)
+
+
+def test_namespaced_params_file_is_accepted(tmp_path: Path, ctx: Context) -> None:
+    params = tmp_path / 'p.yaml'
+    params.write_text('/robot1:\n  talker:\n    ros__parameters: {a: 1}\n/**/listener:\n'
+                      '  ros__parameters: {b: 2}\n')
+    f = write(tmp_path, f'launch:\n- node: {{pkg: pkg, exec: talker, param: [{{from: {params}}}]}}'
+                        '\n')
+    assert str(params) in read_launch_file(f, {}, ctx).processes[0].cmd

@@ -139,3 +139,14 @@ def test_resolve_launch_file(tmp_path: Path) -> None:
         resolve_launch_file(['nope'], ctx)
     with pytest.raises(LaunchFileError, match=r"'other' has no launch file 'x\.launch\.yaml'"):
         resolve_launch_file(['other', 'x.launch.yaml'], ctx)
+
+
+@pytest.mark.parametrize('data', [b'\x00\x00binary', b'\xff\xfe\xfd', b'launch:\n- nod: {}\n'])
+def test_hostile_launch_file_is_one_error_line(tmp_path: Path, data: bytes) -> None:
+    f = tmp_path / 'bad.launch.yaml'
+    f.write_bytes(data)
+    p = subprocess.run([PY, '-m', 'apf_bringup.launch', str(f)], capture_output=True, text=True,
+                       timeout=30, check=False)
+    assert p.returncode == 2, p
+    assert 'Traceback' not in p.stderr and p.stdout == ''
+    assert len(p.stderr.strip().splitlines()) == 1 and p.stderr.startswith('error: '), p.stderr
