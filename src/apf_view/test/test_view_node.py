@@ -1,0 +1,150 @@
+"""view_node in a real rclpy graph (one process): subscribes only what is watched, forwards CDR
+unchanged to Foxglove, feeds the page, and the page's buttons call the services."""
+from __future__ import annotations
+
+import asyncio
+import json
+import socket
+import struct
+import threading
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+import rclpy
+import websockets
+from apf_view.view_node import ViewNode
+from mcap_ros2._dynamic import generate_dynamic
+from nav_msgs.msg import Odometry
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from std_srvs.srv import Trigger
+
+from apf_msgs.msg import PlannerStatus
+
+WEB = Path(__file__).resolve().parents[1] / 'web'
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(('127.0.0.1', 0))
+        return int(s.getsockname()[1])
+
+
+def _until(cond: Callable[[], bool], timeout_s: float, what: str) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not cond():
+        if time.monotonic() > deadline:
+            raise AssertionError(f'timed out waiting for {what}')
+        time.sleep(0.02)
+
+
+@pytest.fixture
+def graph() -> Iterator[dict[str, Any]]:
+    fox, page = _free_port(), _free_port()
+    rclpy.init(args=['--ros-args', '-p', f'page_port:={page}', '-p', f'foxglove_port:={fox}'])
+    view = ViewNode(web_dir=WEB)
+    robot = Node('fake_robot')
+    calls: list[str] = []
+
+    def on_pause(_req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
+        calls.append('pause')
+        resp.success, resp.message = True, 'paused: robot stopped'
+        return resp
+
+    robot.create_service(Trigger, '/planner_node/pause', on_pause)
+    status_pub = robot.create_publisher(PlannerStatus, 'apf/status', 10)
+    odom_pub = robot.create_publisher(Odometry, 'odom', 10)
+
+    def publish() -> None:
+        s = PlannerStatus(state=PlannerStatus.MOVING, method='robust', detail='driving')
+        s.attractive.x = 1.0
+        s.distance_to_goal = 1.5
+        status_pub.publish(s)
+        o = Odometry()
+        o.header.frame_id = 'odom'
+        o.pose.pose.position.x = 0.5
+        o.pose.pose.orientation.w = 1.0
+        odom_pub.publish(o)
+
+    robot.create_timer(0.05, publish)
+    ex = SingleThreadedExecutor()
+    ex.add_node(view)
+    ex.add_node(robot)
+    spin = threading.Thread(target=ex.spin, daemon=True)
+    spin.start()
+    try:
+        yield {'view': view, 'robot': robot, 'page': page, 'fox': fox, 'calls': calls}
+    finally:
+        ex.shutdown()
+        spin.join(5.0)
+        view.destroy_node()
+        robot.destroy_node()
+        rclpy.try_shutdown()
+
+
+def _subscribers(node: Node, topic: str) -> int:
+    return int(node.count_subscribers(topic))
+
+
+def test_page_subscribes_while_open_and_its_button_calls_the_service(graph: dict[str, Any]
+                                                                     ) -> None:
+    robot = graph['robot']
+    _until(lambda: _subscribers(robot, '/odom') == 1, 10.0, 'the view on /odom (the path)')
+    assert _subscribers(robot, '/apf/status') == 0, 'nobody watches: no status subscription'
+
+    async def page() -> tuple[dict[str, Any], dict[str, Any]]:
+        async with websockets.connect(f'ws://127.0.0.1:{graph["page"]}/ws') as ws:
+            json.loads(await ws.recv())
+            while True:
+                state = json.loads(await asyncio.wait_for(ws.recv(), 10))
+                if state.get('op') == 'state' and state['status'] is not None:
+                    break
+            await asyncio.to_thread(_until, lambda: _subscribers(robot, '/apf/status') == 1,
+                                    5.0, 'the status subscription while the page is open')
+            await ws.send(json.dumps({'op': 'call', 'id': 3, 'action': 'pause'}))
+            while True:
+                m = json.loads(await asyncio.wait_for(ws.recv(), 10))
+                if m.get('op') == 'result':
+                    return state, m
+
+    state, result = asyncio.run(page())
+    assert state['status']['state_name'] == 'MOVING' and state['status']['detail'] == 'driving'
+    assert state['pose']['x'] == 0.5 and state['path']['pts'][0] == [0.5, 0.0]
+    assert result == {'op': 'result', 'id': 3, 'action': 'pause', 'ok': True,
+                      'message': 'paused: robot stopped'}
+    assert graph['calls'] == ['pause']
+    _until(lambda: _subscribers(robot, '/apf/status') == 0, 5.0,
+           'the status subscription to go when the page closes')
+
+
+def test_foxglove_gets_the_cdr_bytes_while_subscribed(graph: dict[str, Any]) -> None:
+    robot = graph['robot']
+
+    async def fox() -> Any:
+        async with websockets.connect(f'ws://127.0.0.1:{graph["fox"]}',
+                                      subprotocols=['foxglove.sdk.v1']) as ws:
+            channels: dict[str, Any] = {}
+            while '/apf/status' not in channels:
+                m = await asyncio.wait_for(ws.recv(), 10)
+                if isinstance(m, str) and json.loads(m)['op'] == 'advertise':
+                    channels.update({c['topic']: c for c in json.loads(m)['channels']})
+            ch = channels['/apf/status']
+            await ws.send(json.dumps({'op': 'subscribe',
+                                      'subscriptions': [{'id': 9, 'channelId': ch['id']}]}))
+            while True:
+                m = await asyncio.wait_for(ws.recv(), 10)
+                if isinstance(m, bytes) and m[0] == 1:
+                    assert struct.unpack_from('<I', m, 1)[0] == 9
+                    await asyncio.to_thread(
+                        _until, lambda: _subscribers(robot, '/apf/status') == 1, 5.0,
+                        'the status subscription while Foxglove watches')
+                    decode = generate_dynamic(ch['schemaName'], ch['schema'])[ch['schemaName']]
+                    return decode(m[13:])
+
+    msg = asyncio.run(fox())
+    assert (msg.state, msg.method, msg.attractive.x) == (PlannerStatus.MOVING, 'robust', 1.0)
+    _until(lambda: _subscribers(robot, '/apf/status') == 0, 5.0,
+           'the status subscription to go when the client leaves')
