@@ -8,13 +8,18 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 import rclpy
 from apf_common.world import Cylinder, Pose2D, load_world, objects_in_base
 from apf_vision.scenes import default_camera
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import CameraInfo, Image
 
 from apf_msgs.msg import DetectedObject, Detections
 
@@ -152,3 +157,116 @@ def test_bad_world_file_exits_with_a_clear_message(procs, tmp_path: Path) -> Non
     assert proc.wait(timeout=30) == 2  # EXIT_CONFIG: fix the configuration
     log = procs.log(proc)
     assert 'start: expected a list of 3 numbers' in log and 'Traceback' not in log
+
+
+# -- hostile input over DDS (issue 18) ---------------------------------------------------------
+def _info(width: int, height: int, k: list[float], d: list[float] | None = None) -> CameraInfo:
+    info = CameraInfo()
+    info.width, info.height, info.distortion_model = width, height, 'plumb_bob'
+    info.k = [float(v) for v in k]
+    info.d = [float(v) for v in (d if d is not None else [0.0] * 5)]
+    return info
+
+
+def _image(width: int, height: int, step: int, n: int, encoding: str = 'bgr8') -> Image:
+    img = Image()
+    img.width, img.height, img.step, img.encoding = width, height, step, encoding
+    img.data = bytes(n)
+    return img
+
+
+def test_detector_process_survives_hostile_images_and_camera_info(procs, ros_env) -> None:
+    from apf_vision.render import Renderer
+    from apf_vision.ros_convert import camera_info_msg, image_msg
+    from apf_vision.scenes import polar, scene
+
+    det_proc = procs.start([BIN / 'detector_node'], 'detector')
+    target = [*polar(1.2, -0.2, MODEL), 0.05, 0.2]
+    obstacle = [*polar(0.9, 0.25, MODEL), 0.07, 0.2]
+    good_pixels = Renderer(MODEL, scene(target, [obstacle])).render(Pose2D())
+    context = Context()
+    rclpy.init(context=context, domain_id=int(ros_env['ROS_DOMAIN_ID']))
+    node = Node('hostile_probe', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    got: list[Detections] = []
+    diags: list[DiagnosticArray] = []
+    node.create_subscription(Detections, 'apf/detections', got.append, 10)
+    node.create_subscription(DiagnosticArray, '/diagnostics', diags.append, 10)
+    pub_img = node.create_publisher(Image, 'camera/image_raw', qos_profile_sensor_data)
+    pub_info = node.create_publisher(CameraInfo, 'camera/camera_info', qos_profile_sensor_data)
+    good_info = camera_info_msg(MODEL.intrinsics, 'camera_optical', Time())
+
+    def spin(seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.02)
+
+    def good_round(sec: int, info: CameraInfo = good_info) -> Detections:
+        good = image_msg(good_pixels, 'camera_optical', Time(sec=sec))
+        deadline = time.monotonic() + 20.0
+        while time.monotonic() < deadline:
+            pub_info.publish(info)
+            pub_img.publish(good)
+            spin(0.1)
+            match = next((d for d in got if d.header.stamp.sec == sec), None)
+            if match is not None:
+                return match
+        raise AssertionError(f'no detections for the good frame {sec}\n{procs.dump()}')
+
+    def assert_right(d: Detections) -> None:
+        kinds = sorted(o.kind for o in d.objects)
+        assert kinds == [DetectedObject.TARGET, DetectedObject.OBSTACLE], d
+        for o in d.objects:
+            want = target if o.kind == DetectedObject.TARGET else obstacle
+            assert math.hypot(o.position.x - want[0], o.position.y - want[1]) < 0.04
+
+    try:
+        assert_right(good_round(1))
+        hostile_images = [(_info(3, 3, [2.0, 0, 1.0, 0, 2.0, 1.0, 0, 0, 1]), _image(3, 3, 9, 27)),
+                          (_info(1, 1, [1.0, 0, 0.0, 0, 1.0, 0.0, 0, 0, 1]), _image(1, 1, 3, 3)),
+                          (good_info, _image(0, 0, 0, 0)),
+                          (good_info, _image(640, 480, 1920, 1920 * 479)),
+                          (good_info, _image(100_000, 100_000, 300_000, 30)),
+                          (good_info, _image(640, 480, 640, 640 * 480, 'mono8')),
+                          (good_info, _image(640, 480, 1920, 640 * 480 * 3, 'yuv422'))]
+        for info, img in hostile_images * 3:
+            pub_info.publish(info)
+            pub_img.publish(img)
+            spin(0.03)
+        assert_right(good_round(2))
+        # fx = inf and NaN distortion: refused, the last good model stays in use.
+        k_inf = list(MODEL.intrinsics.k)
+        k_inf[0] = math.inf
+        assert_right(good_round(3, _info(640, 480, k_inf)))
+        assert_right(good_round(4, _info(640, 480, list(MODEL.intrinsics.k),
+                                         [0.0, math.nan, 0.0, 0.0, 0.0])))
+        assert_right(good_round(5))
+        spin(1.2)
+        texts = [s.message for a in diags for s in a.status if s.hardware_id == 'detector_node']
+        assert any('image rejected' in t for t in texts), texts
+        assert any('camera_info refused' in t and 'keeping the last good' in t for t in texts)
+        assert det_proc.poll() is None, procs.dump()
+        assert 'Traceback' not in procs.log(det_proc)
+    finally:
+        executor.remove_node(node)
+        node.destroy_node()
+        executor.shutdown()
+        rclpy.shutdown(context=context)
+
+
+@pytest.mark.parametrize(('exe', 'args', 'code', 'text'), [
+    ('detector_node', ['-p', 'max_objects:=0'], 2, 'max_objects'),
+    ('detector_node', ['-p', 'min_radius_m:=0.2'], 2, 'min_radius_m'),
+    ('detector_node', ['-p', 'camera_info_url:=/nonexistent/cal.yaml'], 2, 'cannot read'),
+    ('fake_camera_node', ['-p', 'blur_ksize:=4'], 2, 'odd'),
+    ('camera_node', ['-p', 'camera_info_url:=/nonexistent/cal.yaml', '-p',
+                     'device:=/nonexistent/video9'], 2, 'cannot read'),
+    ('camera_node', ['-p', 'device:=/nonexistent/video9'], 1, 'cannot open camera'),
+])
+def test_start_up_errors_exit_with_the_code_and_a_reason(procs, exe: str, args: list[str],
+                                                         code: int, text: str) -> None:
+    proc = procs.start([BIN / exe, '--ros-args', *args], exe)
+    assert proc.wait(timeout=30) == code, procs.dump()
+    log = procs.log(proc)
+    assert text in log and 'Traceback' not in log, log

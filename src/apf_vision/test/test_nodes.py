@@ -379,3 +379,156 @@ def test_camera_node_configure_fails_on_a_bad_calibration(graph: Graph, tmp_path
         Parameter('device', value='/nonexistent'), Parameter('camera_info_url', value=str(bad))])
     graph.add(cam)
     assert cam.trigger_configure() == TransitionCallbackReturn.FAILURE
+
+
+# -- hostile input (issue 18) ------------------------------------------------------------------
+def diag_values(diags: list, key: str) -> list[str]:
+    return [kv.value for a in diags for s in a.status for kv in s.values if kv.key == key]
+
+
+def raw_info(width: int, height: int, k: list[float], d: list[float] | None = None) -> CameraInfo:
+    info = CameraInfo()
+    info.width, info.height, info.distortion_model = width, height, 'plumb_bob'
+    info.k = [float(v) for v in k]
+    info.d = [float(v) for v in (d if d is not None else [0.0] * 5)]
+    return info
+
+
+def raw_image(width: int, height: int, step: int, n: int, encoding: str = 'bgr8') -> Image:
+    img = Image()
+    img.width, img.height, img.step, img.encoding = width, height, step, encoding
+    img.data = bytes(n)
+    return img
+
+
+def test_detector_survives_degenerate_images_with_matching_camera_info(graph: Graph) -> None:
+    h = DetectorHarness(graph)
+    for w, hh in ((3, 3), (1, 1)):  # the cv2.error of the coarse resize, before the fix
+        h.pub_info.publish(raw_info(w, hh, [2.0, 0, 1.0, 0, 2.0, 1.0, 0, 0, 1]))
+        h.pub_img.publish(raw_image(w, hh, 3 * w, 3 * w * hh))
+        graph.executor.spin_once(timeout_sec=0.05)
+    for bad in (raw_image(0, 0, 0, 0), raw_image(640, 480, 1920, 1920 * 479),
+                raw_image(100_000, 100_000, 300_000, 30), raw_image(640, 480, 2**32 - 1, 10),
+                raw_image(640, 480, 1920, 640 * 480 * 3, '16UC3'),
+                raw_image(640, 480, 640, 640 * 480, 'mono8')):
+        h.pub_img.publish(bad)
+        graph.executor.spin_once(timeout_sec=0.05)
+    graph.spin_until(lambda: any(s.level in (b'\x01', b'\x02') and 'refused' in s.message
+                                 for a in h.diags for s in a.status), 5.0,
+                     'WARN/ERROR naming the refused camera_info')
+    d = h.send(image_msg(frame(), 'camera_optical', h.node.get_clock().now().to_msg()), 501)
+    assert d is not None  # alive, and the good camera model applies again
+    assert_scene(d)
+    assert int(diag_values(h.diags, 'rejected')[-1]) >= 2
+    assert diag_values(h.diags, 'callback_errors')[-1] == '0'  # refused, not crashed
+
+
+def test_detector_keeps_the_last_good_camera_model(graph: Graph) -> None:
+    h = DetectorHarness(graph)
+    msg = image_msg(frame(), 'camera_optical', h.node.get_clock().now().to_msg())
+    assert h.send(msg, 601) is not None
+    k = list(MODEL.intrinsics.k)
+    k[0] = math.inf  # before the fix: accepted, objects placed at y = 0
+    h.pub_info.publish(raw_info(640, 480, k))
+    graph.spin_until(lambda: any(s.level == b'\x01' and 'keeping the last good' in s.message
+                                 and 'finite' in s.message for a in h.diags for s in a.status),
+                     5.0, 'WARN: camera_info refused, last good model kept')
+    deadline = time.monotonic() + 3.0
+    while time.monotonic() < deadline and not any(d.header.stamp.sec == 602 for d in h.dets):
+        msg.header.stamp.sec = 602
+        h.pub_img.publish(msg)
+        h.pub_info.publish(raw_info(640, 480, k))  # the bad one keeps coming
+        graph.executor.spin_once(timeout_sec=0.1)
+    d = next(d for d in h.dets if d.header.stamp.sec == 602)
+    assert_scene(d)  # still right, with the last good model
+
+
+def test_detector_without_a_good_camera_model_says_why(graph: Graph) -> None:
+    h = DetectorHarness(graph)
+    d = [0.0, math.nan, 0.0, 0.0, 0.0]  # before the fix: 0 detections, no warning
+    msg = image_msg(frame(), 'camera_optical', h.node.get_clock().now().to_msg())
+    for _ in range(5):
+        h.pub_info.publish(raw_info(640, 480, list(MODEL.intrinsics.k), d))
+        h.pub_img.publish(msg)
+        graph.executor.spin_once(timeout_sec=0.05)
+    graph.spin_until(lambda: any(s.level == b'\x02' and 'distortion' in s.message
+                                 for a in h.diags for s in a.status), 5.0,
+                     'ERROR naming the distortion')
+    assert not h.dets  # nothing wrong published
+
+
+def test_detector_callback_exception_is_caught_counted_and_the_node_goes_on(
+        graph: Graph, monkeypatch: pytest.MonkeyPatch) -> None:
+    from apf_vision.detector import Detector
+
+    h = DetectorHarness(graph)
+    real = Detector.detect
+
+    def boom(self: Detector, bgr: np.ndarray) -> object:
+        raise cv2.error('injected failure')
+
+    monkeypatch.setattr(Detector, 'detect', boom)
+    msg = image_msg(frame(), 'camera_optical', h.node.get_clock().now().to_msg())
+    assert h.send(msg, 701) is None
+    graph.spin_until(lambda: any(s.level == b'\x01' and 'injected failure' in s.message
+                                 for a in h.diags for s in a.status), 5.0, 'WARN with the error')
+    assert int(diag_values(h.diags, 'callback_errors')[-1]) >= 1
+    monkeypatch.setattr(Detector, 'detect', real)
+    d = h.send(msg, 702)
+    assert d is not None
+    assert_scene(d)
+
+
+def test_detector_bounds_a_green_carpet_and_says_so(graph: Graph) -> None:
+    h = DetectorHarness(graph, max_objects=8)
+    img = np.full((480, 640, 3), 150, np.uint8)
+    for i in range(40):
+        for j in range(25):
+            img[4 + j * 19:11 + j * 19, 4 + i * 16:11 + i * 16] = (40, 200, 40)
+    d = h.send(image_msg(img, 'camera_optical', h.node.get_clock().now().to_msg()), 801)
+    assert d is not None and len(d.objects) <= 8
+    assert all(math.isfinite(o.radius) and o.radius > 0 for o in d.objects)
+    graph.spin_until(lambda: any(s.level == b'\x01' and 'max_objects' in s.message
+                                 for a in h.diags for s in a.status), 5.0, 'clipped WARN')
+
+
+def test_fake_camera_renders_nothing_nobody_subscribes_to(graph: Graph) -> None:
+    graph.add(FakeCameraNode(context=graph.context, parameter_overrides=[
+        Parameter('world_file', value=str(WORLDS / 'default.yaml')),
+        Parameter('fps', value=30.0)]))
+    diags = graph.collect(DiagnosticArray, '/diagnostics')
+    graph.spin_until(lambda: len(diag_values(diags, 'idle_ticks')) >= 2 and
+                     int(diag_values(diags, 'idle_ticks')[-1]) > 20, 5.0, 'idle ticks')
+    assert set(diag_values(diags, 'frames')) == {'0'}
+    images = graph.collect(Image, 'camera/image_raw', qos_profile_sensor_data)
+    graph.spin_until(lambda: len(images) >= 3, 5.0, 'frames once subscribed')
+
+
+def test_fake_camera_renders_moving_objects_at_the_frame_stamp(graph: Graph,
+                                                               tmp_path: Path) -> None:
+    from apf_common.world import find_world
+    from apf_vision.detector import Detector
+
+    world_file = tmp_path / 'moving.yaml'
+    world_file.write_text(
+        'arena: {x_min: 0.0, x_max: 4.0, y_min: -2.0, y_max: 2.0}\n'
+        'start: [0.0, 0.0, 0.0]\n'
+        'obstacles:\n'
+        '  - {at: [1.36, -0.5], radius: 0.07, height: 0.2, velocity: [0.0, 0.25]}\n')
+    assert find_world(str(world_file))
+    world = load_world(world_file)
+    t0 = graph.probe.get_clock().now().nanoseconds * 1e-9 - 1.0
+    graph.add(FakeCameraNode(context=graph.context, parameter_overrides=[
+        Parameter('world_file', value=str(world_file)), Parameter('fps', value=15.0),
+        Parameter('world_start_s', value=t0)]))
+    images = graph.collect(Image, 'camera/image_raw', qos_profile_sensor_data)
+    graph.spin_until(lambda: len(images) >= 4, 10.0, 'frames')
+    det = Detector(MODEL)
+    for m in images[-3:]:
+        t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 - t0
+        want = world.at(t).obstacles[0]
+        pixels = np.frombuffer(m.data, np.uint8).reshape(480, 640, 3)
+        found = det.detect(pixels).detections
+        assert len(found) == 1, t
+        assert math.hypot(found[0].x_m - want.x, found[0].y_m - want.y) < 0.03, (t, want,
+                                                                                  found[0])
