@@ -5,8 +5,9 @@ VENV := $(or $(APF_VENV),.venv)
 STAMP := $(VENV)/.apf-installed
 WORLD ?=
 METHOD ?=
+VIEW ?=
 
-.PHONY: all build test demo bench lint lock clean firmware
+.PHONY: all build test demo bench lint lock clean firmware browser
 all: build
 
 $(STAMP): requirements.lock requirements-robot.txt tools/setup_venv.sh tools/fix_ros_wheels.sh
@@ -24,13 +25,17 @@ firmware:
 	@if tools/ensure_avr_toolchain.sh; then $(MAKE) -s -C src/apf_base_driver/firmware sim; \
 	  else echo "warning: simavr could not be installed: the firmware simulator test will skip" >&2; fi
 
+## browser: Debian's chromium for the live page's browser tests (apt-get when root and missing)
+browser:
+	@tools/ensure_chromium.sh >/dev/null || echo "warning: chromium could not be installed: the browser tests will skip" >&2
+
 ## test: build, then lint, type-check, colcon test of all packages, integration tests in test/
-test: build firmware
+test: build firmware browser
 	tools/run_tests.sh
 
-## demo: the simulated mission (WORLD=... METHOD=... to choose)
+## demo: the simulated mission (WORLD=... METHOD=... to choose; VIEW=1: watch it live)
 demo: build
-	WORLD='$(WORLD)' METHOD='$(METHOD)' tools/demo.sh
+	WORLD='$(WORLD)' METHOD='$(METHOD)' VIEW='$(VIEW)' tools/demo.sh
 
 ## bench: the stack's benchmark table
 bench: build
