@@ -22,6 +22,7 @@ from geometry_msgs.msg import Point, Twist
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import (
     FloatingPointRange,
+    IntegerRange,
     ParameterDescriptor,
     ParameterType,
     SetParametersResult,
@@ -76,6 +77,11 @@ def _descriptor(spec: ParamSpec) -> ParameterDescriptor:
     d = ParameterDescriptor(description=spec.description, read_only=spec.read_only)
     if isinstance(spec.default, bool):
         d.type = ParameterType.PARAMETER_BOOL
+    elif isinstance(spec.default, int):
+        d.type = ParameterType.PARAMETER_INTEGER
+        if spec.min_value is not None and spec.max_value is not None:
+            d.integer_range = [IntegerRange(from_value=int(spec.min_value),
+                                            to_value=int(spec.max_value), step=1)]
     elif isinstance(spec.default, float):
         d.type = ParameterType.PARAMETER_DOUBLE
         if spec.min_value is not None and spec.max_value is not None:

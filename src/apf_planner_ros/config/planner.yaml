@@ -46,6 +46,16 @@ planner_node:
     camera_fov_rad: 1.05
     camera_min_range_m: 0.4
     camera_max_range_m: 2.5
+    # Tracks and prediction (issue 17).
+    track_position_sigma_m: 0.02
+    track_accel_sigma_mps2: 0.5
+    track_moving_speed_mps: 0.04
+    track_max_speed_mps: 1.5
+    track_coast_s: 1.0
+    prediction_horizon_s: 1.5
+    max_tracks: 64
+    max_frame_obstacles: 48
+    unknown_radius_m: 0.15
     markers_rate_hz: 5.0
     odom_frame: 'odom'
     base_frame: 'base_link'

@@ -98,10 +98,13 @@ class PlannerParams:
                                          'newest odometry use the newest pose [s].', 0.0, 1.0)
 
     # World model.
-    association_gate_m: float = _p(0.15, 'A detection within this distance of a track updates it '
-                                   '[m].', 0.01, 2.0)
-    smoothing: float = _p(0.35, 'Weight of a new detection in the exponential smoothing of a track '
-                          '(1 = no smoothing), scaled by its confidence.', 0.01, 1.0)
+    association_gate_m: float = _p(0.15, "A detection within this distance of a track's "
+                                   'predicted position may update it (the gate widens with the '
+                                   "prediction's uncertainty, up to 3x) [m].", 0.01, 2.0)
+    smoothing: float = _p(0.35, 'Weight of a new detection in the exponential smoothing of a '
+                          "track's radius (1 = no smoothing), scaled by its confidence; positions "
+                          'and velocities come from the constant-velocity filter (track_*).',
+                          0.01, 1.0)
     obstacle_forget_s: float = _p(1.0, 'A track in the camera view not seen for this long is '
                                   'dropped [s].', 0.05, 60.0)
     memory_s: float = _p(30.0, 'A track out of the camera view is kept this long [s].', 0.1, 3600.0)
@@ -110,6 +113,41 @@ class PlannerParams:
     camera_fov_rad: float = _p(1.05, 'Horizontal field of view of the camera [rad].', 0.1, 6.28)
     camera_min_range_m: float = _p(0.4, 'Nearest floor distance the camera sees [m].', 0.0, 10.0)
     camera_max_range_m: float = _p(2.5, 'Farthest distance the detector reports [m].', 0.1, 50.0)
+
+    # Tracks and prediction (issue 17).
+    track_position_sigma_m: float = _p(0.02, 'Standard deviation of a detected position, the '
+                                       "measurement noise of the tracks' constant-velocity "
+                                       'filter (doubled for truncated blobs, grows for weak '
+                                       'ones) [m].', 0.001, 1.0)
+    track_accel_sigma_mps2: float = _p(0.5, 'Standard deviation of the unmodelled acceleration '
+                                       "of a tracked object (the filter's process noise) "
+                                       '[m/s^2].', 0.0, 20.0)
+    track_moving_speed_mps: float = _p(0.04, 'A track counts as moving when the straight-line '
+                                       'fit of its last second of positions is faster than this '
+                                       'and than three standard deviations of the fit; then its '
+                                       'filtered velocity predicts where it will be [m/s].',
+                                       0.0, 5.0)
+    track_max_speed_mps: float = _p(1.5, 'Velocity-consistency gate: a detection that would '
+                                    'make a track move faster than this since its last '
+                                    'detection starts a new track; estimates are clamped to it '
+                                    '[m/s].', 0.05, 20.0)
+    track_coast_s: float = _p(1.0, 'A moving track is extrapolated at most this long past its '
+                              'last detection, then held [s].', 0.0, 10.0)
+    prediction_horizon_s: float = _p(1.5, 'The navigator avoids the area a moving obstacle '
+                                     'sweeps over this time (one circle around its predicted '
+                                     'path); the safety filter uses the stopping horizon '
+                                     'safety_reaction_s + max_speed_mps/max_accel_mps2 [s].',
+                                     0.0, 10.0)
+    max_tracks: int = _p(64, 'Most obstacle tracks kept; beyond it the tracks farthest from the '
+                         'robot are dropped (reported in the status detail and diagnostics).',
+                         1, 10000)
+    max_frame_obstacles: int = _p(48, 'More obstacle detections than this in one frame are '
+                                  'merged, conservatively, into at most this many larger '
+                                  'obstacles (one circle around the blobs of each grid cell).',
+                                  1, 10000)
+    unknown_radius_m: float = _p(0.15, 'Radius given to an obstacle reported with a NaN, '
+                                 'infinite or negative radius (kept, not dropped: it says '
+                                 'something is there) [m].', 0.0, 2.0)
 
     # Search, seen space, boundary (issue 12).
     search_enabled: bool = _p(True, 'With no target known (at start, or lost), turn in place to '

@@ -13,6 +13,11 @@ Whatever the force model asks for, the command never drives the robot's footprin
   ``v·τ + v²/(2a) ≤ clearance − margin``. At or inside the margin no approach is allowed at all;
   moving away or sliding past stays allowed. A holonomic command keeps its sliding component
   (nearest allowed velocity); a differential one is scaled along its heading.
+* **Moving obstacles (look-ahead).** With the tracks' velocities, each obstacle counts at the
+  point of its path over the stopping horizon (``safety_reaction_s + max_speed_mps /
+  max_accel_mps2``) nearest to the robot (:func:`~apf_planner_ros.planner.prediction.
+  nearest_on_path`): the robot never drives into the place an obstacle is moving to, and waits
+  for one that will cross its path. The clearance reported stays the one to where it is now.
 * **Rotation while braking.** On a mecanum base with per-wheel acceleration ramps, a change of
   yaw rate uses the same wheel acceleration as braking: with opposite wheel pairs ramping in
   opposite directions the translation does not slow down at all until the yaw rate has settled
@@ -35,6 +40,7 @@ import numpy.typing as npt
 from apf_common.geometry import Pose2D, Twist2D
 
 from apf_planner_ros.planner.params import PlannerParams
+from apf_planner_ros.planner.prediction import nearest_on_path
 
 # Approach speed below which the robot counts as no longer closing in [m/s].
 _CLOSING_MPS = 0.02
@@ -71,7 +77,8 @@ def allowed_approach_mps(room_m: npt.NDArray[np.float64], reaction_s: float,
 def safety_filter(cmd: Twist2D, pose: Pose2D, obstacles: npt.NDArray[np.float64],
                   params: PlannerParams, *, previous: Twist2D,
                   velocity_odom: tuple[float, float],
-                  walls: npt.NDArray[np.float64] | None = None) -> SafetyResult:
+                  walls: npt.NDArray[np.float64] | None = None,
+                  velocities: npt.NDArray[np.float64] | None = None) -> SafetyResult:
     """Limit ``cmd`` so the footprint keeps ``safety_margin_m`` to every obstacle.
 
     Args:
@@ -83,12 +90,19 @@ def safety_filter(cmd: Twist2D, pose: Pose2D, obstacles: npt.NDArray[np.float64]
         velocity_odom: the robot's measured velocity in odom (from odometry) [m/s].
         walls: (K, 3) boundary half-planes ``(nx, ny, d)``, inward unit normal, inside where
             ``n·p − d > 0`` (``planner.boundary``, issue 12); treated like obstacles.
+        velocities: (N, 2) the obstacles' velocities in odom [m/s] (issue 17), rows as
+            ``obstacles``; each then counts where its path over the stopping horizon comes
+            nearest to the robot. None: all static.
     """
     has_walls = walls is not None and walls.shape[0] > 0
     if obstacles.shape[0] == 0 and not has_walls:
         return SafetyResult(cmd, False, False, math.inf)
     p = params
-    diff = np.array([pose.x, pose.y]) - obstacles[:, :2]          # obstacle → robot
+    here = np.array([pose.x, pose.y])
+    now_clearance = np.hypot(*(here - obstacles[:, :2]).T) - obstacles[:, 2] - p.robot_radius_m
+    if velocities is not None and obstacles.shape[0]:
+        obstacles = nearest_on_path(obstacles, velocities, here, stopping_horizon_s(p))
+    diff = here - obstacles[:, :2]          # obstacle → robot
     dist = np.hypot(diff[:, 0], diff[:, 1])
     clearance = dist - obstacles[:, 2] - p.robot_radius_m
     n = diff / np.maximum(dist, 1e-9)[:, None]
@@ -97,7 +111,9 @@ def safety_filter(cmd: Twist2D, pose: Pose2D, obstacles: npt.NDArray[np.float64]
         clearance = np.concatenate([clearance, walls[:, 0] * pose.x + walls[:, 1] * pose.y
                                     - walls[:, 2] - p.robot_radius_m])
         n = np.vstack([n, walls[:, :2]])
-    min_clearance = float(clearance.min())
+    # Reported: where the obstacles are now (and the walls), not where they may be.
+    min_clearance = float(min(now_clearance.min(initial=math.inf),
+                              clearance[len(now_clearance):].min(initial=math.inf)))
     allowed = allowed_approach_mps(clearance - p.safety_margin_m, p.safety_reaction_s,
                                    p.max_accel_mps2)
     c, s = math.cos(pose.yaw), math.sin(pose.yaw)
@@ -149,3 +165,8 @@ def _braking_band_m(p: PlannerParams) -> float:
     """Room the robot needs to stop from full speed: reaction plus braking distance [m]."""
     v = p.max_speed_mps
     return v * p.safety_reaction_s + v * v / (2.0 * p.max_accel_mps2)
+
+
+def stopping_horizon_s(p: PlannerParams) -> float:
+    """Time the robot needs to stop from full speed: reaction plus braking [s]."""
+    return p.safety_reaction_s + p.max_speed_mps / p.max_accel_mps2

@@ -4,6 +4,11 @@ The robot is the core's holonomic point (:func:`apf_planner_ros.core.motion.step
 an integrated yaw; the camera reports what :func:`~apf_planner_ros.planner.view_sim.detect` sees
 at ``detection_rate_hz``, each frame delivered ``latency_s`` after its capture (its stamp), so the
 world model's pose-at-stamp placement is exercised. Odometry is exact, at every control tick.
+
+World time is the loop's time (the robot at ``start`` at ``t = 0``): a moving world is seen and
+judged where its objects are at that instant (``World.at(t)``). A contact is classified by what
+the robot itself was doing (:class:`Contact`): driving towards the obstacle (the robot caused
+it), or at rest / moving away while the obstacle drove into it (it could not avoid it).
 """
 from __future__ import annotations
 
@@ -23,6 +28,40 @@ from apf_planner_ros.planner.params import PlannerParams
 from apf_planner_ros.planner.view_sim import ViewModel, detect
 from apf_planner_ros.planner.world_model import Detection
 
+# The robot's own approach speed towards an obstacle above which a contact is its own [m/s].
+CAUSED_APPROACH_MPS = 0.02
+# Robot speed at or below which it counts as at rest [m/s].
+AT_REST_MPS = 0.02
+
+
+@dataclass(frozen=True)
+class Contact:
+    """The first touch between the robot's circle and an obstacle's (world frame).
+
+    Attributes:
+        time_s: when [s].
+        obstacle: index of the obstacle in the world.
+        robot_speed_mps: the robot's speed then [m/s].
+        robot_approach_mps: the robot's own velocity component towards the obstacle [m/s].
+        obstacle_approach_mps: the obstacle's velocity component towards the robot [m/s].
+    """
+
+    time_s: float
+    obstacle: int
+    robot_speed_mps: float
+    robot_approach_mps: float
+    obstacle_approach_mps: float
+
+    @property
+    def caused_by_robot(self) -> bool:
+        """The robot drove into it (not: stood still or moved away while it was struck)."""
+        return self.robot_approach_mps > CAUSED_APPROACH_MPS
+
+    @property
+    def at_rest(self) -> bool:
+        """The robot was standing still when it was struck."""
+        return self.robot_speed_mps <= AT_REST_MPS
+
 
 @dataclass(frozen=True)
 class LoopResult:
@@ -40,6 +79,7 @@ class LoopResult:
         zero_commands_after_arrival: zero commands published once ``REACHED`` (should be 1).
         commands_after_arrival: all commands published once ``REACHED``.
         states: the state sequence with the time each began, in order.
+        contact: the first contact with an obstacle, None without one.
     """
 
     state: PlannerState
@@ -53,6 +93,7 @@ class LoopResult:
     zero_commands_after_arrival: int
     commands_after_arrival: int
     states: list[tuple[float, PlannerState]] = field(default_factory=list)
+    contact: Contact | None = None
 
     @property
     def path_length_m(self) -> float:
@@ -94,6 +135,7 @@ def run_closed_loop(world: World, params: PlannerParams, camera: ViewModel | Non
     ever_tracked: set[int] = set()
     end_at = math.inf
     zeros_after = cmds_after = 0
+    contact: Contact | None = None
     t = 0.0
     last_state = PlannerState.IDLE
     detail = ''
@@ -101,9 +143,10 @@ def run_closed_loop(world: World, params: PlannerParams, camera: ViewModel | Non
         t = k * dt
         pose_w = Pose2D(float(motion.position[0]), float(motion.position[1]), yaw)
         ctl.on_odometry(t, t, world.odom_pose(pose_w))
+        now_w = world.at(t)
         while next_frame <= t + 1e-9:
             # A frame is captured at this tick (15 Hz frames fall on 20 Hz ticks), stamped now.
-            in_flight.append((t + latency_s, t, detect(world, pose_w, cam, rng)))
+            in_flight.append((t + latency_s, t, detect(now_w, pose_w, cam, rng)))
             next_frame += frame_period
         for item in [f for f in in_flight if f[0] <= t + 1e-9]:
             in_flight.remove(item)
@@ -111,7 +154,7 @@ def run_closed_loop(world: World, params: PlannerParams, camera: ViewModel | Non
         d = ctl.tick(t)
         for ob in ctl.world.obstacles():
             ox, oy = world.start.to_world(ob.x_m, ob.y_m)
-            ever_tracked.update(i for i, o in enumerate(world.obstacles)
+            ever_tracked.update(i for i, o in enumerate(now_w.obstacles)
                                 if math.hypot(o.x - ox, o.y - oy) < 0.1)
         if on_tick is not None:
             on_tick(t, ctl, d)
@@ -136,14 +179,32 @@ def run_closed_loop(world: World, params: PlannerParams, camera: ViewModel | Non
         yaw = wrap_angle(yaw + held.wz * dt)
         path.append(motion.position.copy())
         if world.obstacles:
+            later = world.at(t + dt)
             gaps = [math.hypot(o.x - motion.position[0], o.y - motion.position[1]) - o.radius
-                    - params.robot_radius_m for o in world.obstacles]
+                    - params.robot_radius_m for o in later.obstacles]
             i_min = min(range(len(gaps)), key=gaps.__getitem__)
             if gaps[i_min] < min_clear:
                 min_clear, closest = gaps[i_min], i_min
-    final = math.hypot(world.target.x - motion.position[0], world.target.y - motion.position[1])
+            if gaps[i_min] <= 0.0 and contact is None:
+                contact = _contact(world, t + dt, i_min, motion)
+    end_w = world.at(t)
+    assert end_w.target is not None
+    final = math.hypot(end_w.target.x - motion.position[0], end_w.target.y - motion.position[1])
     return LoopResult(last_state, detail, t, np.asarray(path), min_clear, final,
-                      (closest, closest in ever_tracked), zeros_after, cmds_after, states)
+                      (closest, closest in ever_tracked), zeros_after, cmds_after, states,
+                      contact)
+
+
+def _contact(world: World, t: float, i: int, motion: MotionState) -> Contact:
+    """The contact with obstacle ``i`` at time ``t``: who was moving towards whom."""
+    o = world.obstacles[i]
+    ox, oy = world.obstacle_motions[i].position(o.x, o.y, t)
+    ux, uy = world.obstacle_motions[i].velocity_at(o.x, o.y, t)
+    dx, dy = float(motion.position[0]) - ox, float(motion.position[1]) - oy
+    d = max(math.hypot(dx, dy), 1e-9)
+    nx, ny = dx / d, dy / d                      # obstacle → robot
+    vx, vy = float(motion.velocity[0]), float(motion.velocity[1])
+    return Contact(t, i, math.hypot(vx, vy), -(nx * vx + ny * vy), nx * ux + ny * uy)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -162,10 +223,23 @@ def main(argv: list[str] | None = None) -> int:
                     help='instead: N seeded random arena scenes (world_gen.random_arena_world)')
     ap.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
                     help='override a planner parameter, e.g. --set apf_frame_yaw_rad=0.785')
+    ap.add_argument('--moving', action='store_true',
+                    help='with --random: scenes whose obstacles move (bench_moving, issue 17)')
+    ap.add_argument('--moving-target', action='store_true',
+                    help='with --random --moving: the target walks away too')
     args = ap.parse_args(argv)
     import yaml  # noqa: PLC0415
 
     overrides = {k: yaml.safe_load(v) for k, v in (a.split('=', 1) for a in args.set)}
+    if args.random and args.moving:
+        from apf_planner_ros.planner import bench_moving  # noqa: PLC0415 (imports this module)
+
+        bad, lines = bench_moving.run(
+            args.random, methods=args.methods, drive_modes=args.drive_modes, seed=args.seed,
+            noise_m=args.noise_m, latency_s=args.latency_s, overrides=overrides,
+            moving_target=args.moving_target, speed_mps=(0.05, 0.3))
+        print('\n'.join(lines))
+        return 1 if bad else 0
     if args.random:
         return _random_summary(args, overrides)
     worlds = scaled_paper_worlds()

@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 from apf_common.geometry import Cylinder, Pose2D
-from apf_common.world import Arena, World
+from apf_common.world import STATIC, Arena, Motion, World
 
 ARENA = Arena(0.0, 3.0, 0.0, 2.0)  # the real arena [m]
 
@@ -69,3 +69,89 @@ def random_arena_world(rng: np.random.Generator, min_obstacles: int = 2,
             obs.append(Cylinder(float(x), float(y), 0.06))
     return World(ARENA, Pose2D(float(sx), float(sy), math.atan2(ty - sy, tx - sx)),
                  Cylinder(float(tx), float(ty), 0.05), tuple(obs))
+
+
+def _segment_distance(p: tuple[float, float], a: tuple[float, float],
+                      b: tuple[float, float]) -> float:
+    """Distance from point ``p`` to the segment ``a``–``b`` [m]."""
+    ax, ay = a
+    dx, dy = b[0] - ax, b[1] - ay
+    len2 = dx * dx + dy * dy
+    u = 0.0 if len2 == 0.0 else min(1.0, max(0.0, ((p[0] - ax) * dx + (p[1] - ay) * dy) / len2))
+    return math.hypot(p[0] - ax - u * dx, p[1] - ay - u * dy)
+
+
+def random_moving_world(rng: np.random.Generator, *, speed_mps: tuple[float, float] = (0.05, 0.3),
+                        moving_fraction: float = 0.75, crossing: bool = True,
+                        moving_target: bool = False, min_obstacles: int = 2,
+                        max_obstacles: int = 6, start_clear_m: float = 0.45) -> World:
+    """A seeded random scene whose obstacles move (issue 17), from :func:`random_arena_world`.
+
+    Each obstacle moves with probability ``moving_fraction`` (at least one does): back and forth
+    (``loop``) between its place and a point 0.4–1.4 m away in a random direction, at a speed
+    drawn from ``speed_mps``, starting after 0–4 s. With ``crossing`` one more obstacle
+    patrols across the straight start–target line, centred on it 30–70 % of the way, 1.0–1.6 m
+    long. Every path keeps ``start_clear_m`` from the start (the robot is not struck while it
+    waits for its first detections) and 0.2 m from the target's centre, and stays inside the
+    arena. With ``moving_target`` the target walks 0.3–0.6 m at 0.05–0.15 m/s after 2–8 s and
+    stops.
+    """
+    base = random_arena_world(rng, min_obstacles, max_obstacles)
+    assert base.target is not None
+    s, tg, a = base.start, base.target, base.arena
+    margin = 0.08
+
+    def inside(x: float, y: float) -> bool:
+        return a.contains(x, y, margin)
+
+    def path_ok(p0: tuple[float, float], p1: tuple[float, float]) -> bool:
+        return inside(*p1) and _segment_distance((s.x, s.y), p0, p1) >= start_clear_m and \
+            _segment_distance((tg.x, tg.y), p0, p1) >= 0.2
+
+    def motion(p0: tuple[float, float], p1: tuple[float, float]) -> Motion:
+        speed = float(rng.uniform(*speed_mps))
+        return Motion(waypoints=((p1[0], p1[1], speed),), loop=True,
+                      start_s=float(rng.uniform(0.0, 4.0)))
+
+    obstacles = list(base.obstacles)
+    motions = [STATIC] * len(obstacles)
+    order = list(range(len(obstacles)))
+    forced = int(rng.integers(len(obstacles)))
+    for i in order:
+        if i != forced and rng.uniform() >= moving_fraction:
+            continue
+        o = obstacles[i]
+        for _ in range(20):
+            ang, length = rng.uniform(-math.pi, math.pi), rng.uniform(0.4, 1.4)
+            p1 = (o.x + length * math.cos(ang), o.y + length * math.sin(ang))
+            if path_ok((o.x, o.y), p1):
+                motions[i] = motion((o.x, o.y), p1)
+                break
+    if crossing:
+        dx, dy = tg.x - s.x, tg.y - s.y
+        d = math.hypot(dx, dy)
+        nx, ny = -dy / d, dx / d
+        for _ in range(20):
+            f, half = rng.uniform(0.3, 0.7), 0.5 * rng.uniform(1.0, 1.6)
+            cx, cy = s.x + f * dx, s.y + f * dy
+            side = 1.0 if rng.uniform() < 0.5 else -1.0
+            p0 = (cx + side * half * nx, cy + side * half * ny)
+            p1 = (cx - side * half * nx, cy - side * half * ny)
+            if inside(*p0) and path_ok(p0, p1) and \
+                    math.hypot(p0[0] - s.x, p0[1] - s.y) > 0.8:
+                obstacles.append(Cylinder(p0[0], p0[1], 0.06))
+                motions.append(motion(p0, p1))
+                break
+    target_motion = STATIC
+    if moving_target:
+        for _ in range(20):
+            ang, length = rng.uniform(-math.pi, math.pi), rng.uniform(0.3, 0.6)
+            p1 = (tg.x + length * math.cos(ang), tg.y + length * math.sin(ang))
+            if a.contains(*p1, 0.35) and all(math.hypot(p1[0] - o.x, p1[1] - o.y) > 0.2
+                                             for o in obstacles):
+                target_motion = Motion(waypoints=((p1[0], p1[1],
+                                                   float(rng.uniform(0.05, 0.15))),),
+                                       start_s=float(rng.uniform(2.0, 8.0)))
+                break
+    return World(a, s, tg, tuple(obstacles), target_motion=target_motion,
+                 obstacle_motions=tuple(motions))

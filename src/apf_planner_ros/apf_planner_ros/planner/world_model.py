@@ -1,11 +1,24 @@
-"""World model in odom: detections placed with the pose at their stamp, tracked, forgotten.
+"""World model in odom: detections placed with the pose at their stamp, tracked with velocity.
 
 Detections arrive in ``base_link`` stamped with the camera's capture time, typically 30–100 ms
 after the robot has moved on. Each is transformed with the odometry pose *at its stamp*
-(interpolated from a short history), so a late detection lands where the object really is.
-Obstacles are associated to tracks by nearest neighbour within a gate, smoothed exponentially,
-and forgotten only when the camera should see them and does not (``obstacle_forget_s``), or after
-``memory_s`` out of view: an obstacle beside the robot, outside the ~60° view, is still avoided.
+(interpolated from a short history), so a late detection lands where the object really was then
+(latency compensation). Every object is a track with a small constant-velocity Kalman filter
+(:class:`~apf_planner_ros.planner.tracking.CvTrack`): tracks are predicted to the frame's stamp,
+detections are assigned to them one-to-one by global nearest neighbour on the predicted
+positions (a gate that widens with the prediction's uncertainty, and a velocity-consistency gate
+``track_max_speed_mps``), so two objects whose paths cross stay two tracks. The outputs are
+predicted to the world model's current time (the newest odometry stamp): a moving obstacle is
+where it is now, not where the camera saw it. A track counts as *moving* only when its speed is
+both above ``track_moving_speed_mps`` and significant, so static obstacles stay put.
+
+Tracks are forgotten only when the camera should see them and does not (``obstacle_forget_s``),
+or after ``memory_s`` out of view: an obstacle beside the robot, outside the ~60° view, is still
+avoided. The cost is bounded whatever arrives: more than ``max_frame_obstacles`` obstacles in a
+frame are merged conservatively (:func:`~apf_planner_ros.planner.tracking.merge_circles`), and
+at most ``max_tracks`` tracks are kept (the farthest from the robot are dropped). An obstacle
+reported with a NaN, infinite or negative radius is kept with ``unknown_radius_m``. Each of these
+is counted in :attr:`WorldModel.stats` and said in the :class:`DetectionReport`.
 """
 from __future__ import annotations
 
@@ -13,13 +26,14 @@ import bisect
 import enum
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import numpy.typing as npt
 from apf_common.geometry import Pose2D, wrap_angle
 
 from apf_planner_ros.planner.params import PlannerParams
+from apf_planner_ros.planner.tracking import CvTrack, MotionWindow, associate, merge_circles
 
 
 class PoseHistory:
@@ -107,16 +121,23 @@ class DetectionReport:
         accepted: objects fused into the tracks.
         rejected: why objects (or the whole message) were not used.
         placed: False when no pose was known at the message's stamp (nothing was used).
+        notes: what was done instead of the plain fusion, so it can be said: an obstacle kept
+            with ``unknown_radius_m``, detections merged, tracks dropped at ``max_tracks``.
     """
 
     accepted: int
     rejected: tuple[str, ...] = ()
     placed: bool = True
+    notes: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
 class TrackedObject:
-    """A fused object in odom."""
+    """A fused object in odom, predicted to the world model's current time.
+
+    ``vx_mps, vy_mps`` are zero unless ``moving``: a track whose velocity is not significant is
+    treated as standing still.
+    """
 
     track_id: int
     x_m: float
@@ -126,13 +147,54 @@ class TrackedObject:
     hits: int
     in_view: bool
     unseen_in_view_s: float = 0.0  # time in view without a detection [s]
+    vx_mps: float = 0.0
+    vy_mps: float = 0.0
+    moving: bool = False
+    merged: bool = False           # made of several merged detections
+
+    @property
+    def speed_mps(self) -> float:
+        """Estimated speed [m/s] (0 when not moving)."""
+        return math.hypot(self.vx_mps, self.vy_mps)
+
+
+@dataclass
+class WorldStats:
+    """Counters of what the world model did to stay safe and bounded (for diagnostics).
+
+    Attributes:
+        radius_substituted: obstacles kept with ``unknown_radius_m`` (NaN/inf/negative radius).
+        frames_merged: frames whose obstacles were merged (more than ``max_frame_obstacles``).
+        tracks_dropped: tracks dropped at ``max_tracks`` (farthest from the robot first).
+        note: the latest such event, in words; ``note_s`` its stamp [s].
+    """
+
+    radius_substituted: int = 0
+    frames_merged: int = 0
+    tracks_dropped: int = 0
+    note: str = ''
+    note_s: float = -math.inf
 
 
 class _Track:
-    __slots__ = ('hits', 'in_view', 'last_seen', 'radius', 'track_id', 'view_since', 'x', 'y')
+    """One object: its constant-velocity filter, plus the smoothed position used while static.
 
-    def __init__(self, track_id: int, x: float, y: float, radius: float, t: float) -> None:
-        self.track_id, self.x, self.y, self.radius = track_id, x, y, radius
+    A track that does not count as moving reports the exponentially smoothed position (weight
+    ``smoothing`` × confidence, as before velocities were estimated), so a static scene is seen
+    exactly as without the filter; a moving one reports the filter's prediction.
+    """
+
+    __slots__ = ('hits', 'in_view', 'kf', 'last_seen', 'merged', 'motion', 'radius', 'sx',
+                 'sy', 'track_id', 'view_since')
+
+    def __init__(self, track_id: int, xy: tuple[float, float], *, radius: float, t: float,
+                 r: float, p: PlannerParams, merged: bool = False) -> None:
+        x, y = xy
+        self.track_id, self.radius, self.merged = track_id, radius, merged
+        self.kf = CvTrack(x, y, t, r, _prior_speed_sigma(p))
+        self.motion = MotionWindow()
+        self.motion.add(t, x, y)
+        self.sx, self.sy = x, y
         self.last_seen, self.hits, self.in_view = t, 1, True
         self.view_since = t  # when it last came into view
 
@@ -145,23 +207,68 @@ class _Track:
         """How long the camera should have seen it and did not (0 when out of view) [s]."""
         return now - max(self.last_seen, self.view_since) if self.in_view else 0.0
 
-    def update(self, x: float, y: float, radius: float, t: float, *, w: float,
-               update_radius: bool) -> None:
-        self.x += w * (x - self.x)
-        self.y += w * (y - self.y)
+    def update(self, xy: tuple[float, float], *, r: float, radius: float, t: float,
+               p: PlannerParams, w: float, update_radius: bool, merged: bool = False) -> None:
+        x, y = xy
+        kf = self.kf
+        was_moving = self.motion.moving
+        kf.predict(t, _q(p))
+        kf.update(x, y, r, p.track_max_speed_mps)
+        self.motion.add(t, x, y)
+        if self.motion.classify(p.track_moving_speed_mps, p.track_position_sigma_m) or \
+                was_moving:
+            self.sx, self.sy = kf.x, kf.y  # static again: continue from where the filter is
+        else:
+            self.sx += w * (x - self.sx)
+            self.sy += w * (y - self.sy)
         if update_radius:
             self.radius += w * (radius - self.radius)
+        if merged:  # a merged circle's radius follows at once: it must contain its blobs
+            self.radius = max(self.radius, radius)
+        self.merged = merged
         self.last_seen = max(self.last_seen, t)
         self.hits += 1
 
-    def frozen(self, now: float) -> TrackedObject:
-        return TrackedObject(self.track_id, self.x, self.y, self.radius, self.last_seen,
-                             self.hits, self.in_view, self.unseen_in_view_s(now))
+    def state_at(self, now: float, p: PlannerParams) -> tuple[float, float, float, float]:
+        """Position [m] and velocity [m/s] at ``now``.
+
+        Extrapolated only while moving, for at most ``track_coast_s`` past the last detection;
+        held (velocity 0) after that.
+        """
+        kf = self.kf
+        if not self.motion.moving:
+            return self.sx, self.sy, 0.0, 0.0
+        x, y, _ = kf.predicted(now, p.track_coast_s)
+        if now - self.last_seen > p.track_coast_s:
+            return x, y, 0.0, 0.0
+        return x, y, kf.vx, kf.vy
+
+    def frozen(self, now: float, p: PlannerParams) -> TrackedObject:
+        x, y, vx, vy = self.state_at(now, p)
+        return TrackedObject(self.track_id, x, y, self.radius, self.last_seen, self.hits,
+                             self.in_view, self.unseen_in_view_s(now), vx, vy,
+                             self.motion.moving, self.merged)
+
+
+def _q(p: PlannerParams) -> float:
+    """Process noise spectral density of the constant-velocity filter [m²/s³]."""
+    return p.track_accel_sigma_mps2 ** 2
+
+
+def _prior_speed_sigma(p: PlannerParams) -> float:
+    """Standard deviation of a new track's unknown velocity [m/s]."""
+    return min(0.5, p.track_max_speed_mps)
 
 
 def _weight(p: PlannerParams, det: Detection) -> float:
-    """Smoothing weight of one detection: less for weak or truncated blobs."""
+    """Smoothing weight of one detection's radius: less for weak or truncated blobs."""
     return p.smoothing * min(1.0, max(det.confidence, 0.2)) * (0.5 if det.truncated else 1.0)
+
+
+def _variance(p: PlannerParams, det: Detection) -> float:
+    """Measurement variance of a detected position [m²]: σ, doubled when truncated, / conf."""
+    sigma = p.track_position_sigma_m * (2.0 if det.truncated else 1.0)
+    return sigma * sigma / min(1.0, max(det.confidence, 0.2))
 
 
 class WorldModel:
@@ -174,13 +281,16 @@ class WorldModel:
         self._target: _Track | None = None
         self._next_id = 0
         self._obstacle_array: npt.NDArray[np.float64] = np.zeros((0, 3))
+        self._velocity_array: npt.NDArray[np.float64] = np.zeros((0, 2))
         self._array_dirty = False
         self._now = -math.inf  # time of the last update() [s]
+        self.stats = WorldStats()
 
     def set_params(self, params: PlannerParams) -> None:
         """Use new parameters from the next update on (tracks are kept)."""
         self.params = params
         self.poses.horizon_s = params.pose_history_s
+        self._array_dirty = True
 
     def reset(self) -> None:
         """Forget every track and pose."""
@@ -188,6 +298,11 @@ class WorldModel:
         self._obstacles.clear()
         self._target = None
         self._array_dirty = True
+
+    @property
+    def now_s(self) -> float:
+        """The time the outputs are predicted to: the stamp of the last :meth:`update` [s]."""
+        return self._now
 
     # ------------------------------------------------------------------ inputs
     def add_odometry(self, t_s: float, pose: Pose2D) -> None:
@@ -205,18 +320,26 @@ class WorldModel:
             return DetectionReport(0, (f'cannot place detections: {where} (outside the '
                                        f'{p.pose_history_s} s pose history)',), placed=False)
         rejected: list[str] = []
+        notes: list[str] = []
         best_target: Detection | None = None
         accepted = 0
         frame: list[Detection] = []
-        for det in detections:
-            if not det.is_finite():
-                rejected.append(f'non-finite detection ignored: {det}')
+        for raw in detections:
+            if not (math.isfinite(raw.x_m) and math.isfinite(raw.y_m)):
+                rejected.append(f'non-finite detection ignored: {raw}')
                 continue
-            if det.radius_m < 0.0:
-                rejected.append(f'negative radius {det.radius_m} ignored')
-                continue
+            det = raw if math.isfinite(raw.confidence) else \
+                replace(raw, confidence=1.0)  # "something is here": believe it
             if det.confidence < p.min_confidence:
                 continue  # not an error: the detector reports weak blobs too
+            if not (math.isfinite(det.radius_m) and det.radius_m >= 0.0):
+                if det.kind == ObjectKind.TARGET:
+                    rejected.append(f'target with radius {det.radius_m} ignored')
+                    continue
+                notes.append(f'obstacle radius {det.radius_m} kept as {p.unknown_radius_m} m '
+                             '(unknown_radius_m)')
+                self.stats.radius_substituted += 1
+                det = replace(det, radius_m=p.unknown_radius_m, truncated=False)
             accepted += 1
             if det.kind == ObjectKind.TARGET:
                 if best_target is None or det.confidence > best_target.confidence:
@@ -224,65 +347,106 @@ class WorldModel:
             else:
                 frame.append(det)
         if frame:
-            self._fuse_obstacles(pose, stamp_s, frame)
+            notes.extend(self._fuse_obstacles(pose, stamp_s, frame))
         if best_target is not None:
             self._fuse_target(pose, stamp_s, best_target)
-        return DetectionReport(accepted, tuple(rejected))
+        if notes:
+            self.stats.note, self.stats.note_s = '; '.join(notes[:3]), stamp_s
+        return DetectionReport(accepted, tuple(rejected), notes=tuple(notes))
 
-    def _fuse_obstacles(self, pose: Pose2D, t: float, dets: Sequence[Detection]) -> None:
-        """Associate one frame's obstacles to tracks: each track takes at most one detection.
+    def _fuse_obstacles(self, pose: Pose2D, t: float, dets: Sequence[Detection]) -> list[str]:
+        """Associate one frame's obstacles to tracks (global nearest neighbour, one-to-one).
 
-        Greedy by distance within ``association_gate_m``, so two obstacles closer together than
-        the gate stay two tracks (merging them would put one "average" obstacle where neither
-        is); a detection left without a track starts one.
+        Tracks are predicted to the frame's stamp ``t``; a detection may update a track when it
+        lies within the track's gate (``association_gate_m``, widened to three standard
+        deviations of the prediction, at most 3×) and is velocity-consistent (reaching it since
+        the last detection needs at most ``track_max_speed_mps``). Unassigned detections start
+        tracks. Returns notes on merging and dropping.
         """
         p = self.params
-        world = [pose.to_world(d.x_m, d.y_m) for d in dets]
+        notes: list[str] = []
+        xy = np.array([pose.to_world(d.x_m, d.y_m) for d in dets], dtype=np.float64)
+        rad = np.array([d.radius_m for d in dets], dtype=np.float64)
+        var = np.array([_variance(p, d) for d in dets])
+        weights = [_weight(p, d) for d in dets]
+        truncated = [d.truncated for d in dets]
+        merged = False
+        if len(dets) > p.max_frame_obstacles:
+            n_in = len(dets)
+            xy, rad, cell = merge_circles(xy, rad, p.max_frame_obstacles)
+            var = np.full(len(xy), p.track_position_sigma_m ** 2)
+            weights = [1.0] * len(xy)
+            truncated = [False] * len(xy)
+            merged = True
+            self.stats.frames_merged += 1
+            notes.append(f'{n_in} obstacle detections merged into {len(xy)} (cell {cell:.2f} m; '
+                         f'max_frame_obstacles {p.max_frame_obstacles})')
         tracks = self._obstacles
         pairs: list[tuple[int, int]] = []
         if tracks:
-            dxy = np.array(world)[:, None, :] - np.array([(t.x, t.y) for t in tracks])[None]
-            dist = np.hypot(dxy[..., 0], dxy[..., 1])
-            ii, jj = np.nonzero(dist <= p.association_gate_m)
-            order = np.argsort(dist[ii, jj], kind='stable')
-            pairs = list(zip(ii[order].tolist(), jj[order].tolist(), strict=True))
-        det_done: set[int] = set()
-        trk_done: set[int] = set()
+            pred = np.array([tr.kf.predicted(t, p.track_coast_s) for tr in tracks])
+            last = np.array([(tr.kf.x, tr.kf.y, tr.last_seen) for tr in tracks])
+            dist = np.hypot(xy[:, None, 0] - pred[None, :, 0], xy[:, None, 1] - pred[None, :, 1])
+            s = pred[:, 2] + p.track_position_sigma_m ** 2
+            gate_m = np.clip(3.03 * np.sqrt(s), p.association_gate_m, 3.0 * p.association_gate_m)
+            since = np.maximum(t - last[:, 2], 0.0)
+            jump = np.hypot(xy[:, None, 0] - last[None, :, 0], xy[:, None, 1] - last[None, :, 1])
+            consistent = jump <= p.association_gate_m + p.track_max_speed_mps * since[None, :]
+            pairs = associate(dist, (dist <= gate_m[None, :]) & consistent)
+        done = set()
         for i, j in pairs:
-            if i in det_done or j in trk_done:
-                continue
-            det_done.add(i)
-            trk_done.add(j)
-            d = dets[i]
-            tracks[j].update(*world[i], d.radius_m, t, w=_weight(p, d),
-                             update_radius=not d.truncated)
-        for i, d in enumerate(dets):
-            if i not in det_done:
-                tracks.append(_Track(self._next_id, *world[i], d.radius_m, t))
+            done.add(i)
+            tracks[j].update((float(xy[i, 0]), float(xy[i, 1])), r=float(var[i]),
+                             radius=float(rad[i]), t=t, p=p, w=weights[i],
+                             update_radius=not truncated[i], merged=merged)
+        for i in range(len(xy)):
+            if i not in done:
+                tracks.append(_Track(self._next_id, (float(xy[i, 0]), float(xy[i, 1])),
+                                     radius=float(rad[i]), t=t, r=float(var[i]), p=p,
+                                     merged=merged))
                 self._next_id += 1
+        if len(tracks) > p.max_tracks:
+            d = [math.hypot(tr.kf.x - pose.x, tr.kf.y - pose.y) for tr in tracks]
+            order = sorted(range(len(tracks)), key=d.__getitem__)
+            dropped = len(tracks) - p.max_tracks
+            self._obstacles = [tracks[k] for k in sorted(order[:p.max_tracks])]
+            self.stats.tracks_dropped += dropped
+            notes.append(f'{dropped} tracks farthest from the robot dropped (beyond '
+                         f'{d[order[p.max_tracks]]:.2f} m; max_tracks {p.max_tracks})')
         self._array_dirty = True
+        return notes
 
     def _fuse_target(self, pose: Pose2D, t: float, det: Detection) -> None:
         p = self.params
         wx, wy = pose.to_world(det.x_m, det.y_m)
         tr = self._target
-        if tr is not None and math.hypot(tr.x - wx, tr.y - wy) <= p.association_gate_m:
-            tr.update(wx, wy, det.radius_m, t, w=_weight(p, det),
-                      update_radius=not det.truncated)
-        else:  # first sighting, or the target was moved: follow the new one
-            self._target = _Track(self._next_id, wx, wy, det.radius_m, t)
-            self._next_id += 1
+        if tr is not None:
+            px, py, ppp = tr.kf.predicted(t, p.track_coast_s)
+            gate = min(max(3.03 * math.sqrt(ppp + p.track_position_sigma_m ** 2),
+                           p.association_gate_m), 3.0 * p.association_gate_m)
+            jump = math.hypot(wx - tr.kf.x, wy - tr.kf.y)
+            reach = p.association_gate_m + p.track_max_speed_mps * max(t - tr.last_seen, 0.0)
+            if math.hypot(px - wx, py - wy) <= gate and jump <= reach:
+                tr.update((wx, wy), r=_variance(p, det), radius=det.radius_m, t=t, p=p,
+                          w=_weight(p, det), update_radius=not det.truncated)
+                return
+        # First sighting, or the target was moved (put down elsewhere): follow the new one.
+        self._target = _Track(self._next_id, (wx, wy), radius=det.radius_m, t=t,
+                              r=_variance(p, det), p=p)
+        self._next_id += 1
 
     # ------------------------------------------------------------------ maintenance
     def update(self, now_s: float, pose: Pose2D) -> None:
-        """Mark which tracks the camera should see from ``pose`` and forget stale ones."""
+        """Predict to ``now_s``; mark which tracks the camera should see from ``pose``; forget."""
         p = self.params
+        if now_s != self._now:
+            self._array_dirty = True
+        self._now = now_s
         tracks = [*self._obstacles, *([self._target] if self._target is not None else [])]
         if not tracks:
             return
         visible = self._visible(pose, tracks)
         keep: list[_Track] = []
-        self._now = now_s
         for tr, vis in zip(tracks[:len(self._obstacles)], visible, strict=False):
             tr.set_in_view(bool(vis), now_s)
             if tr.unseen_in_view_s(now_s) > p.obstacle_forget_s or \
@@ -301,7 +465,7 @@ class WorldModel:
         p = self.params
         c, s = math.cos(pose.yaw), math.sin(pose.yaw)
         cam_x, cam_y = pose.x + c * p.camera_x_m, pose.y + s * p.camera_x_m
-        xy = np.array([(t.x, t.y) for t in tracks])
+        xy = np.array([t.state_at(self._now, p)[:2] for t in tracks])
         rad = np.array([t.radius for t in tracks])
         dx, dy = xy[:, 0] - cam_x, xy[:, 1] - cam_y
         fwd, left = c * dx + s * dy, -s * dx + c * dy
@@ -323,20 +487,36 @@ class WorldModel:
     # ------------------------------------------------------------------ outputs
     @property
     def target(self) -> TrackedObject | None:
-        """The fused target, or None if none is known."""
-        return self._target.frozen(self._now) if self._target is not None else None
+        """The fused target at the current time, or None if none is known."""
+        return self._target.frozen(self._now, self.params) if self._target is not None else None
 
     def obstacles(self) -> list[TrackedObject]:
-        """Snapshots of the tracked obstacles."""
-        return [t.frozen(self._now) for t in self._obstacles]
+        """Snapshots of the tracked obstacles at the current time."""
+        return [t.frozen(self._now, self.params) for t in self._obstacles]
+
+    def _refresh(self) -> None:
+        if self._array_dirty or len(self._obstacle_array) != len(self._obstacles):
+            states = [t.state_at(self._now, self.params) for t in self._obstacles]
+            self._obstacle_array = np.array(
+                [(s[0], s[1], t.radius) for s, t in zip(states, self._obstacles, strict=True)],
+                dtype=np.float64).reshape(-1, 3)
+            self._velocity_array = np.array([(s[2], s[3]) for s in states],
+                                            dtype=np.float64).reshape(-1, 2)
+            self._array_dirty = False
 
     def obstacle_array(self) -> npt.NDArray[np.float64]:
-        """Obstacles as the core wants them: shape (N, 3), columns x, y, radius [m]."""
-        if self._array_dirty or len(self._obstacle_array) != len(self._obstacles):
-            self._obstacle_array = np.array([(t.x, t.y, t.radius) for t in self._obstacles],
-                                            dtype=np.float64).reshape(-1, 3)
-            self._array_dirty = False
+        """Obstacles as the core wants them, at the current time: (N, 3) x, y, radius [m]."""
+        self._refresh()
         return self._obstacle_array
+
+    def obstacle_velocities(self) -> npt.NDArray[np.float64]:
+        """Velocities (N, 2) [m/s] in odom, rows as :meth:`obstacle_array` (0 when static)."""
+        self._refresh()
+        return self._velocity_array
+
+    def moving_count(self) -> int:
+        """How many obstacle tracks count as moving."""
+        return sum(t.motion.moving for t in self._obstacles)
 
     def __len__(self) -> int:
         return len(self._obstacles)
