@@ -16,7 +16,7 @@ from types import FrameType
 
 import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
@@ -82,8 +82,24 @@ class Recorder(Node):
         self.create_timer(opts.discovery_period_s, self.discover,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
 
+    def _all_found(self) -> bool:
+        """Every topic named on the command line is subscribed (or refused): nothing to find."""
+        if self.opts.topics is None:
+            return False
+        named = {t if t.startswith('/') else '/' + t for t in self.opts.topics}
+        return named <= set(self._subs) | self._skipped
+
     def discover(self) -> None:
-        """Subscribe to selected topics that are new on the graph and have a publisher."""
+        """Subscribe to selected topics that are new on the graph and have a publisher.
+
+        Once every named topic is subscribed the graph is no longer scanned (it costs CPU at every
+        poll); only the late-publisher check still runs, every 10th poll.
+        """
+        if self._all_found():
+            self._scans += 1
+            if self._scans % 10 == 0:
+                self._check_late_publishers()
+            return
         graph = dict(self.get_topic_names_and_types())
         wanted = select_topics(
             (t for t in graph if self.opts.include_hidden or not _hidden(t)),
@@ -154,7 +170,12 @@ class Recorder(Node):
 
 
 def run_record(opts: RecordOptions, args: list[str] | None = None) -> int:
-    """Record until SIGINT or SIGTERM; returns the exit status."""
+    """Record until SIGINT or SIGTERM; returns the exit status.
+
+    rclpy's EventsExecutor (C++ event queue) runs the subscriptions: the Python executor rebuilds
+    its wait set (every subscription, timer and QoS event handler) for each message, which made
+    that loop, not the writing, most of the recorder's CPU time (src/apf_bag/README.md, CPU).
+    """
     writer = SplitBagWriter(opts.out, opts.storage, opts.split, compress=opts.compress)
     stop: list[int] = []
 
@@ -166,7 +187,7 @@ def run_record(opts: RecordOptions, args: list[str] | None = None) -> int:
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     node = Recorder(opts, writer)
-    executor = SingleThreadedExecutor()
+    executor = EventsExecutor()
     executor.add_node(node)
     failure: OSError | None = None
     try:
