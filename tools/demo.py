@@ -20,10 +20,12 @@ import signal
 import subprocess
 import sys
 import tempfile
-import time
+from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import ros_domain
+from apf_bringup.processes import Managed, ProcessGroup, WaitTimeoutError
 
 REPO = Path(__file__).resolve().parents[1]
 WORLDS = REPO / 'install' / 'apf_common' / 'share' / 'apf_common' / 'worlds'
@@ -43,18 +45,45 @@ def world_path(world: str) -> Path:
     raise SystemExit(f'demo: no world {world!r}: not a file, and not one of {names}')
 
 
-def stop(proc: subprocess.Popen[bytes], sig: int = signal.SIGTERM, timeout_s: float = 8.0) -> None:
-    """Signal ``proc``'s process group, SIGKILL it after ``timeout_s``."""
-    if proc.poll() is not None:
-        return
+MONITOR = REPO / 'install' / 'apf_bringup' / 'lib' / 'apf_bringup' / 'mission_monitor'
+
+
+@dataclass
+class Mission:
+    """One started simulated mission: the launch, the monitor and (optionally) the recorder."""
+
+    launch: Managed
+    monitor: Managed
+    recorder: Managed | None
+
+
+def start_mission(group: ProcessGroup, world: Path, method: str, out: Path, link_dir: Path, *,
+                  timeout_s: float, record: Sequence[str] = (), container: bool = False,
+                  ) -> Mission:
+    """Start the recorder (``record`` topics, if any), ``sim.launch.yaml`` and the monitor."""
+    recorder = None
+    if record:
+        recorder = group.start([sys.executable, '-m', 'apf_bag', 'record', '-o', str(out / 'bag'),
+                                '-s', 'mcap', '-t', *record], 'record')
+    launch = group.start_launch(['sim', f'world:={world}', f'method:={method}',
+                                 f'mcu_link:={link_dir / "mcu"}',
+                                 f'container:={str(container).lower()}'])
+    monitor = group.start([str(MONITOR), '--ros-args', '-p', f'world_file:={world}',
+                           '-p', f'output_dir:={out}', '-p', f'timeout_s:={timeout_s}'], 'monitor')
+    return Mission(launch, monitor, recorder)
+
+
+def wait_mission(group: ProcessGroup, mission: Mission, bound_s: float) -> str | None:
+    """Wait until the monitor ends the mission; a reason when it did not (None: it did)."""
     try:
-        os.killpg(proc.pid, sig)
-        proc.wait(timeout_s)
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait()
-    except ProcessLookupError:
-        pass
+        group.wait_for(lambda: not mission.monitor.alive() or not mission.launch.alive(),
+                       bound_s, 'the mission to end', poll_s=0.1)
+    except WaitTimeoutError:
+        return 'mission_monitor did not finish'
+    if mission.monitor.alive():
+        return (f'the launch ended early (status {mission.launch.returncode}):\n'
+                f'{mission.launch.output()[-3000:]}')
+    return None
 
 
 def main() -> int:
@@ -66,6 +95,8 @@ def main() -> int:
     ap.add_argument('--timeout', type=float, default=float(os.environ.get('TIMEOUT') or 90.0),
                     help='mission time bound [s] (default 90)')
     ap.add_argument('--no-images', action='store_true', help='do not record /camera/image_raw')
+    ap.add_argument('--container', action='store_true',
+                    help='detector, planner and driver in one process (container:=true)')
     ns = ap.parse_args()
     world = world_path(ns.world)
     out: Path = ns.out
@@ -76,47 +107,22 @@ def main() -> int:
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain.domain_id), PYTHONUNBUFFERED='1',
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     tmp = Path(tempfile.mkdtemp(prefix='apf-demo-'))
-    py = sys.executable
-    procs: list[subprocess.Popen[bytes]] = []
-
-    def start(cmd: list[str], log: str) -> subprocess.Popen[bytes]:
-        with (out / log).open('wb') as f:
-            p = subprocess.Popen(cmd, env=env, stdout=f, stderr=subprocess.STDOUT,
-                                 start_new_session=True)
-        procs.append(p)
-        return p
-
     print(f'demo: world {world.stem} ({world}), method {ns.method}, domain {domain.domain_id}')
     print(f'demo: logs and results in {out}')
-    t0 = time.monotonic()
     status = 1
     try:
-        topics = [t for t in RECORDED if not (ns.no_images and t == '/camera/image_raw')]
-        recorder = start([py, '-m', 'apf_bag', 'record', '-o', str(out / 'bag'),
-                          '-s', 'mcap', '-t', *topics], 'record.log')
-        launch = start([py, '-m', 'apf_bringup.launch', 'sim', f'world:={world}',
-                        f'method:={ns.method}', f'mcu_link:={tmp / "mcu"}'], 'launch.log')
-        monitor_exe = REPO / 'install' / 'apf_bringup' / 'lib' / 'apf_bringup' / 'mission_monitor'
-        monitor = start([str(monitor_exe), '--ros-args', '-p', f'world_file:={world}',
-                         '-p', f'output_dir:={out}', '-p', f'timeout_s:={ns.timeout}'],
-                        'monitor.log')
-        deadline = t0 + ns.timeout + 30.0
-        while monitor.poll() is None and time.monotonic() < deadline:
-            if launch.poll() is not None:
-                print(f'demo: the launch ended early (status {launch.returncode}); see '
-                      f'{out / "launch.log"}:\n'
-                      + (out / 'launch.log').read_text(errors='replace')[-3000:])
-                break
-            time.sleep(0.1)
-        if monitor.poll() is None:
-            print('demo: mission_monitor did not finish; stopping')
-        stop(monitor)
-        status = monitor.returncode if monitor.returncode is not None else 1
-        stop(recorder, signal.SIGINT)
-        stop(launch)
+        with ProcessGroup(env, out) as group:
+            topics = [t for t in RECORDED if not (ns.no_images and t == '/camera/image_raw')]
+            mission = start_mission(group, world, ns.method, out, tmp, timeout_s=ns.timeout,
+                                    record=topics, container=ns.container)
+            problem = wait_mission(group, mission, ns.timeout + 30.0)
+            if problem:
+                print(f'demo: {problem}')
+            status = group.stop(mission.monitor)
+            if mission.recorder is not None:
+                group.stop(mission.recorder, signal.SIGINT, timeout_s=8.0)
+            group.stop(mission.launch, timeout_s=8.0)
     finally:
-        for p in reversed(procs):
-            stop(p)
         domain.release()
         shutil.rmtree(tmp, ignore_errors=True)
 
@@ -125,7 +131,8 @@ def main() -> int:
         print(f'demo: FAILED, no summary (see {out}/monitor.log and launch.log)')
         return 1
     s = json.loads(summary_file.read_text())
-    subprocess.run([py, '-m', 'apf_bringup.plot', str(world), str(out)], check=False, env=env)
+    subprocess.run([sys.executable, '-m', 'apf_bringup.plot', str(world), str(out)], check=False,
+                   env=env)
     clearance = s['min_clearance_m']
     rows = [('outcome', s['outcome']), ('world / method', f"{s['world']} / {s['method']}"),
             ('time to goal [s]', f"{s['time_s']:.2f}"),
