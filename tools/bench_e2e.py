@@ -39,13 +39,14 @@ import argparse
 import json
 import os
 import signal
+import socket
 import statistics
 import subprocess
 import sys
 import tempfile
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -121,6 +122,59 @@ class Procs:
                 p.wait()
 
 
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(('127.0.0.1', 0))
+        return int(s.getsockname()[1])
+
+
+def _cpu_s(pid: int) -> float:
+    """CPU time [s] (user + system) a running process used so far (Linux /proc)."""
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+@dataclass
+class ViewRun:
+    """``--view``: view_node with one Foxglove client (every channel) and one open page."""
+
+    node: subprocess.Popen[bytes]
+    load: subprocess.Popen[bytes]
+    log_dir: Path
+    t0: float
+
+    @classmethod
+    def start(cls, procs: Procs, log_dir: Path) -> ViewRun:
+        """Start view_node and tools/view_load.py on free ports."""
+        fox, page = _free_port(), _free_port()
+        node = procs.start([_exe('apf_view', 'view_node'), '--ros-args', '--params-file',
+                            _cfg('apf_view', 'view.yaml'), '-p', f'foxglove_port:={fox}',
+                            '-p', f'page_port:={page}',
+                            # the detector's debug image is off here: the page shows the camera
+                            '-p', 'page_image_topic:=camera/image_raw'], 'view_node')
+        load = procs.start([sys.executable, str(REPO / 'tools' / 'view_load.py'),
+                            '--foxglove-port', str(fox), '--page-port', str(page)], 'view_load')
+        return cls(node, load, log_dir, time.monotonic())
+
+    def cpu(self) -> dict[str, float]:
+        """CPU use of view_node and of the watchers so far [% of one core]."""
+        wall = max(1e-3, time.monotonic() - self.t0)
+        out = {}
+        for name, p in (('view_node_cpu_pct', self.node), ('watchers_cpu_pct', self.load)):
+            try:
+                out[name] = round(100.0 * _cpu_s(p.pid) / wall, 1)
+            except (OSError, IndexError, ValueError):
+                out[name] = float('nan')
+        return out
+
+    def traffic(self) -> dict[str, float]:
+        """What the watchers received per second (their JSON line, after they stopped)."""
+        for line in (self.log_dir / 'view_load.log').read_text().splitlines()[::-1]:
+            if line.startswith('{'):
+                return dict(json.loads(line))
+        return {}
+
+
 @dataclass
 class CameraRun:
     """Measurement 1: detection latencies [s]; with the image probe also the stages."""
@@ -128,6 +182,7 @@ class CameraRun:
     detections_s: list[float]
     image_s: list[float]                  # stamp → image received here (probe only)
     diag_ms: dict[str, float]             # last render_ms_mean / ms_per_frame from /diagnostics
+    view: dict[str, float] = field(default_factory=dict)   # --view: CPU and traffic
 
 
 def _stamp(msg: Any) -> float:
@@ -135,16 +190,19 @@ def _stamp(msg: Any) -> float:
 
 
 def camera_to_detections(env: dict[str, str], log_dir: Path, seconds: float,
-                         image_probe: bool = False) -> CameraRun:
+                         image_probe: bool = False, view: bool = False) -> CameraRun:
     """Latencies [s] from image stamp to detections received, fake camera + detector running.
 
     ``image_probe``: also subscribe the image (stamp → image received here) and read the nodes'
     render and detection times from ``/diagnostics``.
     """
     world = INSTALL / 'apf_common' / 'share' / 'apf_common' / 'worlds' / 'fig4.yaml'
-    log_dir = log_dir / ('detector_probe' if image_probe else 'detector')
+    log_dir = log_dir / ('detector_probe' if image_probe else 'detector_view' if view
+                         else 'detector')
     log_dir.mkdir()
     procs = Procs(env, log_dir)
+    view_run: ViewRun | None = None
+    view_stats: dict[str, float] = {}
     lat: list[float] = []
     img_lat: list[float] = []
     diag: dict[str, float] = {}
@@ -158,6 +216,8 @@ def camera_to_detections(env: dict[str, str], log_dir: Path, seconds: float,
         procs.start([_exe('apf_vision', 'detector_node'), '--ros-args', '--params-file',
                      _cfg('apf_vision', 'detector.yaml'), '-p', 'publish_debug_image:=false'],
                     'detector')
+        if view:
+            view_run = ViewRun.start(procs, log_dir)
 
         def on_det(msg: Detections) -> None:
             now = time.time()
@@ -188,11 +248,15 @@ def camera_to_detections(env: dict[str, str], log_dir: Path, seconds: float,
         while time.monotonic() < end:
             ex.spin_once(timeout_sec=0.1)
         ex.shutdown()
+        if view_run is not None:
+            view_stats = view_run.cpu()
     finally:
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)
         procs.stop()
-    return CameraRun(lat, img_lat, diag)
+    if view_run is not None:
+        view_stats.update(view_run.traffic())
+    return CameraRun(lat, img_lat, diag, view_stats)
 
 
 WORLD_TEMPLATE = '''arena: {{x_min: -1.0, x_max: 3.0, y_min: -2.0, y_max: 2.0}}
@@ -209,19 +273,23 @@ class SerialRun:
     total_s: list[float]
     planner_s: list[float]    # moved stamp → first changed cmd_vel received here
     driver_s: list[float]     # that receive → SET_RATES at the MCU
+    tick_p50_ms: list[float] = field(default_factory=list)  # planner's /diagnostics, each 1 s
+    tick_max_ms: list[float] = field(default_factory=list)
+    view: dict[str, float] = field(default_factory=dict)     # --view: CPU and traffic
 
 
 def detections_to_serial(env: dict[str, str], log_dir: Path, trials: int, settle_s: float, *,
                          rates: tuple[float, float] | None = None,
-                         camera: bool = False) -> SerialRun:
+                         camera: bool = False, view: bool = False) -> SerialRun:
     """Latencies [s] from a moved target's stamp to the first changed SET_RATES frame.
 
     ``camera=False``: this process publishes the detections. ``camera=True``: ``fake_camera_node``
     and ``detector_node`` run and the target moves by switching the camera's ``world_file``
     parameter; the stamp is the one of the first detection (= image stamp) that shows it moved.
     """
-    log_dir = log_dir / ('camera' if camera else 'synthetic')
+    log_dir = log_dir / (('camera' if camera else 'synthetic') + ('_view' if view else ''))
     log_dir.mkdir()
+    view_run: ViewRun | None = None
     frames = log_dir / 'set_rates.jsonl'
     link = log_dir / 'mcu'
     procs = Procs(env, log_dir)
@@ -271,6 +339,20 @@ def detections_to_serial(env: dict[str, str], log_dir: Path, trials: int, settle
                                                 + msg.header.stamp.nanosec * 1e-9)
 
             node.create_subscription(Detections, 'apf/detections', on_det, 10)
+        if view:
+            view_run = ViewRun.start(procs, log_dir)
+
+        def on_diag(msg: DiagnosticArray) -> None:
+            for st in msg.status:
+                kv = {k.key: k.value for k in st.values}
+                if st.name.startswith('planner_node') and 'tick_ms_p50' in kv:
+                    try:
+                        out.tick_p50_ms.append(float(kv['tick_ms_p50']))
+                        out.tick_max_ms.append(float(kv['tick_ms_max']))
+                    except ValueError:
+                        pass   # 'nan' before the first tick
+
+        node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
 
         def move_target(y: float) -> None:
             with lock:
@@ -382,11 +464,23 @@ def detections_to_serial(env: dict[str, str], log_dir: Path, trials: int, settle
             t_phase = time.time() + settle_s / 2
             deadline = time.monotonic() + settle_s + 5.0
         ex.shutdown()
+        if view_run is not None:
+            out.view = view_run.cpu()
     finally:
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)
         procs.stop()
+    if view_run is not None:
+        out.view.update(view_run.traffic())
     return out
+
+
+def _ticks(run: SerialRun) -> dict[str, float]:
+    """The planner's own tick time [ms]: median of its 1-s p50s, largest max, samples."""
+    if not run.tick_p50_ms:
+        return {'p50': float('nan'), 'max': float('nan'), 'n': 0}
+    return {'p50': statistics.median(run.tick_p50_ms), 'max': max(run.tick_max_ms),
+            'n': len(run.tick_p50_ms)}
 
 
 def main() -> int:
@@ -399,6 +493,11 @@ def main() -> int:
     ap.add_argument('--rates', type=float, nargs=2, metavar=('PLANNER_HZ', 'DRIVER_HZ'),
                     help='override planner rate_hz and driver send_rate_hz (default: configs)')
     ap.add_argument('--no-camera', action='store_true', help='skip measurements 1 and 3')
+    ap.add_argument('--no-synthetic', action='store_true',
+                    help='skip measurement 2 (detections published by this process)')
+    ap.add_argument('--view', action='store_true',
+                    help='also run view_node, watched by one Foxglove client (every channel) '
+                    'and one open page (tools/view_load.py)')
     ap.add_argument('--stages', action='store_true',
                     help='also print the stage breakdown (one more camera run with an image probe)')
     ns = ap.parse_args()
@@ -410,14 +509,15 @@ def main() -> int:
             tmp_dir = Path(tmp)
             empty_cam = CameraRun([], [], {})
             empty_ser = SerialRun([], [], [])
-            cam_run = empty_cam if ns.no_camera else camera_to_detections(env, tmp_dir,
-                                                                          ns.camera_s)
+            cam_run = empty_cam if ns.no_camera else camera_to_detections(
+                env, tmp_dir, ns.camera_s, view=ns.view)
             probe = camera_to_detections(env, tmp_dir, ns.camera_s, image_probe=True) \
                 if ns.stages and not ns.no_camera else empty_cam
             rates = (ns.rates[0], ns.rates[1]) if ns.rates else None
-            ser_run = detections_to_serial(env, tmp_dir, ns.trials, ns.settle, rates=rates)
+            ser_run = empty_ser if ns.no_synthetic else detections_to_serial(
+                env, tmp_dir, ns.trials, ns.settle, rates=rates)
             full_run = empty_ser if ns.no_camera else detections_to_serial(
-                env, tmp_dir, ns.trials, ns.settle, rates=rates, camera=True)
+                env, tmp_dir, ns.trials, ns.settle, rates=rates, camera=True, view=ns.view)
     finally:
         domain.release()
     cam, ser, full = stats(cam_run.detections_s), stats(ser_run.total_s), stats(full_run.total_s)
@@ -436,7 +536,11 @@ def main() -> int:
                           'detections_to_serial': ser.__dict__,
                           'frame_to_serial': full.__dict__,
                           'stages': {k: v.__dict__ for k, v in stages.items()},
-                          'node_means_ms': probe.diag_ms}))
+                          'node_means_ms': probe.diag_ms,
+                          'planner_tick_ms': _ticks(full_run if full_run.tick_p50_ms
+                                                    else ser_run),
+                          'view': {'camera': cam_run.view, 'chain': full_run.view}
+                          if ns.view else None}))
         return 0
     print('| latency | n | p50 [ms] | p99 [ms] | max [ms] |\n|---|---|---|---|---|')
     for name, s in (('frame stamp → /apf/detections received', cam),
