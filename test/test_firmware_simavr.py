@@ -106,7 +106,7 @@ def nak(m: SimMcu, msg: p.Message) -> p.NakError:
 
 def test_hello_and_the_50hz_status_stream(mcu: SimMcu) -> None:
     reply = mcu.request(p.Hello()).msg
-    assert reply == p.HelloReply(1, 4, MAX_STEP_RATE, MAX_STEP_ACCEL, WATCHDOG_MS)
+    assert reply == p.HelloReply(p.PROTOCOL_VERSION, 4, MAX_STEP_RATE, MAX_STEP_ACCEL, WATCHDOG_MS)
     first = mcu.status()
     assert first.position == (0, 0, 0, 0) and first.rate == (0, 0, 0, 0)
     assert not first.status_flags & (p.StatusFlag.ENABLED | p.StatusFlag.ESTOP)
@@ -267,6 +267,35 @@ def test_corrupted_frames_are_counted_and_never_acted_on(mcu: SimMcu) -> None:
     assert moving.crc_errors == 1
 
 
+def test_set_rates_cut_to_its_header_then_estop_then_silence_stops_at_the_timeout(
+        mcu: SimMcu) -> None:
+    """The ESTOP behind an unfinished frame is acted on after the inter-byte timeout (10 ms),
+    long before the 300 ms watchdog would have stopped the motors."""
+    ack(mcu, p.Enable(1))
+    drive_until(mcu, (2000, 2000, 2000, 2000), lambda s: s.rate[0] == 2000, 'moving')
+    cut = p.encode(p.SetRates((0, 0, 0, 0)), mcu.seq)[:4]
+    mcu.seq = (mcu.seq + 1) & 0xFF
+    estop_seq = mcu.send_raw_frame(p.Estop(), prefix=cut)
+    f = mcu.wait_for(lambda f: isinstance(f.msg, p.Ack) and f.msg.seq == estop_seq, 2.0,
+                     'the ESTOP ACK')
+    first = mcu.wait_for(lambda f: isinstance(f.msg, p.Status), 2.0, 'a STATUS').msg
+    assert isinstance(f.msg, p.Ack) and isinstance(first, p.Status)
+    assert first.status_flags & p.StatusFlag.ESTOP and first.rate == (0, 0, 0, 0)
+    # Stopped by the ESTOP, not by the watchdog (which would also set WATCHDOG_TRIPPED).
+    assert not first.status_flags & p.StatusFlag.WATCHDOG_TRIPPED
+
+
+def test_a_duplicated_or_stale_set_rates_is_not_applied(mcu: SimMcu) -> None:
+    ack(mcu, p.Enable(1))
+    seq_fast = ack(mcu, p.SetRates((3000, 0, 0, 0))).seq
+    ack(mcu, p.SetRates((500, 0, 0, 0)))
+    mcu.seq = seq_fast  # replay the older command with its SEQ
+    assert nak(mcu, p.SetRates((3000, 0, 0, 0))) is p.NakError.STALE_SEQ
+    mcu.seq = (seq_fast + 2) & 0xFF
+    s = drive_until(mcu, (500, 0, 0, 0), lambda s: s.rate[0] == 500, 'the newer command')
+    assert s.rate[0] == 500
+
+
 def test_driver_node_drives_the_simulated_board_and_its_death_trips_the_watchdog(
         elf: Path, tmp_path: Path, procs: ProcessGroup) -> None:
     """driver_node on the firmware's pty, as on a real board: /cmd_vel moves the STEP pins."""
@@ -325,7 +354,7 @@ def test_mega2560_build_steps_on_its_cnc_shield_pins(tmp_path: Path) -> None:
     elf = build('mega2560')
     with SimMcu(elf, tmp_path / 'stats.json', board='mega2560') as m:
         reply = m.request(p.Hello()).msg
-        assert reply == p.HelloReply(1, 4, MAX_STEP_RATE, MAX_STEP_ACCEL, WATCHDOG_MS)
+        assert reply == p.HelloReply(p.PROTOCOL_VERSION, 4, MAX_STEP_RATE, MAX_STEP_ACCEL, WATCHDOG_MS)
         ack(m, p.Enable(1))
         assert m.stats()['enable_level'] == 0
         target: Rates = (1500, -1500, 750, -3000)

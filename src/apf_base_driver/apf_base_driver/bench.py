@@ -6,9 +6,9 @@ modelled wire time. Prints markdown tables.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import random
+import shutil
 import statistics
 import subprocess
 import sys
@@ -20,6 +20,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+from apf_base_driver import cli, fuzz
 from apf_base_driver import kinematics as kin
 from apf_base_driver import protocol as p
 from apf_base_driver.driver_core import DriverCore
@@ -263,16 +264,92 @@ def cpu_costs() -> list[tuple[str, float]]:
     return out
 
 
+def c_decoder_agreement(n: int, seed: int = 18) -> tuple[int, int, str]:
+    """The firmware's C decoder against the Python one on ``n`` timed hostile streams.
+
+    Returns (streams compared, disagreements, note); (0, 0, why) when no C compiler or firmware
+    source is at hand.
+    """
+    cc = shutil.which('cc') or shutil.which('gcc')
+    fw = Path(__file__).resolve().parents[1] / 'firmware'
+    if cc is None or not (fw / 'protocol.c').exists():
+        return 0, 0, 'skipped: no C compiler or firmware source'
+    with tempfile.TemporaryDirectory() as tmp:
+        exe = Path(tmp) / 'codec_cli'
+        subprocess.run([cc, '-std=c99', '-O2', '-o', str(exe), str(fw / 'test' / 'codec_cli.c'),
+                        str(fw / 'protocol.c')], check=True)
+        proc = subprocess.Popen([str(exe)], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                text=True)
+        assert proc.stdin is not None and proc.stdout is not None
+        rng = random.Random(seed)
+        bad = 0
+        for _ in range(n):
+            chunks, _ = fuzz.random_chunks(rng)
+            ms = [(round(t * 1000), data) for t, data in chunks]
+            end = ms[-1][0] + 1000
+            proc.stdin.write(f'timed {end} ' + ' '.join(f'{t} {d.hex()}' for t, d in ms) + '\n')
+            proc.stdin.flush()
+            c_out = proc.stdout.readline().strip()
+            dec = p.Decoder(p.MCU_INTERBYTE_TIMEOUT_S)
+            frames: list[p.Frame] = []
+            for t, data in ms:
+                frames += dec.expire(t / 1000.0)
+                frames += dec.feed(data, t / 1000.0)
+            frames += dec.expire(end / 1000.0)
+            py = ''.join(f'frame {int(f.msg.TYPE)} {f.seq}' + ''.join(
+                f' {v}' for v in _flat(f.msg)) + ' |' for f in frames)
+            py += f'end {dec.crc_errors} {dec.timeouts}'
+            bad += py != c_out
+        proc.stdin.close()
+        proc.wait(5)
+    return n, bad, ''
+
+
+def _flat(msg: p.Message) -> list[int]:
+    out: list[int] = []
+    for name, count in p.FIELD_ARITY[type(msg)]:
+        v = getattr(msg, name)
+        out.extend([v] if count is None else v)
+    return out
+
+
+def print_fuzz(n: int) -> None:
+    """The fuzz campaign's table (module :mod:`apf_base_driver.fuzz`)."""
+    print(f'## Fuzz ({n} inputs per target, seed 18)\n')
+    print('| target | inputs | violations | what happened | time [s] |\n|---|---|---|---|---|')
+    t0 = time.perf_counter()
+    for i, target in enumerate(fuzz.TARGETS):
+        res = target(n, random.Random(fuzz.SEED * 1000 + i))
+        t1 = time.perf_counter()
+        counts = ', '.join(f'{k} {v}' for k, v in sorted(res.counts.items()))
+        print(f'| {res.target} | {res.inputs} | {res.violations} | {counts} | {t1 - t0:.1f} |')
+        if res.violations:
+            print(f'\nFIRST VIOLATION ({res.target}): {res.first_violation}\n')
+        t0 = t1
+    compared, bad, note = c_decoder_agreement(max(1, n // 4))
+    what = note or 'frame for frame, CRC errors and timeouts'
+    print(f'| C decoder == Python decoder | {compared} | {bad} | {what} | '
+          f'{time.perf_counter() - t0:.1f} |\n')
+
+
 def main(argv: list[str] | None = None) -> None:
     """Run the benchmark and print the tables."""
-    ap = argparse.ArgumentParser(prog='python -m apf_base_driver.bench', description=__doc__)
-    ap.add_argument('--baud', type=int, default=115200)
-    ap.add_argument('--latency-ms', type=float, default=0.0, help='extra one-way USB latency')
-    ap.add_argument('-n', type=int, default=300, help='round trips to time')
-    ap.add_argument('--sweep-s', type=float, default=1.0, help='seconds per sweep rate')
-    ap.add_argument('--n-cmd', type=int, default=60, help='commands per command-latency mode')
+    ap = cli.Parser(prog='python -m apf_base_driver.bench', description=__doc__)
+    ap.add_argument('--baud', type=cli.int_in(300, 4_000_000), default=115200)
+    ap.add_argument('--latency-ms', type=cli.float_in(0.0, 1000.0), default=0.0,
+                    help='extra one-way USB latency')
+    ap.add_argument('-n', type=cli.int_in(1, 100_000), default=300, help='round trips to time')
+    ap.add_argument('--sweep-s', type=cli.float_in(0.1, 60.0), default=1.0,
+                    help='seconds per sweep rate')
+    ap.add_argument('--n-cmd', type=cli.int_in(1, 10_000), default=60,
+                    help='commands per command-latency mode')
+    ap.add_argument('--fuzz', type=cli.int_in(0, 100_000_000), default=0, metavar='N',
+                    help='also fuzz the codecs, the status gate, the simulated MCU and the '
+                         'kinematics with N inputs each (0 = skip)')
     args = ap.parse_args(argv)
 
+    if args.fuzz:
+        print_fuzz(args.fuzz)
     byte_ms = 10.0 / args.baud * 1e3
     print(f'## Frame sizes ({args.baud} baud, 8N1: {byte_ms * 1e3:.1f} µs per byte)\n')
     print('| message | bytes | wire time [ms] |\n|---|---|---|')

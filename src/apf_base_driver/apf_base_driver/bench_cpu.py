@@ -8,7 +8,6 @@ windows. Prints a markdown table: CPU of one core [%] per window.
 """
 from __future__ import annotations
 
-import argparse
 import math
 import os
 import signal
@@ -22,6 +21,7 @@ import rclpy
 from geometry_msgs.msg import Twist
 from rclpy.executors import SingleThreadedExecutor
 
+from apf_base_driver import cli
 from apf_msgs.msg import StepperState
 
 CLK_TCK = os.sysconf('SC_CLK_TCK')
@@ -102,11 +102,13 @@ def measure(windows: int, window_s: float, cmd_hz: float, extra: list[str]) -> l
 
 def main(argv: list[str] | None = None) -> None:
     """Run the measurement and print the table."""
-    ap = argparse.ArgumentParser(prog='python -m apf_base_driver.bench_cpu',
-                                 description=__doc__.split('\n\n')[0])
-    ap.add_argument('--windows', type=int, default=3, choices=range(1, 21), metavar='1..20')
-    ap.add_argument('--window-s', type=float, default=5.0)
-    ap.add_argument('--cmd-hz', type=float, default=20.0, help='cmd_vel rate [Hz]')
+    ap = cli.Parser(prog='python -m apf_base_driver.bench_cpu',
+                    description=__doc__.split('\n\n')[0])
+    ap.add_argument('--windows', type=cli.int_in(1, 20), default=3, help='measurement windows')
+    ap.add_argument('--window-s', type=cli.float_in(0.5, 600.0), default=5.0,
+                    help='length of one window [s]')
+    ap.add_argument('--cmd-hz', type=cli.float_in(1.0, 1000.0), default=20.0,
+                    help='cmd_vel rate [Hz]')
     ap.add_argument('driver_args', nargs='*', help='extra --ros-args for driver_node')
     a = ap.parse_args(argv)
     res = measure(a.windows, a.window_s, a.cmd_hz, a.driver_args)

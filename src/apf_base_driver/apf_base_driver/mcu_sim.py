@@ -36,6 +36,18 @@ class McuConfig:
     protocol_version: int = p.PROTOCOL_VERSION
     wheel_count: int = p.WHEEL_COUNT
 
+    def __post_init__(self) -> None:
+        """Refuse limits the firmware could not have (a negative rate limit reverses commands)."""
+        for name, lo, hi in (('max_step_rate', 1, 2**32 - 1), ('max_step_accel', 1, 2**32 - 1),
+                             ('watchdog_ms', 1, 2**16 - 1), ('stop_decel', 1, 2**32 - 1)):
+            v = getattr(self, name)
+            if not isinstance(v, int) or not lo <= v <= hi:
+                raise ValueError(f'McuConfig.{name} must be an integer in {lo}..{hi}, got {v!r}')
+        for name in ('status_period_s', 'interbyte_timeout_s'):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f'McuConfig.{name} must be a finite number > 0, got {v!r}')
+
 
 @dataclass(frozen=True)
 class SetRatesEvent:

@@ -35,6 +35,7 @@ from pathlib import Path
 from types import FrameType
 from typing import Any, TextIO
 
+from apf_base_driver import cli
 from apf_base_driver.config import kinematics_from_params, load_ros_params
 from apf_base_driver.mcu_sim import McuConfig, McuSim, SetRatesEvent
 
@@ -140,8 +141,7 @@ class MockMcu:
         model = WireModel(args.baud, args.latency_ms / 1000.0, args.corrupt_rate, args.drop_rate)
         self.rx = Wire(model, self.rng)  # host → MCU
         self.tx = Wire(model, self.rng)  # MCU → host
-        geometry = kinematics_from_params(load_ros_params(args.geometry)) if args.geometry \
-            else None
+        geometry = getattr(args, 'geometry_params', None)
         self.t0 = time.monotonic()
         config = McuConfig(max_step_rate=args.max_step_rate, max_step_accel=args.max_step_accel,
                            watchdog_ms=args.watchdog_ms, stop_decel=args.stop_decel)
@@ -263,35 +263,45 @@ class MockMcu:
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    """Command-line options of ``mock_mcu``."""
-    ap = argparse.ArgumentParser(prog='mock_mcu', description=__doc__.split('\n\n')[0],
-                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    ap.add_argument('--link', help='make a symlink at this path to the current pty')
-    ap.add_argument('--baud', type=int, default=115200, help='modelled UART speed [bit/s]')
-    ap.add_argument('--corrupt-rate', type=float, default=0.0,
+    """Command-line options of ``mock_mcu``; a bad value exits 2 with one line saying why."""
+    ap = cli.Parser(prog='mock_mcu', description=__doc__.split('\n\n')[0],
+                    formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    ap.add_argument('--link', type=cli.nonempty, help='make a symlink at this path to the pty')
+    ap.add_argument('--baud', type=cli.int_in(300, 4_000_000), default=115200,
+                    help='modelled UART speed [bit/s]')
+    ap.add_argument('--corrupt-rate', type=cli.float_in(0.0, 1.0), default=0.0,
                     help='probability per byte of one flipped bit (both directions)')
-    ap.add_argument('--drop-rate', type=float, default=0.0,
+    ap.add_argument('--drop-rate', type=cli.float_in(0.0, 1.0), default=0.0,
                     help='probability per chunk (≈ frame) of losing it (both directions)')
-    ap.add_argument('--latency-ms', type=float, default=0.0, help='extra one-way delay [ms]')
-    ap.add_argument('--disconnect-after-s', type=float, default=0.0,
+    ap.add_argument('--latency-ms', type=cli.float_in(0.0, 1000.0), default=0.0,
+                    help='extra one-way delay [ms]')
+    ap.add_argument('--disconnect-after-s', type=cli.float_in(0.0, 1e6), default=0.0,
                     help='close the pty (unplug) this long after start; 0 = never')
-    ap.add_argument('--reconnect-after-s', type=float, default=0.0,
+    ap.add_argument('--reconnect-after-s', type=cli.float_in(0.0, 1e6), default=0.0,
                     help='open a new pty behind --link this long after the unplug; 0 = never')
-    ap.add_argument('--max-step-rate', type=int, default=4000, help='[steps/s]')
-    ap.add_argument('--max-step-accel', type=int, default=4000, help='[steps/s^2]')
-    ap.add_argument('--watchdog-ms', type=int, default=300, help='[ms]')
-    ap.add_argument('--stop-decel', type=int, default=40000,
+    ap.add_argument('--max-step-rate', type=cli.int_in(1, 1_000_000), default=4000,
+                    help='[steps/s]')
+    ap.add_argument('--max-step-accel', type=cli.int_in(1, 10_000_000), default=4000,
+                    help='[steps/s^2]')
+    ap.add_argument('--watchdog-ms', type=cli.int_in(10, 65535), default=300, help='[ms]')
+    ap.add_argument('--stop-decel', type=cli.int_in(1, 100_000_000), default=40000,
                     help='ramp-down after a watchdog trip [steps/s^2] (not in HELLO_REPLY)')
-    ap.add_argument('--state-rate-hz', type=float, default=20.0, help='JSON state lines [Hz]')
-    ap.add_argument('--log-frames', help='append one JSON line per SET_RATES received to FILE')
-    ap.add_argument('--geometry', help='driver.yaml: also print the true base pose ("truth")')
-    ap.add_argument('--seed', type=int, default=0, help='fault-injection RNG seed')
+    ap.add_argument('--state-rate-hz', type=cli.float_in(20.0, 1000.0), default=20.0,
+                    help='JSON state lines [Hz]')
+    ap.add_argument('--log-frames', type=cli.nonempty,
+                    help='append one JSON line per SET_RATES received to FILE')
+    ap.add_argument('--geometry', type=cli.nonempty,
+                    help='driver.yaml: also print the true base pose ("truth")')
+    ap.add_argument('--seed', type=cli.int_in(0, 2**63 - 1), default=0,
+                    help='fault-injection RNG seed')
     args = ap.parse_args(argv)
-    for name in ('corrupt_rate', 'drop_rate'):
-        if not 0.0 <= getattr(args, name) <= 1.0:
-            ap.error(f'--{name.replace("_", "-")} must be within 0..1')
-    if args.state_rate_hz < 20.0:
-        ap.error('--state-rate-hz must be at least 20')
+    if args.geometry:
+        try:
+            args.geometry_params = kinematics_from_params(load_ros_params(args.geometry))
+        except (OSError, ValueError) as exc:
+            ap.error(f'argument --geometry: {exc}')
+    else:
+        args.geometry_params = None
     return args
 
 

@@ -109,6 +109,14 @@ class SimMcu:
         self.seq = (seq + 1) & 0xFF
         return seq
 
+    def send_raw_frame(self, msg: p.Message, prefix: bytes = b'') -> int:
+        """Send ``prefix`` (e.g. a cut frame) and ``msg`` in one write; return ``msg``'s SEQ."""
+        assert self.port is not None, 'connect() first'
+        seq = self.seq
+        self.port.write(prefix + p.encode(msg, seq))
+        self.seq = (seq + 1) & 0xFF
+        return seq
+
     def pump(self, duration_s: float = 0.0) -> list[p.Frame]:
         """Read for ``duration_s`` (at least once); return and record the frames received."""
         out: list[p.Frame] = []
