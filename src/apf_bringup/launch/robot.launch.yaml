@@ -7,6 +7,8 @@ launch:
         description: 'Serial port of the microcontroller (udev symlink, see apf_base_driver)'}
 - arg: {name: method, default: robust,
         description: 'APF force model: khatib, krogh, sfeir, sun_gauss, sun, robust'}
+- arg: {name: boundary_world, default: '',
+        description: "World file (apf_common format) whose arena and start pose bound the planner (issue 12); '' (default) = no boundary"}
 - arg: {name: namespace, default: '', description: ROS namespace of every node (e.g. robot1)}
 - arg: {name: params_file, default: $(find-pkg-share apf_bringup)/config/robot.yaml,
         description: Parameters of all nodes on the robot}
@@ -50,6 +52,7 @@ launch:
         - {from: $(find-pkg-share apf_planner_ros)/config/planner.yaml}
         - {from: $(var params_file)}
         - {name: method, value: $(var method)}
+        - {name: boundary_world_file, value: $(var boundary_world)}
     - node:
         pkg: apf_base_driver
         exec: driver_node
@@ -64,7 +67,7 @@ launch:
     exec: robot_container
     namespace: $(var namespace)
     if: $(var container)
-    args: --nodes detector,planner,driver --param planner_node:method:=$(var method) --param driver_node:port:=$(var port)
+    args: --nodes detector,planner,driver --param planner_node:method:=$(var method) --param planner_node:boundary_world_file:=$(var boundary_world) --param driver_node:port:=$(var port)
     param:
     - {from: $(find-pkg-share apf_vision)/config/detector.yaml}
     - {from: $(find-pkg-share apf_planner_ros)/config/planner.yaml}

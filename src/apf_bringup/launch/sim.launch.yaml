@@ -8,6 +8,8 @@ launch:
         description: World file (docs/CONTRACTS.md) the fake camera renders}
 - arg: {name: method, default: robust,
         description: 'APF force model: khatib, krogh, sfeir, sun_gauss, sun, robust'}
+- arg: {name: boundary_world, default: $(var world),
+        description: "World file whose arena the planner keeps the robot inside (issue 12; '' = no boundary)"}
 - arg: {name: namespace, default: '', description: ROS namespace of every node (e.g. robot1)}
 - arg: {name: mcu_link, default: /tmp/apf_mock_mcu,
         description: Fixed path of the mock MCU's pty (a symlink the mock creates)}
@@ -68,6 +70,7 @@ launch:
         - {from: $(find-pkg-share apf_planner_ros)/config/planner.yaml}
         - {from: $(var params_file)}
         - {name: method, value: $(var method)}
+        - {name: boundary_world_file, value: $(var boundary_world)}
     - node:
         pkg: apf_base_driver
         exec: driver_node
@@ -87,7 +90,7 @@ launch:
         exec: robot_container
         namespace: $(var namespace)
         if: $(var camera)
-        args: --nodes detector,planner,driver --param planner_node:method:=$(var method) --param driver_node:port:=$(var port)
+        args: --nodes detector,planner,driver --param planner_node:method:=$(var method) --param planner_node:boundary_world_file:=$(var boundary_world) --param driver_node:port:=$(var port)
         ros_args: -r driver_node:odom:=$(var driver_odom)
         param:
         - {from: $(find-pkg-share apf_vision)/config/detector.yaml}
@@ -99,7 +102,7 @@ launch:
         exec: robot_container
         namespace: $(var namespace)
         unless: $(var camera)
-        args: --nodes planner,driver --param planner_node:method:=$(var method) --param driver_node:port:=$(var port)
+        args: --nodes planner,driver --param planner_node:method:=$(var method) --param planner_node:boundary_world_file:=$(var boundary_world) --param driver_node:port:=$(var port)
         ros_args: -r driver_node:odom:=$(var driver_odom)
         param:
         - {from: $(find-pkg-share apf_planner_ros)/config/planner.yaml}

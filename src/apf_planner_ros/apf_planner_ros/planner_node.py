@@ -61,7 +61,7 @@ _DIAG_LEVEL = {
     PlannerState.IDLE: DiagnosticStatus.OK, PlannerState.MOVING: DiagnosticStatus.OK,
     PlannerState.REACHED: DiagnosticStatus.OK, PlannerState.STOPPED: DiagnosticStatus.WARN,
     PlannerState.TARGET_LOST: DiagnosticStatus.WARN, PlannerState.TRAPPED: DiagnosticStatus.WARN,
-    PlannerState.FAULT: DiagnosticStatus.ERROR,
+    PlannerState.FAULT: DiagnosticStatus.ERROR, PlannerState.SEARCHING: DiagnosticStatus.OK,
 }
 
 
@@ -360,7 +360,27 @@ class PlannerNode(Node):
             path.scale.x = 0.015
             path.points = [Point(x=x, y=y) for x, y in self._path]
             out.markers.append(path)
+        self._issue12_markers(marker, out)
         self._marker_pub.publish(out)
+
+    _SEEN_MARKER_MAX = 4000  # observed-floor cells drawn at most (subsampled beyond) [cells]
+
+    def _issue12_markers(self, marker: Any, out: MarkerArray) -> None:
+        """Boundary polygon (``boundary``) and the observed-free floor (``seen_floor``)."""
+        boundary = self._controller.boundary
+        if boundary is not None:
+            wall = marker('boundary', 0, Marker.LINE_STRIP, (0.9, 0.6, 0.1, 0.9))
+            wall.scale.x = 0.02
+            v = boundary.vertices
+            wall.points = [Point(x=float(x), y=float(y)) for x, y in [*v, v[0]]]
+            out.markers.append(wall)
+        cells = self._controller.seen.cells(self._now_s())
+        if len(cells):
+            step = max(1, len(cells) // self._SEEN_MARKER_MAX)
+            seen = marker('seen_floor', 0, Marker.POINTS, (0.3, 0.7, 1.0, 0.25))
+            seen.scale.x = seen.scale.y = self._params.seen_cell_m
+            seen.points = [Point(x=float(x), y=float(y)) for x, y in cells[::step]]
+            out.markers.append(seen)
 
     def _publish_diagnostics(self) -> None:
         d = self._last
@@ -388,6 +408,11 @@ class PlannerNode(Node):
             'tick_ms_max': f'{ticks[-1]:.3f}' if ticks else 'nan',
             'rejected_inputs': str(self._counts['rejected']),
             'commands_published': str(self._counts['commands']),
+            # Issue 12: search, observed floor, boundary.
+            'search_turned_deg': f'{math.degrees(self._controller.search.turned_rad):.0f}',
+            'seen_floor_fraction': f'{self._controller.seen.known_fraction(self._now_s()):.3f}',
+            'boundary': 'none' if self._controller.boundary is None else
+            f'{len(self._controller.boundary.vertices)}-gon',
         }
         st.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         arr = DiagnosticArray()

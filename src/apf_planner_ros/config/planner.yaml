@@ -56,6 +56,27 @@ planner_node:
     max_tracks: 64
     max_frame_obstacles: 48
     unknown_radius_m: 0.15
+    # Search, seen space, boundary (issue 12).
+    search_enabled: true
+    search_turn_rate_radps: 0.8
+    search_max_angle_rad: 6.2832
+    search_on_target_lost: true
+    look_before_move: true
+    seen_cell_m: 0.04
+    seen_window_m: 8.0
+    seen_memory_s: 120.0
+    seen_object_radius_m: 0.1
+    seen_start_free_m: 0.65
+    boundary_frame: 'none'
+    boundary_x_min_m: 0.0
+    boundary_x_max_m: 3.0
+    boundary_y_min_m: 0.0
+    boundary_y_max_m: 2.0
+    boundary_start_x_m: 0.0
+    boundary_start_y_m: 0.0
+    boundary_start_yaw_rad: 0.0
+    boundary_world_file: ''
+    boundary_margin_m: 0.05
     markers_rate_hz: 5.0
     odom_frame: 'odom'
     base_frame: 'base_link'

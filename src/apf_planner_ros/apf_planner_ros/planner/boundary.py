@@ -27,7 +27,6 @@ from apf_common.geometry import Pose2D
 
 from apf_planner_ros.planner.params import PlannerParams
 
-
 # Radius of the circles that stand for the walls in the navigator's obstacle list [m].
 WALL_CIRCLE_RADIUS_M = 2000.0
 
@@ -83,12 +82,13 @@ class Boundary:
             BoundaryError: unreadable world file, or a degenerate rectangle.
         """
         if p.boundary_world_file:
-            arena, start = _world_arena(p.boundary_world_file)
-            return cls.rectangle(*arena, start=start)
+            arena, world_start = _world_arena(p.boundary_world_file)
+            return cls.rectangle(*arena, start=world_start)
         if p.boundary_frame == 'none':
             return None
-        start = Pose2D(p.boundary_start_x_m, p.boundary_start_y_m, p.boundary_start_yaw_rad) \
-            if p.boundary_frame == 'world' else None
+        start: Pose2D | None = None
+        if p.boundary_frame == 'world':
+            start = Pose2D(p.boundary_start_x_m, p.boundary_start_y_m, p.boundary_start_yaw_rad)
         return cls.rectangle(p.boundary_x_min_m, p.boundary_x_max_m, p.boundary_y_min_m,
                              p.boundary_y_max_m, start=start)
 

@@ -5,10 +5,10 @@
 timer; the closed-loop tests and the benchmark drive the same object.
 
 Command publication policy (what the node does with :attr:`Decision.publish`): while ``MOVING``
-or ``SEARCHING`` a command is published every tick; on every transition into a stopping state (``REACHED``,
-``STOPPED``, ``FAULT``, ``TRAPPED``, ``TARGET_LOST``, ``IDLE``) exactly one zero command is
-published and then nothing, so the driver's ``cmd_timeout`` watchdog, not a stream of zeros, holds
-the robot, and any other source of ``/cmd_vel`` (teleop) is not fought.
+or ``SEARCHING`` a command is published every tick; on every transition into a stopping state
+(``REACHED``, ``STOPPED``, ``FAULT``, ``TRAPPED``, ``TARGET_LOST``, ``IDLE``) exactly one zero
+command is published and then nothing, so the driver's ``cmd_timeout`` watchdog, not a stream
+of zeros, holds the robot, and any other source of ``/cmd_vel`` (teleop) is not fought.
 
 What the camera has not seen (issue 12): with no target known the robot turns in place to find
 it (``SEARCHING``, :mod:`~apf_planner_ros.planner.search`); it translates only through floor the
@@ -18,6 +18,7 @@ the navigator, the goal and the safety filter like an obstacle.
 """
 from __future__ import annotations
 
+import dataclasses
 import enum
 import math
 from collections.abc import Callable, Sequence
@@ -26,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from apf_planner_ros.core.api import ApfParams, Forces, Navigator, NavOutput, NavState
+from apf_planner_ros.planner.boundary import Boundary
 from apf_planner_ros.planner.command import (
     ZERO,
     Twist2D,
@@ -33,7 +35,6 @@ from apf_planner_ros.planner.command import (
     guard_twist,
     limit_twist,
 )
-from apf_planner_ros.planner.boundary import Boundary
 from apf_planner_ros.planner.params import PlannerParams
 from apf_planner_ros.planner.prediction import nearest_on_path, sweep_cover
 from apf_planner_ros.planner.safety import safety_filter, stopping_horizon_s
@@ -158,7 +159,13 @@ class Controller:
     def _make_navigator(self, p: PlannerParams) -> Navigator:
         # Distance to stop from full speed: braking v²/2a plus one period of reaction [m].
         stop = p.max_speed_mps ** 2 / (2.0 * p.max_accel_mps2) + p.max_speed_mps * p.period_s
-        return self._factory(p.method, p.apf(), p.max_speed_mps * p.period_s, stop)
+        apf = p.apf()
+        if p.method == 'robust':
+            # Plan with the clearance the safety filter will hold: a gap narrower than the
+            # robot plus both margins is closed (else its recovery plans through it and the
+            # filter stops the robot in the gap, or lets it slide past inside the margin).
+            apf = dataclasses.replace(apf, robot_radius=p.robot_radius_m + p.safety_margin_m)
+        return self._factory(p.method, apf, p.max_speed_mps * p.period_s, stop)
 
     def set_params(self, params: PlannerParams) -> None:
         """Use ``params`` from the next tick on; a changed force model restarts the navigator."""
@@ -491,8 +498,9 @@ class Controller:
         # And only through floor the camera has observed free.
         objects = tracked if target is None else np.vstack(
             [tracked, [[target.x_m, target.y_m, target.radius_m]]])
-        look = self.look.filter(now_s, cmd, pose, self.seen, p, objects,
-                                (float(direction[0]), float(direction[1])))
+        look = self.look.filter(now_s, cmd, pose, self.seen, p, objects=objects,
+                                direction=(float(direction[0]), float(direction[1])),
+                                walls=self.boundary.walls() if self.boundary is not None else None)
         if look.stuck:
             detail = f'unobserved floor: {look.detail} for {self.look.TIMEOUT_S:.0f} s'
             self._trapped = (goal, detail)

@@ -97,6 +97,10 @@ def boundary_overrides(world: World) -> dict[str, object]:
 
 
 # ---------------------------------------------------------------------- the random-scene table
+# Room beyond the safety margin a scene's way must leave on each side [m]: the robust planner
+# plans at least this much clearance before halving (a gap narrower than the robot plus
+# 2 x (margin + this) is a wall for it; such scenes are drawn again and counted).
+PASSAGE_ROOM_M = 0.04
 FOOTPRINT_HALF_M = (0.16, 0.18)  # the 0.32 × 0.36 m body, as the mission monitor checks it
 
 
@@ -145,6 +149,30 @@ def run_scene(world: World, params: Any, seed: int, noise_m: float, latency_s: f
     return r, stats
 
 
+def feasible(world: World, robot_radius_m: float, clearance_m: float) -> bool:
+    """Whether a path inside the arena reaches the arrival ring of the target.
+
+    The path keeps ``clearance_m`` to every obstacle and wall (the planner cannot reach what no
+    path leads to).
+    """
+    from apf_planner_ros.core.geometry import shortest_path  # noqa: PLC0415
+    from apf_planner_ros.planner.boundary import Boundary  # noqa: PLC0415
+
+    assert world.target is not None
+    a = world.arena
+    walls = Boundary.rectangle(a.x_min, a.x_max, a.y_min, a.y_max).wall_circles()
+    obs = np.vstack([np.array([(o.x, o.y, o.radius) for o in world.obstacles]).reshape(-1, 3),
+                     walls])
+    t = world.target
+    ring = robot_radius_m + t.radius + 0.025
+    start = np.array([world.start.x, world.start.y])
+    for ang in np.linspace(-math.pi, math.pi, 24, endpoint=False):
+        goal = np.array([t.x + ring * math.cos(ang), t.y + ring * math.sin(ang)])
+        if shortest_path(start, goal, obs, robot_radius_m + clearance_m, sides=16) is not None:
+            return True
+    return False
+
+
 def perception_summary(args: Any, overrides: dict[str, Any]) -> int:
     """``sim_loop --random N``, issue 12: forward and anywhere scenes with the arena boundary.
 
@@ -157,8 +185,9 @@ def perception_summary(args: Any, overrides: dict[str, Any]) -> int:
 
     kinds = {'forward (3 x 2 m)': random_arena_world, 'anywhere (4 x 3 m)': random_perception_world}
     print('| scenes | method | drive | n | reached | collision, tracked | collision, never seen '
-          '| left arena | other end | mean time s | mean searching s | mean looking s |')
-    print('|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|')
+          '| left arena | other end | mean time s | mean searching s | mean looking s | '
+          'skipped: no path |')
+    print('|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|')
     bad = 0
     for kind, make in kinds.items():
         for method in args.methods:
@@ -166,10 +195,18 @@ def perception_summary(args: Any, overrides: dict[str, Any]) -> int:
                 rng = np.random.default_rng(args.seed)
                 n = {'reached': 0, 'tracked': 0, 'unseen': 0, 'left': 0, 'other': 0}
                 times, searching, looking, others = [], [], [], []
+                skipped = 0
                 for k in range(args.random):
                     world = make(rng)
                     p = PlannerParams.from_mapping({**boundary_overrides(world), **overrides,
                                                     'method': method, 'drive_mode': drive})
+                    # The arena's walls can close every way through: such a scene has no
+                    # answer; draw another (counted).
+                    while not feasible(world, p.robot_radius_m, p.safety_margin_m + PASSAGE_ROOM_M):
+                        skipped += 1
+                        world = make(rng)
+                        p = PlannerParams.from_mapping({**boundary_overrides(world), **overrides,
+                                                        'method': method, 'drive_mode': drive})
                     r, st = run_scene(world, p, k, args.noise_m, args.latency_s)
                     n['left'] += int(st.left_arena)
                     if r.min_clearance_m <= 0.0:
@@ -190,7 +227,8 @@ def perception_summary(args: Any, overrides: dict[str, Any]) -> int:
 
                 print(f"| {kind} | {method} | {drive} | {args.random} | {n['reached']} | "
                       f"{n['tracked']} | {n['unseen']} | {n['left']} | {n['other']} | "
-                      f"{mean(times)} | {mean(searching)} | {mean(looking)} |", flush=True)
+                      f"{mean(times)} | {mean(searching)} | {mean(looking)} | {skipped} |",
+                      flush=True)
                 if others:
                     print(f'<!-- not reached: {" ".join(others)} -->', flush=True)
     return 1 if bad else 0

@@ -167,8 +167,9 @@ class LookAhead:
         self._facing_since = None
 
     def filter(self, now_s: float, cmd: Twist2D, pose: Pose2D, seen: SeenSpace,
-               params: PlannerParams, objects: npt.NDArray[np.float64] | None = None,
-               direction: tuple[float, float] | None = None) -> LookResult:
+               params: PlannerParams, *, objects: npt.NDArray[np.float64] | None = None,
+               direction: tuple[float, float] | None = None,
+               walls: npt.NDArray[np.float64] | None = None) -> LookResult:
         """The command, limited to observed floor.
 
         Args:
@@ -181,6 +182,7 @@ class LookAhead:
             direction: where the robot means to go (odom, the navigator's direction): the
                 preview looks along it even while the command does not translate yet (a
                 differential base turning towards it).
+            walls: the boundary's walls (``Boundary.walls()``): no obstacle beyond them.
         """
         p = params
         c, s = math.cos(pose.yaw), math.sin(pose.yaw)
@@ -204,15 +206,17 @@ class LookAhead:
             mx, my = vx / speed, vy / speed
             for k in (1.0, 0.5, 0.25):
                 reach = stopping_distance_m(k * speed, p)
-                if not len(seen.swept_unknown(now_s, here, (pose.x + mx * reach,
-                                                            pose.y + my * reach), rr, objects)):
+                end = (pose.x + mx * reach, pose.y + my * reach)
+                if not len(seen.swept_unknown(now_s, here, end, rr, objects=objects,
+                                              walls=walls)):
                     scale = k
                     break
         where = self._continue_look(now_s, pose, seen, p)
         if where is None:
             reach = stopping_distance_m(max(speed, p.min_speed_mps), p) + PREVIEW_M
             unknown = seen.swept_unknown(now_s, here, (pose.x + ux * reach, pose.y + uy * reach),
-                                         rr, objects, PREVIEW_WIDEN_M)
+                                         rr, objects=objects, widen_m=PREVIEW_WIDEN_M,
+                                         walls=walls)
             # A give-up holds for this viewpoint only: from elsewhere the floor may show.
             self._given_up = [g for g in self._given_up if g[4] > now_s and
                               math.hypot(g[2] - pose.x, g[3] - pose.y) < GIVE_UP_MOVE_M]

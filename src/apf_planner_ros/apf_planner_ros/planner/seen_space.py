@@ -86,7 +86,7 @@ class SeenSpace:
             object_radius_m: largest radius of an obstacle that may stand on unobserved floor [m].
         """
         self.cell_m = cell_m
-        self.n = max(8, int(math.ceil(window_m / cell_m)))
+        self.n = max(8, math.ceil(window_m / cell_m))
         self.memory_s = memory_s
         self.object_radius_m = object_radius_m
         self._t = np.full((self.n, self.n), _NEVER, dtype=np.float32)
@@ -107,7 +107,7 @@ class SeenSpace:
 
     # ------------------------------------------------------------------ window
     def _cell(self, x: float, y: float) -> tuple[int, int]:
-        return int(math.floor(x / self.cell_m)), int(math.floor(y / self.cell_m))
+        return math.floor(x / self.cell_m), math.floor(y / self.cell_m)
 
     def _recentre(self, x: float, y: float) -> None:
         """Keep the robot within the middle half of the window (shift by whole cells)."""
@@ -137,14 +137,14 @@ class SeenSpace:
              ) -> tuple[slice, slice, npt.NDArray[np.float64], npt.NDArray[np.float64]] | None:
         """Window slices and cell-centre coordinates (odom) of a bounding box."""
         c = self.cell_m
-        i_lo = max(int(math.floor(x0 / c)) - self._i0, 0)
-        i_hi = min(int(math.floor(x1 / c)) - self._i0 + 1, self.n)
-        j_lo = max(int(math.floor(y0 / c)) - self._j0, 0)
-        j_hi = min(int(math.floor(y1 / c)) - self._j0 + 1, self.n)
+        i_lo = max(math.floor(x0 / c) - self._i0, 0)
+        i_hi = min(math.floor(x1 / c) - self._i0 + 1, self.n)
+        j_lo = max(math.floor(y0 / c) - self._j0, 0)
+        j_hi = min(math.floor(y1 / c) - self._j0 + 1, self.n)
         if i_lo >= i_hi or j_lo >= j_hi:
             return None
-        xs = (np.arange(i_lo, i_hi) + self._i0 + 0.5) * c
-        ys = (np.arange(j_lo, j_hi) + self._j0 + 0.5) * c
+        xs = (np.arange(i_lo, i_hi, dtype=np.float64) + self._i0 + 0.5) * c
+        ys = (np.arange(j_lo, j_hi, dtype=np.float64) + self._j0 + 0.5) * c
         return slice(i_lo, i_hi), slice(j_lo, j_hi), xs, ys
 
     # ------------------------------------------------------------------ marking
@@ -237,8 +237,9 @@ class SeenSpace:
 
     # ------------------------------------------------------------------ queries
     def swept_unknown(self, now_s: float, a: tuple[float, float], b: tuple[float, float],
-                      radius_m: float, objects: npt.NDArray[np.float64] | None = None,
-                      widen_m: float = 0.0) -> npt.NDArray[np.float64]:
+                      radius_m: float, *, objects: npt.NDArray[np.float64] | None = None,
+                      widen_m: float = 0.0, walls: npt.NDArray[np.float64] | None = None
+                      ) -> npt.NDArray[np.float64]:
         """Cells where an unseen obstacle could touch a disk of ``radius_m`` swept from a to b.
 
         ``objects`` (N, 3: x, y, radius, odom) are the tracked objects: a cell closer to one
@@ -250,6 +251,8 @@ class SeenSpace:
         a same-height object behind another above it, and the safety filter takes it as soon
         as it is detected (a known limit: a taller obstacle hiding a small one). ``widen_m``
         widens the swept disk (a preview of the floor beside the path), not that exclusion.
+        ``walls`` (K, 3: inward normal, offset; ``planner.boundary``): cells outside the
+        boundary do not count either (no obstacle stands beyond the arena's wall).
 
         Returns:
             (K, 2) centres (odom) of the cells not observed within ``memory_s`` (K = 0: the
@@ -279,6 +282,9 @@ class SeenSpace:
                     continue
                 r = orad + radius_m + self.object_radius_m
                 unknown &= (xs[:, None] - ox) ** 2 + (ys[None, :] - oy) ** 2 > r * r
+        if walls is not None and len(walls) and unknown.any():
+            for nx, ny, off in walls:
+                unknown &= nx * xs[:, None] + ny * ys[None, :] - off >= 0.0
         ii, jj = np.nonzero(unknown)
         out = np.column_stack([xs[ii], ys[jj]])
         c = self.cell_m
