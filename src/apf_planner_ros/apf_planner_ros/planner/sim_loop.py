@@ -7,8 +7,8 @@ world model's pose-at-stamp placement is exercised. Odometry is exact, at every 
 
 World time is the loop's time (the robot at ``start`` at ``t = 0``): a moving world is seen and
 judged where its objects are at that instant (``World.at(t)``). A contact is classified by what
-the robot itself was doing (:class:`Contact`): driving towards the obstacle (the robot caused
-it), or at rest / moving away while the obstacle drove into it (it could not avoid it).
+the robot itself was doing (:class:`Contact`): moving (the robot caused it) or already at rest
+(struck: it could not avoid it), and by whether the world model knew where the obstacle was.
 """
 from __future__ import annotations
 
@@ -28,10 +28,12 @@ from apf_planner_ros.planner.params import PlannerParams
 from apf_planner_ros.planner.view_sim import ViewModel, detect
 from apf_planner_ros.planner.world_model import Detection
 
-# The robot's own approach speed towards an obstacle above which a contact is its own [m/s].
-CAUSED_APPROACH_MPS = 0.02
-# Robot speed at or below which it counts as at rest [m/s].
+# Robot speed at or below which it counts as at rest [m/s]: a contact then is not its doing.
 AT_REST_MPS = 0.02
+# A contact is with a tracked obstacle when a track was within this distance of the obstacle's
+# true position [m] during the last TRACKED_WITHIN_S before it [s].
+TRACKED_WITHIN_M = 0.1
+TRACKED_WITHIN_S = 0.5
 
 
 @dataclass(frozen=True)
@@ -44,6 +46,8 @@ class Contact:
         robot_speed_mps: the robot's speed then [m/s].
         robot_approach_mps: the robot's own velocity component towards the obstacle [m/s].
         obstacle_approach_mps: the obstacle's velocity component towards the robot [m/s].
+        tracked: the world model knew where it was: a track within ``TRACKED_WITHIN_M`` of it
+            during the last ``TRACKED_WITHIN_S`` (else it came unseen, from outside the view).
     """
 
     time_s: float
@@ -51,11 +55,12 @@ class Contact:
     robot_speed_mps: float
     robot_approach_mps: float
     obstacle_approach_mps: float
+    tracked: bool = True
 
     @property
     def caused_by_robot(self) -> bool:
-        """The robot drove into it (not: stood still or moved away while it was struck)."""
-        return self.robot_approach_mps > CAUSED_APPROACH_MPS
+        """The robot was moving (a robot at rest that is struck could not avoid it)."""
+        return self.robot_speed_mps > AT_REST_MPS
 
     @property
     def at_rest(self) -> bool:
@@ -133,6 +138,7 @@ def run_closed_loop(world: World, params: PlannerParams, camera: ViewModel | Non
     min_clear = math.inf
     closest = -1
     ever_tracked: set[int] = set()
+    last_tracked: dict[int, float] = {}  # obstacle → last time a track was on it [s]
     end_at = math.inf
     zeros_after = cmds_after = 0
     contact: Contact | None = None
@@ -154,8 +160,10 @@ def run_closed_loop(world: World, params: PlannerParams, camera: ViewModel | Non
         d = ctl.tick(t)
         for ob in ctl.world.obstacles():
             ox, oy = world.start.to_world(ob.x_m, ob.y_m)
-            ever_tracked.update(i for i, o in enumerate(now_w.obstacles)
-                                if math.hypot(o.x - ox, o.y - oy) < 0.1)
+            on = [i for i, o in enumerate(now_w.obstacles)
+                  if math.hypot(o.x - ox, o.y - oy) < TRACKED_WITHIN_M]
+            ever_tracked.update(on)
+            last_tracked.update(dict.fromkeys(on, t))
         if on_tick is not None:
             on_tick(t, ctl, d)
         if not states or states[-1][1] != d.state:
@@ -186,7 +194,8 @@ def run_closed_loop(world: World, params: PlannerParams, camera: ViewModel | Non
             if gaps[i_min] < min_clear:
                 min_clear, closest = gaps[i_min], i_min
             if gaps[i_min] <= 0.0 and contact is None:
-                contact = _contact(world, t + dt, i_min, motion)
+                tracked = last_tracked.get(i_min, -math.inf) >= t - TRACKED_WITHIN_S
+                contact = _contact(world, t + dt, i_min, motion, tracked)
     end_w = world.at(t)
     assert end_w.target is not None
     final = math.hypot(end_w.target.x - motion.position[0], end_w.target.y - motion.position[1])
@@ -195,7 +204,7 @@ def run_closed_loop(world: World, params: PlannerParams, camera: ViewModel | Non
                       contact)
 
 
-def _contact(world: World, t: float, i: int, motion: MotionState) -> Contact:
+def _contact(world: World, t: float, i: int, motion: MotionState, tracked: bool) -> Contact:
     """The contact with obstacle ``i`` at time ``t``: who was moving towards whom."""
     o = world.obstacles[i]
     ox, oy = world.obstacle_motions[i].position(o.x, o.y, t)
@@ -204,7 +213,7 @@ def _contact(world: World, t: float, i: int, motion: MotionState) -> Contact:
     d = max(math.hypot(dx, dy), 1e-9)
     nx, ny = dx / d, dy / d                      # obstacle → robot
     vx, vy = float(motion.velocity[0]), float(motion.velocity[1])
-    return Contact(t, i, math.hypot(vx, vy), -(nx * vx + ny * vy), nx * ux + ny * uy)
+    return Contact(t, i, math.hypot(vx, vy), -(nx * vx + ny * vy), nx * ux + ny * uy, tracked)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -241,7 +250,11 @@ def main(argv: list[str] | None = None) -> int:
         print('\n'.join(lines))
         return 1 if bad else 0
     if args.random:
-        return _random_summary(args, overrides)
+        # Issue 12: the same count of scenes again with the arena as the planner's boundary,
+        # forward and facing anywhere (planner/perception_worlds.py).
+        from apf_planner_ros.planner.perception_worlds import perception_summary  # noqa: PLC0415
+
+        return max(_random_summary(args, overrides), perception_summary(args, overrides))
     worlds = scaled_paper_worlds()
     print('| world | method | drive | result | time s | path m | min clearance m | final m |')
     print('|---|---|---|---|---:|---:|---:|---:|')
