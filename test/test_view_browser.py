@@ -81,6 +81,8 @@ def test_live_page_in_chromium_during_a_mission(procs, tmp_path: Path, browser: 
     frames0 = v['frames']
     _wait(page, lambda v: v['frames'] >= frames0 + 3, 10.0, 'three new camera frames')
     assert page.evaluate("() => document.getElementById('image').naturalWidth") == 640
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    page.screenshot(path=str(ARTIFACTS / 'page_moving.png'), full_page=True)
 
     # Pause: the planner says paused, the wheels stop, the drawn robot stops.
     page.click('#btn-pause')
@@ -108,7 +110,6 @@ def test_live_page_in_chromium_during_a_mission(procs, tmp_path: Path, browser: 
     assert 'REACHED' in page.text_content('#state')
     seen = v['seen'][v['seen'].index('MOVING'):]
     assert seen[:2] == ['MOVING', 'STOPPED'] and seen[-2:] == ['MOVING', 'REACHED'], seen
-    ARTIFACTS.mkdir(parents=True, exist_ok=True)
     page.screenshot(path=str(ARTIFACTS / 'page_reached.png'), full_page=True)
 
     # view_node goes away: the page says so; a new one comes up: the page reconnects itself.

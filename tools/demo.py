@@ -2,6 +2,7 @@
 
     tools/demo.sh                         # WORLD=fig10 METHOD=robust by default
     make demo WORLD=fig9 METHOD=sun       # a world name (apf_bringup/worlds) or a world file path
+    make demo VIEW=1                      # watch it: live page :8080, Foxglove WebSocket :8765
 
 Starts ``python -m apf_bringup.launch sim`` (fake camera, detector, planner, driver, mock MCU as
 separate processes), records the run to ``artifacts/demo/bag`` (MCAP) with
@@ -17,6 +18,7 @@ import json
 import os
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import tempfile
@@ -59,15 +61,18 @@ class Mission:
 
 def start_mission(group: ProcessGroup, world: Path, method: str, out: Path, link_dir: Path, *,
                   timeout_s: float, record: Sequence[str] = (), container: bool = False,
-                  ) -> Mission:
-    """Start the recorder (``record`` topics, if any), ``sim.launch.yaml`` and the monitor."""
+                  launch_args: Sequence[str] = ()) -> Mission:
+    """Start the recorder (``record`` topics, if any), ``sim.launch.yaml`` and the monitor.
+
+    ``launch_args``: more ``name:=value`` arguments of the launch (e.g. ``view:=true``).
+    """
     recorder = None
     if record:
         recorder = group.start([sys.executable, '-m', 'apf_bag', 'record', '-o', str(out / 'bag'),
                                 '-s', 'mcap', '-t', *record], 'record')
     launch = group.start_launch(['sim', f'world:={world}', f'method:={method}',
                                  f'mcu_link:={link_dir / "mcu"}',
-                                 f'container:={str(container).lower()}'])
+                                 f'container:={str(container).lower()}', *launch_args])
     monitor = group.start([str(MONITOR), '--ros-args', '-p', f'world_file:={world}',
                            '-p', f'output_dir:={out}', '-p', f'timeout_s:={timeout_s}'], 'monitor')
     return Mission(launch, monitor, recorder)
@@ -86,6 +91,25 @@ def wait_mission(group: ProcessGroup, mission: Mission, bound_s: float) -> str |
     return None
 
 
+def print_view_addresses(address: str, page_port: int, foxglove_port: int, token: str) -> None:
+    """Where to watch the mission (view_node prints the same once it is up)."""
+    host = socket.gethostname() if address in ('0.0.0.0', '::') else address
+    query = f'?token={token}' if token else ''
+    print(f'demo: live page        http://{host}:{page_port}/{query}')
+    print(f'demo: Foxglove         ws://{host}:{foxglove_port}  (Foxglove app: Open connection → '
+          'Foxglove WebSocket; layout: install/apf_view/share/apf_view/foxglove/'
+          'apf_view_layout.json)')
+
+
+def hold_view() -> None:
+    """Keep the stack (and the view) up after the mission until Enter or Ctrl-C."""
+    print('demo: the mission is over; the view stays up: press Enter to stop', flush=True)
+    try:
+        input()
+    except (EOFError, KeyboardInterrupt):
+        pass
+
+
 def main() -> int:
     """Run the demo; the exit status is the mission's."""
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
@@ -97,6 +121,15 @@ def main() -> int:
     ap.add_argument('--no-images', action='store_true', help='do not record /camera/image_raw')
     ap.add_argument('--container', action='store_true',
                     help='detector, planner and driver in one process (container:=true)')
+    ap.add_argument('--view', action='store_true',
+                    default=os.environ.get('VIEW', '').lower() in ('1', 'true', 'yes'),
+                    help='also start the live view (Foxglove WebSocket + page; make demo VIEW=1)')
+    ap.add_argument('--view-address', default=os.environ.get('VIEW_ADDRESS') or '127.0.0.1',
+                    help='address the view binds to (0.0.0.0: the network; then give a token)')
+    ap.add_argument('--view-token', default=os.environ.get('VIEW_TOKEN') or '',
+                    help="token the page's buttons need")
+    ap.add_argument('--view-port', type=int, default=8080)
+    ap.add_argument('--foxglove-port', type=int, default=8765)
     ns = ap.parse_args()
     world = world_path(ns.world)
     out: Path = ns.out
@@ -113,11 +146,19 @@ def main() -> int:
     try:
         with ProcessGroup(env, out) as group:
             topics = [t for t in RECORDED if not (ns.no_images and t == '/camera/image_raw')]
+            view_args = [f'view:={str(ns.view).lower()}', f'view_address:={ns.view_address}',
+                         f'view_token:={ns.view_token}', f'view_port:={ns.view_port}',
+                         f'foxglove_port:={ns.foxglove_port}'] if ns.view else []
             mission = start_mission(group, world, ns.method, out, tmp, timeout_s=ns.timeout,
-                                    record=topics, container=ns.container)
+                                    record=topics, container=ns.container, launch_args=view_args)
+            if ns.view:
+                print_view_addresses(ns.view_address, ns.view_port, ns.foxglove_port,
+                                     ns.view_token)
             problem = wait_mission(group, mission, ns.timeout + 30.0)
             if problem:
                 print(f'demo: {problem}')
+            if ns.view and sys.stdin.isatty():
+                hold_view()
             status = group.stop(mission.monitor)
             if mission.recorder is not None:
                 group.stop(mission.recorder, signal.SIGINT, timeout_s=8.0)
