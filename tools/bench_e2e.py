@@ -144,8 +144,8 @@ class ViewRun:
     t0: float
 
     @classmethod
-    def start(cls, procs: Procs, log_dir: Path) -> ViewRun:
-        """Start view_node and tools/view_load.py on free ports."""
+    def start(cls, procs: Procs, log_dir: Path, watchers: bool = True) -> ViewRun:
+        """Start view_node and (``watchers``) tools/view_load.py on free ports."""
         fox, page = _free_port(), _free_port()
         node = procs.start([_exe('apf_view', 'view_node'), '--ros-args', '--params-file',
                             _cfg('apf_view', 'view.yaml'), '-p', f'foxglove_port:={fox}',
@@ -153,7 +153,9 @@ class ViewRun:
                             # the detector's debug image is off here: the page shows the camera
                             '-p', 'page_image_topic:=camera/image_raw'], 'view_node')
         load = procs.start([sys.executable, str(REPO / 'tools' / 'view_load.py'),
-                            '--foxglove-port', str(fox), '--page-port', str(page)], 'view_load')
+                            '--foxglove-port', str(fox), '--page-port', str(page),
+                            '--foxglove', str(int(watchers)), '--pages', str(int(watchers))],
+                           'view_load')
         return cls(node, load, log_dir, time.monotonic())
 
     def cpu(self) -> dict[str, float]:
@@ -190,15 +192,16 @@ def _stamp(msg: Any) -> float:
 
 
 def camera_to_detections(env: dict[str, str], log_dir: Path, seconds: float,
-                         image_probe: bool = False, view: bool = False) -> CameraRun:
+                         image_probe: bool = False, view: str = 'off') -> CameraRun:
     """Latencies [s] from image stamp to detections received, fake camera + detector running.
 
     ``image_probe``: also subscribe the image (stamp → image received here) and read the nodes'
-    render and detection times from ``/diagnostics``.
+    render and detection times from ``/diagnostics``. ``view``: ``off``, ``idle`` (view_node
+    runs, nobody watches) or ``watched`` (view_node and tools/view_load.py).
     """
     world = INSTALL / 'apf_common' / 'share' / 'apf_common' / 'worlds' / 'fig4.yaml'
-    log_dir = log_dir / ('detector_probe' if image_probe else 'detector_view' if view
-                         else 'detector')
+    log_dir = log_dir / ('detector_probe' if image_probe else f'detector_view_{view}'
+                         if view != 'off' else 'detector')
     log_dir.mkdir()
     procs = Procs(env, log_dir)
     view_run: ViewRun | None = None
@@ -216,8 +219,8 @@ def camera_to_detections(env: dict[str, str], log_dir: Path, seconds: float,
         procs.start([_exe('apf_vision', 'detector_node'), '--ros-args', '--params-file',
                      _cfg('apf_vision', 'detector.yaml'), '-p', 'publish_debug_image:=false'],
                     'detector')
-        if view:
-            view_run = ViewRun.start(procs, log_dir)
+        if view != 'off':
+            view_run = ViewRun.start(procs, log_dir, watchers=view == 'watched')
 
         def on_det(msg: Detections) -> None:
             now = time.time()
@@ -280,14 +283,15 @@ class SerialRun:
 
 def detections_to_serial(env: dict[str, str], log_dir: Path, trials: int, settle_s: float, *,
                          rates: tuple[float, float] | None = None,
-                         camera: bool = False, view: bool = False) -> SerialRun:
+                         camera: bool = False, view: str = 'off') -> SerialRun:
     """Latencies [s] from a moved target's stamp to the first changed SET_RATES frame.
 
     ``camera=False``: this process publishes the detections. ``camera=True``: ``fake_camera_node``
     and ``detector_node`` run and the target moves by switching the camera's ``world_file``
     parameter; the stamp is the one of the first detection (= image stamp) that shows it moved.
     """
-    log_dir = log_dir / (('camera' if camera else 'synthetic') + ('_view' if view else ''))
+    log_dir = log_dir / (('camera' if camera else 'synthetic')
+                         + (f'_view_{view}' if view != 'off' else ''))
     log_dir.mkdir()
     view_run: ViewRun | None = None
     frames = log_dir / 'set_rates.jsonl'
@@ -339,8 +343,8 @@ def detections_to_serial(env: dict[str, str], log_dir: Path, trials: int, settle
                                                 + msg.header.stamp.nanosec * 1e-9)
 
             node.create_subscription(Detections, 'apf/detections', on_det, 10)
-        if view:
-            view_run = ViewRun.start(procs, log_dir)
+        if view != 'off':
+            view_run = ViewRun.start(procs, log_dir, watchers=view == 'watched')
 
         def on_diag(msg: DiagnosticArray) -> None:
             for st in msg.status:
@@ -498,9 +502,12 @@ def main() -> int:
     ap.add_argument('--view', action='store_true',
                     help='also run view_node, watched by one Foxglove client (every channel) '
                     'and one open page (tools/view_load.py)')
+    ap.add_argument('--view-idle', action='store_true',
+                    help='view_node runs but nobody watches it')
     ap.add_argument('--stages', action='store_true',
                     help='also print the stage breakdown (one more camera run with an image probe)')
     ns = ap.parse_args()
+    view = 'idle' if ns.view_idle else 'watched' if ns.view else 'off'
     domain = ros_domain.reserve()
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain.domain_id), PYTHONUNBUFFERED='1',
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
@@ -510,14 +517,14 @@ def main() -> int:
             empty_cam = CameraRun([], [], {})
             empty_ser = SerialRun([], [], [])
             cam_run = empty_cam if ns.no_camera else camera_to_detections(
-                env, tmp_dir, ns.camera_s, view=ns.view)
+                env, tmp_dir, ns.camera_s, view=view)
             probe = camera_to_detections(env, tmp_dir, ns.camera_s, image_probe=True) \
                 if ns.stages and not ns.no_camera else empty_cam
             rates = (ns.rates[0], ns.rates[1]) if ns.rates else None
             ser_run = empty_ser if ns.no_synthetic else detections_to_serial(
                 env, tmp_dir, ns.trials, ns.settle, rates=rates)
             full_run = empty_ser if ns.no_camera else detections_to_serial(
-                env, tmp_dir, ns.trials, ns.settle, rates=rates, camera=True, view=ns.view)
+                env, tmp_dir, ns.trials, ns.settle, rates=rates, camera=True, view=view)
     finally:
         domain.release()
     cam, ser, full = stats(cam_run.detections_s), stats(ser_run.total_s), stats(full_run.total_s)
@@ -540,7 +547,7 @@ def main() -> int:
                           'planner_tick_ms': _ticks(full_run if full_run.tick_p50_ms
                                                     else ser_run),
                           'view': {'camera': cam_run.view, 'chain': full_run.view}
-                          if ns.view else None}))
+                          if view != 'off' else None}))
         return 0
     print('| latency | n | p50 [ms] | p99 [ms] | max [ms] |\n|---|---|---|---|---|')
     for name, s in (('frame stamp → /apf/detections received', cam),

@@ -1,15 +1,16 @@
 """What watching the robot costs the control path: the stack with and without the live view.
 
-    python tools/bench_view.py            # 2 pairs of runs (about 5 minutes)
-    python tools/bench_view.py --quick    # 1 pair
+    python tools/bench_view.py            # three runs of 30 trials (about 4 minutes)
+    python tools/bench_view.py --quick    # three runs of 12 trials
 
 Runs ``tools/bench_e2e.py --json`` (fake camera → detector → planner → driver → mock MCU, separate
-processes) alternately without and with ``--view`` (view_node watched by one Foxglove client
-subscribed to every channel, camera images included, and one open page, ``tools/view_load.py``),
-so slow drifts of the machine's load hit both sides alike. Prints one table: the planner's own
-tick time (its ``/diagnostics``), frame stamp → detections, frame stamp → SET_RATES at the MCU
-(the whole chain), and what the view itself uses (CPU, traffic). ``make bench`` runs it after
-``tools/bench.py``.
+processes) without the view, with view_node but nobody watching (``--view-idle``), and with
+view_node watched by one Foxglove client subscribed to every channel, camera images included, and
+one open page (``--view``, ``tools/view_load.py``), one after the other (``--rounds`` repeats
+them, so slow drifts of the machine's load hit every column alike). Prints one table: the
+planner's own tick time (its ``/diagnostics``), frame stamp → detections, frame stamp → SET_RATES
+at the MCU (the whole chain), and what the view itself uses (CPU, traffic). ``make bench`` runs
+it after ``tools/bench.py``.
 """
 from __future__ import annotations
 
@@ -26,10 +27,13 @@ from typing import Any
 REPO = Path(__file__).resolve().parents[1]
 
 
-def run_e2e(view: bool, trials: int, camera_s: float) -> dict[str, Any]:
+FLAGS = {'off': [], 'idle': ['--view-idle'], 'watched': ['--view']}
+
+
+def run_e2e(view: str, trials: int, camera_s: float) -> dict[str, Any]:
     """One ``bench_e2e.py --json`` run (the whole chain and the camera stage only)."""
     cmd = [sys.executable, str(REPO / 'tools' / 'bench_e2e.py'), '--json', '--no-synthetic',
-           '--trials', str(trials), '--camera-s', str(camera_s)] + (['--view'] if view else [])
+           '--trials', str(trials), '--camera-s', str(camera_s), *FLAGS[view]]
     print(f'bench_view: {" ".join(cmd[1:])}', file=sys.stderr, flush=True)
     p = subprocess.run(cmd, capture_output=True, text=True, timeout=900, check=False)
     if p.returncode != 0:
@@ -72,35 +76,36 @@ def summarize(runs: list[dict[str, Any]]) -> dict[str, float]:
 def main() -> int:
     """Alternate the runs, print the table."""
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument('--quick', action='store_true', help='one pair of runs, fewer trials')
-    ap.add_argument('--pairs', type=int, default=None, help='pairs of runs (default 2)')
+    ap.add_argument('--quick', action='store_true', help='fewer trials')
+    ap.add_argument('--rounds', type=int, default=1,
+                    help='rounds of the three runs (default 1)')
     ns = ap.parse_args()
-    pairs = ns.pairs or (1 if ns.quick else 2)
-    trials, camera_s = (12, 5.0) if ns.quick else (20, 8.0)
-    off: list[dict[str, Any]] = []
-    on: list[dict[str, Any]] = []
-    for _ in range(pairs):
-        off.append(run_e2e(False, trials, camera_s))
-        on.append(run_e2e(True, trials, camera_s))
-    a, b = summarize(off), summarize(on)
+    trials, camera_s = (12, 5.0) if ns.quick else (30, 8.0)
+    runs: dict[str, list[dict[str, Any]]] = {k: [] for k in FLAGS}
+    for _ in range(ns.rounds):
+        for kind in FLAGS:
+            runs[kind].append(run_e2e(kind, trials, camera_s))
+    a, i, b = (summarize(runs[k]) for k in FLAGS)
     load = os.getloadavg()[0]
-    print(f'\n## Cost of the live view ({os.cpu_count()} CPUs, load {load:.1f}, {pairs} pair(s) '
-          f'of runs, {trials} trials each; medians over the runs)\n')
-    print('| what | without view | with view (1 Foxglove client on every topic + 1 page) |')
-    print('|---|---|---|')
+    print(f'\n## Cost of the live view ({os.cpu_count()} CPUs, load {load:.1f} at the end, '
+          f'{ns.rounds} round(s) of the three runs, {trials} trials each; medians)\n')
+    print('| what | without view | view, nobody watching | view watched (1 Foxglove client on '
+          'every topic + 1 page) |')
+    print('|---|---|---|---|')
     rows = [
-        ('planner tick, p50 / max of the planner\'s own [ms]', 'tick_p50', 'tick_max', 3),
+        ("planner tick, p50 / max of the planner's own [ms]", 'tick_p50', 'tick_max', 3),
         ('frame stamp → /apf/detections, p50 / p99 [ms]', 'cam_p50', 'cam_p99', 1),
         ('**frame stamp → SET_RATES at the MCU**, p50 / p99 [ms]', 'e2e_p50', 'e2e_p99', 1),
     ]
     for label, k50, k99, d in rows:
-        print(f'| {label} | {a[k50]:.{d}f} / {a[k99]:.{d}f} | {b[k50]:.{d}f} / {b[k99]:.{d}f} |')
-    print(f"| trials (whole chain) | {a['e2e_n']:.0f} | {b['e2e_n']:.0f} |")
-    print(f"| view_node CPU [% of one core] | – | {b['view_cpu']:.1f} "
-          f"(watchers {b['watchers_cpu']:.1f}) |")
-    print(f"| to the Foxglove client | – | {b['fox_msgs']:.0f} msg/s, {b['fox_mb_s']:.2f} MB/s "
-          '(images at image_rate_hz 5) |')
-    print(f"| to the page | – | {b['page_jpeg']:.1f} JPEG/s, {b['page_kb_s']:.0f} kB/s |")
+        print(f'| {label} | ' + ' | '.join(f'{x[k50]:.{d}f} / {x[k99]:.{d}f}' for x in (a, i, b))
+              + ' |')
+    print(f"| trials (whole chain) | {a['e2e_n']:.0f} | {i['e2e_n']:.0f} | {b['e2e_n']:.0f} |")
+    print(f"| view_node CPU [% of one core] | – | {i['view_cpu']:.1f} | {b['view_cpu']:.1f} "
+          f"(the watchers: {b['watchers_cpu']:.1f}) |")
+    print(f"| sent to the Foxglove client | – | – | {b['fox_msgs']:.0f} msg/s, "
+          f"{b['fox_mb_s']:.2f} MB/s (camera at image_rate_hz 5) |")
+    print(f"| sent to the page | – | – | {b['page_jpeg']:.1f} JPEG/s, {b['page_kb_s']:.0f} kB/s |")
     return 0
 
 
