@@ -15,6 +15,12 @@ compared with the recorded ones:
 - /cmd_vel, from 1 s after both runs began moving: each replayed command against the closest
   recorded one within +-0.15 s of bag time (the planners tick at other instants); 95 % within
   0.03 m/s (each linear axis) and 0.15 rad/s, none off by more than 0.1 m/s.
+
+The same run is also played from old-format copies of the sample, written independently of
+apf_bag's writer as the real rosbag2 writes them (``src/apf_bag/test/rosbag2_formats.py``): with
+Foxy's version 4 metadata.yaml (QoS as a YAML string with integer policies, no per-file list, no
+type hashes, no distro) and as a 3-file split recording (version 5, ``run_0.mcap`` ...
+``run_2.mcap``); each must give the same results as the original.
 """
 from __future__ import annotations
 
@@ -27,7 +33,9 @@ import numpy as np
 import pytest
 import rclpy
 import rclpy.context
+import yaml
 from apf_bag.typedefs import TypeRegistry
+from mcap.reader import make_reader
 from rosbags.rosbag2 import Reader
 
 REPO = Path(__file__).resolve().parents[1]
@@ -37,6 +45,9 @@ BAG = [sys.executable, '-m', 'apf_bag']
 OUTPUTS = ['/apf/detections', '/cmd_vel', '/apf/status']
 INPUTS = ['/camera/image_raw', '/camera/camera_info', '/odom']
 REG = TypeRegistry()
+sys.path.insert(0, str(REPO / 'src' / 'apf_bag' / 'test'))
+import rosbag2_formats as F  # noqa: E402, N812
+
 REGENERATE = ('if the detector or planner changed on purpose, regenerate the sample: '
               'python test/scripts/bag_make_sample.py ' + str(SAMPLE.relative_to(REPO)))
 TUBE_NS = 150_000_000  # commands are compared with the recorded ones within +-0.15 s [ns]
@@ -56,6 +67,43 @@ def read(bag: Path, topics: list[str]) -> dict[str, list[tuple[int, Any]]]:
         for c, t, d in r.messages(conns):
             out[c.topic].append((t, REG.typestore.deserialize_cdr(d, REG.ensure(c.msgtype))))
     return out
+
+
+_POLICY = {'reliable': 1, 'best_effort': 2, 'transient_local': 1, 'volatile': 2,
+           'keep_last': 1, 'keep_all': 2, 'unknown': 3, 'automatic': 1}
+
+
+def foxy_qos(profiles: list[dict[str, Any]]) -> str:
+    """A Jazzy QoS list as the YAML string with integer policies rosbag2 wrote before v9."""
+    items = [{k: (_POLICY[v] if isinstance(v, str) else v) for k, v in p.items()}
+             for p in profiles]
+    return yaml.safe_dump(items, sort_keys=False).strip()
+
+
+def old_format_copy(dst: Path, variant: str) -> Path:
+    """The sample re-written by rosbag2_formats: metadata version 4, or a 3-file split (v5)."""
+    meta = yaml.safe_load((SAMPLE / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    qos = {t['topic_metadata']['name']: t['topic_metadata']['offered_qos_profiles']
+           for t in meta['topics_with_message_count']}
+    topics: dict[str, F.Topic] = {}
+    with (SAMPLE / 'sample_run_0.mcap').open('rb') as f:  # Foxglove's reader, not apf_bag's
+        for schema, channel, message in make_reader(f).iter_messages(log_time_order=True):
+            tp = topics.setdefault(channel.topic, F.Topic(
+                channel.topic, schema.name, foxy_qos(qos[channel.topic]),
+                msgdef=schema.data.decode()))
+            tp.messages.append((message.log_time, message.data))
+    dst.mkdir()
+    order = list(topics.values())
+    if variant == 'metadata-v4':
+        F.write_mcap(dst / 'run_0.mcap', order)
+        F.write_metadata(dst, F.metadata_doc(4, 'mcap', ['run_0.mcap'], order))
+    else:
+        parts = F.split(order, 3)
+        names = [f'run_{i}.mcap' for i in range(3)]
+        for name, part in zip(names, parts, strict=True):
+            F.write_mcap(dst / name, part)
+        F.write_metadata(dst, F.metadata_doc(5, 'mcap', names, order, per_file=parts))
+    return dst
 
 
 def wait_for_graph(procs: Any, domain_id: int) -> None:
@@ -92,29 +140,56 @@ def transitions(status: list[tuple[int, Any]]) -> list[tuple[str, int]]:
     return seq
 
 
-@pytest.mark.skipif(not (INSTALL / 'apf_vision' / 'lib' / 'apf_vision' / 'detector_node').exists(),
-                    reason='detector_node is not built')
-def test_replay_reproduces_detections_and_commands(procs, ros_env, tmp_path: Path) -> None:
-    method = json.loads((SAMPLE / 'sample.json').read_text())['method']
+BUILT = (INSTALL / 'apf_vision' / 'lib' / 'apf_vision' / 'detector_node').exists()
+
+
+def replay(procs: Any, ros_env: dict[str, str], source: Path, out: Path, method: str) -> dict[
+        str, list[tuple[int, Any]]]:
+    """Play ``source``'s inputs through a fresh detector and planner; their outputs, recorded."""
     sim = ['--ros-args', '-p', 'use_sim_time:=true']
-    out = tmp_path / 'replayed'
     rec = procs.start([*BAG, 'record', '-o', out, *OUTPUTS, *sim], 'recorder')
-    procs.start([INSTALL / 'apf_vision' / 'lib' / 'apf_vision' / 'detector_node', *sim],
-                'detector')
-    procs.start([INSTALL / 'apf_planner_ros' / 'lib' / 'apf_planner_ros' / 'planner_node', *sim,
-                 '-p', f'method:={method}'], 'planner')
+    nodes = [procs.start([INSTALL / 'apf_vision' / 'lib' / 'apf_vision' / 'detector_node', *sim],
+                         'detector'),
+             procs.start([INSTALL / 'apf_planner_ros' / 'lib' / 'apf_planner_ros' / 'planner_node',
+                          *sim, '-p', f'method:={method}'], 'planner')]
     procs.wait_for(lambda: all(f'recording {t} ' in procs.log(rec) for t in OUTPUTS), 60,
                    'the recorder to subscribe to the outputs of detector and planner')
     wait_for_graph(procs, int(ros_env['ROS_DOMAIN_ID']))
-    player = procs.start([*BAG, 'play', SAMPLE, '--topics', *INPUTS, '--clock', '100',
+    player = procs.start([*BAG, 'play', source, '--topics', *INPUTS, '--clock', '100',
                           '--wait-for-subscribers', '30', '--delay', '0.5'], 'player')
     try:
         assert player.wait(120) == 0, procs.dump()
     finally:
         assert procs.terminate(rec) == 0, procs.dump()
+        for n in nodes:
+            procs.terminate(n)
+    return read(out, OUTPUTS)
 
-    want = read(SAMPLE, OUTPUTS)
-    got = read(out, OUTPUTS)
+
+@pytest.mark.skipif(not BUILT, reason='detector_node is not built')
+def test_replay_reproduces_detections_and_commands(procs, ros_env, tmp_path: Path) -> None:
+    method = json.loads((SAMPLE / 'sample.json').read_text())['method']
+    got = replay(procs, ros_env, SAMPLE, tmp_path / 'replayed', method)
+    compare(read(SAMPLE, OUTPUTS), got, 'recorded', REGENERATE)
+
+
+@pytest.mark.skipif(not BUILT, reason='detector_node is not built')
+@pytest.mark.parametrize('variant', ['metadata-v4', 'split-3'])
+def test_old_format_copy_replays_like_the_original(procs, ros_env, tmp_path: Path,
+                                                   variant: str) -> None:
+    # The robot's offline path on a bag of an older rosbag2: the same detector and planner fed
+    # from the re-written copy give what they give from the original (whatever the planner's
+    # version, so this holds even when the sample itself is due to be regenerated).
+    method = json.loads((SAMPLE / 'sample.json').read_text())['method']
+    base = replay(procs, ros_env, SAMPLE, tmp_path / 'from_original', method)
+    copy = old_format_copy(tmp_path / variant, variant)
+    got = replay(procs, ros_env, copy, tmp_path / 'from_copy', method)
+    compare(base, got, 'replayed from the original', f'the {variant} copy replays differently')
+
+
+def compare(want: dict[str, list[tuple[int, Any]]], got: dict[str, list[tuple[int, Any]]],
+            reference: str, hint: str) -> None:
+    """Assert ``got`` (replayed outputs) matches ``want`` within the tolerances above."""
     report = []
 
     # -- detections, matched by image stamp ------------------------------------------------
@@ -128,19 +203,19 @@ def test_replay_reproduces_detections_and_commands(procs, ros_env, tmp_path: Pat
     worst = 0.0
     for a, b in matched:
         assert [o.kind for o in a.objects] == [o.kind for o in b.objects], \
-            f'objects at stamp {stamp_ns(a)} differ: recorded {a}, replayed {b}; ' + REGENERATE
+            f'objects at stamp {stamp_ns(a)} differ: recorded {a}, replayed {b}; ' + hint
         for oa, ob in zip(a.objects, b.objects, strict=True):
             d = max(abs(oa.position.x - ob.position.x), abs(oa.position.y - ob.position.y),
                     abs(oa.radius - ob.radius))
             worst = max(worst, d)
             assert d <= 1e-3 and abs(oa.confidence - ob.confidence) <= 0.01, \
                 f'detection at stamp {stamp_ns(a)} differs: recorded {oa}, replayed {ob}; ' \
-                + REGENERATE
+                + hint
     report.append(f'detections: worst position/radius difference {worst * 1e3:.3f} mm')
 
     # -- planner state sequence and the instants of its changes -------------------------------
     want_states, got_states = transitions(want['/apf/status']), transitions(got['/apf/status'])
-    report.append(f'status: recorded {[s for s, _ in want_states]}, replayed '
+    report.append(f'status: {reference} {[s for s, _ in want_states]}, replayed '
                   f'{[s for s, _ in got_states]}')
     t0 = want['/apf/status'][0][0]
     report.append('status: transitions at (bag time from start) recorded ' + ', '.join(
@@ -149,7 +224,7 @@ def test_replay_reproduces_detections_and_commands(procs, ros_env, tmp_path: Pat
         f'{got["/apf/status"][-1][1].detail!r} at {(got["/apf/status"][-1][0] - t0) / 1e9:.3f} s'
         f', distance {got["/apf/status"][-1][1].distance_to_goal:.3f} m')
     if [s for s, _ in got_states] != [s for s, _ in want_states]:
-        pytest.fail('planner state sequence differs: ' + '; '.join(report) + '; ' + REGENERATE)
+        pytest.fail('planner state sequence differs: ' + '; '.join(report) + '; ' + hint)
     shift = {s: (dict(got_states)[s] - t) / 1e9 for s, t in want_states}
 
     # -- /cmd_vel against the recorded commands around the same bag time ----------------------
@@ -177,7 +252,8 @@ def test_replay_reproduces_detections_and_commands(procs, ros_env, tmp_path: Pat
                   f'angular median {np.median(ang):.4f} p95 {np.percentile(ang, 95):.4f} max '
                   f'{ang.max():.4f} rad/s; {ok:.1%} within {LIN_TOL} m/s & {ANG_TOL} rad/s')
     print('\n'.join(report))
-    report.append(REGENERATE)
-    assert abs(shift['MOVING']) <= START_TOL_S and abs(shift['REACHED']) <= REACHED_TOL_S, report
+    report.append(hint)
+    final = want_states[-1][0]  # REACHED in a good run
+    assert abs(shift['MOVING']) <= START_TOL_S and abs(shift[final]) <= REACHED_TOL_S, report
     assert len(errs) >= 0.8 * n_want, report
     assert ok >= 0.95 and lin.max() <= 0.1, report
