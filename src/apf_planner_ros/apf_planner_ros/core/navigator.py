@@ -22,10 +22,18 @@
      a halved margin and follows the sub-goals without the repulsion (state ``RECOVERING``)
      until it has passed a sub-goal. It stops (``LOCAL_MINIMUM``) only when no collision-free
      path exists, and tries again when the obstacles or the goal change.
-  3. *Safety filter*: the approach speed towards an obstacle closer than ``safety``
-     (``2·step_hint``, or the caller's ``stop_distance``) is limited, to zero below half of it,
-     and with inertia the observed motion is braked; if no admissible direction remains, it
-     recovers.
+  3. *Clearance projection* (:meth:`RobustNavigator._clearance_projection`): the approach
+     speed towards an obstacle closer than ``safety`` (``2·step_hint``, or the caller's
+     ``stop_distance``) is limited, to zero below half of it, and with inertia the observed
+     motion is braked; if no admissible direction remains, it recovers. (Not to be confused
+     with the planner's command-level layers: ``planner.command.braking_guard`` and the
+     method-independent ``planner.safety.safety_filter``; ``docs/planner_node.md`` lists them.)
+
+With many obstacles (more than ``PlanBudget.small_n``) the plan of layer 1 is bounded
+(:mod:`.replan`): it takes the obstacles nearest to the robot, the start–goal line and the
+current sub-goal, runs a resumable A* a few vertex expansions per step, and while it is pending
+the robot follows its previous plan (or the line to the goal) through the clearance projection.
+The cost of a step is bounded whatever the number of obstacles.
 """
 from __future__ import annotations
 
@@ -37,7 +45,8 @@ import numpy as np
 
 from .api import ApfParams, Forces, Method, NavOutput, NavState, ObstacleArray, Vec2
 from .forces import as_obstacles, compute_forces
-from .geometry import Circles, shortest_path
+from .geometry import Circles, segment_min_clearance, shortest_path
+from .replan import PlanBudget, PlanSearch, blocking, select_for_plan
 
 _ZERO = np.zeros(2)
 
@@ -139,8 +148,9 @@ class RobustNavigator:
     method = Method.ROBUST
 
     def __init__(self, params: ApfParams, step_hint: float, window: int = 40,
-                 stop_distance: float | None = None) -> None:
+                 stop_distance: float | None = None, budget: PlanBudget | None = None) -> None:
         self.params = params
+        self.budget = budget or PlanBudget()
         self.step_hint = step_hint
         self.margin = max(2.0 * step_hint, 0.1 * params.rho0)   # planned clearance
         # No inward motion below this clearance: two steps, or the caller's stopping distance
@@ -156,6 +166,7 @@ class RobustNavigator:
         self._obs: ObstacleArray = np.zeros((0, 3))
         self._radii: np.ndarray = np.zeros(0)
         self._circles = Circles(np.zeros((0, 2)), np.zeros(0))
+        self._plan_view: ObstacleArray = self._obs   # what plans see: all, or a bounded subset
         self.reset()
 
     def reset(self) -> None:
@@ -174,10 +185,15 @@ class RobustNavigator:
         self._last_pos: Vec2 | None = None
         self._recover_from: Vec2 = _ZERO
         self._terminal: tuple[NavState, str] | None = None
+        self._search: PlanSearch | None = None   # a bounded plan in progress
+        self._search_reason = ''
+        self._search_margins: list[float] = []
+        self._since_plan = 0
+        self._sticky: ObstacleArray = np.zeros((0, 3))
 
     # ----------------------------------------------------------------------------------------
     def step(self, position: Vec2, goal: Vec2, obstacles: ObstacleArray) -> NavOutput:
-        """One step: field towards the current sub-goal, always through the safety filter."""
+        """One step: field towards the current sub-goal, always through the clearance projection."""
         p = np.asarray(position, dtype=np.float64)
         g = np.asarray(goal, dtype=np.float64)
         fresh = obstacles is not self._obs_in
@@ -187,9 +203,11 @@ class RobustNavigator:
             self._circles = Circles(self._obs[:, :2], self._radii)
             self._obs_in = obstacles
         obs = self._obs
+        if fresh or self._bounded:
+            self._plan_view = self._view(p, g)
         forces = compute_forces(Method.ROBUST, p, g, obs, self.field_params)
         d_goal = math.hypot(g[0] - p[0], g[1] - p[1])
-        if self._terminal is not None and self._scene_changed(g, obs):
+        if self._terminal is not None and self._scene_changed(g, self._plan_view):
             self._terminal = None                   # new obstacles or goal: try again
             self._path = []
             self._detector.reset()
@@ -208,20 +226,26 @@ class RobustNavigator:
             self._reversals.clear()
             if not self._plan(p, g, obs, f'{stuck.value} detected'):
                 return self._fail(p, obs, forces)
-        elif self._needs_plan(p, g, obs, fresh) and not self._plan(p, g, obs, 'new plan'):
+        elif self._needs_plan(p, g, obs, fresh):
+            if not self._plan(p, g, obs, 'new plan'):
+                return self._fail(p, obs, forces)
+        elif self._search is not None and not self._advance_search():
             return self._fail(p, obs, forces)
 
         motion = p - self._last_pos if self._last_pos is not None else _ZERO
         self._last_pos = p
-        direction = self._safety_filter(p, obs, self._desired(p, d_goal, obs, forces), motion)
-        if not direction.any():   # wedged: recover at once, without the field's push
+        direction = self._clearance_projection(p, obs, self._desired(p, g, d_goal, forces),
+                                               motion)
+        if not direction.any() and self._search is None:
+            # Wedged: recover at once, without the field's push (a pending bounded plan is
+            # left to finish: restarting it every step would never let it end).
             self._recovering = True
             self._recover_from = p
             self._margin_level = min(self._margin_level + 1, 3)
             if not self._plan(p, g, obs, 'no admissible direction'):
                 return self._fail(p, obs, forces)
-            direction = self._safety_filter(p, obs, self._desired(p, d_goal, obs, forces),
-                                            motion)
+            direction = self._clearance_projection(p, obs, self._desired(p, g, d_goal, forces),
+                                                   motion)
         if self._last_dir is not None:
             self._reversals.append(bool(direction @ self._last_dir < -0.5))
         self._last_dir = direction
@@ -234,7 +258,9 @@ class RobustNavigator:
         return NavOutput(forces, direction, state, detail,
                          {'recoveries': float(self._recoveries), 'replans': float(self._replans),
                           'recovering': 1.0 if self._recovering else 0.0,
-                          'waypoints': float(len(self._path))})
+                          'waypoints': float(len(self._path)),
+                          'plan_pending': 1.0 if self._search is not None else 0.0,
+                          'plan_obstacles': float(self._plan_view.shape[0])})
 
     def _fail(self, p: Vec2, obs: ObstacleArray, forces: Forces) -> NavOutput:
         """No plan: back out, or stop for good.
@@ -274,8 +300,12 @@ class RobustNavigator:
             return None
         return NavState.OSCILLATION if sum(self._reversals) >= 4 else None
 
-    def _desired(self, p: Vec2, d_goal: float, obs: ObstacleArray, forces: Forces) -> Vec2:
-        """Layer 1: attraction ξ·d towards the sub-goal, plus the repulsion's sideways part."""
+    def _desired(self, p: Vec2, g: Vec2, d_goal: float, forces: Forces) -> Vec2:
+        """Layer 1: attraction ξ·d towards the sub-goal, plus the repulsion's sideways part.
+
+        Without a plan (a bounded plan still pending, or none found within its budget) the
+        sub-goal is the goal itself: the clearance projection keeps the robot off obstacles.
+        """
         while len(self._path) > 1:
             wp = self._path[0]
             if math.hypot(wp[0] - p[0], wp[1] - p[1]) < self.step_hint or \
@@ -287,7 +317,7 @@ class RobustNavigator:
                     self._recovering = False    # moved on along the plan: recovery is over
             else:
                 break
-        a = _unit(self._path[0] - p)
+        a = _unit((self._path[0] if self._path else g) - p)
         if self._recovering:
             return a
         rep = forces.repulsive
@@ -309,18 +339,29 @@ class RobustNavigator:
         quarter of the margin (detection noise below that keeps the plan).
         """
         old = self._plan_obstacles
+        goal_moved = self._plan_goal is None or math.hypot(
+            self._plan_goal[0] - g[0], self._plan_goal[1] - g[1]) > 0.25 * self.margin
+        if self._search is not None:
+            # A bounded plan is being computed: restart it only for a new goal.
+            moved = math.hypot(*(self._search.goal - g)) > 0.25 * self.margin
+            if moved:
+                self._margin_level = 0
+            return moved
         if old is None or not self._path or self._plan_goal is None:
             return True
-        if math.hypot(self._plan_goal[0] - g[0], self._plan_goal[1] - g[1]) > 0.25 * self.margin:
+        if goal_moved:
             self._margin_level = 0              # a new goal: full margin again
             return True
-        if fresh and (old.shape != obs.shape or (
-                obs.size and float(np.max(np.abs(old - obs))) > 0.25 * self.margin)):
+        if self._bounded:
+            return self._bounded_plan_stale(p)
+        view = self._plan_view
+        if (fresh or self._bounded) and (old.shape != view.shape or (
+                view.size and float(np.max(np.abs(old - view))) > 0.25 * self.margin)):
             return True
         return self._circles.segment_min_clearance(p, self._path[0]) <= 0.0
 
-    def _safety_filter(self, p: Vec2, obs: ObstacleArray, direction: Vec2, motion: Vec2) \
-            -> Vec2:
+    def _clearance_projection(self, p: Vec2, obs: ObstacleArray, direction: Vec2,
+                              motion: Vec2) -> Vec2:
         """Layer 3: limit motion towards obstacles closer than ``safety``; zero if impossible.
 
         Constraint per near obstacle, with outward normal n and clearance c:
@@ -367,6 +408,92 @@ class RobustNavigator:
                     best, score = cand, value
         return best
 
+    @property
+    def _bounded(self) -> bool:
+        """True when there are too many obstacles for the exact plan (see :mod:`.replan`)."""
+        return self._obs.shape[0] > self.budget.small_n
+
+    def _view(self, p: Vec2, g: Vec2) -> ObstacleArray:
+        """The obstacles plans take into account: all of them, or the bounded selection."""
+        if not self._bounded:
+            return self._obs
+        sub_goal = self._path[0] if self._path else None
+        return self._obs[select_for_plan(p, g, self._obs, self.budget, sub_goal=sub_goal,
+                                             sticky=self._sticky)]
+
+    def _remember(self, rows: ObstacleArray) -> None:
+        """Keep obstacles that blocked a plan in every later selection (the newest first)."""
+        if rows.shape[0]:
+            self._sticky = np.vstack([rows, self._sticky])[:self.budget.sticky_max]
+
+    def _bounded_plan_stale(self, p: Vec2) -> bool:
+        """Bounded mode: re-plan when the plan is blocked, or every ``refresh_steps`` steps.
+
+        The selection of obstacles changes as the robot moves, so "an obstacle changed" would
+        re-plan nearly every step; instead the plan is kept while the sub-goal is in sight (all
+        obstacles) and its later legs keep half the margin from the obstacles now selected.
+        """
+        if self._circles.segment_min_clearance(p, self._path[0]) <= 0.0:
+            self._remember(self._obs[blocking([(p, self._path[0])], self._obs,
+                                              self.params.robot_radius)])
+            return True
+        self._since_plan += 1
+        if self._since_plan >= self.budget.refresh_steps:
+            return True
+        view = self._plan_view
+        if len(self._path) < 2 or not view.shape[0]:
+            return False
+        radii = view[:, 2] + self.params.robot_radius + 0.5 * self._plan_margin
+        return any(segment_min_clearance(a, b, view[:, :2], radii) < 0.0
+                   for a, b in zip(self._path[:-1], self._path[1:], strict=True))
+
+    def _start_search(self, p: Vec2, g: Vec2, room: float, reason: str) -> bool:
+        """Begin a bounded plan over :attr:`_plan_view` (margins as :meth:`_plan`)."""
+        rr = self.params.robot_radius
+        margins = []
+        for level in range(self._margin_level, 4):
+            margin = min(self.margin / 2.0**level, 0.9 * room)
+            if margin <= 0.0:
+                break
+            margins.append(margin)
+        self._search = PlanSearch(p, g, self._plan_view, [rr + m for m in margins], self.budget)
+        self._search_margins = margins
+        self._search_reason = reason
+        self._replans += 1
+        return self._advance_search()
+
+    def _advance_search(self) -> bool:
+        """Run the pending bounded plan for one step's budget; False when no path exists."""
+        search = self._search
+        assert search is not None
+        if not search.advance_step():
+            return True                          # still pending: keep the previous plan
+        self._search = None
+        self._plan_obstacles = search.obstacles
+        self._plan_goal = search.goal
+        if search.exhausted:                     # no verdict within the budget: drive on the
+            self._path = []                      # line to the goal and try again next step
+            return True
+        if search.path is None:
+            self._terminal = (NavState.LOCAL_MINIMUM,
+                              f'{self._search_reason}; no collision-free path to goal')
+            return False
+        path = list(search.path.waypoints)
+        margin = self._search_margins[search.level]
+        legs = list(zip([search.start, *path[:-1]], path, strict=True))
+        blockers = blocking(legs, self._obs, self.params.robot_radius + 0.5 * margin)
+        if len(blockers):                        # it crosses obstacles outside the selection:
+            self._remember(self._obs[blockers])  # plan again with them (next steps)
+            self._plan_view = self._view(search.start, search.goal)
+            self._search = PlanSearch(search.start, search.goal, self._plan_view,
+                                      [self.params.robot_radius + m for m in
+                                       self._search_margins], self.budget)
+            return True
+        self._path = path
+        self._plan_margin = margin
+        self._since_plan = 0
+        return True
+
     def _plan(self, p: Vec2, g: Vec2, obs: ObstacleArray, reason: str) -> bool:
         """Visibility-graph sub-goals around the circles inflated by a margin.
 
@@ -380,6 +507,8 @@ class RobustNavigator:
             for point in (p, g):
                 gaps = np.hypot(*(point - obs[:, :2]).T) - obs[:, 2] - rr
                 room = min(room, float(gaps.min()))
+        if self._bounded:
+            return self._start_search(p, g, room, reason)
         path = None
         margin = 0.0
         for level in range(self._margin_level, 4):

@@ -5,6 +5,11 @@ Per tick, as the node does it: one odometry message, one detections message with
 (forgetting/visibility, navigator step, command shaping and guard). The robot drives the
 closed loop with the core's kinematic model through seeded random obstacles, so the navigator
 re-plans as it would on the robot. Prints a table of milliseconds per tick.
+
+Up to ``HEDGE_ABOVE`` obstacles the scene is random clutter (at least 0.25 m apart); above it
+(200, 1000: more than fit there) it is a *hedge*: two rows of blobs 0.9 m either side of the
+start–target line (what a hedge or a green carpet beside the path gives the detector) and two
+obstacles on the line, so the navigator re-plans with every blob tracked.
 """
 from __future__ import annotations
 
@@ -36,12 +41,39 @@ def random_world(n: int, rng: np.random.Generator) -> World:
     return World(Arena(0.0, 6.0, 0.0, 4.0), start, target, tuple(obs))
 
 
-def bench(n_obstacles: int, method: str, ticks: int, seed: int) -> dict[str, float]:
-    """Time ``ticks`` ticks: p50/p99/max [ms] of fuse, tick, total (wall) and CPU time."""
+HEDGE_ABOVE = 50  # obstacle counts above this use hedge_world
+
+
+def hedge_world(n: int, rng: np.random.Generator) -> World:
+    """Two rows of ``n - 2`` blobs 0.9 m beside the start–target line, two obstacles on it."""
+    start, target = Pose2D(0.3, 2.0, 0.0), Cylinder(5.7, 2.0, 0.05)
+    rows = max(0, n - 2)
+    xs = np.linspace(0.8, 5.2, (rows + 1) // 2)
+    obs = [Cylinder(float(x), float(2.0 + side * 0.9 + rng.normal(0.0, 0.01)), 0.06)
+           for side, count in ((1.0, (rows + 1) // 2), (-1.0, rows // 2))
+           for x in xs[:count]]
+    obs += [Cylinder(2.0, 2.05, 0.06), Cylinder(3.8, 1.95, 0.06)][:n]
+    return World(Arena(0.0, 6.0, 0.0, 4.0), start, target, tuple(obs))
+
+
+def bench(n_obstacles: int, method: str, ticks: int, seed: int, uncapped: bool = False
+          ) -> dict[str, float]:
+    """Time ``ticks`` ticks: p50/p99/max [ms] of fuse, tick, total (wall) and CPU time.
+
+    ``uncapped``: ``max_tracks`` and ``max_frame_obstacles`` raised to ``n_obstacles``, so every
+    obstacle is tracked (the navigator's worst case; by default the world model caps and merges).
+    """
     rng = np.random.default_rng(seed)
-    world = random_world(n_obstacles, rng)
-    params = PlannerParams(method=method, memory_s=1e3, camera_max_range_m=50.0)
-    cam = ViewModel(fov_rad=2.0 * math.pi, min_range_m=0.0, max_range_m=50.0)
+    world = hedge_world(n_obstacles, rng) if n_obstacles > HEDGE_ABOVE \
+        else random_world(n_obstacles, rng)
+    # The 6 x 4 m field is within 8 m of every point: the simulated 360° camera reports all of
+    # it every tick; the planner keeps its own (default) view model and remembers the tracks it
+    # does not expect to see (memory_s).
+    params = PlannerParams.from_mapping({
+        'method': method, 'memory_s': 1e3,
+        **({'max_tracks': max(n_obstacles, 1), 'max_frame_obstacles': max(n_obstacles, 1)}
+           if uncapped else {})})
+    cam = ViewModel(fov_rad=2.0 * math.pi, min_range_m=0.0, max_range_m=8.0)
     ctl = Controller(params)
     dt = params.period_s
     limits = KinematicLimits(params.max_speed_mps * 1.5, params.max_accel_mps2 * 1.5, dt)
@@ -87,27 +119,44 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Print the table; exit status 1 if the 20-obstacle CPU p99 exceeds ``--budget-ms``."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--ticks', type=int, default=600, help='ticks per row (default 600)')
-    ap.add_argument('--obstacles', type=int, nargs='+', default=[0, 5, 10, 20, 50])
+    ap.add_argument('--obstacles', type=int, nargs='+', default=[0, 5, 10, 20, 50, 200, 1000],
+                    help=f'obstacle counts (above {HEDGE_ABOVE}: the hedge scene)')
     ap.add_argument('--methods', nargs='+', default=['robust', 'sun'])
     ap.add_argument('--seed', type=int, default=1)
     ap.add_argument('--budget-ms', type=float, default=1.0)
+    ap.add_argument('--uncapped-from', type=int, default=200, metavar='N',
+                    help='rows with N or more obstacles are also run with the track caps raised '
+                    'to N (every obstacle tracked: the navigator\'s worst case); 0: never')
+    ap.add_argument('--goal-ms', type=float, default=20.0,
+                    help='goal for the CPU p99 of the largest row (default 20 ms: 20 Hz holds)')
     args = ap.parse_args(argv)
     print(f'planner tick benchmark: {args.ticks} ticks per row, python {sys.version.split()[0]},'
           ' one core; fuse = odometry + detections into the world model, tick = visibility/'
           'forgetting + navigator + command')
-    print('| method | obstacles | tracked | fuse p50 ms | tick p50 ms | total p50 ms '
+    print('| method | obstacles | caps | tracked | fuse p50 ms | tick p50 ms | total p50 ms '
           '| total p99 ms | total max ms | CPU p50 ms | CPU p99 ms | CPU max ms |')
-    print('|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|')
+    print('|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|')
     worst = 0.0
+    largest = max(args.obstacles)
+    big: list[tuple[str, str, float, float]] = []
     for method in args.methods:
         for n in args.obstacles:
-            r = bench(n, method, args.ticks, args.seed)
-            print(f"| {method} | {n} | {r['tracked']:.0f} | {r['fuse_p50']:.3f} | "
-                  f"{r['tick_p50']:.3f} | {r['total_p50']:.3f} | {r['total_p99']:.3f} | "
-                  f"{r['total_max']:.3f} | {r['cpu_p50']:.3f} | {r['cpu_p99']:.3f} | "
-                  f"{r['cpu_max']:.3f} |", flush=True)
-            if n == 20:
-                worst = max(worst, r['cpu_p99'])
+            modes = [False] + ([True] if args.uncapped_from and n >= args.uncapped_from else [])
+            for uncapped in modes:
+                r = bench(n, method, args.ticks, args.seed, uncapped)
+                caps = f'raised to {n}' if uncapped else 'default'
+                print(f"| {method} | {n} | {caps} | {r['tracked']:.0f} | {r['fuse_p50']:.3f} | "
+                      f"{r['tick_p50']:.3f} | {r['total_p50']:.3f} | {r['total_p99']:.3f} | "
+                      f"{r['total_max']:.3f} | {r['cpu_p50']:.3f} | {r['cpu_p99']:.3f} | "
+                      f"{r['cpu_max']:.3f} |", flush=True)
+                if n == 20:
+                    worst = max(worst, r['cpu_p99'])
+                if n == largest:
+                    big.append((method, caps, r['cpu_p99'], r['total_p99']))
+    for method, caps, cpu99, wall99 in big:
+        verdict = 'OK' if cpu99 <= args.goal_ms else 'OVER THE GOAL'
+        print(f'{largest} obstacles, {method}, caps {caps}: CPU p99 {cpu99:.3f} ms (wall '
+              f'{wall99:.3f} ms) vs goal {args.goal_ms} ms: {verdict}')
     if worst:
         verdict = 'OK' if worst <= args.budget_ms else 'OVER BUDGET'
         print(f'20 obstacles: worst CPU p99 {worst:.3f} ms vs budget {args.budget_ms} ms: '

@@ -1,38 +1,32 @@
 """Typed parameters of the planner node, with ranges, descriptions and cross-field validation.
 
-The dataclass is the single source of truth: each field's metadata carries the description and the
-range that the node turns into a ``ParameterDescriptor``; :meth:`PlannerParams.from_mapping`
-builds a validated instance from name → value pairs (what a parameter set call delivers), so the
-node's ``add_on_set_parameters_callback`` and the tests use the same checks.
+:class:`PlannerParams` is the planner's :class:`apf_common.params.ParamTable`: each field is made
+with :func:`~apf_common.params.param` (``_p`` here: default, description with the unit, range,
+choices, read-only), the base class checks types, finiteness and ranges, and
+:meth:`PlannerParams.cross_errors` holds the rules between fields. The node declares the table
+with :class:`apf_common.node.ParamBinding`, so a ``ros2 param set``, a params file and the tests
+go through the same checks (:meth:`~apf_common.params.ParamTable.from_mapping`).
 """
 from __future__ import annotations
 
-import dataclasses
-import math
-from collections.abc import Mapping
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import dataclass
+from typing import ClassVar
+
+from apf_common.params import ParamError, ParamSpec, ParamTable
+from apf_common.params import param as _p
 
 from apf_planner_ros.core.api import ApfParams, Method
+
+__all__ = ['DRIVE_MODES', 'ParamError', 'ParamSpec', 'PlannerParams', 'param_specs']
 
 DRIVE_MODES = ('holonomic', 'differential')
 
 
-class ParamError(ValueError):
-    """A parameter value, or a combination of values, the planner cannot run with."""
-
-
-def _p(default: Any, description: str, lo: float | None = None, hi: float | None = None, *,
-       choices: tuple[str, ...] = (), read_only: bool = False) -> Any:
-    """Dataclass field with the metadata the node needs to declare the parameter."""
-    return field(default=default, metadata={
-        'description': description, 'min': lo, 'max': hi, 'choices': choices,
-        'read_only': read_only})
-
-
 @dataclass(frozen=True)
-class PlannerParams:
+class PlannerParams(ParamTable):
     """Every tunable of the planner (units in the names; metres, seconds, radians)."""
+
+    TABLE_NAME: ClassVar[str] = 'planner'
 
     # Control loop and force model.
     rate_hz: float = _p(20.0, 'Control rate of the timer [Hz].', 1.0, 200.0)
@@ -204,37 +198,10 @@ class PlannerParams:
     odom_frame: str = _p('odom', 'Fixed frame of the world model and markers.', read_only=True)
     base_frame: str = _p('base_link', 'Robot frame of detections and commands.', read_only=True)
 
-    def __post_init__(self) -> None:
-        errors = self.errors()
-        if errors:
-            raise ParamError('; '.join(errors))
-
     # ------------------------------------------------------------------ validation
-    def errors(self) -> list[str]:
-        """Every problem with the values, each naming the parameter and what to do."""
+    def cross_errors(self) -> list[str]:
+        """The rules between fields, each naming the parameters and what to change."""
         errs: list[str] = []
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            if f.type in ('float', float) and not (isinstance(value, int | float) and
-                                                  not isinstance(value, bool)):
-                errs.append(f'{f.name}: expected a number, got {value!r}')
-                continue
-            if f.type in ('bool', bool) and not isinstance(value, bool):
-                errs.append(f'{f.name}: expected true/false, got {value!r}')
-                continue
-            if f.type in ('str', str) and not isinstance(value, str):
-                errs.append(f'{f.name}: expected a string, got {value!r}')
-                continue
-            lo, hi, choices = f.metadata['min'], f.metadata['max'], f.metadata['choices']
-            if isinstance(value, float | int) and not isinstance(value, bool):
-                if not math.isfinite(value):
-                    errs.append(f'{f.name}: must be finite, got {value}')
-                elif lo is not None and hi is not None and not lo <= value <= hi:
-                    errs.append(f'{f.name}: {value} outside [{lo}, {hi}]')
-            if choices and value not in choices:
-                errs.append(f'{f.name}: {value!r} is not one of {", ".join(choices)}')
-        if errs:
-            return errs
         if self.alpha == self.beta and (self.method == 'sun' or self.component_scaling):
             errs.append(f'alpha == beta ({self.alpha}): the component scaling cannot turn the '
                         'repulsion; choose different values')
@@ -272,26 +239,6 @@ class PlannerParams:
         return errs
 
     # ------------------------------------------------------------------ conversions
-    @classmethod
-    def from_mapping(cls, values: Mapping[str, Any], base: PlannerParams | None = None
-                     ) -> PlannerParams:
-        """Parameters from name → value pairs on top of ``base`` (defaults if None).
-
-        Raises:
-            ParamError: unknown names, wrong types, out-of-range or inconsistent values.
-        """
-        known = {f.name: f for f in dataclasses.fields(cls)}
-        unknown = sorted(set(values) - set(known))
-        if unknown:
-            raise ParamError(f'unknown planner parameter(s): {", ".join(unknown)}')
-        merged = dataclasses.asdict(base if base is not None else cls())
-        for name, value in values.items():
-            # Accept integer literals for float parameters (YAML `rate_hz: 20`).
-            is_int = isinstance(value, int) and not isinstance(value, bool)
-            merged[name] = float(value) if is_int and known[name].type in ('float', float) \
-                else value
-        return cls(**merged)
-
     def apf(self) -> ApfParams:
         """The force model's parameters (metres)."""
         return ApfParams(xi=self.xi, eta=self.eta, rho0=self.influence_radius_m, kappa=self.kappa_m,
@@ -304,23 +251,6 @@ class PlannerParams:
         return 1.0 / self.rate_hz
 
 
-@dataclass(frozen=True)
-class ParamSpec:
-    """What the node needs to declare one parameter."""
-
-    name: str
-    default: Any
-    description: str
-    min_value: float | None
-    max_value: float | None
-    choices: tuple[str, ...]
-    read_only: bool
-
-
 def param_specs() -> list[ParamSpec]:
     """One spec per :class:`PlannerParams` field, in declaration order."""
-    defaults = PlannerParams()
-    return [ParamSpec(f.name, getattr(defaults, f.name), f.metadata['description'],
-                      f.metadata['min'], f.metadata['max'], f.metadata['choices'],
-                      f.metadata['read_only'])
-            for f in dataclasses.fields(PlannerParams)]
+    return PlannerParams.specs()
