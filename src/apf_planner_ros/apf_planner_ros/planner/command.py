@@ -134,9 +134,14 @@ def limit_twist(desired: Twist2D, previous: Twist2D, dt_s: float,
     return Twist2D(vx, vy, wz)
 
 
-def guard_twist(cmd: Twist2D, pose: Pose2D, obstacles: npt.NDArray[np.float64],
+def braking_guard(cmd: Twist2D, pose: Pose2D, obstacles: npt.NDArray[np.float64],
                 params: PlannerParams) -> Twist2D:
-    """Braking-distance guard: never approach an obstacle faster than the robot can stop.
+    """Braking guard: never approach an obstacle faster than the robot can stop.
+
+    The second of the three obstacle layers (``docs/planner_node.md``, *Obstacle layers*):
+    after the navigator's own clearance projection (robust only) and before the
+    method-independent :func:`apf_planner_ros.planner.safety.safety_filter`, which has the last
+    word.
 
     For each obstacle the approach speed (velocity component towards it) is capped at
     √(2·a·(clearance − guard_margin_m)), so with ``max_accel_mps2`` of braking the robot stops

@@ -31,8 +31,8 @@ from apf_planner_ros.planner.boundary import Boundary
 from apf_planner_ros.planner.command import (
     ZERO,
     Twist2D,
+    braking_guard,
     desired_twist,
-    guard_twist,
     limit_twist,
 )
 from apf_planner_ros.planner.params import PlannerParams
@@ -490,7 +490,7 @@ class Controller:
             return self._stop(PlannerState.TRAPPED, detail, forces=out.forces,
                               direction=direction, **info)
         want = desired_twist(direction, pose, goal, remaining, p)
-        cmd = guard_twist(limit_twist(want, self._last_cmd, dt, p), pose, nearest, p)
+        cmd = braking_guard(limit_twist(want, self._last_cmd, dt, p), pose, nearest, p)
         # Last: the method-independent safety filter (margin to every tracked obstacle and wall).
         cmd = safety_filter(cmd, pose, tracked, p, previous=self._last_cmd,
                             velocity_odom=self._measured_velocity(), walls=self._walls,
