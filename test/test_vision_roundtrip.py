@@ -270,3 +270,42 @@ def test_start_up_errors_exit_with_the_code_and_a_reason(procs, exe: str, args: 
     assert proc.wait(timeout=30) == code, procs.dump()
     log = procs.log(proc)
     assert text in log and 'Traceback' not in log, log
+
+
+@pytest.mark.parametrize('exe', ['detector_node', 'fake_camera_node', 'camera_node'])
+def test_nodes_stop_cleanly_on_sigterm(procs, ros_env, exe: str, tmp_path: Path) -> None:
+    """The EventsExecutor main: SIGTERM ends the node at once, exit 0, no error in the log."""
+    import cv2
+
+    args: list[str] = []
+    if exe == 'camera_node':
+        video = tmp_path / 'clip.avi'
+        writer = cv2.VideoWriter(str(video), cv2.VideoWriter.fourcc(*'MJPG'), 30.0, (64, 48))
+        for _ in range(5):
+            writer.write(np.zeros((48, 64, 3), np.uint8))
+        writer.release()
+        args = ['--ros-args', '-p', f'device:={video}']
+    proc = procs.start([BIN / exe, *args], exe)
+    context = Context()
+    rclpy.init(context=context, domain_id=int(ros_env['ROS_DOMAIN_ID']))
+    node = Node('sigterm_probe', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    seen: list[int] = []
+    node.create_subscription(DiagnosticArray, '/diagnostics', lambda m: seen.extend(
+        1 for s in m.status if s.hardware_id == exe), 10)
+    try:
+        deadline = time.monotonic() + 20.0
+        while len(seen) < 2 and time.monotonic() < deadline and proc.poll() is None:
+            executor.spin_once(timeout_sec=0.05)
+        assert len(seen) >= 2, procs.dump()  # running its callbacks for a second
+    finally:
+        executor.remove_node(node)
+        node.destroy_node()
+        executor.shutdown()
+        rclpy.shutdown(context=context)
+    t0 = time.monotonic()
+    assert procs.terminate(proc) == 0, procs.dump()
+    assert time.monotonic() - t0 < 3.0
+    log = procs.log(proc)
+    assert 'FATAL' not in log and 'Traceback' not in log and 'Exception' not in log, log

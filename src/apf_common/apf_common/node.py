@@ -34,7 +34,8 @@ from rclpy.exceptions import (
     InvalidParameterValueException,
     ParameterException,
 )
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
@@ -224,8 +225,12 @@ def _raise_keyboard_interrupt(_signum: int, _frame: FrameType | None) -> None:
 
 
 def run_nodes(factories: Sequence[Callable[[], Node]], name: str,
-              args: list[str] | None = None) -> int:
+              args: list[str] | None = None, *, events_executor: bool = False) -> int:
     """The one ``main()``: create the nodes, spin them on one executor until SIGINT/SIGTERM.
+
+    ``events_executor``: spin on rclpy's EventsExecutor (a C++ event queue) instead of the
+    SingleThreadedExecutor, whose Python loop rebuilds the wait set for every message; for nodes
+    that wake at a high rate (measured in src/apf_vision/README.md, CPU).
 
     Own signal handling: rclpy's would shut the context down before ``finally`` could still send
     the safe output. Every node that has ``stop_safely`` gets it called (while the context is
@@ -240,10 +245,20 @@ def run_nodes(factories: Sequence[Callable[[], Node]], name: str,
         configuration, :data:`EXIT_FAILURE` when a node could not start.
     """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
-    signal.signal(signal.SIGINT, _raise_keyboard_interrupt)
+    signalled: list[int] = []
+    if events_executor:
+        # A KeyboardInterrupt raised inside a callback that the C++ executor dispatches is
+        # reported by it as a FATAL callback error: set a flag instead (spin_once returns within
+        # SPIN_WAKE_S and the loop ends).
+        def _flag(signum: int, _frame: FrameType | None) -> None:
+            signalled.append(signum)
+        handler: Callable[[int, FrameType | None], None] = _flag
+    else:
+        handler = _raise_keyboard_interrupt
+    signal.signal(signal.SIGTERM, handler)
+    signal.signal(signal.SIGINT, handler)
     nodes: list[Node] = []
-    executor = SingleThreadedExecutor()
+    executor: Executor = EventsExecutor() if events_executor else SingleThreadedExecutor()
     code = EXIT_OK
     logger = rclpy.logging.get_logger(name)
     try:
@@ -254,7 +269,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], name: str,
             startup = getattr(node, 'startup', None)
             if startup is not None:
                 startup()
-        while rclpy.ok():
+        while rclpy.ok() and not signalled:
             executor.spin_once(timeout_sec=SPIN_WAKE_S)
     except (ParamError, ConfigError, InvalidParameterValueException,
             InvalidParameterTypeException) as exc:
@@ -286,10 +301,11 @@ class StartupError(RuntimeError):
     """A node could not start for a reason outside its configuration (hardware, a resource)."""
 
 
-def main_for(factory: Callable[[], Node], name: str) -> Callable[[list[str] | None], None]:
+def main_for(factory: Callable[[], Node], name: str, *,
+             events_executor: bool = False) -> Callable[[list[str] | None], None]:
     """A console-script ``main(args=None)`` that runs one node and exits with its code."""
     def main(args: list[str] | None = None) -> None:
-        code = run_nodes([factory], name, args)
+        code = run_nodes([factory], name, args, events_executor=events_executor)
         if code != EXIT_OK:
             raise SystemExit(code)
     return main

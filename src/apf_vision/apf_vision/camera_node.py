@@ -85,6 +85,25 @@ class CameraNode(LifecycleNode):
         """True while frames can be read from the camera."""
         return self._open
 
+    def startup(self) -> None:
+        """Configure and activate, unless ``autostart`` is false (then a lifecycle manager does).
+
+        :func:`apf_common.node.run_nodes` calls it once the node is in the executor.
+
+        Raises:
+            ConfigError: the calibration cannot be used (exit code EXIT_CONFIG).
+            StartupError: the camera cannot be opened at all (exit code EXIT_FAILURE).
+        """
+        if not self.params.autostart:
+            return
+        if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+            raise ConfigError(f'cannot configure camera_node: '
+                              f'{self.configure_error or "see the error above"}')
+        if self.trigger_activate() != TransitionCallbackReturn.SUCCESS or not self._open:
+            raise StartupError(f'cannot open camera {self.params.device!r}: check the device '
+                               'parameter, the cable and the permissions (or start with '
+                               'autostart:=false and let a lifecycle manager retry)')
+
     # -- lifecycle -------------------------------------------------------------------------
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         """Load the calibration, create the source and the (lifecycle) publishers."""
@@ -249,30 +268,7 @@ class CameraNode(LifecycleNode):
         super().destroy_node()
 
 
-def start_camera_node() -> CameraNode:
-    """The node as ``main()`` runs it: configured and activated unless ``autostart`` is false.
-
-    Raises:
-        ConfigError: the calibration cannot be used (exit code EXIT_CONFIG).
-        StartupError: the camera cannot be opened at all (exit code EXIT_FAILURE).
-    """
-    node = CameraNode()
-    if not node.params.autostart:
-        return node
-    if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:
-        reason = node.configure_error or 'see the error above'
-        node.destroy_node()
-        raise ConfigError(f'cannot configure camera_node: {reason}')
-    if node.trigger_activate() != TransitionCallbackReturn.SUCCESS or not node.camera_open:
-        device = node.params.device
-        node.destroy_node()
-        raise StartupError(f'cannot open camera {device!r}: check the device parameter, the '
-                           'cable and the permissions (or start with autostart:=false and let a '
-                           'lifecycle manager retry)')
-    return node
-
-
-main = main_for(start_camera_node, 'camera_node')
+main = main_for(CameraNode, 'camera_node', events_executor=True)
 
 
 if __name__ == '__main__':

@@ -193,7 +193,8 @@ class DetectorNode(Node):
             f'{self._intrinsics.width}x{self._intrinsics.height} fx={self._intrinsics.k[0]:.1f}'}))
 
 
-main = main_for(DetectorNode, 'detector_node')
+# The EventsExecutor: the Python executor's per-wake overhead was a third of the CPU here.
+main = main_for(DetectorNode, 'detector_node', events_executor=True)
 
 
 if __name__ == '__main__':

@@ -154,7 +154,8 @@ class FakeCameraNode(Node):
             'world_time_s': f'{self._last_world_t:.3f}', 'callback_errors': self._guard.total}))
 
 
-main = main_for(FakeCameraNode, 'fake_camera_node')
+# The EventsExecutor: the Python executor's per-wake overhead was a third of the CPU here.
+main = main_for(FakeCameraNode, 'fake_camera_node', events_executor=True)
 
 
 if __name__ == '__main__':
