@@ -63,6 +63,9 @@ class ViewParams(ParamTable):
                                      'service.', read_only=True)
     service_timeout_s: float = param(3.0, 'A button\'s service call fails after this long [s].',
                                      0.1, 30.0)
+    odom_frame: str = param('odom', 'Frame of the top view (odometry, markers and forces are in '
+                            'it; detections in another frame are placed with the odometry).',
+                            read_only=True)
     robot_length_m: float = param(0.32, 'Footprint drawn on the page, along x [m].', 0.01, 5.0)
     robot_width_m: float = param(0.36, 'Footprint drawn on the page, along y [m].', 0.01, 5.0)
     path_step_m: float = param(0.02, 'The drawn path keeps a point every this far [m].',

@@ -1,4 +1,4 @@
-"""Messages → the page's core types (:mod:`apf_view.scene`, :mod:`apf_view.jpeg`).
+"""Messages → the page's core types (:mod:`apf_view.scene`).
 
 Takes message objects by duck typing (attributes only), so the functions can be tested with
 plain stand-ins; the node passes the deserialized ROS messages.
@@ -11,7 +11,6 @@ from typing import Any
 
 from apf_common.geometry import Pose2D
 
-from apf_view.jpeg import RawImage
 from apf_view.scene import BaseState, Detection, MarkerAction, Shape, Status
 
 # visualization_msgs/Marker type and action constants (the message's values).
@@ -112,10 +111,3 @@ def markers(msg: Any, odom_frame: str) -> list[MarkerAction]:
             if shape is not None:
                 out.append(MarkerAction('add', shape.ns, shape.id, shape))
     return out
-
-
-def raw_image(msg: Any) -> RawImage:
-    """sensor_msgs/Image → :class:`RawImage` (the pixel buffer is not copied)."""
-    data = msg.data
-    view = memoryview(data) if not isinstance(data, bytes | memoryview) else data
-    return RawImage(int(msg.width), int(msg.height), str(msg.encoding), int(msg.step), view)

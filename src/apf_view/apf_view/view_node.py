@@ -29,6 +29,7 @@ from std_srvs.srv import Trigger
 
 from apf_view import ros_convert
 from apf_view.access import ACTIONS, AccessPolicy
+from apf_view.cdr_image import parse_image
 from apf_view.demand import Demand, Throttle
 from apf_view.foxglove_bridge import FoxgloveBridge
 from apf_view.jpeg import ImageFormatError, to_jpeg
@@ -248,7 +249,7 @@ class ViewNode(Node):
             return
         msg = deserialize_message(data, t.msg_class)
         now = time.monotonic()
-        odom_frame = 'odom'
+        odom_frame = self._binding.values.odom_frame
         with self._scene_lock:
             s = self._scene
             if t.msg_type == ODOM:
@@ -321,9 +322,8 @@ class ViewNode(Node):
                 return cached
             p = self._binding.values
             try:
-                jpeg = to_jpeg(ros_convert.raw_image(deserialize_message(
-                    raw, message_class('sensor_msgs/msg/Image'))), p.jpeg_quality,
-                    p.page_image_max_width_px)
+                # The pixels are read in place from the CDR bytes (no deserialization copy).
+                jpeg = to_jpeg(parse_image(raw), p.jpeg_quality, p.page_image_max_width_px)
             except ImageFormatError as exc:
                 self._guard.record('page image', exc)
                 return None
