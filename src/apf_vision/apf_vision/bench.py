@@ -23,7 +23,7 @@ from apf_common.geometry import Pose2D
 from apf_common.world import World
 
 from apf_vision.camera_model import CameraModel
-from apf_vision.detector import Detector
+from apf_vision.detector import Detector, DetectorParams
 from apf_vision.render import Renderer, RenderOptions
 from apf_vision.scenes import default_camera, polar, scene
 
@@ -41,6 +41,34 @@ def _scenes(model: CameraModel) -> dict[str, World]:
             [[*polar(0.8, 0.3, m), 0.08, 0.2], [*polar(1.2, -0.25, m), 0.06, 0.2],
              [*polar(1.6, 0.1, m), 0.07, 0.2], [*polar(1.9, -0.05, m), 0.06, 0.2]]),
     }
+
+
+def carpet(n_cols: int, n_rows: int, size: int = 7) -> np.ndarray:
+    """A 640×480 grey frame with a grid of ``n_cols × n_rows`` small green squares (a hedge)."""
+    img = np.full((480, 640, 3), 150, np.uint8)
+    for i in range(n_cols):
+        for j in range(n_rows):
+            x, y = 4 + i * (632 // n_cols), 4 + j * (472 // n_rows)
+            img[y:y + size, x:x + size] = (40, 200, 40)
+    return img
+
+
+def bench_clutter(repeat: int) -> list[tuple[int, int, float, int, int]]:
+    """Detector cost on frames full of specks, per ``max_objects``.
+
+    Rows: (blobs in the frame, max_objects, ms per frame, detections, clipped).
+    """
+    model = default_camera()
+    rows = []
+    for n_cols, n_rows in ((10, 10), (40, 25)):
+        img = carpet(n_cols, n_rows)
+        for max_objects in (8, 32, 64):
+            det = Detector(model, DetectorParams(max_objects=max_objects))
+            frame = det.detect(img)
+            rows.append((n_cols * n_rows, max_objects,
+                         _time_ms(lambda d=det, i=img: d.detect(i), repeat),
+                         len(frame.detections), frame.clipped))
+    return rows
 
 
 def _time_ms(fn: object, repeat: int) -> float:
@@ -254,6 +282,10 @@ def main(argv: list[str] | None = None) -> None:
     print('|---|---|---|---|---|')
     for res, name, opt, det_ms, ren_ms in bench_cores(repeat):
         print(f'| {res} | {name} | {opt} | {det_ms:.2f} | {ren_ms:.2f} |')
+    print('\n| blobs in the frame | max_objects | detector [ms/frame] | detections | clipped |')
+    print('|---|---|---|---|---|')
+    for n, cap, ms, n_det, clipped in bench_clutter(max(5, repeat // 10)):
+        print(f'| {n} | {cap} | {ms:.2f} | {n_det} | {clipped} |')
     print('\n| condition | objects | position error / tolerance, median | max | '
           'radius error, median | max | missed |')
     print('|---|---|---|---|---|---|---|')

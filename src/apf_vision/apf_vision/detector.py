@@ -27,7 +27,7 @@ class ImageError(ValueError):
 
 
 def _keep(blobs: list[Blob], n: int) -> tuple[list[Blob], int]:
-    """At most ``n`` blobs: the largest red one (the target) and then the largest of any colour.
+    """At most ``n`` blobs: the largest red one (the target), then the largest of any colour.
 
     Returns the kept blobs (red first, each colour largest first, as :func:`find_blobs` orders
     them) and how many were dropped.
@@ -35,7 +35,7 @@ def _keep(blobs: list[Blob], n: int) -> tuple[list[Blob], int]:
     if len(blobs) <= n:
         return blobs, 0
     reds = [b for b in blobs if b.colour is Colour.RED]
-    ranked = sorted(blobs, key=lambda b: -b.area_px)
+    ranked = sorted(blobs, key=lambda b: (-b.area_px, -b.bbox[3]))  # nearest among equals
     keep_ids = {id(reds[0])} if reds else set()
     for b in ranked:
         if len(keep_ids) >= n:

@@ -198,10 +198,13 @@ def segment(bgr: np.ndarray, params: SegmentationParams) -> list[Blob]:
 
 
 def _largest(items: list[tuple[int, ...]], n: int) -> tuple[list[tuple[int, ...]], int]:
-    """The ``n`` items with the largest area (item[0]) and how many were dropped."""
+    """The ``n`` largest items (area = item[0]; among equals the nearest, bottom row item[1]).
+
+    Returns them and how many were dropped.
+    """
     if len(items) <= n:
         return items, 0
-    items.sort(key=lambda it: -it[0])
+    items.sort(key=lambda it: (-it[0], -it[1]))
     return items[:n], len(items) - n
 
 
@@ -236,12 +239,12 @@ def find_blobs(bgr: np.ndarray, params: SegmentationParams, max_blobs: int) -> B
         for c in contours:
             x, y, w, h = cv2.boundingRect(c)
             if w * h >= min_small:
-                boxes.append((w * h, x, y, w, h))
+                boxes.append((w * h, y + h, x, y, w, h))
         boxes, dropped = _largest(boxes, max_blobs)
         clipped += dropped
         rects = [[max(0, x * ds - pad), max(0, y * ds - pad),
                   min(width, (x + w) * ds + pad), min(height, (y + h) * ds + pad)]
-                 for _, x, y, w, h in boxes]
+                 for _, _, x, y, w, h in boxes]
         candidates: list[tuple[int, ...]] = []
         regions: list[tuple[Any, int, int]] = []  # (fine contours, region x0, y0)
         for x0, y0, x1, y1 in _merge_rects(rects, width, height):
@@ -256,11 +259,12 @@ def find_blobs(bgr: np.ndarray, params: SegmentationParams, max_blobs: int) -> B
             for j, c in enumerate(fine):
                 bx, by, bw, bh = cv2.boundingRect(c)
                 if bw * bh >= params.min_area_px:
-                    candidates.append((bw * bh, len(regions) - 1, j, x0 + bx, y0 + by, bw, bh))
+                    candidates.append((bw * bh, y0 + by + bh, len(regions) - 1, j, x0 + bx,
+                                       y0 + by, bw, bh))
         candidates, dropped = _largest(candidates, max_blobs)
         clipped += dropped
         found: list[Blob] = []
-        for _, region, j, bx, by, bw, bh in candidates:
+        for _, _, region, j, bx, by, bw, bh in candidates:
             # The region inside this outer contour (holes filled), restricted to its box.
             fine, rx0, ry0 = regions[region]
             crop_mask = np.zeros((bh, bw), dtype=np.uint8)
