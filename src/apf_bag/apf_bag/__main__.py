@@ -1,7 +1,7 @@
 """Command line: ``python -m apf_bag record|play|info`` (also installed as ``apf_bag``).
 
-The options follow ``ros2 bag``; see ``docs/bag.md``. A problem with the bag or the arguments is
-reported as one line on stderr with exit status 1, never as a traceback.
+The options follow ``ros2 bag``; see ``src/apf_bag/README.md``. A problem with the bag or the
+arguments is reported as one line on stderr with exit status 1, never as a traceback.
 """
 from __future__ import annotations
 
