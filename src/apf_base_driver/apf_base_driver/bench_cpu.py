@@ -2,9 +2,10 @@
 
 Starts ``mock_mcu`` on a pty (UART modelled at 115200 baud) and ``driver_node`` on it as separate
 processes, publishes ``cmd_vel`` from this process the way the planner does (``--cmd-hz``, a
-command that changes every message: a gentle curve), waits until the link is up and the wheels
-turn, then reads the driver's utime + stime from ``/proc/<pid>/stat`` over ``--window-s``
-windows. Prints a markdown table: CPU of one core [%] per window.
+command that changes every message: a gentle curve) and subscribes to ``odom`` as it does, waits
+until the link is up and the wheels turn, then reads the driver's utime + stime from
+``/proc/<pid>/stat`` over ``--window-s`` windows. Prints a markdown table: CPU of one core [%]
+per window. ``APF_BENCH_CPROFILE=FILE`` runs the driver under cProfile (slower) into FILE.
 """
 from __future__ import annotations
 
@@ -19,6 +20,7 @@ from pathlib import Path
 
 import rclpy
 from geometry_msgs.msg import Twist
+from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 
 from apf_base_driver import cli
@@ -42,8 +44,13 @@ def _wait(cond: object, ex: SingleThreadedExecutor, timeout_s: float, what: str)
     raise SystemExit(f'bench_cpu: timed out after {timeout_s} s waiting for {what}')
 
 
-def measure(windows: int, window_s: float, cmd_hz: float, extra: list[str]) -> list[float]:
-    """CPU of one core [%] of driver_node in each window."""
+def measure(windows: int, window_s: float, cmd_hz: float, extra: list[str],
+            py_spy: str | None = None) -> list[float]:
+    """CPU of one core [%] of driver_node in each window.
+
+    With ``py_spy`` (a file name), py-spy samples the driver during one extra window first and
+    writes its collapsed stacks there (``py-spy record --format raw``).
+    """
     tmp = Path(tempfile.mkdtemp(prefix='apf_cpu_'))
     link = tmp / 'mcu'
     procs: list[subprocess.Popen[bytes]] = []
@@ -54,15 +61,17 @@ def measure(windows: int, window_s: float, cmd_hz: float, extra: list[str]) -> l
         end = time.monotonic() + 10.0
         while not link.exists() and time.monotonic() < end:
             time.sleep(0.02)
+        prof = os.environ.get('APF_BENCH_CPROFILE')  # a file: profile the driver (slower)
         drv = subprocess.Popen(
-            [sys.executable, '-m', 'apf_base_driver.driver_node', '--ros-args', '-p',
+            [sys.executable, *(['-m', 'cProfile', '-o', prof] if prof else []),
+             '-m', 'apf_base_driver.driver_node', '--ros-args', '-p',
              f'port:={link}', *extra], stdout=(tmp / 'driver.log').open('wb'),
             stderr=subprocess.STDOUT, start_new_session=True)
         procs.append(drv)
         rclpy.init()
         node = rclpy.create_node('bench_cpu_cmd')
         state: list[StepperState] = []
-        node.create_subscription(StepperState, 'base/state', state.append, 10)
+        sub_state = node.create_subscription(StepperState, 'base/state', state.append, 10)
         pub = node.create_publisher(Twist, 'cmd_vel', 1)
         k = [0]
 
@@ -78,6 +87,16 @@ def measure(windows: int, window_s: float, cmd_hz: float, extra: list[str]) -> l
         ex.add_node(node)
         _wait(lambda: any(s.link_up and max(abs(r) for r in s.rate_steps_per_s) > 200
                           for s in state[-5:]), ex, 30.0, 'the wheels to turn')
+        # Then listen as the planner does: odom only (base/state is for people and tests).
+        node.destroy_subscription(sub_state)
+        odom: list[int] = []
+        node.create_subscription(Odometry, 'odom', lambda m: odom.append(1), 10)
+        if py_spy:
+            spy = subprocess.Popen(['py-spy', 'record', '--format', 'raw', '-o', py_spy, '-d',
+                                    str(max(1, round(window_s))), '-p', str(drv.pid)],
+                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            while spy.poll() is None:
+                ex.spin_once(timeout_sec=0.05)
         out = []
         for _ in range(windows):
             c0, t0 = cpu_s(drv.pid), time.monotonic()
@@ -90,10 +109,9 @@ def measure(windows: int, window_s: float, cmd_hz: float, extra: list[str]) -> l
         rclpy.try_shutdown()
         return out
     finally:
-        for proc in procs:
+        for proc in reversed(procs):  # the driver first: it sends zero + ESTOP to a live MCU
             if proc.poll() is None:
                 proc.send_signal(signal.SIGTERM)
-        for proc in procs:
             try:
                 proc.wait(5.0)
             except subprocess.TimeoutExpired:
@@ -109,9 +127,11 @@ def main(argv: list[str] | None = None) -> None:
                     help='length of one window [s]')
     ap.add_argument('--cmd-hz', type=cli.float_in(1.0, 1000.0), default=20.0,
                     help='cmd_vel rate [Hz]')
+    ap.add_argument('--py-spy', metavar='FILE', type=cli.nonempty,
+                    help='first profile the driver with py-spy into FILE (collapsed stacks)')
     ap.add_argument('driver_args', nargs='*', help='extra --ros-args for driver_node')
     a = ap.parse_args(argv)
-    res = measure(a.windows, a.window_s, a.cmd_hz, a.driver_args)
+    res = measure(a.windows, a.window_s, a.cmd_hz, a.driver_args, a.py_spy)
     print(f'## driver_node CPU (mock_mcu pty, cmd_vel {a.cmd_hz:g} Hz, {a.window_s:g} s windows)'
           '\n')
     print('| window | CPU of one core [%] |\n|---|---|')

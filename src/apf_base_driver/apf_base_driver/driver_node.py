@@ -66,9 +66,17 @@ class DriverNode(LifecycleNode):
         self._derive(self.params.values)
 
     def _derive(self, table: DriverTable) -> None:
-        """Per-message constants computed once per parameter change, not once per message."""
-        self._pose_cov = _covariance(table.pose_covariance_diagonal)
-        self._twist_cov = _covariance(table.twist_covariance_diagonal)
+        """Per-message constants computed once per parameter change, not once per message.
+
+        One Odometry message is kept and refilled: its frames and covariances are set here, the
+        50 Hz publish only writes stamp, pose and twist.
+        """
+        msg = Odometry()
+        msg.header.frame_id = table.odom_frame_id
+        msg.child_frame_id = table.base_frame_id
+        msg.pose.covariance = _covariance(table.pose_covariance_diagonal)
+        msg.twist.covariance = _covariance(table.twist_covariance_diagonal)
+        self._odom_msg = msg
 
     def startup(self) -> None:
         """With ``autostart``: configure, then activate (called by ``run_nodes``).
@@ -295,21 +303,14 @@ class DriverNode(LifecycleNode):
 
     def _publish_odom(self, stamp: Any) -> None:
         assert self.core is not None
-        table = self.params.values
         pose, tw = self.core.odometry.pose, self.core.odometry.twist
-        msg = Odometry()
+        msg = self._odom_msg  # frames and covariances already set (_derive)
         msg.header.stamp = stamp
-        msg.header.frame_id = table.odom_frame_id
-        msg.child_frame_id = table.base_frame_id
-        msg.pose.pose.position.x = pose.x
-        msg.pose.pose.position.y = pose.y
-        msg.pose.pose.orientation.z = math.sin(pose.yaw / 2.0)
-        msg.pose.pose.orientation.w = math.cos(pose.yaw / 2.0)
-        msg.twist.twist.linear.x = tw.vx
-        msg.twist.twist.linear.y = tw.vy
-        msg.twist.twist.angular.z = tw.wz
-        msg.pose.covariance = self._pose_cov
-        msg.twist.covariance = self._twist_cov
+        p, q = msg.pose.pose.position, msg.pose.pose.orientation
+        p.x, p.y = pose.x, pose.y
+        q.z, q.w = math.sin(pose.yaw / 2.0), math.cos(pose.yaw / 2.0)
+        v, w = msg.twist.twist.linear, msg.twist.twist.angular
+        v.x, v.y, w.z = tw.vx, tw.vy, tw.wz
         self._pub_odom.publish(msg)
 
     def _publish_state(self, stamp: Any) -> None:
@@ -375,7 +376,7 @@ class DriverNode(LifecycleNode):
 
 def main(args: list[str] | None = None) -> None:
     """Console script ``driver_node``: exit 0, 2 (invalid parameters) or 1 (could not start)."""
-    main_for(DriverNode, 'driver_node')(args)
+    main_for(DriverNode, 'driver_node', events_executor=True)(args)
 
 
 if __name__ == '__main__':

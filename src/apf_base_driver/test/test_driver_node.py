@@ -18,7 +18,8 @@ from apf_common.params import ParamError
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import Executor, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.lifecycle import LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -29,13 +30,14 @@ from apf_msgs.msg import StepperState
 
 
 class Harness:
-    def __init__(self, namespace: str = '') -> None:
+    def __init__(self, namespace: str = '', executor: type[Executor] = SingleThreadedExecutor
+                 ) -> None:
         self.driver = DriverNode(namespace=namespace,
                                  parameter_overrides=[Parameter('port', value='mock')])
         self.driver.trigger_configure()
         self.driver.trigger_activate()
         self.node = rclpy.create_node('driver_node_test')
-        self.ex = SingleThreadedExecutor()
+        self.ex = executor()
         self.ex.add_node(self.driver)
         self.ex.add_node(self.node)
         rel = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -80,10 +82,12 @@ class Harness:
         self.node.destroy_node()
 
 
-@pytest.fixture
-def h() -> Iterator[Harness]:
+@pytest.fixture(params=['single_threaded'])
+def h(request: pytest.FixtureRequest) -> Iterator[Harness]:
     rclpy.init()
-    harness = Harness()
+    # driver_node's main spins on the EventsExecutor; tests marked with it run on both.
+    harness = Harness(executor=EventsExecutor if request.param == 'events' else
+                      SingleThreadedExecutor)
     try:
         yield harness
     finally:
@@ -91,6 +95,7 @@ def h() -> Iterator[Harness]:
         rclpy.try_shutdown()
 
 
+@pytest.mark.parametrize('h', ['single_threaded', 'events'], indirect=True)
 def test_drives_forward_and_publishes_odom_state_with_frames(h: Harness) -> None:
     h.until(lambda: bool(h.state) and h.state[-1].link_up, 5.0, 'link up')
     h.until(lambda: bool(h.odom) and h.odom[-1].pose.pose.position.x > 0.05, 5.0, 'moved 5 cm',
@@ -144,6 +149,7 @@ def test_parameters_validated_together_and_live(h: Harness) -> None:
     assert not ro[0].successful
 
 
+@pytest.mark.parametrize('h', ['single_threaded', 'events'], indirect=True)
 def test_lifecycle_deactivate_stops_and_reactivate_resumes(h: Harness) -> None:
     h.until(lambda: bool(h.state) and h.state[-1].link_up
             and max(h.state[-1].rate_steps_per_s) > 0, 5.0, 'moving', cmd=(0.2, 0.0, 0.0))
@@ -182,6 +188,7 @@ def _sim_target(h: Harness) -> tuple[int, ...]:
     return tuple(core._link.sim.snapshot().target)
 
 
+@pytest.mark.parametrize('h', ['single_threaded', 'events'], indirect=True)
 def test_fresh_cmd_vel_is_written_by_the_callback_not_the_timer(h: Harness) -> None:
     h.until(lambda: bool(h.state) and h.state[-1].link_up
             and max(h.state[-1].commanded_steps_per_s) > 0, 5.0, 'commanding',
@@ -215,6 +222,7 @@ def _diag(h: Harness) -> dict[str, str]:
     return {kv.key: kv.value for kv in h.diag[-1].status[0].values}
 
 
+@pytest.mark.parametrize('h', ['single_threaded', 'events'], indirect=True)
 @pytest.mark.parametrize('cmd', [(1e308, 0.0, 0.0), (-1e308, 1e308, 0.0), (0.0, 0.0, 1e308),
                                  (7e305, 7e305, 7e305), (1.7976931348623157e308, 0.0, -1e-300)])
 def test_huge_finite_cmd_vel_saturates_in_its_direction_and_the_node_goes_on(
@@ -233,6 +241,7 @@ def test_huge_finite_cmd_vel_saturates_in_its_direction_and_the_node_goes_on(
             cmd=(0.0, 0.0, 0.0))
 
 
+@pytest.mark.parametrize('h', ['single_threaded', 'events'], indirect=True)
 def test_an_exception_in_a_callback_is_caught_counted_and_answered_with_zero(
         h: Harness, monkeypatch: pytest.MonkeyPatch) -> None:
     h.until(lambda: bool(h.state) and h.state[-1].link_up
