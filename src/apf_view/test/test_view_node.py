@@ -98,10 +98,14 @@ def test_page_subscribes_while_open_and_its_button_calls_the_service(graph: dict
     async def page() -> tuple[dict[str, Any], dict[str, Any]]:
         async with websockets.connect(f'ws://127.0.0.1:{graph["page"]}/ws') as ws:
             json.loads(await ws.recv())
+            path: list[list[float]] = []          # the page gets only the new points each time
             while True:
                 state = json.loads(await asyncio.wait_for(ws.recv(), 10))
-                if state.get('op') == 'state' and state['status'] is not None:
-                    break
+                if state.get('op') == 'state':
+                    path += state['path']['pts']
+                    if state['status'] is not None and path:
+                        break
+            state['path']['pts'] = path
             await asyncio.to_thread(_until, lambda: _subscribers(robot, '/apf/status') == 1,
                                     5.0, 'the status subscription while the page is open')
             await ws.send(json.dumps({'op': 'call', 'id': 3, 'action': 'pause'}))
