@@ -133,6 +133,8 @@ class Controller:
         self.look = LookAhead()
         self._lost_at_s: float | None = None  # target ignored until seen after this time
         self._looking: NavOutput | None = None  # navigator output held while looking
+        self._scene_ids: frozenset[int] = frozenset()  # track ids of the last tick
+        self._scene_new_s = -math.inf  # when a track last appeared [s]
         self.seen = self._make_seen(params)
         self.boundary = Boundary.from_params(params)
         self._walls, self._wall_circles = self._boundary_arrays(params)
@@ -313,6 +315,24 @@ class Controller:
         self._standoff = ((target.x_m, target.y_m), best)
         return best
 
+    # A navigator verdict "no way" within this long of a new track is not latched [s].
+    SETTLE_S = 1.0
+
+    def _inside_boundary(self, goal: np.ndarray) -> np.ndarray:
+        """A navigation goal the robot can reach inside the boundary (issue 12).
+
+        A target estimated outside the arena is a mis-estimate (its foot hidden behind a nearer
+        obstacle puts it far beyond, the detector ranges by the foot): drive towards the nearest
+        point inside; from there the estimate corrects itself.
+        """
+        if self.boundary is None:
+            return goal
+        p = self.params
+        room = p.robot_radius_m + p.boundary_margin_m + self._GOAL_ROOM_M
+        if self.boundary.distance(float(goal[0]), float(goal[1])) >= room:
+            return goal
+        return np.array(self.boundary.project_inside(float(goal[0]), float(goal[1]), room))
+
     _VELOCITY_WINDOW_S = 0.1  # odometry span the measured velocity is taken over [s]
 
     def _measured_velocity(self) -> tuple[float, float]:
@@ -455,10 +475,14 @@ class Controller:
             self._navigator.reset()
         tracked = self.world.obstacle_array()
         velocities = self.world.obstacle_velocities()
+        ids = frozenset([target.track_id, *(o.track_id for o in self.world.obstacles())])
+        if not ids <= self._scene_ids:
+            self._scene_new_s = now_s  # a track appeared (issue 12: see SETTLE_S)
+        self._scene_ids = ids
         # The boundary's walls are obstacles for the navigator and the goal (issue 12).
         obstacles = np.vstack([tracked, self._wall_circles]) if len(self._wall_circles) \
             else tracked
-        nav_goal = self._navigation_goal(pose, target, obstacles)
+        nav_goal = self._inside_boundary(self._navigation_goal(pose, target, obstacles))
         # Issue 17: the navigator avoids where moving obstacles are going (prediction_horizon_s),
         # the guard where they come nearest within the stopping horizon.
         here = np.array([pose.x, pose.y])
@@ -486,6 +510,12 @@ class Controller:
                             target, dist, len(self.world))
         if out.state in (NavState.LOCAL_MINIMUM, NavState.OSCILLATION):
             detail = f'{out.state.value}: {out.detail}'
+            if now_s - self._scene_new_s < self.SETTLE_S:
+                # Issue 12: a track or the target just appeared (first sightings are the least
+                # accurate, often truncated at the image's edge): stand, let it settle.
+                self._looking = None
+                return Decision(PlannerState.MOVING, ZERO, True, f'settling: {detail}',
+                                out.forces, direction, pose, target, dist, len(self.world))
             self._trapped = (goal, detail)
             return self._stop(PlannerState.TRAPPED, detail, forces=out.forces,
                               direction=direction, **info)
