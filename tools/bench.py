@@ -83,7 +83,10 @@ def main() -> int:
                      '--no-progress'], 600)
     vision = run([py, '-m', 'apf_vision.bench', '--quick', '--no-nodes'], 300)
     driver = run([py, '-m', 'apf_base_driver.bench', '-n', '100' if ns.quick else '300',
-                  '--sweep-s', '0.5' if ns.quick else '1.0'], 300)
+                  '--sweep-s', '0.5' if ns.quick else '1.0',
+                  '--fuzz', '2000' if ns.quick else '20000'], 600)
+    driver_cpu = run([py, '-m', 'apf_base_driver.bench_cpu', '--windows', '1' if ns.quick
+                      else '3'], 300)
     e2e_json = run([py, str(REPO / 'tools' / 'bench_e2e.py'), '--json',
                     '--trials', '15' if ns.quick else '40'], 400)
     tick50, tick99 = planner_tick_us('fig10', 1000 if ns.quick else 4000)
@@ -133,6 +136,7 @@ def main() -> int:
     print(vision)
     print('## apf_base_driver.bench\n')
     print(driver)
+    print(driver_cpu)
     return 0
 
 

@@ -118,6 +118,18 @@ def measure(windows: int, window_s: float, cmd_hz: float, extra: list[str],
                 proc.kill()
 
 
+def _private_domain() -> None:
+    """A ROS domain no other run uses (the repo's tools/ros_domain.py), unless one is set."""
+    if os.environ.get('ROS_DOMAIN_ID'):
+        return
+    tools = Path(__file__).resolve().parents[3] / 'tools'
+    if (tools / 'ros_domain.py').exists():
+        sys.path.insert(0, str(tools))
+        import ros_domain  # noqa: PLC0415 - found at run time: an flock-held domain ID
+
+        os.environ['ROS_DOMAIN_ID'] = str(ros_domain.reserve_for_process())
+
+
 def main(argv: list[str] | None = None) -> None:
     """Run the measurement and print the table."""
     ap = cli.Parser(prog='python -m apf_base_driver.bench_cpu',
@@ -131,6 +143,7 @@ def main(argv: list[str] | None = None) -> None:
                     help='first profile the driver with py-spy into FILE (collapsed stacks)')
     ap.add_argument('driver_args', nargs='*', help='extra --ros-args for driver_node')
     a = ap.parse_args(argv)
+    _private_domain()
     res = measure(a.windows, a.window_s, a.cmd_hz, a.driver_args, a.py_spy)
     print(f'## driver_node CPU (mock_mcu pty, cmd_vel {a.cmd_hz:g} Hz, {a.window_s:g} s windows)'
           '\n')
