@@ -129,7 +129,7 @@ class McapStorage:
             '<BQQQI', self._read_at(footer_pos, _FOOTER_SIZE))
         if op != _FOOTER or length != 20:
             raise corrupt(self.path, f'no Footer record at offset {footer_pos}')
-        pos = self._records(len(MAGIC), footer_pos, summary=False)
+        pos = self._records(len(MAGIC), summary_start or footer_pos, summary=False)
         if summary_start:
             if summary_start != pos:
                 raise corrupt(self.path, f'the footer puts the summary at offset {summary_start}'
@@ -144,7 +144,11 @@ class McapStorage:
                           f'{footer_pos} (bytes missing or inserted)')
 
     def _records(self, pos: int, end: int, summary: bool) -> int:
-        """Walk records from ``pos``; stop after DataEnd (data section) or at ``end``."""
+        """Walk records from ``pos``; stop after DataEnd (data section) or at ``end``.
+
+        ``end`` is where the footer puts the summary (or the footer itself): early MCAP writers
+        ended the data section there without a DataEnd record.
+        """
         while pos < end:
             if pos + 9 > end:
                 raise corrupt(self.path, f'a record header at offset {pos} runs into the footer')
@@ -152,7 +156,7 @@ class McapStorage:
             body = pos + 9
             if length > end - body:
                 raise corrupt(self.path, f'the record at offset {pos} (opcode {op:#04x}) claims '
-                              f'{length} bytes, past the end of the file ({end - body} left)')
+                              f'{length} bytes, past the end of its section ({end - body} left)')
             if op not in _KNOWN and op < 0x80:
                 raise corrupt(self.path, f'unknown record opcode {op:#04x} at offset {pos}')
             if op == _FOOTER:
@@ -161,8 +165,6 @@ class McapStorage:
             pos = body + length
             if op == _DATA_END and not summary:
                 return pos
-        if not summary:
-            raise corrupt(self.path, 'no DataEnd record: the data section runs into the footer')
         return pos
 
     def _body(self, pos: int, body: int, length: int, what: str) -> ReadDataStream:
@@ -354,14 +356,14 @@ class McapStorage:
 
     def _topic(self, ch: Channel, schemas: dict[int, Any], count: int) -> TopicMetadata:
         schema = schemas.get(ch.schema_id)
-        if schema is None:
-            raise corrupt(self.path, f'channel {ch.id} ({ch.topic}) refers to schema '
-                          f'{ch.schema_id}, which the file does not hold')
         where = f'bag file {self.path}: channel {ch.topic}'
-        try:
-            msgtype = normalize_type(schema.name, where=where)
-        except UnknownTypeError as exc:
-            raise BadMetadataError(str(exc)) from None
+        if schema is None:  # schema 0: "no schema"; the type is then only in metadata.yaml
+            msgtype = ''
+        else:
+            try:
+                msgtype = normalize_type(schema.name, where=where)
+            except UnknownTypeError as exc:
+                raise BadMetadataError(str(exc)) from None
         return TopicMetadata(
             ch.topic, msgtype, ch.message_encoding or 'cdr',
             parse_qos_profiles(ch.metadata.get('offered_qos_profiles', ''), str(self.path),

@@ -35,7 +35,7 @@ from .core import (
     match_topics,
     playback_qos,
 )
-from .errors import UnknownTypeError
+from .errors import BagError, UnknownTypeError
 from .metadata import TopicMetadata
 from .qos import to_rclpy_qos
 from .reader import Bag, open_bag
@@ -180,6 +180,11 @@ class Player:
         with open_bag(self.opts.bag) as bag:
             topics = bag.topics
             chosen = match_topics(topics, self.opts.topics, str(self.opts.bag))
+            for name in chosen:
+                types = sorted({t.msgtype for t in bag.metadata.topics if t.name == name})
+                if len(types) > 1:
+                    raise BagError(f'topic {name} has several types in the bag ({", ".join(types)})'
+                                   ': leave it out with --topics')
             self._create_publishers([topics[name] for name in chosen])
             self._wait_for_subscribers()
             if self.opts.delay_s > 0 and self.stop.wait(self.opts.delay_s):
