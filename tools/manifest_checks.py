@@ -80,12 +80,14 @@ def check_package(pkg_dir: Path) -> None:
     runtime = _deps(root, 'depend', 'exec_depend')
     testing = runtime | _deps(root, 'test_depend')
     stdlib = set(sys.stdlib_module_names)
+    helpers = {p.stem for p in (pkg_dir / 'test').glob('*.py')}  # the tests' own modules
     for files, declared, what in (
         (list((pkg_dir / name).rglob('*.py')), runtime, 'exec_depend'),
         (list((pkg_dir / 'test').rglob('*.py')), testing, 'test_depend'),
     ):
         for f in files:
-            for mod in _imports(f) - stdlib - {name, 'setuptools', 'conftest'} - _repo_tools():
+            for mod in (_imports(f) - stdlib - {name, 'setuptools', 'conftest'} - _repo_tools()
+                        - helpers):
                 key = ROSDEP_KEYS.get(mod, mod)
                 assert key in declared, f'{f.name} imports {mod!r}: add <{what}>{key}</{what}>'
 
