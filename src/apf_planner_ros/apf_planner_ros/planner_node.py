@@ -5,41 +5,37 @@ publishes ``/cmd_vel``, ``/apf/status``, ``/apf/markers`` and ``/diagnostics``; 
 ``~/pause`` and ``~/resume`` (std_srvs/Trigger). All logic is in
 :mod:`apf_planner_ros.planner.controller`; this file converts messages, declares parameters and
 owns the timers. See ``docs/planner_node.md``.
+
+The shared node idiom of :mod:`apf_common.node`: the parameters are the
+:class:`~apf_planner_ros.planner.params.PlannerParams` table bound with ``ParamBinding`` (a
+misspelt name is refused naming the nearest valid one; ``rate_hz:=20`` is a number), every
+callback runs under a ``CallbackGuard`` (an exception is logged rate-limited, counted in
+``/diagnostics``, answered with a zero command and ``FAULT`` for ``input_timeout_s``, and the node
+goes on), and ``main`` is ``main_for``: SIGINT/SIGTERM end it after :meth:`PlannerNode.stop_safely`
+sent the zero command; invalid parameters exit with status 2.
 """
 from __future__ import annotations
 
 import math
-import signal
 import time
 from collections import deque
-from types import FrameType
+from collections.abc import Callable
 from typing import Any
 
-import rclpy
 from apf_common.geometry import Pose2D, Twist2D
+from apf_common.node import CallbackGuard, ParamBinding, main_for
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, Twist
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
-    ParameterDescriptor,
-    ParameterType,
-    SetParametersResult,
-)
 from rclpy.duration import Duration
-from rclpy.exceptions import InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
 from apf_msgs.msg import DetectedObject, Detections, PlannerStatus
 from apf_planner_ros.planner.controller import Controller, Decision, PlannerState
-from apf_planner_ros.planner.params import ParamError, ParamSpec, PlannerParams, param_specs
+from apf_planner_ros.planner.params import PlannerParams
 from apf_planner_ros.planner.world_model import Detection, ObjectKind
 
 
@@ -73,26 +69,12 @@ def _yaw(q: Any) -> float:
     return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
 
 
-def _descriptor(spec: ParamSpec) -> ParameterDescriptor:
-    d = ParameterDescriptor(description=spec.description, read_only=spec.read_only)
-    if isinstance(spec.default, bool):
-        d.type = ParameterType.PARAMETER_BOOL
-    elif isinstance(spec.default, int):
-        d.type = ParameterType.PARAMETER_INTEGER
-        if spec.min_value is not None and spec.max_value is not None:
-            d.integer_range = [IntegerRange(from_value=int(spec.min_value),
-                                            to_value=int(spec.max_value), step=1)]
-    elif isinstance(spec.default, float):
-        d.type = ParameterType.PARAMETER_DOUBLE
-        if spec.min_value is not None and spec.max_value is not None:
-            # step=0.0: continuous; rclpy rejects values off a non-zero step grid.
-            d.floating_point_range = [FloatingPointRange(
-                from_value=float(spec.min_value), to_value=float(spec.max_value), step=0.0)]
-    else:
-        d.type = ParameterType.PARAMETER_STRING
-        if spec.choices:
-            d.additional_constraints = f'one of: {", ".join(spec.choices)}'
-    return d
+# Unit circles of the marker rings, computed once: (cos, sin) per vertex, closed.
+_RING48 = tuple((math.cos(2.0 * math.pi * k / 48), math.sin(2.0 * math.pi * k / 48))
+                for k in range(49))
+_RING32 = tuple((math.cos(2.0 * math.pi * k / 32), math.sin(2.0 * math.pi * k / 32))
+                for k in range(33))
+_MARKER_OBSTACLES_MAX = 200  # obstacles drawn at most (the nearest to the robot)
 
 
 class PlannerNode(Node):
@@ -105,22 +87,22 @@ class PlannerNode(Node):
             **node_kwargs: passed to ``rclpy.node.Node`` (e.g. ``parameter_overrides`` in tests).
 
         Raises:
-            ParamError: the parameter overrides are inconsistent (e.g. alpha == beta).
+            ParamError: unknown or invalid parameter overrides (e.g. alpha == beta); ``main``
+                reports it and exits with status 2.
         """
+        # Undeclared names reach the binding's check, which names the nearest valid one.
+        node_kwargs.setdefault('allow_undeclared_parameters', True)
         super().__init__('planner_node', **node_kwargs)
-        self._specs = {s.name: s for s in param_specs()}
-        for spec in self._specs.values():
-            self.declare_parameter(spec.name, spec.default, _descriptor(spec))
-        # Raises ParamError (reported by main) when the overrides are inconsistent.
-        self._params = PlannerParams.from_mapping(
-            {n: self.get_parameter(n).value for n in self._specs})
-        self._pending: PlannerParams | None = None
-        self.add_on_set_parameters_callback(self._validate_params)
-        self.add_post_set_parameters_callback(self._apply_params)
+        self._binding = ParamBinding(self, PlannerParams, on_change=self._apply_params)
+        self._guard = CallbackGuard(self, on_fault=self._on_fault)
+        g = self._guard.wrap
 
         self._controller = Controller(self._params)
         self._last: Decision | None = None
         self._path: deque[tuple[float, float]] = deque(maxlen=5000)
+        self._path_points: deque[Point] = deque(maxlen=5000)  # the same, as marker points
+        self._seen_points: list[Point] = []      # observed floor, as marker points
+        self._seen_points_s = -math.inf          # when they were built [s, node clock]
         self._tick_ms: deque[float] = deque(maxlen=200)
         self._counts = {'detections': 0, 'odom': 0, 'rejected': 0, 'commands': 0, 'ticks': 0}
         self._rates_at = (time.monotonic(), 0, 0)
@@ -134,41 +116,52 @@ class PlannerNode(Node):
                                                  _reliable(QOS_MARKERS))
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
                                                _reliable(QOS_DIAGNOSTICS))
-        self.create_subscription(Detections, 'apf/detections', self._on_detections,
-                                 _reliable(QOS_DETECTIONS))
-        self.create_subscription(Odometry, 'odom', self._on_odom, _reliable(QOS_ODOM))
-        self.create_service(Trigger, '~/pause', self._on_pause)
-        self.create_service(Trigger, '~/resume', self._on_resume)
-        self._timer = self.create_timer(self._params.period_s, self._on_tick)
-        self.create_timer(1.0, self._publish_diagnostics)
+        self.create_subscription(Detections, 'apf/detections',
+                                 g('detections', self._on_detections), _reliable(QOS_DETECTIONS))
+        self.create_subscription(Odometry, 'odom', g('odom', self._on_odom), _reliable(QOS_ODOM))
+        self.create_service(Trigger, '~/pause', self._guarded_service('pause', self._on_pause))
+        self.create_service(Trigger, '~/resume', self._guarded_service('resume',
+                                                                      self._on_resume))
+        self._timer_cb = g('tick', self._on_tick)
+        self._timer = self.create_timer(self._params.period_s, self._timer_cb)
+        self.create_timer(1.0, g('diagnostics', self._publish_diagnostics))
         self.get_logger().info(
             f'planner ready: method={self._params.method} drive={self._params.drive_mode} '
             f'rate={self._params.rate_hz} Hz influence={self._params.influence_radius_m} m '
             f'robot_radius={self._params.robot_radius_m} m')
 
     # ------------------------------------------------------------------ parameters
-    def _validate_params(self, params: list[Parameter]) -> SetParametersResult:
-        changes = {p.name: p.value for p in params if p.name in self._specs}
-        try:
-            self._pending = PlannerParams.from_mapping(changes, base=self._params)
-        except ParamError as exc:
-            self._pending = None
-            return SetParametersResult(successful=False, reason=str(exc))
-        return SetParametersResult(successful=True)
+    @property
+    def _params(self) -> PlannerParams:
+        """The parameters in force (validated as a whole by the binding)."""
+        return self._binding.values
 
-    def _apply_params(self, _params: list[Parameter]) -> None:
-        if self._pending is None:
-            return
-        new, self._pending = self._pending, None
-        old, self._params = self._params, new
+    def _apply_params(self, old: PlannerParams, new: PlannerParams) -> None:
+        """A change was accepted: hand it to the controller, re-arm the timer."""
         self._controller.set_params(new)
         if new.rate_hz != old.rate_hz:
             self._timer.cancel()
             self.destroy_timer(self._timer)
-            self._timer = self.create_timer(new.period_s, self._on_tick)
-        changed = ', '.join(f'{k}={getattr(new, k)}' for k in self._specs
-                            if getattr(new, k) != getattr(old, k))
-        self.get_logger().info(f'parameters updated: {changed}')
+            self._timer = self.create_timer(new.period_s, self._timer_cb)
+
+    # ------------------------------------------------------------------ faults
+    def _on_fault(self) -> None:
+        """A callback raised: stop (one zero, ``FAULT`` for ``input_timeout_s``), go on."""
+        self._controller.report_fault(self._now_s(),
+                                      f'internal error, input ignored: {self._guard.last_error}')
+        self._cmd_pub.publish(Twist())
+
+    def _guarded_service(self, name: str, fn: Callable[[Any, Any], Any]
+                         ) -> Callable[[Any, Any], Any]:
+        """A service callback that answers ``success: false`` instead of raising."""
+        def call(req: Any, resp: Any) -> Any:
+            try:
+                return fn(req, resp)
+            except Exception as exc:  # the node boundary: CallbackGuard's policy
+                self._guard.record(name, exc)
+                resp.success, resp.message = False, f'failed: {exc}'[:300]
+                return resp
+        return call
 
     # ------------------------------------------------------------------ inputs
     def _now_s(self) -> float:
@@ -234,10 +227,7 @@ class PlannerNode(Node):
         try:
             d = self._controller.tick(now)
         except Exception as exc:  # safety boundary: whatever failed, the robot must stop
-            self._controller.report_fault(now, f'internal error: {exc!r}')
-            self._cmd_pub.publish(Twist())
-            self.get_logger().error(f'planner tick failed, robot stopped: {exc!r}',
-                                    throttle_duration_sec=1.0)
+            self._guard.record('tick', exc)   # logged, counted, zero command, FAULT held
             d = Decision(PlannerState.FAULT, Twist2D(), False, f'internal error: {exc!r}')
             self._last = d
             self._publish_status(d)
@@ -258,12 +248,14 @@ class PlannerNode(Node):
         if d.pose is not None and (not self._path or math.dist(self._path[-1],
                                                                (d.pose.x, d.pose.y)) > 0.02):
             self._path.append((d.pose.x, d.pose.y))
+            self._path_points.append(Point(x=float(d.pose.x), y=float(d.pose.y)))
         self._publish_status(d)
         self._ticks_since_markers += 1
         if self._params.markers_rate_hz > 0.0 and \
                 self._ticks_since_markers * self._params.markers_rate_hz >= self._params.rate_hz:
             self._ticks_since_markers = 0
-            self._publish_markers(d)
+            if self._marker_pub.get_subscription_count() > 0:   # nobody watching: no work
+                self._publish_markers(d)
 
     @staticmethod
     def _twist(c: Twist2D) -> Twist:
@@ -271,13 +263,15 @@ class PlannerNode(Node):
         t.linear.x, t.linear.y, t.angular.z = float(c.vx), float(c.vy), float(c.wz)
         return t
 
-    def stop_robot(self) -> None:
+    def stop_safely(self) -> None:
         """Publish a zero command and wait briefly until subscribers have it (shutdown)."""
         self._cmd_pub.publish(Twist())
         self._cmd_pub.wait_for_all_acked(Duration(seconds=0.3))
 
     # ------------------------------------------------------------------ outputs
     def _publish_status(self, d: Decision) -> None:
+        if self._status_pub.get_subscription_count() == 0:
+            return
         m = PlannerStatus()
         m.header.stamp = self.get_clock().now().to_msg()
         m.header.frame_id = self._params.odom_frame
@@ -318,7 +312,11 @@ class PlannerNode(Node):
             mk.scale.x = mk.scale.y = max(0.02, 2.0 * target.radius_m)
             mk.scale.z = 0.2
             out.markers.append(mk)
-        for ob in self._controller.world.obstacles():
+        obstacles = list(self._controller.world.obstacles())
+        if len(obstacles) > _MARKER_OBSTACLES_MAX and d.pose is not None:
+            x0, y0 = d.pose.x, d.pose.y
+            obstacles.sort(key=lambda o: (o.x_m - x0) ** 2 + (o.y_m - y0) ** 2)
+        for ob in obstacles[:_MARKER_OBSTACLES_MAX]:
             mk = marker('obstacles', ob.track_id, Marker.CYLINDER,
                         (0.1, 0.8, 0.1, 0.9 if ob.in_view else 0.5))
             mk.pose.position.x, mk.pose.position.y, mk.pose.position.z = ob.x_m, ob.y_m, 0.1
@@ -329,15 +327,13 @@ class PlannerNode(Node):
             ring = marker('influence', ob.track_id, Marker.LINE_STRIP, (0.1, 0.8, 0.1, 0.4))
             ring.scale.x = 0.01
             r = ob.radius_m + p.robot_radius_m + p.influence_radius_m
-            ring.points = [Point(x=ob.x_m + r * math.cos(a), y=ob.y_m + r * math.sin(a))
-                           for a in (2.0 * math.pi * k / 48 for k in range(49))]
+            ring.points = [Point(x=ob.x_m + r * c, y=ob.y_m + r * s) for c, s in _RING48]
             out.markers.append(ring)
         if d.pose is not None:
             foot = marker('robot', 0, Marker.LINE_STRIP, (0.2, 0.4, 1.0, 0.8))
             foot.scale.x = 0.01
-            foot.points = [Point(x=d.pose.x + p.robot_radius_m * math.cos(a),
-                                 y=d.pose.y + p.robot_radius_m * math.sin(a))
-                           for a in (2.0 * math.pi * k / 32 for k in range(33))]
+            rr = p.robot_radius_m
+            foot.points = [Point(x=d.pose.x + rr * c, y=d.pose.y + rr * s) for c, s in _RING32]
             out.markers.append(foot)
         if d.forces is not None and d.pose is not None:
             vecs = (('attractive', d.forces.attractive, (0.2, 0.4, 1.0, 1.0)),
@@ -358,12 +354,13 @@ class PlannerNode(Node):
         if len(self._path) >= 2:
             path = marker('path', 0, Marker.LINE_STRIP, (0.2, 0.4, 1.0, 0.8))
             path.scale.x = 0.015
-            path.points = [Point(x=x, y=y) for x, y in self._path]
+            path.points = list(self._path_points)
             out.markers.append(path)
         self._issue12_markers(marker, out)
         self._marker_pub.publish(out)
 
-    _SEEN_MARKER_MAX = 4000  # observed-floor cells drawn at most (subsampled beyond) [cells]
+    _SEEN_MARKER_MAX = 1500  # observed-floor cells drawn at most (subsampled beyond) [cells]
+    _SEEN_MARKER_PERIOD_S = 1.0  # the observed-floor points are rebuilt at most this often [s]
 
     def _issue12_markers(self, marker: Any, out: MarkerArray) -> None:
         """Boundary polygon (``boundary``) and the observed-free floor (``seen_floor``)."""
@@ -374,15 +371,23 @@ class PlannerNode(Node):
             v = boundary.vertices
             wall.points = [Point(x=float(x), y=float(y)) for x, y in [*v, v[0]]]
             out.markers.append(wall)
-        cells = self._controller.seen.cells(self._now_s())
-        if len(cells):
-            step = max(1, len(cells) // self._SEEN_MARKER_MAX)
+        now = self._now_s()
+        if abs(now - self._seen_points_s) >= self._SEEN_MARKER_PERIOD_S:
+            # Building geometry_msgs/Point objects costs ~12 us each in Python: rebuild the
+            # thousands of floor points once a second, not at every marker publication.
+            cells = self._controller.seen.cells(now)
+            step = max(1, -(-len(cells) // self._SEEN_MARKER_MAX))
+            self._seen_points = [Point(x=float(x), y=float(y)) for x, y in cells[::step]]
+            self._seen_points_s = now
+        if self._seen_points:
             seen = marker('seen_floor', 0, Marker.POINTS, (0.3, 0.7, 1.0, 0.25))
             seen.scale.x = seen.scale.y = self._params.seen_cell_m
-            seen.points = [Point(x=float(x), y=float(y)) for x, y in cells[::step]]
+            seen.points = self._seen_points
             out.markers.append(seen)
 
     def _publish_diagnostics(self) -> None:
+        if self._diag_pub.get_subscription_count() == 0:
+            return  # nobody listening; the rates below are then over the longer span
         d = self._last
         now_m = time.monotonic()
         t_prev, det_prev, odom_prev = self._rates_at
@@ -408,6 +413,8 @@ class PlannerNode(Node):
             'tick_ms_max': f'{ticks[-1]:.3f}' if ticks else 'nan',
             'rejected_inputs': str(self._counts['rejected']),
             'commands_published': str(self._counts['commands']),
+            'callback_errors': str(self._guard.total),
+            'last_callback_error': self._guard.last_error or 'none',
             # Issue 12: search, observed floor, boundary.
             'search_turned_deg': f'{math.degrees(self._controller.search.turned_rad):.0f}',
             'seen_floor_fraction': f'{self._controller.seen.known_fraction(self._now_s()):.3f}',
@@ -421,45 +428,10 @@ class PlannerNode(Node):
         self._diag_pub.publish(arr)
 
 
-def _raise_keyboard_interrupt(_signum: int, _frame: FrameType | None) -> None:
-    raise KeyboardInterrupt
-
-
-# The executor wakes at least this often (steady clock), so a signal is handled promptly even
-# when no callback is due: with use_sim_time and a stopped /clock no ROS timer ever fires [s].
-SPIN_WAKE_S = 0.1
-
-
-def main(args: list[str] | None = None) -> None:
-    """Run the planner node until SIGINT/SIGTERM; always leaves a zero command behind."""
-    # Own signal handling: rclpy's would shut the context down before `finally` could still
-    # publish the stop command. Python runs a signal handler only between bytecodes, so the
-    # spin loop below must come back from the middleware's wait now and then: the timeout of
-    # spin_once is on the executor's steady clock, not on ROS time.
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
-    node: PlannerNode | None = None
-    executor = SingleThreadedExecutor()
-    try:
-        node = PlannerNode()
-        executor.add_node(node)
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=SPIN_WAKE_S)
-    except (ParamError, InvalidParameterValueException) as exc:
-        rclpy.logging.get_logger('planner_node').fatal(f'invalid parameters: {exc}')
-        raise SystemExit(2) from exc
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)  # a second signal must not cut the stop
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        if node is not None:
-            if rclpy.ok():
-                node.stop_robot()
-            executor.shutdown(timeout_sec=0.5)
-            node.destroy_node()
-        rclpy.try_shutdown()
+#: Console script ``planner_node``: runs the node until SIGINT/SIGTERM, always leaving a zero
+#: command behind (``PlannerNode.stop_safely``); exit status 2 for invalid parameters.
+main = main_for(PlannerNode, 'planner_node')
 
 
 if __name__ == '__main__':
-    main()
+    main(None)

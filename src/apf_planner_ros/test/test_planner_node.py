@@ -64,12 +64,15 @@ class Rig(Node):
         self.diags: list[DiagnosticArray] = []
         self.logs: list[Log] = []
         self.last_det_pub_s = math.nan
+        self._objects_key: Any = None
+        self._objects: list[DetectedObject] = []
         self.create_subscription(Twist, 'cmd_vel',
                                  lambda m: self.cmds.append((time.monotonic(), m)),
                                  QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE))
         self.create_subscription(PlannerStatus, 'apf/status',
                                  lambda m: self.statuses.append((time.monotonic(), m)), rel)
-        self.create_subscription(MarkerArray, 'apf/markers', self.markers.append, rel)
+        self.marker_sub = self.create_subscription(MarkerArray, 'apf/markers',
+                                                   self.markers.append, rel)
         self.create_subscription(DiagnosticArray, 'diagnostics', self.diags.append, rel)
         self.create_subscription(Log, 'rosout', self.logs.append, rel)
         self.set_client = self.create_client(SetParameters, 'planner_node/set_parameters')
@@ -98,14 +101,19 @@ class Rig(Node):
         m = Detections()
         m.header.stamp = self.get_clock().now().to_msg()
         m.header.frame_id = 'base_link'
-        objs = ([(DetectedObject.TARGET, s.target)] if s.target else []) + \
-            [(DetectedObject.OBSTACLE, o) for o in s.obstacles]
-        for kind, (x, y, r) in objs:
-            o = DetectedObject()
-            o.kind = kind
-            o.position.x, o.position.y = s.pose.to_body(x, y)
-            o.radius, o.confidence = float(r), 0.9
-            m.objects.append(o)
+        key = (s.pose, s.target, tuple(s.obstacles))
+        if key != self._objects_key:  # the same scene: reuse the objects (200 blobs are slow)
+            objs = ([(DetectedObject.TARGET, s.target)] if s.target else []) + \
+                [(DetectedObject.OBSTACLE, o) for o in s.obstacles]
+            self._objects = []
+            for kind, (x, y, r) in objs:
+                o = DetectedObject()
+                o.kind = kind
+                o.position.x, o.position.y = s.pose.to_body(x, y)
+                o.radius, o.confidence = float(r), 0.9
+                self._objects.append(o)
+            self._objects_key = key
+        m.objects = list(self._objects)
         if s.nan_object:
             o = DetectedObject()
             o.kind = DetectedObject.OBSTACLE
@@ -118,7 +126,10 @@ class Rig(Node):
 @pytest.fixture
 def graph() -> Iterator[tuple[PlannerNode, Rig, Callable[..., Any]]]:
     rclpy.init()
-    planner = planner_with({'input_timeout_s': 0.3, 'markers_rate_hz': 10.0})
+    # The rig's camera reports every object at once and its robot stands still: the issue-12
+    # look before moving (tested in test_planner_perception.py) would only turn it in place.
+    planner = planner_with({'input_timeout_s': 0.3, 'markers_rate_hz': 10.0,
+                            'look_before_move': False})
     rig = Rig()
     ex = SingleThreadedExecutor()
     ex.add_node(planner)
@@ -469,3 +480,126 @@ def test_internal_error_stops_robot_and_node_survives(graph: Any) -> None:
     assert c.linear.x == c.linear.y == c.angular.z == 0.0
     nav.step = real_step
     wait_state(spin, rig, PlannerState.MOVING)
+
+
+# ---------------------------------------------------------------------- issue 14 / 18: the node idiom
+def test_misspelt_parameter_refused_naming_the_nearest(graph: Any) -> None:
+    """`ros2 param set planner_node max_sped_mps 0.1` says which name was meant."""
+    planner, rig, spin = graph
+    (r,) = set_params(spin, rig, max_sped_mps=0.1)
+    assert not r.successful
+    assert 'max_sped_mps (did you mean max_speed_mps?)' in r.reason, r.reason
+    assert planner._params.max_speed_mps == 0.25
+
+
+def test_integer_for_a_float_parameter_accepted(graph: Any) -> None:
+    """`rate_hz 20` (an INTEGER parameter value) is a number: accepted and converted."""
+    planner, rig, spin = graph
+    (r,) = set_params(spin, rig, rate_hz=25)
+    assert r.successful, r.reason
+    assert planner._params.rate_hz == 25.0 and isinstance(planner._params.rate_hz, float)
+    (r,) = set_params(spin, rig, rate_hz='fast')
+    assert not r.successful and 'rate_hz: expected a number' in r.reason
+
+
+def test_callback_exception_stops_robot_counts_and_node_goes_on(graph: Any) -> None:
+    """An exception while fusing a message: zero command, FAULT, counted; then it recovers."""
+    planner, rig, spin = graph
+    wait_state(spin, rig, PlannerState.MOVING)
+    real = planner._controller.on_detections
+
+    def broken(*_args: Any) -> Any:
+        raise OverflowError('hostile detections')
+
+    planner._controller.on_detections = broken
+    wait_state(spin, rig, PlannerState.FAULT)
+    assert 'hostile detections' in rig.statuses[-1][1].detail
+    c = rig.cmds[-1][1]
+    assert c.linear.x == c.linear.y == c.angular.z == 0.0
+    spin(lambda: planner._guard.counts.get('detections', 0) >= 4, what='4 bad messages')
+    logs = [m.msg for m in rig.logs if 'hostile detections' in m.msg]
+    planner._controller.on_detections = real
+    wait_state(spin, rig, PlannerState.MOVING)
+    n_bad = planner._guard.counts['detections']
+    assert n_bad >= 2 and len(logs) < n_bad, 'the error is logged rate-limited, not per message'
+    spin(lambda: any(d.status and {kv.key: kv.value for kv in d.status[0].values}.get(
+        'callback_errors', '0') != '0' for d in rig.diags), timeout_s=5.0,
+        what='callback_errors in /diagnostics')
+
+
+def test_many_blobs_beside_the_path_keep_the_status_flowing(graph: Any) -> None:
+    """200 blobs per frame beside the path (a hedge): no stall, no error, no fault.
+
+    The tick's cost is bounded (track caps and merging, bounded re-plan), so the status keeps
+    its rate: no gap of 0.5 s (the robot's input timeout) between two status messages.
+    """
+    planner, rig, spin = graph
+    assert all(r.successful for r in set_params(spin, rig, input_timeout_s=0.5))  # default
+    rig.destroy_subscription(rig.marker_sub)  # nobody draws markers: the planner builds none
+    rig.scene.obstacles = [(0.5 + 0.01 * k, side * 0.8, 0.03)
+                           for k in range(100) for side in (-1.0, 1.0)]
+    wait_state(spin, rig, PlannerState.MOVING)
+    start = len(rig.statuses)
+    t0 = time.monotonic()
+    spin(lambda: time.monotonic() - t0 > 3.0, timeout_s=10.0, what='3 s of blobs')
+    stamps = [t for t, _ in rig.statuses[start:]]
+    assert len(stamps) >= 10
+    gap = max(b - a for a, b in zip(stamps, stamps[1:], strict=False))
+    assert gap < 0.5, f'status stalled for {gap:.2f} s'
+    assert planner._guard.total == 0, planner._guard.last_error
+    states = [PlannerState(m.state) for _, m in rig.statuses[start:]]
+    assert PlannerState.FAULT not in states
+    # This process plays camera and base too (one thread, 200 objects per frame each way):
+    # tolerate a blip of stale input on a loaded machine, not a stall.
+    moving = states.count(PlannerState.MOVING) / len(states)
+    assert moving >= 0.8, {m.detail for _, m in rig.statuses[start:]}
+
+
+def _planner_proc(*ros_args: str) -> subprocess.Popen[bytes]:
+    return subprocess.Popen([sys.executable, '-m', 'apf_planner_ros.planner_node', '--ros-args',
+                             *ros_args], env=dict(os.environ), stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT)
+
+
+@pytest.mark.parametrize(('args', 'expect'), [
+    (('-p', 'max_sped_mps:=0.1'), 'max_sped_mps (did you mean max_speed_mps?)'),
+    (('-p', 'method:=sun', '-p', 'beta:=0.5'), 'alpha == beta'),
+    (('-p', 'max_speed_mps:=1e300'), 'max_speed_mps'),
+    (('-p', 'rate_hz:=fast'), 'rate_hz'),
+])
+def test_invalid_startup_parameters_exit_2_with_one_line(args: tuple[str, ...],
+                                                          expect: str) -> None:
+    proc = _planner_proc(*args)
+    try:
+        out, _ = proc.communicate(timeout=30.0)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    text = out.decode(errors='replace')
+    assert proc.returncode == 2, text
+    assert expect in text and 'Traceback' not in text, text
+
+
+def test_integer_rate_on_the_command_line_starts() -> None:
+    """`-p rate_hz:=20` (an integer) is accepted; SIGTERM then exits 0."""
+    rclpy.init()
+    node = Node('planner_test_int_rate')
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    proc = _planner_proc('-p', 'rate_hz:=20', '-p', 'input_timeout_s:=1')
+    try:
+        end = time.monotonic() + 20.0
+        while time.monotonic() < end and node.count_publishers('cmd_vel') == 0 and \
+                proc.poll() is None:
+            ex.spin_once(timeout_sec=0.05)
+        assert node.count_publishers('cmd_vel') > 0, \
+            proc.stdout.read().decode() if proc.poll() is not None and proc.stdout else 'no node'
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=10.0) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        proc.wait()
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
