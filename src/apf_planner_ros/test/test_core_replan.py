@@ -74,7 +74,7 @@ def test_selection_takes_the_nearest_the_corridor_and_remembered_blockers() -> N
     p, g = np.array([0.0, 0.0]), np.array([15.0, 0.0])
     budget = PlanBudget()
     far = int(np.argmax(np.hypot(obs[:, 0], obs[:, 1])))
-    idx = select_for_plan(p, g, obs, budget, sticky=obs[far:far + 1] + [0.05, 0.0, 0.0])
+    idx = select_for_plan(p, g, obs, budget, sticky=obs[far:far + 1] + np.array([0.05, 0.0, 0.0]))
     assert len(idx) <= budget.near_k + budget.corridor_k + 1 and far in idx
     d = np.hypot(obs[:, 0], obs[:, 1])
     assert set(np.argsort(d)[:budget.near_k]) <= set(idx.tolist())

@@ -6,6 +6,7 @@ what the planner publishes. Waits are bounded and condition-based.
 """
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import signal
@@ -482,7 +483,7 @@ def test_internal_error_stops_robot_and_node_survives(graph: Any) -> None:
     wait_state(spin, rig, PlannerState.MOVING)
 
 
-# ---------------------------------------------------------------------- issue 14 / 18: the node idiom
+# ------------------------------------------------------------ issue 14 / 18: the node idiom
 def test_misspelt_parameter_refused_naming_the_nearest(graph: Any) -> None:
     """`ros2 param set planner_node max_sped_mps 0.1` says which name was meant."""
     planner, rig, spin = graph
@@ -544,7 +545,7 @@ def test_many_blobs_beside_the_path_keep_the_status_flowing(graph: Any) -> None:
     spin(lambda: time.monotonic() - t0 > 3.0, timeout_s=10.0, what='3 s of blobs')
     stamps = [t for t, _ in rig.statuses[start:]]
     assert len(stamps) >= 10
-    gap = max(b - a for a, b in zip(stamps, stamps[1:], strict=False))
+    gap = max(b - a for a, b in itertools.pairwise(stamps))
     assert gap < 0.5, f'status stalled for {gap:.2f} s'
     assert planner._guard.total == 0, planner._guard.last_error
     states = [PlannerState(m.state) for _, m in rig.statuses[start:]]
