@@ -8,7 +8,6 @@ import sys
 from pathlib import Path
 
 import pytest
-from procs import ProcessGroup
 
 REPO = Path(__file__).resolve().parents[1]
 SAMPLE = REPO / 'src' / 'apf_bag' / 'test' / 'data' / 'sample_run'
@@ -31,5 +30,5 @@ def test_replay_launch_reaches_the_target_on_bag_time(procs) -> None:
     assert set(states) <= {STOPPED, MOVING, REACHED}, f'unexpected states {states}'
     assert summary['commands'] > 50, 'the planner published (almost) no /replay/cmd_vel'
     assert runner.poll() is None, 'a replay process died\n' + procs.dump()
-    assert ProcessGroup.terminate(runner) == 0, procs.dump()
+    assert procs.terminate(runner) == 0, procs.dump()
     assert 'all processes stopped; exit status 0' in procs.log(runner)

@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import os
 import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -88,6 +89,7 @@ def run_once(world: Path, images: bool, timeout_s: float,
         for p in reversed(procs):
             demo.stop(p)
         domain.release()
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 def main() -> int:
