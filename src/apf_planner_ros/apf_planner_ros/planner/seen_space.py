@@ -4,9 +4,9 @@ The camera is the only obstacle sensor and sees a ±30° wedge between ~0.4 m an
 lens. An obstacle is *detected* when its centre lies in that wedge and is not hidden behind a
 nearer object. So a frame tells, for every floor point ``c`` of the wedge outside the shadows of
 the detected objects, "no undetected obstacle has its centre at ``c``". :class:`SeenSpace`
-remembers those points; :meth:`SeenSpace.swept_is_known` asks whether every point where the
-centre of an obstacle of radius up to ``seen_object_radius_m`` could touch the robot's footprint
-swept along a segment is remembered — only then may the robot translate along it.
+remembers those points; :meth:`SeenSpace.swept_unknown` lists the cells, not remembered, where
+the centre of an obstacle of radius up to ``seen_object_radius_m`` could touch the robot's
+footprint swept along a segment — only where there are none may the robot translate.
 
 **Representation: a small rolling grid of last-seen times.** ``seen_window_m`` × ``seen_window_m``
 around the robot with ``seen_cell_m`` cells (8 m / 0.04 m: 200 × 200 float32 = 160 kB, fixed);
@@ -43,6 +43,7 @@ import numpy.typing as npt
 from apf_common.geometry import Pose2D
 
 _NEVER = -np.inf
+_BIN_RAD = math.radians(0.25)  # bearing bins of the shadow test [rad]
 
 
 @dataclass(frozen=True)
@@ -219,21 +220,30 @@ class SeenSpace:
         rng = np.hypot(fwd, left)
         bearing = np.arctan2(left, fwd)
         seen = (np.abs(bearing) <= h) & (rng >= wedge.min_range_m) & (rng <= wedge.max_range_m)
-        known = np.zeros_like(seen)
-        for ox, oy, orad in objects:
-            ofwd, oleft = ox - wedge.camera_x_m, oy
-            d = math.hypot(ofwd, oleft)
-            if d <= 1e-6:
-                continue
-            b = math.atan2(oleft, ofwd)
-            half = math.asin(min(1.0, orad / d))
-            diff = np.abs(np.remainder(bearing - b + math.pi, 2.0 * math.pi) - math.pi)
-            seen &= ~((rng > d) & (diff <= half))
-            # The object's own disk is known (tracked): an obstacle cannot stand inside it.
-            wx, wy = pose.to_world(ox, oy)
-            known |= (xs[:, None] - wx) ** 2 + (ys[None, :] - wy) ** 2 <= orad * orad
+        if objects:
+            # Shadows through bearing bins: per bin the nearest range an object hides from, so
+            # the cost is one slice per object plus one lookup per cell (200 blobs stay cheap).
+            nbins = math.ceil(2.0 * h / _BIN_RAD) + 1
+            hide_from = np.full(nbins, np.inf)
+            for ox, oy, orad in objects:
+                ofwd, oleft = ox - wedge.camera_x_m, oy
+                d = math.hypot(ofwd, oleft)
+                if d <= 1e-6:
+                    continue
+                b = math.atan2(oleft, ofwd)
+                half = math.asin(min(1.0, orad / d))
+                lo = max(0, math.floor((b - half + h) / _BIN_RAD))
+                hi = min(nbins - 1, math.floor((b + half + h) / _BIN_RAD))
+                if lo <= hi:
+                    np.minimum(hide_from[lo:hi + 1], d, out=hide_from[lo:hi + 1])
+            idx = np.clip(((bearing + h) / _BIN_RAD).astype(np.int64), 0, nbins - 1)
+            seen &= rng <= hide_from[idx]
         view = self._t[si, sj]
-        view[seen | known] = stamp_s
+        view[seen] = stamp_s
+        # The objects' own disks are known (tracked): an obstacle cannot stand inside one.
+        for ox, oy, orad in objects:
+            wx, wy = pose.to_world(ox, oy)
+            self._mark_disk(stamp_s, wx, wy, orad)
 
     # ------------------------------------------------------------------ queries
     def swept_unknown(self, now_s: float, a: tuple[float, float], b: tuple[float, float],
