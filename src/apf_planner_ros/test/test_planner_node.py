@@ -376,7 +376,9 @@ def test_sigterm_sends_zero_command(tmp_path: Any) -> None:
     rig = Rig()
     ex = SingleThreadedExecutor()
     ex.add_node(rig)
-    proc = subprocess.Popen([sys.executable, '-m', 'apf_planner_ros.planner_node'],
+    # look_before_move off: the rig's robot stands still (see the graph fixture).
+    proc = subprocess.Popen([sys.executable, '-m', 'apf_planner_ros.planner_node', '--ros-args',
+                             '-p', 'look_before_move:=false'],
                             env=dict(os.environ), stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT)
     try:
