@@ -354,7 +354,8 @@ def test_mega2560_build_steps_on_its_cnc_shield_pins(tmp_path: Path) -> None:
     elf = build('mega2560')
     with SimMcu(elf, tmp_path / 'stats.json', board='mega2560') as m:
         reply = m.request(p.Hello()).msg
-        assert reply == p.HelloReply(p.PROTOCOL_VERSION, 4, MAX_STEP_RATE, MAX_STEP_ACCEL, WATCHDOG_MS)
+        assert reply == p.HelloReply(p.PROTOCOL_VERSION, 4, MAX_STEP_RATE, MAX_STEP_ACCEL,
+                                     WATCHDOG_MS)
         ack(m, p.Enable(1))
         assert m.stats()['enable_level'] == 0
         target: Rates = (1500, -1500, 750, -3000)

@@ -7,6 +7,7 @@ the driver reports link up, enabled and the wanted rates; exits 0 then, 3 on tim
 from __future__ import annotations
 
 import json
+import math
 import sys
 import time
 
@@ -17,9 +18,25 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from apf_msgs.msg import StepperState
 
 
+def _args() -> tuple[float, float, tuple[int, ...]]:
+    """VX_MPS, TIMEOUT_S, the four rates; a bad one exits 2 with one line saying why."""
+    try:
+        if len(sys.argv) != 7:
+            raise ValueError(f'expected 6 arguments, got {len(sys.argv) - 1}')
+        vx, timeout_s = float(sys.argv[1]), float(sys.argv[2])
+        want = tuple(int(a) for a in sys.argv[3:7])
+        if not (math.isfinite(vx) and abs(vx) <= 10.0):
+            raise ValueError(f'VX_MPS must be a finite speed within ±10 m/s, got {sys.argv[1]}')
+        if not (math.isfinite(timeout_s) and 0.0 < timeout_s <= 600.0):
+            raise ValueError(f'TIMEOUT_S must be in (0, 600], got {sys.argv[2]}')
+    except ValueError as exc:
+        print(f'drive_until_rates.py: error: {exc}; {__doc__.splitlines()[2]}', file=sys.stderr)
+        raise SystemExit(2) from None
+    return vx, timeout_s, want
+
+
 def main() -> None:
-    vx, timeout_s = float(sys.argv[1]), float(sys.argv[2])
-    want = tuple(int(a) for a in sys.argv[3:7])
+    vx, timeout_s, want = _args()
     rclpy.init()
     node = rclpy.create_node('drive_until_rates')
     states: list[StepperState] = []

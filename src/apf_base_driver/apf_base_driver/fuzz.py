@@ -5,7 +5,8 @@ what the input did (frames found, CRC errors, timeouts, refusals):
 
 - ``decoder``: random frame streams with bit flips, cut frames, garbage rich in 0xA5 and gaps
   around the inter-byte timeout. Never an exception; every decoded frame is one that was sent
-  whole (a corrupted frame that passes the CRC is reported, as ``crc_collisions``, not hidden).
+  (a corrupted frame or garbage that passes the CRC is reported, as ``crc_collisions``, not
+  hidden).
 - ``mcu_sim``: the same streams into the simulated microcontroller. Never an exception, never a
   rate above ``max_step_rate``, an ESTOP always stops at once, and a SET_RATES frame repeated
   byte for byte is never applied twice (the sequence rule of PROTOCOL.md).
@@ -89,14 +90,16 @@ def random_chunks(rng: random.Random) -> tuple[list[tuple[float, bytes]], set[by
     whole: set[bytes] = set()
     for _ in range(rng.randint(1, 10)):
         frame = bytearray(p.encode(_random_msg(rng), rng.randrange(256)))
+        # A cut frame can be completed by the bytes after it (a CRC whose last byte is 0xA5,
+        # the next frame's start): still the frame that was sent, so it counts as whole.
+        whole.add(bytes(frame))
         kind = rng.random()
         if kind < 0.15:
+            whole.discard(bytes(frame))
             for bit in rng.sample(range(len(frame) * 8), rng.randint(1, 3)):  # distinct bits
                 frame[bit // 8] ^= 1 << (bit % 8)
         elif kind < 0.3:
             frame = frame[:rng.randrange(1, len(frame))]
-        else:
-            whole.add(bytes(frame))
         out += frame
         if rng.random() < 0.3:
             out += bytes(rng.choice([0xA5, rng.randrange(256)]) for _ in range(rng.randint(1, 12)))

@@ -61,6 +61,9 @@ class StatusFlag(enum.IntFlag):
     RATE_CLAMPED = 1 << 3
 
 
+KNOWN_FLAGS = StatusFlag(sum(StatusFlag))  # every bit this driver knows
+
+
 class NakError(enum.IntEnum):
     """``NAK.error`` codes."""
 
@@ -196,7 +199,7 @@ class Status:
     @property
     def status_flags(self) -> StatusFlag:
         """``flags`` as a :class:`StatusFlag`."""
-        return StatusFlag(self.flags & 0x0F)
+        return StatusFlag(self.flags) & KNOWN_FLAGS  # bits a newer firmware may add are ignored
 
 
 @dataclass(frozen=True)

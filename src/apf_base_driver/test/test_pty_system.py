@@ -316,3 +316,28 @@ def test_one_percent_corrupted_bytes_for_60s(rig: Rig) -> None:
     assert all(x != y for x, y in zip(pos_mid, mock.state['position'], strict=True))
     assert g.states[-1].link_up and g.states[-1].reconnects == 0
     assert g.states[-1].crc_errors > 100
+
+
+def test_hostile_cmd_vel_over_dds_the_driver_process_lives_and_keeps_publishing(rig: Rig) -> None:
+    """``linear.x = 1e308`` (and NaN, and a huge turn) from another process: the driver process
+    stays up, saturates in the command's direction, keeps publishing /odom, and obeys the next
+    sane command."""
+    mock = rig.start_mock()
+    drv = rig.start_driver(mock.link)
+    rig.wait_link_up()
+    g = rig.graph
+    for cmd in (kin.Twist2D(1e308, 0.0, 0.0), kin.Twist2D(0.0, 0.0, -1e308),
+                kin.Twist2D(math.nan, 0.0, 0.0), kin.Twist2D(1e308, -1e308, 1e308)):
+        want = list(kin.twist_to_step_rates(KIN, cmd).rates)
+        g.spin_until(lambda w=want: mock.state['target'] == w, 5.0, f'mock target {want}', cmd,
+                     rig.logs)
+        n = len(g.odom)
+        g.spin_until(lambda n=n: len(g.odom) > n + 10, 3.0, '/odom still published', cmd,
+                     rig.logs)
+        assert drv.poll() is None, rig.logs()
+    forward = list(kin.twist_to_step_rates(KIN, kin.Twist2D(1e308, 0.0, 0.0)).rates)
+    assert forward == [4000, -4000, 4000, -4000]  # full speed forward, not reversed or zero
+    sane = list(kin.twist_to_step_rates(KIN, kin.Twist2D(0.1, 0.0, 0.0)).rates)
+    g.spin_until(lambda: mock.state['target'] == sane, 5.0, 'a sane command applied',
+                 kin.Twist2D(0.1, 0.0, 0.0), rig.logs)
+    assert 'Traceback' not in rig.logs()
