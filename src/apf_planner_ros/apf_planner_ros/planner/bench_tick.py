@@ -115,6 +115,52 @@ def bench(n_obstacles: int, method: str, ticks: int, seed: int, uncapped: bool =
     return out
 
 
+def seen_table(seed: int, frames: int = 300) -> None:
+    """Issue 12: cost of the observed-floor memory with the real camera view (60°, 0.4-2.5 m).
+
+    Per row: ``frames`` frames marked from a robot turning and driving through a field of
+    ``n`` objects in view, and one look-ahead check (hard + preview sweep) per frame.
+    """
+    from apf_planner_ros.planner.search import PREVIEW_M, PREVIEW_WIDEN_M  # noqa: PLC0415
+    from apf_planner_ros.planner.seen_space import SeenSpace, ViewWedge  # noqa: PLC0415
+
+    p = PlannerParams()
+    wedge = ViewWedge(p.camera_x_m, 0.5 * p.camera_fov_rad - 0.05, p.camera_min_range_m + 0.03,
+                      p.camera_max_range_m - 0.1)
+    print(f'\nobserved-floor memory (issue 12): {frames} frames per row, cell {p.seen_cell_m} m, '
+          f'window {p.seen_window_m} m')
+    print('| objects in view | mark frame p50 ms | p99 ms | look-ahead check p50 ms | p99 ms '
+          '| memory kB |')
+    print('|---:|---:|---:|---:|---:|---:|')
+    rng = np.random.default_rng(seed)
+    for n in (0, 5, 20, 200):
+        seen = SeenSpace(p.seen_cell_m, p.seen_window_m, p.seen_memory_s, p.seen_object_radius_m)
+        seen.start(0.0, Pose2D(0.0, 0.0, 0.0), p.seen_start_free_m)
+        objs = [(float(rng.uniform(0.5, 2.4)), float(rng.uniform(-0.8, 0.8)), 0.06)
+                for _ in range(n)]
+        objects = np.array([(x, y, r) for x, y, r in objs]).reshape(-1, 3)
+        mark, check = [], []
+        for k in range(frames):
+            t = 0.05 * k
+            pose = Pose2D(0.002 * k, 0.0, 0.05 * k)
+            c0 = time.thread_time()
+            seen.mark_frame(t, pose, wedge, objs)
+            c1 = time.thread_time()
+            a = (pose.x, pose.y)
+            b = (pose.x + 0.2 * math.cos(pose.yaw), pose.y + 0.2 * math.sin(pose.yaw))
+            far = (pose.x + (0.2 + PREVIEW_M) * math.cos(pose.yaw),
+                   pose.y + (0.2 + PREVIEW_M) * math.sin(pose.yaw))
+            seen.swept_unknown(t, a, b, p.robot_radius_m, objects=objects)
+            seen.swept_unknown(t, a, far, p.robot_radius_m, objects=objects,
+                               widen_m=PREVIEW_WIDEN_M)
+            c2 = time.thread_time()
+            mark.append(1e3 * (c1 - c0))
+            check.append(1e3 * (c2 - c1))
+        print(f'| {n} | {np.percentile(mark, 50):.3f} | {np.percentile(mark, 99):.3f} | '
+              f'{np.percentile(check, 50):.3f} | {np.percentile(check, 99):.3f} | '
+              f'{seen.nbytes / 1024:.0f} |', flush=True)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Print the table; exit status 1 if the 20-obstacle CPU p99 exceeds ``--budget-ms``."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -129,7 +175,12 @@ def main(argv: Sequence[str] | None = None) -> int:
                     'to N (every obstacle tracked: the navigator\'s worst case); 0: never')
     ap.add_argument('--goal-ms', type=float, default=20.0,
                     help='goal for the CPU p99 of the largest row (default 20 ms: 20 Hz holds)')
+    ap.add_argument('--seen-only', action='store_true',
+                    help='only the observed-floor memory table (issue 12)')
     args = ap.parse_args(argv)
+    seen_table(args.seed)
+    if args.seen_only:
+        return 0
     print(f'planner tick benchmark: {args.ticks} ticks per row, python {sys.version.split()[0]},'
           ' one core; fuse = odometry + detections into the world model, tick = visibility/'
           'forgetting + navigator + command')
