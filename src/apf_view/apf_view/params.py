@@ -73,9 +73,13 @@ class ViewParams(ParamTable):
     path_max_points: int = param(4000, 'Most points of the drawn path (older ones thinned).',
                                  10, 100_000)
     page_hidden_markers: str = param(
-        'robot, path, force_attractive, force_repulsive, force_total',
-        'Marker namespaces the page does not draw (it draws the footprint, path and forces '
-        'itself), comma-separated.')
+        'robot, force_attractive, force_repulsive, force_total',
+        'Marker namespaces the page does not draw (it draws the footprint and forces itself), '
+        'comma-separated.')
+    keep_path_without_viewers: bool = param(
+        False, 'Keep odometry subscribed while nobody watches, so the page\'s own path starts '
+        'at the launch (costs a few % of a core; the planner\'s path marker, drawn too, has '
+        'the whole path anyway).', read_only=True)
 
     def cross_errors(self) -> list[str]:
         """Topic list, page image topic and the two ports."""

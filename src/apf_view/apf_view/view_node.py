@@ -111,8 +111,8 @@ class ViewNode(Node):
             Trigger, self.resolve_service_name(getattr(p, f'{a}_service')))
                          for a in ACTIONS}
         page_on = p.page_port > 0
-        self._demand = Demand(
-            always=[t.name for t in self._topics.values() if t.msg_type == ODOM and page_on])
+        self._demand = Demand(always=[t.name for t in self._topics.values() if t.msg_type == ODOM
+                                      and page_on and p.keep_path_without_viewers])
         self._update_page_topics()
         self._wake = self.create_guard_condition(self._guard.wrap('wake', self._on_wake))
         self.create_timer(1.0, self._guard.wrap('discover', self._discover))

@@ -4,6 +4,7 @@ from __future__ import annotations
 import asyncio
 import concurrent.futures
 import json
+import time
 import urllib.error
 import urllib.request
 from collections.abc import Iterator
@@ -113,6 +114,9 @@ def test_socket_pushes_state_path_increments_and_new_images_only(
             assert new == [{'epoch': 0, 'start': 5, 'pts': [[1.0, 0.0]]}]   # only the new point
             assert backend.pages == 1
     asyncio.run(run())
+    deadline = time.monotonic() + 5.0                 # the server sees the close a bit later
+    while backend.pages != 0 and time.monotonic() < deadline:
+        time.sleep(0.01)
     assert backend.pages == 0
 
 

@@ -37,7 +37,8 @@ def test_bad_topic_lists_name_the_entry(text: str, match: str) -> None:
 def test_default_params_are_valid_and_loopback() -> None:
     p = ViewParams()
     assert p.loopback_only and p.address == '127.0.0.1'
-    assert 'path' in p.hidden_marker_namespaces and 'target' not in p.hidden_marker_namespaces
+    assert 'robot' in p.hidden_marker_namespaces and 'target' not in p.hidden_marker_namespaces
+    assert not p.keep_path_without_viewers
 
 
 @pytest.mark.parametrize(('values', 'match'), [

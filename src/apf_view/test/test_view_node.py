@@ -92,8 +92,10 @@ def _subscribers(node: Node, topic: str) -> int:
 def test_page_subscribes_while_open_and_its_button_calls_the_service(graph: dict[str, Any]
                                                                      ) -> None:
     robot = graph['robot']
-    _until(lambda: _subscribers(robot, '/odom') == 1, 10.0, 'the view on /odom (the path)')
+    # The view is discovered (its button clients are seen) and subscribes to nothing.
+    _until(lambda: robot.count_clients('/planner_node/pause') == 1, 10.0, 'the view node')
     assert _subscribers(robot, '/apf/status') == 0, 'nobody watches: no status subscription'
+    assert _subscribers(robot, '/odom') == 0, 'nobody watches: no odometry subscription'
 
     async def page() -> tuple[dict[str, Any], dict[str, Any]]:
         async with websockets.connect(f'ws://127.0.0.1:{graph["page"]}/ws') as ws:
