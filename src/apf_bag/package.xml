@@ -25,6 +25,7 @@
   <test_depend>nav_msgs</test_depend>
   <test_depend>apf_msgs</test_depend>
   <test_depend>rcl_interfaces</test_depend>
+  <test_depend>python3-mcap-ros2-support-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -92,6 +92,23 @@ def test_metadata_and_schema_describe_the_custom_type(tmp_path: Path) -> None:
         assert 'geometry_msgs/Point pixel' in conn.msgdef.data
 
 
+def test_foxglove_decodes_every_message_we_write(tmp_path: Path) -> None:
+    # Foxglove's reference reader and its ROS 2 decoder, from the schema text alone (no ROS).
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    bag = tmp_path / 'run'
+    written = write_bag(bag, 'mcap', 12)
+    with (bag / 'run_0.mcap').open('rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        decoded = [(c.topic, m.log_time, d) for _, c, m, d in reader.iter_decoded_messages()]
+        assert reader.get_header().profile == 'ros2'
+    assert [(t, s) for t, s, _ in decoded] == [(t, s) for t, s, _ in written]
+    dets = [d for t, _, d in decoded if t == '/apf/detections']
+    assert [round(d.objects[0].position.x, 6) for d in dets] == [2.0 + i for i in range(12)]
+    assert [d.data for t, _, d in decoded if t == '/chatter'] == [f'hello {i}' for i in range(12)]
+
+
 def test_split_by_size_lists_every_file_in_order(tmp_path: Path) -> None:
     bag = tmp_path / 'big'
     written = write_bag(bag, 'mcap', 200, SplitPolicy(max_bytes=4000))
