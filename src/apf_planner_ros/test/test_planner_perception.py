@@ -1,0 +1,254 @@
+"""Issue 12, pure: the observed-floor memory, the boundary, the search and the look before moving."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from apf_common.geometry import Pose2D
+from apf_common.world import load_world, worlds_dir
+
+from apf_planner_ros.planner.boundary import Boundary, BoundaryError
+from apf_planner_ros.planner.command import ZERO
+from apf_planner_ros.planner.controller import Controller, PlannerState
+from apf_planner_ros.planner.params import ParamError, PlannerParams
+from apf_planner_ros.planner.perception_worlds import (
+    boundary_overrides,
+    feasible,
+    random_perception_world,
+    run_scene,
+)
+from apf_planner_ros.planner.search import Search
+from apf_planner_ros.planner.seen_space import SeenSpace, ViewWedge
+from apf_planner_ros.planner.world_model import Detection, ObjectKind
+
+WEDGE = ViewWedge(camera_x_m=0.16, half_fov_rad=0.475, min_range_m=0.43, max_range_m=2.4)
+ORIGIN = Pose2D(0.0, 0.0, 0.0)
+
+
+def _space(start_free: float = 0.0) -> SeenSpace:
+    s = SeenSpace(cell_m=0.04, window_m=8.0, memory_s=10.0, object_radius_m=0.1)
+    s.start(0.0, ORIGIN, start_free)
+    return s
+
+
+# ---------------------------------------------------------------------- seen space
+def test_a_frame_marks_its_wedge_and_nothing_beside_it() -> None:
+    s = _space()
+    s.mark_frame(0.0, ORIGIN, WEDGE, [])
+    ahead = s.swept_unknown(0.0, (1.2, 0.0), (1.6, 0.0), 0.245)
+    beside = s.swept_unknown(0.0, (0.0, 1.2), (0.0, 1.6), 0.245)
+    assert len(ahead) == 0, 'floor straight ahead in the view is observed'
+    assert len(beside) > 0, 'floor 90° to the side was never in view'
+
+
+def test_the_shadow_behind_an_object_stays_unobserved_its_disk_is_known() -> None:
+    s = _space()
+    s.mark_frame(0.0, ORIGIN, WEDGE, [(1.2, 0.0, 0.06)])        # base_link, 1.04 m from the lens
+    behind = s.swept_unknown(0.0, (1.7, 0.0), (1.7, 0.0), -0.1)  # one cell, 0.5 m behind it
+    beside = s.swept_unknown(0.0, (1.7, 0.4), (1.7, 0.4), -0.1)
+    disk = s.swept_unknown(0.0, (1.2, 0.0), (1.2, 0.0), -0.1)
+    assert len(behind) and not len(beside) and not len(disk)
+
+
+def test_start_disk_and_body_are_free_the_blind_zone_is_not_seen_by_a_frame() -> None:
+    free = _space(start_free=0.65)
+    assert not len(free.swept_unknown(0.0, (0.0, 0.0), (0.2, 0.0), 0.245))
+    blind = _space(start_free=0.0)
+    blind.mark_frame(0.0, ORIGIN, WEDGE, [])
+    blind.mark_body(0.0, ORIGIN, 0.245)
+    # 0.3-0.5 m ahead is closer than camera_x + min range: no frame observes it.
+    assert len(blind.swept_unknown(0.0, (0.0, 0.0), (0.1, 0.0), 0.245))
+
+
+def test_tracked_objects_and_the_boundary_lift_unknown_cells() -> None:
+    s = _space()
+    s.mark_frame(0.0, ORIGIN, WEDGE, [])
+    a, b = (0.0, 1.5), (0.0, 1.6)
+    assert len(s.swept_unknown(0.0, a, b, 0.245))
+    near = np.array([[0.0, 1.55, 0.06]])
+    # Only the cells within radius + robot radius + object radius of the object are lifted.
+    left = s.swept_unknown(0.0, a, b, 0.245, objects=near)
+    assert len(left) < len(s.swept_unknown(0.0, a, b, 0.245))
+    walls = Boundary.rectangle(-1.0, 1.0, -1.0, 1.0).walls()          # all of it outside
+    assert not len(s.swept_unknown(0.0, a, b, 0.245, walls=walls))
+
+
+def test_memory_expires_and_the_window_rolls_with_bounded_memory() -> None:
+    s = _space()
+    s.mark_frame(0.0, ORIGIN, WEDGE, [])
+    assert not len(s.swept_unknown(5.0, (1.2, 0.0), (1.6, 0.0), 0.245))
+    assert len(s.swept_unknown(10.5, (1.2, 0.0), (1.6, 0.0), 0.245)), 'forgotten after memory_s'
+    nbytes = s.nbytes
+    s.mark_frame(1.0, ORIGIN, WEDGE, [])
+    off_path = (1.5, 0.6)
+    assert not len(s.swept_unknown(1.0, off_path, off_path, -0.1))
+    for k in range(1, 101):      # drive 10 m along x: the window follows, memory stays the same
+        s.mark_body(1.0, Pose2D(0.1 * k, 0.0, 0.0), 0.245)
+    assert s.nbytes == nbytes == 200 * 200 * 4
+    assert len(s.swept_unknown(1.0, off_path, off_path, -0.1)), 'fell out of the window'
+    assert not len(s.swept_unknown(1.0, (9.9, 0.0), (9.9, 0.0), -0.1)), 'body disk kept'
+
+
+# ---------------------------------------------------------------------- boundary
+def test_rectangle_in_the_world_frame_is_placed_in_odom_by_the_start_pose() -> None:
+    b = Boundary.rectangle(0.0, 3.0, 0.0, 2.0, start=Pose2D(1.0, 1.0, math.pi / 2))
+    # The start faces +y of the world: the world's upper wall (y = 2) is 1 m ahead (odom +x).
+    assert b.distance(0.0, 0.0) == pytest.approx(1.0)
+    assert b.distance(0.9, 0.0) == pytest.approx(0.1)
+    assert b.distance(0.0, -1.5) == pytest.approx(0.5)        # odom -y = world +x: x = 2.5
+    assert b.distance(0.0, -2.5) == pytest.approx(-0.5)       # beyond the right wall x = 3
+
+
+def test_wall_circles_stand_for_the_walls_within_millimetres() -> None:
+    b = Boundary.rectangle(0.0, 4.0, 0.0, 3.0)
+    c = b.wall_circles()
+    for x in np.linspace(0.6, 3.4, 8):        # along the lower wall, 0.5 m above it
+        gap = float(np.min(np.hypot(x - c[:, 0], 0.5 - c[:, 1]) - c[:, 2]))
+        assert 0.5 - 0.002 <= gap <= 0.5 + 1e-9, 'the circle hugs the wall line, never inside'
+    assert float(np.min(np.hypot(2.0 - c[:, 0], 1.5 - c[:, 1]) - c[:, 2])) > 1.4
+
+
+def test_degenerate_or_too_small_boundaries_are_refused() -> None:
+    with pytest.raises(BoundaryError, match='convex'):
+        Boundary(np.array([[0, 0], [2, 0], [1, 0.2], [2, 2], [0, 2]], dtype=float))
+    with pytest.raises(ParamError, match='too small'):
+        PlannerParams.from_mapping({'boundary_frame': 'odom', 'boundary_x_min_m': -0.2,
+                                    'boundary_x_max_m': 0.2, 'boundary_y_min_m': -1.0})
+    with pytest.raises(ParamError, match='boundary_world_file'):
+        PlannerParams.from_mapping({'boundary_world_file': '/nonexistent/world.yaml'})
+    with pytest.raises(ParamError, match='seen_start_free_m'):
+        PlannerParams.from_mapping({'seen_start_free_m': 0.3})
+
+
+def test_project_inside_keeps_the_margin() -> None:
+    b = Boundary.rectangle(0.0, 3.0, 0.0, 2.0)
+    x, y = b.project_inside(3.5, 2.4, 0.3)
+    assert b.distance(x, y) == pytest.approx(0.3, abs=1e-6)
+    assert b.project_inside(1.0, 1.0, 0.3) == (1.0, 1.0)
+
+
+# ---------------------------------------------------------------------- controller
+def _ctl(**over: object) -> Controller:
+    return Controller(PlannerParams.from_mapping({'rate_hz': 20.0, **over}))
+
+
+def _feed(ctl: Controller, t: float, yaw: float, dets: list[Detection]) -> None:
+    ctl.on_odometry(t, t, Pose2D(0.0, 0.0, yaw))
+    ctl.on_detections(t, t, dets)
+
+
+def test_no_target_searches_a_full_turn_then_one_zero_and_silence() -> None:
+    ctl = _ctl()
+    yaw, t, first = 0.0, 0.0, None
+    published: list[tuple[PlannerState, bool, float]] = []
+    for _ in range(400):
+        _feed(ctl, t, yaw, [])
+        d = ctl.tick(t)
+        published.append((d.state, d.publish, d.command.wz))
+        if d.state == PlannerState.SEARCHING:
+            first = first or t
+            assert d.publish and d.command.wz > 0.0 and d.command.vx == d.command.vy == 0.0
+        yaw += d.command.wz * 0.05
+        t += 0.05
+    assert first is not None
+    end = [k for k, (s, _, _) in enumerate(published) if s == PlannerState.IDLE and k > 5]
+    assert end, 'the search never ended'
+    assert ctl.tick(t).detail == 'searched 360°: no target in view'
+    after = published[end[0]:]
+    assert sum(p for _, p, _ in after) == 1 and after[0][1] and after[0][2] == 0.0
+    assert math.degrees(ctl.search.turned_rad) == pytest.approx(360.0, abs=8.0)
+    # The target shows up later: the mission starts by itself.
+    _feed(ctl, t, yaw, [Detection(ObjectKind.TARGET, 1.5, 0.0, 0.05, 0.9)])
+    assert ctl.tick(t).state == PlannerState.MOVING
+
+
+def test_search_off_waits_in_idle_and_a_lost_target_is_searched_for() -> None:
+    off = _ctl(search_enabled=False)
+    _feed(off, 0.0, 0.0, [])
+    assert off.tick(0.0).state == PlannerState.IDLE
+    ctl = _ctl(look_before_move=False)
+    t = 0.0
+    for _ in range(5):
+        _feed(ctl, t, 0.0, [Detection(ObjectKind.TARGET, 1.5, 0.0, 0.05, 0.9)])
+        assert ctl.tick(t).state == PlannerState.MOVING
+        t += 0.05
+    states = set()
+    for _ in range(60):              # in view, not detected for > target_timeout_s (2 s)
+        _feed(ctl, t, 0.0, [])
+        states.add(ctl.tick(t).state)
+        t += 0.05
+    assert PlannerState.SEARCHING in states and PlannerState.TARGET_LOST not in states
+    legacy = _ctl(look_before_move=False, search_on_target_lost=False)
+    t = 0.0
+    for _ in range(5):
+        _feed(legacy, t, 0.0, [Detection(ObjectKind.TARGET, 1.5, 0.0, 0.05, 0.9)])
+        legacy.tick(t)
+        t += 0.05
+    for _ in range(60):
+        _feed(legacy, t, 0.0, [])
+        d = legacy.tick(t)
+        t += 0.05
+    assert d.state == PlannerState.TARGET_LOST
+
+
+def test_search_turns_towards_where_the_target_was() -> None:
+    s = Search()
+    s.start(0.0, ORIGIN, (0.0, -1.0))
+    turn = s.update(ORIGIN, PlannerParams())
+    assert turn is not None and turn.wz < 0.0
+
+
+def test_first_move_outside_the_view_is_a_look_not_a_translation() -> None:
+    """Target 80° left, in memory: the robot turns to look before it translates there."""
+    ctl = _ctl(seen_start_free_m=0.65)
+    t, yaw = 0.0, 1.4
+    _feed(ctl, t, yaw, [Detection(ObjectKind.TARGET, 1.6, 0.0, 0.05, 0.9)])  # seen facing it
+    ctl.tick(t)
+    yaw = 0.0   # turned away (the target is now ~80° left, remembered)
+    for _ in range(3):
+        t += 0.05
+        _feed(ctl, t, yaw, [])
+        d = ctl.tick(t)
+        assert d.state == PlannerState.MOVING
+        c, s = math.cos(yaw), math.sin(yaw)
+        v_odom = (c * d.command.vx - s * d.command.vy, s * d.command.vx + c * d.command.vy)
+        # No translation into the unobserved floor on the left beyond the start disk.
+        assert math.hypot(*v_odom) < 0.05
+    assert d.detail.startswith('looking') or d.command == ZERO or abs(d.command.wz) > 0.0
+
+
+# ---------------------------------------------------------------------- closed loop
+@pytest.mark.parametrize('drive', ['holonomic', 'differential'])
+def test_wall_hugging_path_stays_inside_only_with_the_boundary(drive: str) -> None:
+    world = load_world(worlds_dir() / 'wall_hug.yaml')
+    with_b = PlannerParams.from_mapping({**boundary_overrides(world), 'drive_mode': drive})
+    r, st = run_scene(world, with_b, 1, 0.01, 0.06)
+    assert r.state == PlannerState.REACHED and r.min_clearance_m > 0.0 and not st.left_arena
+    r0, st0 = run_scene(world, PlannerParams.from_mapping({'drive_mode': drive}), 1, 0.01, 0.06)
+    assert st0.left_arena, 'without the boundary the shortest way leaves the arena'
+
+
+@pytest.mark.parametrize('name', ['blind_side', 'search_behind'])
+def test_shipped_perception_worlds_are_reached(name: str) -> None:
+    world = load_world(worlds_dir() / f'{name}.yaml')
+    p = PlannerParams.from_mapping(boundary_overrides(world))
+    r, st = run_scene(world, p, 3, 0.01, 0.06)
+    assert r.state == PlannerState.REACHED and r.min_clearance_m > 0.0 and not st.left_arena
+    assert st.search_s > 1.0, 'the target is out of view at the start: it had to search'
+    assert PlannerState.SEARCHING in [s for _, s in r.states]
+
+
+def test_random_perception_scenes_reach_without_collision() -> None:
+    rng = np.random.default_rng(11)
+    done = 0
+    for k in range(12):
+        world = random_perception_world(rng)
+        if not feasible(world, 0.245, 0.09):
+            continue
+        p = PlannerParams.from_mapping({**boundary_overrides(world),
+                                        'drive_mode': ('holonomic', 'differential')[k % 2]})
+        r, st = run_scene(world, p, k, 0.01, 0.06)
+        assert r.min_clearance_m > 0.0 and not st.left_arena, (k, r.state, r.detail)
+        done += r.state == PlannerState.REACHED
+    assert done >= 10
