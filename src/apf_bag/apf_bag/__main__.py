@@ -12,7 +12,7 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-import yaml
+from apf_common import yamlio
 
 from .core import NS_PER_S, QosOverride, SplitPolicy, parse_qos_overrides, parse_remap
 from .errors import BagError, InvalidArgumentError
@@ -79,12 +79,9 @@ def _overrides(path: Path | None) -> dict[str, QosOverride]:
     if path is None:
         return {}
     try:
-        doc = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise InvalidArgumentError(f'cannot read QoS overrides {path}: {exc.strerror}') from None
-    except yaml.YAMLError as exc:
-        raise InvalidArgumentError(f'QoS overrides {path} are not valid YAML: '
-                                   f'{str(exc).splitlines()[0]}') from None
+        doc = yamlio.load(path, what='QoS overrides')
+    except yamlio.YamlError as exc:
+        raise InvalidArgumentError(str(exc)) from None
     return parse_qos_overrides(doc, str(path))
 
 
@@ -147,6 +144,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     except BrokenPipeError:  # e.g. `apf_bag info BAG | head`: the reader went away
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
+    except OSError as exc:  # a disk or file-system error while reading (EIO, a vanished file)
+        print(f'apf_bag {ns.verb}: error: {exc.filename or ""}: {exc.strerror or exc}',
+              file=sys.stderr)
         return 1
 
 
