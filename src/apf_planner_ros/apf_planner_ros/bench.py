@@ -11,6 +11,11 @@ minimum, oscillation and step-limit rates, mean path length ÷ the shortest coll
 (visibility graph, independent of any potential field; over successful runs), smoothness,
 clearance, ms per run. ``--micro`` adds µs per force evaluation for 1, 10, 100 obstacles,
 vectorised vs plain Python loops. Progress goes to stderr, results to stdout.
+
+Bounded: at most :data:`MAX_SCENES` scenes and :data:`MAX_JOBS` worker processes, a seed in
+[0, 2**63); anything else is a one-line ``error:`` and exit status 2. ``--json`` is strict JSON
+(a rate or mean that is not defined, e.g. the path ratio of a method with no success, is
+``null``). It runs the open-loop paper simulator (:mod:`apf_planner_ros.core.simulator`).
 """
 from __future__ import annotations
 
@@ -30,9 +35,11 @@ import numpy as np
 from .core.api import ApfParams, Method
 from .core.forces import compute_forces, compute_forces_loop, compute_forces_rows
 from .core.geometry import shortest_path
-from .core.simulator import SimConfig, SimStatus, simulate
+from .core.simulator import SimConfig, SimStatus, json_safe, simulate
 
 SUBSETS = ('general', 'collinear')
+MAX_SCENES = 100_000
+MAX_JOBS = 64
 
 
 @dataclass(frozen=True)
@@ -268,9 +275,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--kinematic', action='store_true',
                         help='kinematic motion (speed 5, accel 10, dt 0.1) instead of fixed steps')
     args = parser.parse_args(argv)
-    if args.scenes < 1 or args.jobs < 1:
-        print('error: --scenes and --jobs must be >= 1', file=sys.stderr)
-        return 2
+    for option, value, lo, hi in (('--scenes', args.scenes, 1, MAX_SCENES),
+                                  ('--jobs', args.jobs, 1, MAX_JOBS),
+                                  ('--seed', args.seed, 0, 2**63 - 1)):
+        if not lo <= value <= hi:
+            shown = str(value) if len(str(value)) <= 20 else f'{str(value)[:20]}...'
+            print(f'error: {option} {shown}: must be in [{lo}, {hi}]', file=sys.stderr)
+            return 2
     methods = args.method or [m.value for m in Method]
     for name in methods:
         if name not in {m.value for m in Method}:
@@ -283,9 +294,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     summary = summarise(rows, methods)
     micro = micro_benchmark() if args.micro else None
     if args.json:
-        print(json.dumps({'scenes': args.scenes, 'seed': args.seed, 'jobs': args.jobs,
-                          'wall_s': wall, 'config': asdict(cfg), 'subsets': summary,
-                          'micro': micro}, indent=1))
+        print(json.dumps(json_safe({'scenes': args.scenes, 'seed': args.seed, 'jobs': args.jobs,
+                                    'wall_s': wall, 'config': asdict(cfg), 'subsets': summary,
+                                    'micro': micro}), indent=1, allow_nan=False))
         return 0
     print(f'{args.scenes} scenes, seed {args.seed}, {len(methods)} methods, {args.jobs} jobs, '
           f'{cfg.mode} mode: {wall:.1f} s wall')

@@ -1,12 +1,22 @@
-"""Simulate a scenario file with one or more force models.
+"""The scenario CLI: simulate a scenario file with one or more force models (open loop).
+
+Which simulation is which: this CLI runs the *open-loop paper simulator*
+(:mod:`apf_planner_ros.core.simulator`: a point robot that moves along the navigator's
+direction, the paper's fixed step or the kinematic model, no camera, no ROS);
+:mod:`apf_planner_ros.planner.sim_loop` is the *closed-loop planner simulator* (the planner's
+``Controller`` with the simulated camera view, latency and the motion model); the launched
+simulation (fake camera, detector, planner, driver, mock MCU) is ``apf_bringup``'s ``sim``.
 
 Usage::
 
     python -m apf_planner_ros.sim SCENARIO.yaml --method M [--method M2 ...] [--set key=value ...]
         [--json] [--plot out.png] [--field out.png] [--rotate DEG]
 
-``--method all`` runs every model. ``--set`` overrides any ``params`` or ``sim`` key. Exit status:
-0 when the run(s) finished (whatever their status), 2 for a bad scenario or argument.
+``--method all`` runs every model. ``--set`` overrides any ``params`` or ``sim`` key (the value is
+strict YAML: ``--set xi=1e-3``). Exit status: 0 when the run(s) finished (whatever their status),
+2 for a bad scenario, argument or output file, with a one-line ``error:`` on stderr. The scenario
+file is bounded (see :mod:`apf_planner_ros.core.scenario`); ``--json`` is strict JSON (a value
+that is not finite is ``null``).
 """
 from __future__ import annotations
 
@@ -17,11 +27,13 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-import yaml
+from apf_common import yamlio
 
 from .core.api import Method
 from .core.scenario import ScenarioError, load_scenario, rotated, with_overrides
-from .core.simulator import SimResult, simulate
+from .core.simulator import SimResult, json_safe, simulate
+
+MAX_SET_CHARS = 1000  # one --set value [characters]
 
 
 def _parse_set(items: Sequence[str]) -> dict[str, Any]:
@@ -29,8 +41,14 @@ def _parse_set(items: Sequence[str]) -> dict[str, Any]:
     for item in items:
         key, sep, value = item.partition('=')
         if not sep or not key:
-            raise ScenarioError(f'--set {item!r}: expected key=value')
-        overrides[key.strip()] = yaml.safe_load(value)
+            raise ScenarioError(f'--set {item[:60]!r}: expected key=value')
+        if len(value) > MAX_SET_CHARS:
+            raise ScenarioError(f'--set {key.strip()}: value longer than {MAX_SET_CHARS} '
+                                'characters')
+        try:
+            overrides[key.strip()] = yamlio.loads(value, f'--set {key.strip()}')
+        except yamlio.YamlError as exc:
+            raise ScenarioError(str(exc)) from None
     return overrides
 
 
@@ -77,16 +95,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         methods = _methods(args.method)
+        if not math.isfinite(args.rotate):
+            raise ScenarioError(f'--rotate {args.rotate}: expected a finite angle in degrees')
         scenario = with_overrides(load_scenario(args.scenario), _parse_set(args.set))
     except ScenarioError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
     if args.rotate:
-        scenario = rotated(scenario, math.radians(args.rotate))
+        scenario = rotated(scenario, math.radians(args.rotate % 360.0))
     results = [simulate(m, scenario.start, scenario.goal, scenario.obstacles, scenario.params,
                         config=scenario.sim) for m in methods]
     if args.json:
-        print(json.dumps([r.summary() for r in results], indent=1))
+        print(json.dumps(json_safe([r.summary() for r in results]), indent=1, allow_nan=False))
     else:
         print(f'{scenario.name}: start {scenario.start.tolist()} goal {scenario.goal.tolist()} '
               f'{len(scenario.obstacles)} obstacle(s), mode {scenario.sim.mode}')
@@ -94,10 +114,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.plot or args.field:
         from .core import plots  # noqa: PLC0415 (matplotlib only when a figure is asked for)
 
-        if args.plot:
-            plots.plot_paths(scenario, results, args.plot)
-        if args.field:
-            plots.plot_fields(scenario, methods, args.field)
+        for option, path, draw in (
+                ('--plot', args.plot, lambda p: plots.plot_paths(scenario, results, p)),
+                ('--field', args.field, lambda p: plots.plot_fields(scenario, methods, p))):
+            if not path:
+                continue
+            try:
+                draw(path)
+            except (OSError, ValueError) as exc:   # unwritable path, unknown image format
+                print(f'error: {option} {path}: {exc}'.splitlines()[0], file=sys.stderr)
+                return 2
     return 0
 
 

@@ -1,4 +1,11 @@
-"""Simulate one navigator run from a start to a goal and measure the path.
+"""The open-loop paper simulator: one navigator run from a start to a goal, and its path metrics.
+
+A point robot moves along the navigator's direction, with no camera, world model or ROS: what
+the paper's figures and the core's benchmark (``python -m apf_planner_ros.bench``) measure, and
+what the scenario CLI (``python -m apf_planner_ros.sim``) runs. Not to be confused with the
+closed-loop planner simulator (:mod:`apf_planner_ros.planner.sim_loop`: the planner's
+``Controller`` with a simulated camera view and latency) or the launched simulation
+(``apf_bringup``'s ``sim`` launch file).
 
 Two motion modes:
 
@@ -119,7 +126,7 @@ class SimResult:
         return self.status is SimStatus.REACHED
 
     def summary(self) -> dict[str, object]:
-        """JSON-ready metrics (no path)."""
+        """JSON-ready metrics (no path); pass through :func:`json_safe` for strict JSON."""
         return {'method': self.method, 'status': self.status.value, 'reached': self.reached,
                 'steps': self.steps, 'path_length': self.path_length,
                 'smoothness': self.smoothness,
@@ -127,6 +134,17 @@ class SimResult:
                 'final_distance': self.final_distance,
                 'oscillation_count': self.oscillation_count, 'recoveries': self.recoveries,
                 'detail': self.detail, 'elapsed_ms': self.elapsed_ms}
+
+
+def json_safe(value: object) -> object:
+    """``value`` with every non-finite float replaced by None (strict JSON has no NaN/inf)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [json_safe(v) for v in value]
+    return value
 
 
 _NAV_TO_STATUS = {NavState.LOCAL_MINIMUM: SimStatus.LOCAL_MINIMUM,
