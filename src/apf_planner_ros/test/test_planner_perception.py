@@ -1,4 +1,4 @@
-"""Issue 12, pure: the observed-floor memory, the boundary, the search and the look before moving."""
+"""Issue 12, pure: observed-floor memory, boundary, search, look before moving."""
 from __future__ import annotations
 
 import math
@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 from apf_common.geometry import Pose2D
 from apf_common.world import load_world, worlds_dir
-
 from apf_planner_ros.planner.boundary import Boundary, BoundaryError
 from apf_planner_ros.planner.command import ZERO
 from apf_planner_ros.planner.controller import Controller, PlannerState
@@ -47,7 +46,8 @@ def test_the_shadow_behind_an_object_stays_unobserved_its_disk_is_known() -> Non
     s.mark_frame(0.0, ORIGIN, WEDGE, [(1.2, 0.0, 0.06)])        # base_link, 1.04 m from the lens
     behind = s.swept_unknown(0.0, (1.7, 0.0), (1.7, 0.0), -0.1)  # one cell, 0.5 m behind it
     beside = s.swept_unknown(0.0, (1.7, 0.4), (1.7, 0.4), -0.1)
-    disk = s.swept_unknown(0.0, (1.2, 0.0), (1.2, 0.0), -0.1)
+    tracked = np.array([[1.2, 0.0, 0.06]])
+    disk = s.swept_unknown(0.0, (1.25, 0.0), (1.25, 0.0), -0.1, objects=tracked)
     assert len(behind) and not len(beside) and not len(disk)
 
 
@@ -225,7 +225,7 @@ def test_wall_hugging_path_stays_inside_only_with_the_boundary(drive: str) -> No
     with_b = PlannerParams.from_mapping({**boundary_overrides(world), 'drive_mode': drive})
     r, st = run_scene(world, with_b, 1, 0.01, 0.06)
     assert r.state == PlannerState.REACHED and r.min_clearance_m > 0.0 and not st.left_arena
-    r0, st0 = run_scene(world, PlannerParams.from_mapping({'drive_mode': drive}), 1, 0.01, 0.06)
+    _, st0 = run_scene(world, PlannerParams.from_mapping({'drive_mode': drive}), 1, 0.01, 0.06)
     assert st0.left_arena, 'without the boundary the shortest way leaves the arena'
 
 

@@ -26,8 +26,9 @@ Conservative by construction:
   the footprint has its centre in a checked cell;
 * a shadow starts at the detected object's centre range and spans its angular half-width (the
   detector misses an object behind a nearer one only while the nearer one covers its centre);
-* the disk of every detected object counts as known (it is tracked; the safety filter keeps the
-  margin to it);
+* floor beside a tracked object (within its radius + the robot's + ``seen_object_radius_m``)
+  does not block (see :meth:`SeenSpace.swept_unknown`): it is tracked, the safety filter keeps
+  the margin to it;
 * the body's own disk is free wherever the robot has been, and at start-up the disk of
   ``seen_start_free_m`` around the first pose is taken as free: the camera cannot see there
   (the lens's blind zone), so nothing may stand there when the robot is put down.
@@ -240,10 +241,8 @@ class SeenSpace:
             seen &= rng <= hide_from[idx]
         view = self._t[si, sj]
         view[seen] = stamp_s
-        # The objects' own disks are known (tracked): an obstacle cannot stand inside one.
-        for ox, oy, orad in objects:
-            wx, wy = pose.to_world(ox, oy)
-            self._mark_disk(stamp_s, wx, wy, orad)
+        # The objects' own disks are not marked: the tracked ones lift a larger disk round
+        # themselves in swept_unknown.
 
     # ------------------------------------------------------------------ queries
     def swept_unknown(self, now_s: float, a: tuple[float, float], b: tuple[float, float],
@@ -285,18 +284,16 @@ class SeenSpace:
             ry = ry - t * aby
         near = rx * rx + ry * ry <= reach * reach
         unknown = near & (self._t[si, sj] < now_s - self.memory_s)
-        if objects is not None and len(objects) and unknown.any():
-            for ox, oy, orad in objects:
-                if abs(ox - 0.5 * (a[0] + b[0])) + abs(oy - 0.5 * (a[1] + b[1])) > \
-                        4.0 * reach + 2.0 * orad + 1.0:
-                    continue
-                r = orad + radius_m + self.object_radius_m
-                unknown &= (xs[:, None] - ox) ** 2 + (ys[None, :] - oy) ** 2 > r * r
-        if walls is not None and len(walls) and unknown.any():
-            for nx, ny, off in walls:
-                unknown &= nx * xs[:, None] + ny * ys[None, :] - off >= 0.0
         ii, jj = np.nonzero(unknown)
         out = np.column_stack([xs[ii], ys[jj]])
+        if len(out) and objects is not None and len(objects):
+            # Only the few unknown cells are compared with the objects.
+            lift = objects[:, 2] + radius_m + self.object_radius_m
+            d2 = (out[:, None, 0] - objects[None, :, 0]) ** 2 + \
+                (out[:, None, 1] - objects[None, :, 1]) ** 2
+            out = out[~np.any(d2 <= lift[None, :] ** 2, axis=1)]
+        if len(out) and walls is not None and len(walls):
+            out = out[np.all(out @ walls[:, :2].T - walls[:, 2] >= 0.0, axis=1)]
         c = self.cell_m
         inside = (x0 >= (self._i0 + 1) * c and x1 < (self._i0 + self.n - 1) * c and
                   y0 >= (self._j0 + 1) * c and y1 < (self._j0 + self.n - 1) * c)
