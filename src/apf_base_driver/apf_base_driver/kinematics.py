@@ -94,8 +94,6 @@ class KinematicsParams:
         return self.max_step_rate / self.steps_per_rad * self.wheel_radius_m
 
 
-
-
 @dataclass(frozen=True)
 class StepCommand:
     """Step rates per microcontroller channel, after saturation."""
@@ -209,8 +207,6 @@ def wrap_delta(new: int, old: int) -> int:
     """Signed difference ``new - old`` of two int32 counters that may have wrapped."""
     d = (new - old) % INT32_MOD
     return d - INT32_MOD if d >= INT32_MOD // 2 else d
-
-
 
 
 def integrate(pose: Pose2D, d: Twist2D) -> Pose2D:
