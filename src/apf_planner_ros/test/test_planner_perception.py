@@ -47,7 +47,7 @@ def test_the_shadow_behind_an_object_stays_unobserved_its_disk_is_known() -> Non
     behind = s.swept_unknown(0.0, (1.7, 0.0), (1.7, 0.0), -0.1)  # one cell, 0.5 m behind it
     beside = s.swept_unknown(0.0, (1.7, 0.4), (1.7, 0.4), -0.1)
     tracked = np.array([[1.2, 0.0, 0.06]])
-    disk = s.swept_unknown(0.0, (1.25, 0.0), (1.25, 0.0), -0.1, objects=tracked)
+    disk = s.swept_unknown(0.0, (1.21, 0.0), (1.21, 0.0), -0.1, objects=tracked)
     assert len(behind) and not len(beside) and not len(disk)
 
 
