@@ -1,12 +1,16 @@
 """Mission bookkeeping from ground truth: where the robot went, how close it came, how it ended.
 
 Pure: no rclpy. The monitor node feeds odometry and planner states in; the world file gives the
-ground truth (world = start ∘ odom, docs/CONTRACTS.md).
+ground truth (world = start ∘ odom, docs/CONTRACTS.md). In a moving world each odometry sample is
+judged against the objects where they are at its world time (``World.at(t)``, time origin
+``world_start_s``, docs/CONTRACTS.md), and a contact is told apart: the robot moving (it caused
+it) or already at rest (it was struck and could not avoid it).
 """
 from __future__ import annotations
 
 import enum
 import math
+from collections import deque
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -67,6 +71,7 @@ class Sample:
     x: float
     y: float
     yaw: float
+    world_t: float = 0.0   # world time of the sample (moving worlds) [s]
 
 
 @dataclass
@@ -80,6 +85,31 @@ class ForceSample:
     repulsive: tuple[float, float]
     total: tuple[float, float]
     state: str
+
+
+# Robot speed at or below which it counts as at rest [m/s]: a contact then is not its doing.
+AT_REST_MPS = 0.02
+# Odometry span the robot's velocity at a contact is measured over [s].
+_VELOCITY_SPAN_S = 0.1
+# Object paths in track.json: one point per this much world time [s].
+_OBJECT_SAMPLE_S = 0.1
+
+
+@dataclass
+class Contact:
+    """The first touch of the footprint and an obstacle (world frame).
+
+    ``caused_by_robot`` is False when the robot was already at rest (≤ ``AT_REST_MPS``): the
+    obstacle drove into it.
+    """
+
+    time_s: float
+    world_time_s: float
+    obstacle: int
+    robot_speed_mps: float
+    robot_approach_mps: float      # the robot's own velocity component towards the obstacle
+    obstacle_approach_mps: float   # the obstacle's velocity component towards the robot
+    caused_by_robot: bool
 
 
 @dataclass
@@ -98,6 +128,8 @@ class Summary:
     planner_state: str
     planner_detail: str
     states_seen: list[str] = field(default_factory=list)
+    moving_world: bool = False
+    collision: dict[str, Any] | None = None   # Contact as a dict, None without one
 
     def to_json(self) -> dict[str, Any]:
         """A JSON-serialisable dict."""
@@ -123,11 +155,22 @@ class MissionTracker:
         self.t_start_s: float | None = None
         self.t_end_s: float | None = None
         self.pose = world.start
+        self.world_time_s = 0.0
+        self.contact: Contact | None = None
+        self._recent: deque[Sample] = deque()
+        self.objects: list[dict[str, Any]] = [] if world.is_static else [
+            {'kind': kind, 'index': i, 'radius': c.radius, 'path': []}
+            for kind, i, c in ([('target', 0, world.target)] if world.target else []) +
+            [('obstacle', i, o) for i, o in enumerate(world.obstacles)]]
+        self._next_object_sample = 0.0
 
-    def clearance(self, pose: Pose2D) -> float:
-        """Smallest footprint-to-obstacle distance at ``pose`` [m] (inf without obstacles)."""
+    def clearance(self, pose: Pose2D, world_time_s: float = 0.0) -> float:
+        """Smallest footprint-to-obstacle distance at ``pose`` [m] (inf without obstacles).
+
+        The obstacles are taken where they are at ``world_time_s``.
+        """
         return min((rectangle_clearance(pose, self.footprint, o.x, o.y, o.radius)
-                    for o in self.world.obstacles), default=math.inf)
+                    for o in self.world.at(world_time_s).obstacles), default=math.inf)
 
     def inside_arena(self, pose: Pose2D) -> bool:
         """Whether the whole footprint is inside the arena."""
@@ -135,20 +178,61 @@ class MissionTracker:
         return all(a.x_min <= x <= a.x_max and a.y_min <= y <= a.y_max
                    for x, y in footprint_corners(pose, self.footprint))
 
-    def on_odom(self, t_s: float, x: float, y: float, yaw: float) -> None:
-        """Odometry (odom frame) at time ``t_s`` [s]."""
+    def on_odom(self, t_s: float, x: float, y: float, yaw: float,
+                world_time_s: float = 0.0) -> None:
+        """Odometry (odom frame) at time ``t_s`` [s], world time ``world_time_s`` [s]."""
         pose = self.world.start.compose(Pose2D(x, y, yaw))
         if self.path:
             last = self.path[-1]
             self.path_length_m += math.hypot(pose.x - last.x, pose.y - last.y)
-        self.path.append(Sample(t_s, pose.x, pose.y, pose.yaw))
+        sample = Sample(t_s, pose.x, pose.y, pose.yaw, round(world_time_s, 4))
+        self.path.append(sample)
+        self._recent.append(sample)
+        while len(self._recent) > 2 and self._recent[1].t_s <= t_s - _VELOCITY_SPAN_S:
+            self._recent.popleft()
         self.pose = pose
-        self.min_clearance_m = min(self.min_clearance_m, self.clearance(pose))
+        self.world_time_s = world_time_s
+        self._sample_objects(world_time_s)
+        clearance = self.clearance(pose, world_time_s)
+        self.min_clearance_m = min(self.min_clearance_m, clearance)
+        if clearance <= 0.0 and self.contact is None:
+            self.contact = self._contact(t_s, world_time_s, pose)
         if self.outcome is Outcome.RUNNING:
             if self.min_clearance_m <= 0.0:
                 self._finish(Outcome.COLLISION, t_s)
             elif not self.inside_arena(pose):
                 self._finish(Outcome.LEFT_ARENA, t_s)
+
+    def _contact(self, t_s: float, world_time_s: float, pose: Pose2D) -> Contact:
+        """Who moved towards whom at the first touch."""
+        w = self.world
+        i = min(range(len(w.obstacles)), key=lambda k: rectangle_clearance(
+            pose, self.footprint, *w.obstacle_motions[k].position(
+                w.obstacles[k].x, w.obstacles[k].y, world_time_s), w.obstacles[k].radius))
+        o, m = w.obstacles[i], w.obstacle_motions[i]
+        ox, oy = m.position(o.x, o.y, world_time_s)
+        ux, uy = m.velocity_at(o.x, o.y, world_time_s)
+        first = self._recent[0]
+        span = t_s - first.t_s
+        vx, vy = ((pose.x - first.x) / span, (pose.y - first.y) / span) if span > 0.0 \
+            else (0.0, 0.0)
+        d = max(math.hypot(pose.x - ox, pose.y - oy), 1e-9)
+        nx, ny = (pose.x - ox) / d, (pose.y - oy) / d          # obstacle → robot
+        speed = math.hypot(vx, vy)
+        return Contact(round(t_s, 3), round(world_time_s, 3), i, round(speed, 4),
+                       round(-(nx * vx + ny * vy), 4), round(nx * ux + ny * uy, 4),
+                       speed > AT_REST_MPS)
+
+    def _sample_objects(self, world_time_s: float) -> None:
+        """Record where the moving world's objects are (every ``_OBJECT_SAMPLE_S``)."""
+        if not self.objects or world_time_s < self._next_object_sample:
+            return
+        self._next_object_sample = world_time_s + _OBJECT_SAMPLE_S
+        now = self.world.at(world_time_s)
+        for obj in self.objects:
+            c = now.target if obj['kind'] == 'target' else now.obstacles[obj['index']]
+            assert c is not None
+            obj['path'].append((round(world_time_s, 3), round(c.x, 4), round(c.y, 4)))
 
     def on_status(self, t_s: float, state: int, method: str, detail: str,
                   forces: tuple[tuple[float, float], tuple[float, float], tuple[float, float]],
@@ -186,7 +270,7 @@ class MissionTracker:
 
     def final_distance_m(self) -> float:
         """Distance from the robot's centre to the target's centre now [m]."""
-        t = self.world.target
+        t = self.world.at(self.world_time_s).target
         return math.nan if t is None else math.hypot(self.pose.x - t.x, self.pose.y - t.y)
 
     def summary(self) -> Summary:
@@ -205,4 +289,5 @@ class MissionTracker:
             final_distance_m=round(self.final_distance_m(), 4),
             final_pose=(round(self.pose.x, 4), round(self.pose.y, 4), round(self.pose.yaw, 4)),
             planner_state=self.planner_state, planner_detail=self.planner_detail,
-            states_seen=list(self.states_seen))
+            states_seen=list(self.states_seen), moving_world=not self.world.is_static,
+            collision=asdict(self.contact) if self.contact is not None else None)

@@ -34,6 +34,8 @@ launch:
         description: 'Token the page buttons need (required for them off loopback)'}
 - arg: {name: view_port, default: '8080', description: TCP port of the live page}
 - arg: {name: foxglove_port, default: '8765', description: TCP port of the Foxglove WebSocket}
+- arg: {name: world_start_s, default: '0.0',
+        description: 'ROS time [s] of world time 0 for moving objects (docs/CONTRACTS.md); 0 = the first /odom stamp'}
 
 - executable:
     name: mock_mcu
@@ -48,6 +50,7 @@ launch:
     - {from: $(find-pkg-share apf_vision)/config/fake_camera.yaml}
     - {from: $(var params_file)}
     - {name: world_file, value: $(var world)}
+    - {name: world_start_s, value: $(var world_start_s)}
 # cmd_vel, odom, base/state are relative names: namespace:=robot1 moves them, no remaps.
 - group:        # the robot-side nodes as separate processes (the default)
     unless: $(var container)

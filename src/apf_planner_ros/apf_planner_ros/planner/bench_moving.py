@@ -1,12 +1,14 @@
 """Random moving scenes, closed loop: ``python -m apf_planner_ros.planner.bench_moving``.
 
 Issue 17's benchmark: seeded :func:`~apf_planner_ros.planner.world_gen.random_moving_world`
-scenes (obstacles patrolling at 0.05–0.3 m/s, one crossing the straight path; optionally a target
-that walks away and stops) driven by :func:`~apf_planner_ros.planner.sim_loop.run_closed_loop`
-with the same camera, latency and noise as the static tables. Each contact is classified
-(:class:`~apf_planner_ros.planner.sim_loop.Contact`): the robot drove into the obstacle ("robot
-caused", split by whether the world model had tracked it), or it stood still / moved away while
-the obstacle drove into it ("struck"). Scenes are also split by whether every obstacle is slower
+scenes (obstacles at 0.05–0.3 m/s that cross the robot's way, come head-on or go ahead of it,
+among static ones — or, ``--kind patrols``, every obstacle patrolling anywhere; optionally a
+target that walks away and stops) driven by
+:func:`~apf_planner_ros.planner.sim_loop.run_closed_loop` with the same camera, latency and noise as the static tables. Each contact is classified
+(:class:`~apf_planner_ros.planner.sim_loop.Contact`): the robot was moving (it caused it; split
+by whether the world model knew where the obstacle was — a track within 0.1 m of it in the last
+0.5 s — or it came unseen from outside the camera's view), or it was already at rest ("struck":
+it could not avoid it). Scenes are also split by whether every obstacle is slower
 than the robot's ``max_speed_mps``. Also reachable as ``sim_loop --random N --moving``.
 """
 from __future__ import annotations
@@ -27,8 +29,7 @@ from apf_planner_ros.planner.sim_loop import LoopResult, run_closed_loop
 from apf_planner_ros.planner.view_sim import ViewModel
 from apf_planner_ros.planner.world_gen import random_moving_world
 
-CATEGORIES = ('reached', 'caused_tracked', 'caused_unseen', 'struck_at_rest', 'struck_moving',
-              'other')
+CATEGORIES = ('reached', 'caused_tracked', 'caused_unseen', 'struck_at_rest', 'other')
 
 
 @dataclass
@@ -46,9 +47,9 @@ class Tally:
         c = r.contact
         if c is not None:
             if c.caused_by_robot:
-                cat = 'caused_tracked' if r.closest_obstacle[1] else 'caused_unseen'
+                cat = 'caused_tracked' if c.tracked else 'caused_unseen'
             else:
-                cat = 'struck_at_rest' if c.at_rest else 'struck_moving'
+                cat = 'struck_at_rest'
         elif r.state == PlannerState.REACHED:
             cat = 'reached'
             self.times.append(r.time_s)
@@ -66,17 +67,18 @@ class Tally:
         mean_t = float(np.mean(self.times)) if self.times else math.nan
         return (f"| {label} | {self.scenes} | {c['reached']} ({pct:.1f} %) | "
                 f"{c['caused_tracked']} | {c['caused_unseen']} | {c['struck_at_rest']} | "
-                f"{c['struck_moving']} | {c['other']} | {mean_t:.1f} |")
+                f"{c['other']} | {mean_t:.1f} |")
 
 
-HEADER = ('| method / drive / scenes | runs | reached, no contact | robot caused: tracked obstacle '
-          '| robot caused: obstacle never seen | struck at rest | struck while moving away | '
-          'other end | mean time s |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|')
+HEADER = ('| method / drive / scenes | runs | reached, no contact | robot moving: obstacle tracked '
+          '| robot moving: obstacle not tracked (came unseen) | struck at rest | other end | '
+          'mean time s |\n|---|---:|---:|---:|---:|---:|---:|---:|')
 
 
 def run(n: int, *, methods: Sequence[str], drive_modes: Sequence[str], seed: int,
         noise_m: float, latency_s: float, overrides: dict[str, Any], moving_target: bool,
-        speed_mps: tuple[float, float], verbose: bool = False) -> tuple[int, list[str]]:
+        speed_mps: tuple[float, float], kind: str = 'encounters', verbose: bool = False
+        ) -> tuple[int, list[str]]:
     """Run the scenes; returns (robot-caused contacts with tracked obstacles, table lines)."""
     lines = [HEADER]
     bad = 0
@@ -87,7 +89,7 @@ def run(n: int, *, methods: Sequence[str], drive_modes: Sequence[str], seed: int
             slower, faster, total = Tally(), Tally(), Tally()
             t0 = time.monotonic()
             for k in range(n):
-                world = random_moving_world(rng, speed_mps=speed_mps,
+                world = random_moving_world(rng, speed_mps=speed_mps, kind=kind,
                                             moving_target=moving_target)
                 fastest = max((math.hypot(*m.velocity_at(o.x, o.y, m.start_s + 0.5))
                                for o, m in zip(world.obstacles, world.obstacle_motions,
@@ -122,6 +124,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument('--speed', type=float, nargs=2, default=(0.05, 0.3), metavar=('MIN', 'MAX'),
                     help='obstacle speeds [m/s] (default 0.05 0.3)')
     ap.add_argument('--moving-target', action='store_true', help='the target walks away too')
+    ap.add_argument('--kind', choices=('encounters', 'patrols'), default='encounters',
+                    help='encounters: obstacles that cross / come head-on / go ahead on the '
+                         "robot's way; patrols: every obstacle patrols anywhere (stress case)")
     ap.add_argument('--verbose', action='store_true', help='each failure on stderr')
     ap.add_argument('--set', action='append', default=[], metavar='NAME=VALUE')
     args = ap.parse_args(argv)
@@ -131,7 +136,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     bad, lines = run(args.scenes, methods=args.methods, drive_modes=args.drive_modes,
                      seed=args.seed, noise_m=args.noise_m, latency_s=args.latency_s,
                      overrides=overrides, moving_target=args.moving_target,
-                     speed_mps=(args.speed[0], args.speed[1]), verbose=args.verbose)
+                     speed_mps=(args.speed[0], args.speed[1]), kind=args.kind,
+                     verbose=args.verbose)
     print('\n'.join(lines))
     return 1 if bad else 0
 

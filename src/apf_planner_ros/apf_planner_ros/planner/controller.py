@@ -458,7 +458,8 @@ class Controller:
         arrive_m = p.goal_tolerance_m + \
             (p.robot_radius_m + target.radius_m if p.stop_at_target_surface else 0.0)
         remaining = dist - arrive_m
-        if remaining <= 0.0 and target.moving:  # issue 17: arrive only once it stops
+        if remaining <= 0.0 and target.speed_mps > p.track_moving_speed_mps:  # issue 17: arrive
+            # only once it stops (or its velocity is no longer trusted)
             return Decision(PlannerState.MOVING, ZERO, True, f'following the target (moving '
                             f'{target.speed_mps:.2f} m/s): waiting for it to stop', pose=pose,
                             target=target, distance_to_goal_m=dist,

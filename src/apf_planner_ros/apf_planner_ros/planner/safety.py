@@ -40,7 +40,7 @@ import numpy.typing as npt
 from apf_common.geometry import Pose2D, Twist2D
 
 from apf_planner_ros.planner.params import PlannerParams
-from apf_planner_ros.planner.prediction import nearest_on_path
+from apf_planner_ros.planner.prediction import nearest_on_path, time_to_collision
 
 # Approach speed below which the robot counts as no longer closing in [m/s].
 _CLOSING_MPS = 0.02
@@ -99,6 +99,7 @@ def safety_filter(cmd: Twist2D, pose: Pose2D, obstacles: npt.NDArray[np.float64]
         return SafetyResult(cmd, False, False, math.inf)
     p = params
     here = np.array([pose.x, pose.y])
+    now_obstacles = obstacles
     now_clearance = np.hypot(*(here - obstacles[:, :2]).T) - obstacles[:, 2] - p.robot_radius_m
     if velocities is not None and obstacles.shape[0]:
         obstacles = nearest_on_path(obstacles, velocities, here, stopping_horizon_s(p))
@@ -146,6 +147,16 @@ def safety_filter(cmd: Twist2D, pose: Pose2D, obstacles: npt.NDArray[np.float64]
                 k = float(np.min(allowed[over] / np.maximum(approach[over], 1e-12)))
                 v = v * min(max(k, 0.0), 1.0)
             vx, vy = c * float(v[0]) + s * float(v[1]), -s * float(v[0]) + c * float(v[1])
+    evading = False
+    if velocities is not None and bool(np.any(velocities != 0.0)):
+        out_v = np.array([c * vx - s * vy, s * vx + c * vy])
+        best = _evade(here, out_v, (now_obstacles, velocities), (n, allowed), p=p,
+                      heading=(c, s))
+        if best is not None:
+            evading = True
+            limited = True
+            bx, by = float(best[0]), float(best[1])
+            vx, vy = c * bx + s * by, -s * bx + c * by
     wz = cmd.wz
     # Hold the yaw rate while still closing in on an obstacle inside the braking band whose
     # approach had to be (or still is over) the limit: braking gets every wheel's ramp.
@@ -153,7 +164,7 @@ def safety_filter(cmd: Twist2D, pose: Pose2D, obstacles: npt.NDArray[np.float64]
                          -(n @ to_odom(previous)))
     near = clearance - p.safety_margin_m < _braking_band_m(p)
     rotation_held = False
-    if (limited or bool(np.any(closing > allowed))) and \
+    if not evading and (limited or bool(np.any(closing > allowed))) and \
             bool(np.any(near & (closing > _CLOSING_MPS))):
         wz = previous.wz
         rotation_held = wz != cmd.wz
@@ -170,3 +181,50 @@ def _braking_band_m(p: PlannerParams) -> float:
 def stopping_horizon_s(p: PlannerParams) -> float:
     """Time the robot needs to stop from full speed: reaction plus braking [s]."""
     return p.safety_reaction_s + p.max_speed_mps / p.max_accel_mps2
+
+
+_EVADE_DIRECTIONS = 16
+
+
+def _evade(here: npt.NDArray[np.float64], v: npt.NDArray[np.float64],
+           movers: tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]],
+           limits: tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]], *, p: PlannerParams,
+           heading: tuple[float, float]) -> npt.NDArray[np.float64] | None:
+    """Escape or stop when a moving obstacle would reach the robot before it could stop.
+
+    With both velocities held, the time to collision ``ttc`` of the filtered velocity ``v``
+    (odom) with a moving obstacle is compared with the time the robot needs to come to rest from
+    ``v`` (``safety_reaction_s + |v| / max_accel_mps2``). When it is shorter, the velocity is
+    replaced: by the candidate (full speed in one of 16 directions — along ±heading only for a
+    differential base — that keeps every half-plane ``−n·u ≤ allowed``) whose time to collision
+    exceeds its own time to rest by the most, or by zero when no candidate escapes: a robot that
+    cannot avoid the contact is at rest when it comes (passive safety). None: ``v`` is fine.
+    """
+    obstacles, velocities = movers
+    n, allowed = limits
+    moving = np.any(velocities != 0.0, axis=1)
+    obs, vel = obstacles[moving], velocities[moving]
+    reach = p.robot_radius_m + 0.5 * p.safety_margin_m
+
+    def spare(u: npt.NDArray[np.float64]) -> float:
+        ttc = time_to_collision(here, u, obs, vel, reach)
+        need = p.safety_reaction_s + math.hypot(u[0], u[1]) / p.max_accel_mps2
+        return float(ttc.min(initial=math.inf)) - need
+
+    if spare(v) >= 0.0:
+        return None
+    c, s = heading
+    if p.drive_mode == 'differential':
+        dirs = np.array([[c, s], [-c, -s]])
+    else:
+        ang = np.linspace(-math.pi, math.pi, _EVADE_DIRECTIONS, endpoint=False)
+        dirs = np.column_stack([np.cos(ang), np.sin(ang)])
+    best, best_spare = np.zeros(2), spare(np.zeros(2))
+    for d in dirs:
+        u = p.max_speed_mps * d
+        if np.any(-(n @ u) > allowed + 1e-9):
+            continue
+        sp = spare(u)
+        if sp > max(best_spare, 0.0):
+            best, best_spare = u, sp
+    return best

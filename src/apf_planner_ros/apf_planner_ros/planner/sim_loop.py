@@ -1,4 +1,10 @@
-"""Closed loop without ROS: Controller + the core's kinematic model + a limited camera.
+"""The closed-loop planner simulator (no ROS): Controller + the core's kinematic model + a camera.
+
+Which simulation is which: this one closes the loop through the whole planner (world model,
+navigator, command, safety filter) with a simulated camera view; the *open-loop paper
+simulator* (:mod:`apf_planner_ros.core.simulator`, run by the ``python -m apf_planner_ros.sim``
+CLI) moves a point along the navigator's direction only; the launched simulation runs the ROS
+nodes (``apf_bringup``'s ``sim`` launch file).
 
 The robot is the core's holonomic point (:func:`apf_planner_ros.core.motion.step_motion`) plus
 an integrated yaw; the camera reports what :func:`~apf_planner_ros.planner.view_sim.detect` sees
@@ -30,10 +36,11 @@ from apf_planner_ros.planner.world_model import Detection
 
 # Robot speed at or below which it counts as at rest [m/s]: a contact then is not its doing.
 AT_REST_MPS = 0.02
-# A contact is with a tracked obstacle when a track was within this distance of the obstacle's
-# true position [m] during the last TRACKED_WITHIN_S before it [s].
+# A contact is with a tracked obstacle when a track's circle held the obstacle's true circle
+# (within TRACKED_WITHIN_M [m]) during the last TRACKED_WITHIN_S before it [s].
 TRACKED_WITHIN_M = 0.1
 TRACKED_WITHIN_S = 0.5
+TRACKED_SEEN_S = 2.0   # ... and that track was detected within this long [s]
 
 
 @dataclass(frozen=True)
@@ -46,8 +53,10 @@ class Contact:
         robot_speed_mps: the robot's speed then [m/s].
         robot_approach_mps: the robot's own velocity component towards the obstacle [m/s].
         obstacle_approach_mps: the obstacle's velocity component towards the robot [m/s].
-        tracked: the world model knew where it was: a track within ``TRACKED_WITHIN_M`` of it
-            during the last ``TRACKED_WITHIN_S`` (else it came unseen, from outside the view).
+        tracked: the world model knew where it was: a track detected within the last
+            ``TRACKED_SEEN_S`` whose circle held the obstacle's (within ``TRACKED_WITHIN_M``)
+            during the last ``TRACKED_WITHIN_S`` (else it came unseen, from outside the camera's
+            view or through its blind zone).
     """
 
     time_s: float
@@ -160,8 +169,12 @@ def run_closed_loop(world: World, params: PlannerParams, camera: ViewModel | Non
         d = ctl.tick(t)
         for ob in ctl.world.obstacles():
             ox, oy = world.start.to_world(ob.x_m, ob.y_m)
+            # On it: the track's circle (inflated while it coasts) holds the obstacle's, within
+            # TRACKED_WITHIN_M.
             on = [i for i, o in enumerate(now_w.obstacles)
-                  if math.hypot(o.x - ox, o.y - oy) < TRACKED_WITHIN_M]
+                  if math.hypot(o.x - ox, o.y - oy) + o.radius
+                  <= max(ob.radius_m, o.radius) + TRACKED_WITHIN_M
+                  and t - ob.last_seen_s <= TRACKED_SEEN_S]
             ever_tracked.update(on)
             last_tracked.update(dict.fromkeys(on, t))
         if on_tick is not None:

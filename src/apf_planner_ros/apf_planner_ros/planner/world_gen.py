@@ -82,21 +82,28 @@ def _segment_distance(p: tuple[float, float], a: tuple[float, float],
 
 
 def random_moving_world(rng: np.random.Generator, *, speed_mps: tuple[float, float] = (0.05, 0.3),
-                        moving_fraction: float = 0.75, crossing: bool = True,
-                        moving_target: bool = False, min_obstacles: int = 2,
-                        max_obstacles: int = 6, start_clear_m: float = 0.45) -> World:
-    """A seeded random scene whose obstacles move (issue 17), from :func:`random_arena_world`.
+                        kind: str = 'encounters', moving_target: bool = False,
+                        start_clear_m: float = 0.45) -> World:
+    """A seeded random scene whose obstacles move (issue 17).
 
-    Each obstacle moves with probability ``moving_fraction`` (at least one does): back and forth
-    (``loop``) between its place and a point 0.4–1.4 m away in a random direction, at a speed
-    drawn from ``speed_mps``, starting after 0–4 s. With ``crossing`` one more obstacle
-    patrols across the straight start–target line, centred on it 30–70 % of the way, 1.0–1.6 m
-    long. Every path keeps ``start_clear_m`` from the start (the robot is not struck while it
-    waits for its first detections) and 0.2 m from the target's centre, and stays inside the
-    arena. With ``moving_target`` the target walks 0.3–0.6 m at 0.05–0.15 m/s after 2–8 s and
-    stops.
+    ``kind='encounters'`` (default): 1–4 static obstacles as in :func:`random_arena_world`, plus
+    1–3 obstacles that meet the robot on its way: each patrols back and forth (``loop``) over a
+    path through a point 30–80 % of the way along the straight start–target line, either
+    *across* it (within 30° of perpendicular, 1.0–1.8 m long), *head-on* (along it towards the
+    start, 0.6–1.2 m) or *ahead* (along it towards the target, 0.6–1.2 m); timed to arrive
+    about when the robot does (± 2 s). ``kind='patrols'``: the stress case, every obstacle of a
+    :func:`random_arena_world` scene patrols with probability 0.75 (at least one) in a random
+    direction, 0.4–1.4 m, starting after 0–4 s, and one more crosses the line — these also come
+    at the robot from outside its camera's view.
+
+    Speeds are drawn from ``speed_mps``. Every path keeps ``start_clear_m`` from the start (the
+    robot is not struck while it waits for its first detections) and 0.2 m from the target's
+    centre, and stays inside the arena. With ``moving_target`` the target walks 0.3–0.6 m at
+    0.05–0.15 m/s after 2–8 s and stops.
     """
-    base = random_arena_world(rng, min_obstacles, max_obstacles)
+    if kind not in ('encounters', 'patrols'):
+        raise ValueError(f"kind: expected 'encounters' or 'patrols', got {kind!r}")
+    base = random_arena_world(rng, 1, 4) if kind == 'encounters' else random_arena_world(rng)
     assert base.target is not None
     s, tg, a = base.start, base.target, base.arena
     margin = 0.08
@@ -105,43 +112,59 @@ def random_moving_world(rng: np.random.Generator, *, speed_mps: tuple[float, flo
         return a.contains(x, y, margin)
 
     def path_ok(p0: tuple[float, float], p1: tuple[float, float]) -> bool:
-        return inside(*p1) and _segment_distance((s.x, s.y), p0, p1) >= start_clear_m and \
+        return inside(*p0) and inside(*p1) and \
+            _segment_distance((s.x, s.y), p0, p1) >= start_clear_m and \
             _segment_distance((tg.x, tg.y), p0, p1) >= 0.2
-
-    def motion(p0: tuple[float, float], p1: tuple[float, float]) -> Motion:
-        speed = float(rng.uniform(*speed_mps))
-        return Motion(waypoints=((p1[0], p1[1], speed),), loop=True,
-                      start_s=float(rng.uniform(0.0, 4.0)))
 
     obstacles = list(base.obstacles)
     motions = [STATIC] * len(obstacles)
-    order = list(range(len(obstacles)))
-    forced = int(rng.integers(len(obstacles)))
-    for i in order:
-        if i != forced and rng.uniform() >= moving_fraction:
-            continue
-        o = obstacles[i]
-        for _ in range(20):
-            ang, length = rng.uniform(-math.pi, math.pi), rng.uniform(0.4, 1.4)
-            p1 = (o.x + length * math.cos(ang), o.y + length * math.sin(ang))
-            if path_ok((o.x, o.y), p1):
-                motions[i] = motion((o.x, o.y), p1)
-                break
-    if crossing:
-        dx, dy = tg.x - s.x, tg.y - s.y
-        d = math.hypot(dx, dy)
-        nx, ny = -dy / d, dx / d
-        for _ in range(20):
-            f, half = rng.uniform(0.3, 0.7), 0.5 * rng.uniform(1.0, 1.6)
+    dx, dy = tg.x - s.x, tg.y - s.y
+    dist = math.hypot(dx, dy)
+    ux, uy = dx / dist, dy / dist
+    if kind == 'patrols':
+        forced = int(rng.integers(len(obstacles)))
+        for i, o in enumerate(base.obstacles):
+            if i != forced and rng.uniform() >= 0.75:
+                continue
+            for _ in range(20):
+                ang, length = rng.uniform(-math.pi, math.pi), rng.uniform(0.4, 1.4)
+                p1 = (o.x + length * math.cos(ang), o.y + length * math.sin(ang))
+                if path_ok((o.x, o.y), p1):
+                    motions[i] = Motion(waypoints=((p1[0], p1[1], float(rng.uniform(*speed_mps))),),
+                                        loop=True, start_s=float(rng.uniform(0.0, 4.0)))
+                    break
+        encounters = 1
+    else:
+        encounters = int(rng.integers(1, 4))
+    for _ in range(encounters):
+        for _ in range(30):
+            f = rng.uniform(0.3, 0.8)
             cx, cy = s.x + f * dx, s.y + f * dy
-            side = 1.0 if rng.uniform() < 0.5 else -1.0
-            p0 = (cx + side * half * nx, cy + side * half * ny)
-            p1 = (cx - side * half * nx, cy - side * half * ny)
-            if inside(*p0) and path_ok(p0, p1) and \
-                    math.hypot(p0[0] - s.x, p0[1] - s.y) > 0.8:
-                obstacles.append(Cylinder(p0[0], p0[1], 0.06))
-                motions.append(motion(p0, p1))
-                break
+            speed = float(rng.uniform(*speed_mps))
+            way = 'across' if kind == 'patrols' else ('across', 'head-on', 'ahead')[
+                int(rng.integers(3))]
+            if way == 'across':
+                ang = math.atan2(uy, ux) + math.pi / 2 + rng.uniform(-math.pi / 6, math.pi / 6)
+                half = 0.5 * rng.uniform(1.0, 1.8)
+                side = 1.0 if rng.uniform() < 0.5 else -1.0
+                p0 = (cx + side * half * math.cos(ang), cy + side * half * math.sin(ang))
+                p1 = (cx - side * half * math.cos(ang), cy - side * half * math.sin(ang))
+                to_line = half / speed
+            else:
+                length = rng.uniform(0.6, 1.2) * (-1.0 if way == 'head-on' else 1.0)
+                p0, p1 = (cx, cy), (cx + length * ux, cy + length * uy)
+                to_line = 0.0
+            if not path_ok(p0, p1) or math.hypot(p0[0] - s.x, p0[1] - s.y) < 0.8 or \
+                    any(math.hypot(p0[0] - o.x, p0[1] - o.y) < 0.2 for o in obstacles):
+                continue
+            robot_there = f * dist / 0.2 + 1.0   # the robot's time to the line point [s]
+            start = max(0.0, robot_there - to_line + float(rng.uniform(-2.0, 2.0)))
+            if way != 'across':
+                start = float(rng.uniform(0.0, 3.0))
+            obstacles.append(Cylinder(p0[0], p0[1], 0.06))
+            motions.append(Motion(waypoints=((p1[0], p1[1], speed),), loop=True,
+                                  start_s=start))
+            break
     target_motion = STATIC
     if moving_target:
         for _ in range(20):

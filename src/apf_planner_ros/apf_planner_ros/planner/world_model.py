@@ -229,23 +229,32 @@ class _Track:
         self.last_seen = max(self.last_seen, t)
         self.hits += 1
 
-    def state_at(self, now: float, p: PlannerParams) -> tuple[float, float, float, float]:
-        """Position [m] and velocity [m/s] at ``now``.
+    def state_at(self, now: float, p: PlannerParams
+                 ) -> tuple[float, float, float, float, float]:
+        """Position [m], velocity [m/s] and radius [m] at ``now``.
 
-        Extrapolated only while moving, for at most ``track_coast_s`` past the last detection;
-        held (velocity 0) after that.
+        A static track: its smoothed position and radius. A moving one is somewhere between
+        its last estimate and where its velocity would have taken it since (it may have stopped
+        or slowed, unseen): the circle around that segment, centre ``x + v·Δ/2``, radius
+        ``r + |v|·Δ/2``, ``Δ`` the time since the estimate, at most ``track_coast_s``. Beyond
+        that its velocity is no longer trusted (reported 0; the circle stays until the camera
+        sees that it is gone, or ``memory_s``).
         """
         kf = self.kf
         if not self.motion.moving:
-            return self.sx, self.sy, 0.0, 0.0
-        x, y, _ = kf.predicted(now, p.track_coast_s)
+            return self.sx, self.sy, 0.0, 0.0, self.radius
+        age = max(now - kf.t, 0.0)
+        dt = min(age, p.track_coast_s)
+        speed = math.hypot(kf.vx, kf.vy)
+        x, y = kf.x + 0.5 * dt * kf.vx, kf.y + 0.5 * dt * kf.vy
+        radius = self.radius + 0.5 * dt * speed
         if now - self.last_seen > p.track_coast_s:
-            return x, y, 0.0, 0.0
-        return x, y, kf.vx, kf.vy
+            return x, y, 0.0, 0.0, radius
+        return x, y, kf.vx, kf.vy, radius
 
     def frozen(self, now: float, p: PlannerParams) -> TrackedObject:
-        x, y, vx, vy = self.state_at(now, p)
-        return TrackedObject(self.track_id, x, y, self.radius, self.last_seen, self.hits,
+        x, y, vx, vy, radius = self.state_at(now, p)
+        return TrackedObject(self.track_id, x, y, radius, self.last_seen, self.hits,
                              self.in_view, self.unseen_in_view_s(now), vx, vy,
                              self.motion.moving, self.merged)
 
@@ -465,8 +474,9 @@ class WorldModel:
         p = self.params
         c, s = math.cos(pose.yaw), math.sin(pose.yaw)
         cam_x, cam_y = pose.x + c * p.camera_x_m, pose.y + s * p.camera_x_m
-        xy = np.array([t.state_at(self._now, p)[:2] for t in tracks])
-        rad = np.array([t.radius for t in tracks])
+        states = [t.state_at(self._now, p) for t in tracks]
+        xy = np.array([s[:2] for s in states])
+        rad = np.array([s[4] for s in states])
         dx, dy = xy[:, 0] - cam_x, xy[:, 1] - cam_y
         fwd, left = c * dx + s * dy, -s * dx + c * dy
         rng = np.hypot(fwd, left)
@@ -497,9 +507,8 @@ class WorldModel:
     def _refresh(self) -> None:
         if self._array_dirty or len(self._obstacle_array) != len(self._obstacles):
             states = [t.state_at(self._now, self.params) for t in self._obstacles]
-            self._obstacle_array = np.array(
-                [(s[0], s[1], t.radius) for s, t in zip(states, self._obstacles, strict=True)],
-                dtype=np.float64).reshape(-1, 3)
+            self._obstacle_array = np.array([(s[0], s[1], s[4]) for s in states],
+                                            dtype=np.float64).reshape(-1, 3)
             self._velocity_array = np.array([(s[2], s[3]) for s in states],
                                             dtype=np.float64).reshape(-1, 2)
             self._array_dirty = False
