@@ -1,7 +1,9 @@
 """Benchmark of the vision stack: ``python -m apf_vision.bench [--quick] [--no-nodes]``.
 
 Prints (1) detector core ms/frame at 640×480 and 1280×720 on one OpenCV thread, (2) renderer
-ms/frame, (3) detector accuracy on seeded random rendered scenes, (4) node throughput:
+ms/frame, the detector on frames full of specks, a fuzz campaign of hostile images and camera
+models (counts; exceptions must be 0), (3) detector accuracy on seeded random rendered scenes,
+(4) node throughput:
 fake_camera_node → detector_node as separate processes over DDS, images and detections received
 per second by this process at requested camera rates.
 """
@@ -69,6 +71,73 @@ def bench_clutter(repeat: int) -> list[tuple[int, int, float, int, int]]:
                          _time_ms(lambda d=det, i=img: d.detect(i), repeat),
                          len(frame.detections), frame.clipped))
     return rows
+
+
+def bench_fuzz(n: int, seed: int = 0) -> dict[str, int]:
+    """Random hostile images and camera models through the codec, the camera model and detector.
+
+    Each case draws an image layout (encoding, size, step, buffer length; random or structured
+    pixels) and CameraInfo-like intrinsics (finite, NaN, inf, huge, negative values), then runs
+    what detector_node runs. Counts each outcome; ``exceptions`` (anything but the cores' own
+    refusals) and ``invalid_detections`` must be 0.
+    """
+    from apf_vision.camera_model import CameraModelError, Intrinsics, Mounting  # noqa: PLC0415
+    from apf_vision.image_codec import ImageFormatError, decode  # noqa: PLC0415
+
+    rng = np.random.default_rng(seed)
+    wild = [0.0, -1.0, math.nan, math.inf, -math.inf, 1e308, 1e-308]
+    counts = dict.fromkeys(('cases', 'image_refused', 'camera_refused', 'size_mismatch',
+                            'frames_detected', 'detections', 'invalid_detections',
+                            'exceptions'), 0)
+    for _ in range(n):
+        counts['cases'] += 1
+        hostile = rng.random() < 0.5  # else a well-formed image of a random size
+        w = int(rng.choice([1, 3, 15, 16, 17, 64, 160, 320, 640, 100_000] if hostile
+                           else [16, 17, 64, 160, 320, 640]))
+        h = int(rng.choice([1, 3, 16, 48, 120, 240, 480, 70_000] if hostile
+                           else [16, 48, 120, 240, 480]))
+        enc = str(rng.choice(['bgr8', 'rgb8', 'mono8', 'bgra8', ''] if hostile
+                             else ['bgr8', 'rgb8']))
+        step = w * 3 + int(rng.choice([0, 1, 4, -1, 10**6] if hostile else [0, 0, 4]))
+        size = step * h + int(rng.choice([0, -1, 1, -step] if hostile else [0]))
+        size = max(0, min(size, 2_000_000))
+        data = rng.integers(0, 256, size, dtype=np.uint8).tobytes()
+        fx = float(rng.choice([w * 0.87, w * 0.87, float(rng.choice(wild)), w * 1e4]))
+        k = [fx, 0.0, (w - 1) / 2, 0.0, fx, (h - 1) / 2, 0.0, 0.0, 1.0]
+        if rng.random() < 0.2:
+            k[int(rng.integers(0, 9))] = float(rng.choice(wild))
+        d = [0.0] * 5
+        if rng.random() < 0.2:
+            d[int(rng.integers(0, 5))] = float(rng.choice([*wild, 0.1, -0.3]))
+        try:
+            try:
+                img = decode(enc, w, h, step, data)
+            except ImageFormatError:
+                counts['image_refused'] += 1
+                continue
+            if rng.random() < 0.5:  # structured content: coloured blocks to fit
+                img = img.copy()  # the decoded image is a read-only view of the buffer
+                for _ in range(int(rng.integers(1, 20))):
+                    x, y = int(rng.integers(0, w)), int(rng.integers(0, h))
+                    img[y:y + int(rng.integers(1, 60)), x:x + int(rng.integers(1, 60))] = \
+                        (0, 0, 220) if rng.random() < 0.5 else (40, 200, 40)
+            try:
+                cam_w = w if rng.random() < 0.9 else w + 1
+                model = CameraModel(Intrinsics(cam_w, h, tuple(k), tuple(d)), Mounting())
+            except CameraModelError:
+                counts['camera_refused'] += 1
+                continue
+            try:
+                frame = Detector(model).detect(img)
+            except ValueError:
+                counts['size_mismatch'] += 1
+                continue
+            counts['frames_detected'] += 1
+            counts['detections'] += len(frame.detections)
+            counts['invalid_detections'] += sum(not x.is_valid() for x in frame.detections)
+        except Exception:
+            counts['exceptions'] += 1
+    return counts
 
 
 def _time_ms(fn: object, repeat: int) -> float:
@@ -272,7 +341,15 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument('--quick', action='store_true', help='fewer repetitions')
     ap.add_argument('--no-nodes', action='store_true', help='skip the DDS throughput part')
+    ap.add_argument('--fuzz', type=int, default=0, metavar='N',
+                    help='only run N random hostile cases through the cores and print the counts')
     args = ap.parse_args(argv)
+    if args.fuzz:
+        counts = bench_fuzz(args.fuzz)
+        print('| outcome | count |\n|---|---|')
+        for key, value in counts.items():
+            print(f'| {key} | {value} |')
+        return
     cv2.setNumThreads(1)
     repeat = 30 if args.quick else 200
     print(f'# apf_vision benchmark (OpenCV {cv2.__version__}, 1 OpenCV thread, median thread CPU '
@@ -286,6 +363,9 @@ def main(argv: list[str] | None = None) -> None:
     print('|---|---|---|---|---|')
     for n, cap, ms, n_det, clipped in bench_clutter(max(5, repeat // 10)):
         print(f'| {n} | {cap} | {ms:.2f} | {n_det} | {clipped} |')
+    print('\n| fuzz outcome (random hostile images and camera models) | count |\n|---|---|')
+    for key, value in bench_fuzz(2000 if args.quick else 10000).items():
+        print(f'| {key} | {value} |')
     print('\n| condition | objects | position error / tolerance, median | max | '
           'radius error, median | max | missed |')
     print('|---|---|---|---|---|---|---|')

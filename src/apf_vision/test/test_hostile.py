@@ -248,3 +248,12 @@ def test_renderer_draws_moving_objects_where_they_are_at_the_world_time() -> Non
     assert not np.array_equal(r_moving.render(Pose2D(), t_s=0.0), at_3s)
     det = Detector(MODEL).detect(r_moving.render(Pose2D(), t_s=2.0)).detections
     assert len(det) == 1 and math.hypot(det[0].x_m - 1.2, det[0].y_m + 0.2) < 0.03
+
+
+def test_fuzz_campaign_raises_nothing_and_publishes_nothing_invalid() -> None:
+    from apf_vision.bench import bench_fuzz
+
+    counts = bench_fuzz(300, seed=11)
+    assert counts['exceptions'] == 0 and counts['invalid_detections'] == 0, counts
+    assert counts['image_refused'] > 0 and counts['camera_refused'] > 0  # it did probe both
+    assert counts['frames_detected'] > 0
