@@ -90,6 +90,8 @@ def main() -> int:
     e2e_json = run([py, str(REPO / 'tools' / 'bench_e2e.py'), '--json',
                     '--trials', '15' if ns.quick else '40'], 400)
     tick50, tick99 = planner_tick_us('fig10', 1000 if ns.quick else 4000)
+    many = run([py, '-m', 'apf_planner_ros.planner.bench_tick', '--obstacles', '200', '1000',
+                '--methods', 'robust', '--ticks', '100' if ns.quick else '300'], 1200)
 
     rows: list[tuple[str, str, str]] = []
     try:
@@ -108,6 +110,13 @@ def main() -> int:
                  f'1 obstacle: {det1:.2f} ms/frame (apf_vision.bench, median CPU time)'))
     rows.append(('planner tick (Controller.tick, fig10 start)', f'{tick50:.0f} µs p50',
                  f'p99 {tick99:.0f} µs; budget at 20 Hz: 50 000 µs'))
+    for n in (200, 1000):   # issue 18: bounded work whatever arrives (bench_tick, hedge scene)
+        for caps in ('default', f'raised to {n}'):
+            row = rf'^\| robust \| {n} \| {caps} \|'
+            rows.append((f'planner tick, {n} obstacles beside the path, track caps {caps}',
+                         f'{_cell(many, row, 10):.1f} ms CPU p99',
+                         f'p50 {_cell(many, row, 9):.1f} ms, tracked {_cell(many, row, 3):.0f}; '
+                         'goal p99 ≤ 20 ms at 1000'))
     m = re.search(r'SET_RATES → ACK round trip.*?\n\n\|.*?\n\|.*?\n\| ([\d.]+) \| ([\d.]+) \|',
                   driver, re.S)
     rows.append(('command round trip SET_RATES → ACK (pty, 115200 baud modelled)',
@@ -137,6 +146,8 @@ def main() -> int:
     print('## apf_base_driver.bench\n')
     print(driver)
     print(driver_cpu)
+    print('\n## apf_planner_ros.planner.bench_tick --obstacles 200 1000 (hedge scene)\n')
+    print(many)
     return 0
 
 
