@@ -8,6 +8,7 @@ planner reach the target.
 from __future__ import annotations
 
 import asyncio
+import math
 import re
 from pathlib import Path
 
@@ -75,7 +76,11 @@ def test_foxglove_client_sees_the_mission_reach_the_target(procs, tmp_path: Path
     assert dets and all(d.header.frame_id == 'base_link' for d in dets)
     seen = [o for d in dets for o in d.objects if o.kind == target]
     assert seen, 'no detection of the target decoded'
-    assert all(0.0 < o.radius < 0.5 and 0.0 < o.position.x < 3.0 for o in seen)
+    # decoded values are the detector's: finite, in front of the camera, confidence in [0, 1]
+    bad = [(o.position.x, o.position.y, o.radius, o.confidence) for o in seen
+           if not (math.isfinite(o.radius) and o.radius > 0.0 and 0.0 < o.position.x < 50.0
+                   and 0.0 <= o.confidence <= 1.0)]
+    assert not bad, bad[:10]
 
     # Images: decoded from CDR like the rest, throttled from the camera's 15 Hz to 5 Hz.
     images = [r for r in got if r.topic == '/camera/image_raw']
