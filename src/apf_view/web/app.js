@@ -151,7 +151,11 @@
     $('distance').textContent = st.distance_m === null ? '–' : fmt(st.distance_m) + ' m';
     $('obstacles').textContent = String(st.obstacles_tracked);
     const f = st.forces;
-    const mag = (v) => (v[0] === null ? '–' : Math.hypot(v[0], v[1]).toFixed(2));
+    const mag = (v) => {
+      if (v[0] === null) return '–';
+      const m = Math.hypot(v[0], v[1]);
+      return m !== 0 && (m >= 1e4 || m < 1e-2) ? m.toExponential(2) : m.toFixed(2);
+    };
     $('forces').textContent = mag(f.attractive) + ' / ' + mag(f.repulsive) + ' / ' + mag(f.total);
     const p = s.pose;
     $('pose').textContent = p ? fmt(p.x) + ', ' + fmt(p.y) + ' m, ' + fmt(p.yaw * 180 / Math.PI, 0) + '°' : '–';
@@ -281,10 +285,16 @@
       const norm = Math.max(...['attractive', 'repulsive', 'total'].map(
         (n) => (f[n][0] === null ? 0 : Math.hypot(f[n][0], f[n][1]))));
       if (norm > 0 && isFinite(norm)) {
-        const sc = FORCE_ARROW_M / norm;
+        // Directions matter most (the magnitudes are in the planner panel and can differ by
+        // many orders near an obstacle): every non-zero force gets at least a quarter of the
+        // largest one's length.
         for (const n of ['attractive', 'repulsive', 'total']) {
           if (f[n][0] === null) continue;
-          arrow(g, px, py, X(p.x + sc * f[n][0]), Y(p.y + sc * f[n][1]), COLORS[n], n === 'total' ? 3 : 2);
+          const m = Math.hypot(f[n][0], f[n][1]);
+          if (!(m > 0)) continue;
+          const len = FORCE_ARROW_M * (0.25 + 0.75 * m / norm);
+          arrow(g, px, py, X(p.x + len * f[n][0] / m), Y(p.y + len * f[n][1] / m), COLORS[n],
+            n === 'total' ? 3 : 2);
         }
       }
     }
