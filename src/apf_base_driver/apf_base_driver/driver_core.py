@@ -156,6 +156,7 @@ class DriverCore:
         self._hello_tries = 0
         self._last_status_t = 0.0
         self._last_enable_t = -math.inf
+        self._last_resync_t = -math.inf  # last HELLO sent to restart the MCU's SEQ window [s]
         # An MCU ESTOP we caused: on a previous link, or by the previous driver's shutdown (which
         # ends with ESTOP by design), hence True at start. Anything else latches the host ESTOP.
         self._expect_estop = True
@@ -459,12 +460,26 @@ class DriverCore:
                 self.stats.rtt_s.append(now_s - sent)
         elif isinstance(msg, p.Nak):
             self.stats.nak += 1
+            self._sent.pop(msg.seq, None)
             if msg.error == p.NakError.STALE_SEQ:
                 self.stats.nak_stale += 1
-            self._sent.pop(msg.seq, None)
+                self._resync_sequence(now_s)
         elif isinstance(msg, p.Status):
             return self._on_status(msg, now_s)
         return None
+
+    def _resync_sequence(self, now_s: float) -> None:
+        """The MCU's sequence window is ahead of ours (a corrupted frame that passed the CRC
+        with a SEQ far ahead, say): it would ignore our commands, zero included, for up to 128
+        frames. HELLO makes it forget the window; then the current rates go out again."""
+        if now_s - self._last_resync_t < self.params.resend_s:
+            return
+        self._last_resync_t = now_s
+        self._event('warn', 'microcontroller refused a command as stale (NAK STALE_SEQ): '
+                            'HELLO to restart its sequence window, rates sent again')
+        self._send(p.Hello(), now_s)  # its HELLO_REPLY is ignored while RUNNING
+        if not self.estop_latched:  # a refused ENABLE/CLEAR_ESTOP is resent by _reconcile
+            self._write_rates(self._wanted(now_s), now_s)
 
     def _on_hello(self, msg: p.HelloReply, now_s: float) -> None:
         if msg.protocol_version != p.PROTOCOL_VERSION or msg.wheel_count != p.WHEEL_COUNT:

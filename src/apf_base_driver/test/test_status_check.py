@@ -203,3 +203,25 @@ def test_a_bit_flip_in_uptime_never_costs_more_than_a_few_frames(bit: int) -> No
     assert sim.truth is not None
     assert abs(math.remainder(core.odometry.pose.yaw - sim.truth.yaw, 2 * math.pi)) < 0.05
     assert _max_step(yaws) < 0.05
+
+
+def test_a_corrupted_frame_with_a_seq_far_ahead_does_not_lock_the_host_out() -> None:
+    """A frame that passed the CRC with a SEQ 100 ahead moves the MCU's window: the host's next
+    commands are NAKed STALE_SEQ. The host answers with HELLO (the window restarts) and its rates
+    again, so a zero command still stops the wheels within a few ticks, not 128 frames later."""
+    stop_at: list[int] = []
+
+    def forge(core: DriverCore, link: InjectingLink, k: int) -> None:
+        now = core._cmd_t or 0.0  # drive() has just set the command at this tick's time
+        if k == 80:
+            link.sim.receive(p.encode(p.Enable(1), (core._seq + 100) & 0xFF), now)
+        if k >= 81:
+            core.set_command(kin.Twist2D(), now)  # stop
+            core.send_command(now)
+        if k > 81 and not stop_at and link.sim.snapshot().target == (0.0,) * 4:
+            stop_at.append(k)
+
+    core, sim, _ = drive(forge, seconds=2.5)
+    assert core.stats.nak_stale >= 1
+    assert stop_at and stop_at[0] - 81 <= 3, stop_at  # ≤ 3 ticks (60 ms), not ~1.8 s
+    assert any('NAK STALE_SEQ' in e.text for e in core.drain_events())
