@@ -469,9 +469,11 @@ class DriverCore:
         return None
 
     def _resync_sequence(self, now_s: float) -> None:
-        """The MCU's sequence window is ahead of ours (a corrupted frame that passed the CRC
-        with a SEQ far ahead, say): it would ignore our commands, zero included, for up to 128
-        frames. HELLO makes it forget the window; then the current rates go out again."""
+        """Restart the MCU's sequence window: HELLO, then the current rates again.
+
+        The window is ahead of ours after a corrupted frame with a SEQ far ahead passed the CRC,
+        say: the MCU would ignore our commands, zero included, for up to 128 frames.
+        """
         if now_s - self._last_resync_t < self.params.resend_s:
             return
         self._last_resync_t = now_s

@@ -221,7 +221,7 @@ def test_a_corrupted_frame_with_a_seq_far_ahead_does_not_lock_the_host_out() -> 
         if k > 81 and not stop_at and link.sim.snapshot().target == (0.0,) * 4:
             stop_at.append(k)
 
-    core, sim, _ = drive(forge, seconds=2.5)
+    core, _, _ = drive(forge, seconds=2.5)
     assert core.stats.nak_stale >= 1
     assert stop_at and stop_at[0] - 81 <= 3, stop_at  # ≤ 3 ticks (60 ms), not ~1.8 s
     assert any('NAK STALE_SEQ' in e.text for e in core.drain_events())
