@@ -42,6 +42,7 @@ from apf_planner_ros.planner.search import (
     RANGE_EDGE_M,
     VIEW_EDGE_RAD,
     LookAhead,
+    LookResult,
     Search,
 )
 from apf_planner_ros.planner.seen_space import SeenSpace, ViewWedge
@@ -315,6 +316,31 @@ class Controller:
         self._standoff = ((target.x_m, target.y_m), best)
         return best
 
+    def _look_ahead(self, now_s: float, dt: float, cmd: Twist2D, pose: Pose2D, *,
+                    tracked: np.ndarray, target: TrackedObject, direction: np.ndarray,
+                    out: NavOutput) -> LookResult:
+        """Issue 12: keep ``cmd`` on observed floor, or stand and turn to look (yaw-accel limited).
+
+        While looking, the navigator's output is held (``_looking``): standing still must not
+        feed its stuck detector.
+        """
+        p = self.params
+        objects = np.vstack([tracked, [[target.x_m, target.y_m, target.radius_m]]])
+        look = self.look.filter(now_s, cmd, pose, self.seen, p, objects=objects,
+                                direction=(float(direction[0]), float(direction[1])),
+                                walls=self.boundary.walls() if self.boundary is not None else None)
+        if look.stuck:
+            self._looking = None
+            self.look.reset()
+            return look
+        if not look.looking:
+            self._looking = None
+            return look
+        self._looking = out
+        step = p.max_angular_accel_radps2 * dt
+        wz = self._last_cmd.wz + max(-step, min(step, look.command.wz - self._last_cmd.wz))
+        return LookResult(Twist2D(0.0, 0.0, wz), looking=True, detail=look.detail)
+
     # A navigator verdict "no way" within this long of a new track is not latched [s].
     SETTLE_S = 1.0
 
@@ -527,27 +553,14 @@ class Controller:
                             velocity_odom=self._measured_velocity(), walls=self._walls,
                             velocities=velocities).command
         # And only through floor the camera has observed free.
-        objects = tracked if target is None else np.vstack(
-            [tracked, [[target.x_m, target.y_m, target.radius_m]]])
-        look = self.look.filter(now_s, cmd, pose, self.seen, p, objects=objects,
-                                direction=(float(direction[0]), float(direction[1])),
-                                walls=self.boundary.walls() if self.boundary is not None else None)
+        look = self._look_ahead(now_s, dt, cmd, pose, tracked=tracked, target=target,
+                                direction=direction, out=out)
         if look.stuck:
             detail = f'unobserved floor: {look.detail} for {self.look.TIMEOUT_S:.0f} s'
             self._trapped = (goal, detail)
-            self._looking = None
-            self.look.reset()
             return self._stop(PlannerState.TRAPPED, detail, forces=out.forces,
                               direction=direction, **info)
-        if look.looking:
-            self._looking = out
-            wz = self._last_cmd.wz + max(-p.max_angular_accel_radps2 * dt,
-                                         min(p.max_angular_accel_radps2 * dt,
-                                             look.command.wz - self._last_cmd.wz))
-            cmd = Twist2D(0.0, 0.0, wz)
-        else:
-            self._looking = None
-            cmd = look.command
+        cmd = look.command
         if not cmd.is_finite():
             self.report_fault(now_s, f'non-finite command {cmd}')
             return self._stop(PlannerState.FAULT, self._fault_detail, **info)
