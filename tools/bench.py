@@ -26,6 +26,22 @@ from apf_planner_ros.planner.view_sim import ViewModel, detect
 
 REPO = Path(__file__).resolve().parents[1]
 
+# The previous design (commit 0598886: before the one-home/one-main migrations and the launched
+# container), measured on this machine; shown beside today's numbers.
+PREVIOUS = {  # README at 0598886: p50, p99 [ms], separate processes
+    'e2e_separate_ms': (30.4, 88.1),
+    'detections_to_serial_ms': (5.2, 55.9),
+    'camera_to_detections_ms': (12.2, 16.3),
+}
+# tools/bench_cpu.py --workspace <0598886 checkout> --recorder apf_planner_ros.bag, 2 runs of
+# fig10, 4 windows of 5 s, 19:25-19:28 (load 9-13: other work on the machine): median (min–max).
+PREVIOUS_CPU = {
+    'fake_camera_node': '11.6 (10.8–12.3)', 'detector_node': '9.9 (9.2–9.9)',
+    'planner_node': '12.3 (11.6–12.5)', 'driver_node': '10.9 (10.4–11.9)',
+    'mock_mcu': '4.0 (3.8–4.0)', 'record': '10.9 (10.3–11.7)', 'launch': '0.4 (0.2–0.4)',
+    'monitor': '7.1 (6.8–7.5)', 'detector+planner+driver': '33.1 (31.1–34.2)',
+}
+
 
 def run(cmd: list[str], timeout_s: float) -> str:
     """Output of ``cmd`` (stdout; stderr appended when it fails)."""
@@ -72,6 +88,61 @@ def _cell(table: str, row_re: str, col: int) -> float:
     return math.nan
 
 
+def _ms(d: dict[str, float]) -> str:
+    return f"{d['p50_ms']:.1f} / {d['p99_ms']:.1f} ms (n={d['n']})"
+
+
+def e2e_rows(outputs: dict[str, str]) -> list[tuple[str, str, str]]:
+    """Latency rows, separate processes and one process, beside the previous design."""
+    rows = []
+    parsed = {}
+    for mode, text in outputs.items():
+        try:
+            parsed[mode] = json.loads(text)
+        except json.JSONDecodeError:
+            rows.append((f'end to end ({mode})', 'n/a', text.strip()[-300:]))
+    sep, one = parsed.get('separate'), parsed.get('container')
+    for key, label, prev in (
+            ('camera_to_detections', 'frame stamp → detections received (camera → detector)',
+             PREVIOUS['camera_to_detections_ms']),
+            ('detections_to_serial', 'detection → SET_RATES at the MCU (planner → driver → pty)',
+             PREVIOUS['detections_to_serial_ms']),
+            ('frame_to_serial', '**end to end**, frame stamp → SET_RATES at the MCU, p50 / p99',
+             PREVIOUS['e2e_separate_ms'])):
+        rows.append((label,
+                     f"separate {_ms(sep[key]) if sep else 'n/a'}; "
+                     f"one process {_ms(one[key]) if one else 'n/a'}",
+                     f'previous design (separate): {prev[0]:.1f} / {prev[1]:.1f} ms'
+                     + ('; goal p50 ≤ 5, p99 ≤ 15 ms' if key == 'frame_to_serial' else '')))
+    return rows
+
+
+def cpu_table(text: str) -> str:
+    """The CPU table of ``tools/bench_cpu.py --json``, beside the previous design."""
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError:
+        return f'CPU table: n/a ({text.strip()[-300:]})'
+    cpu = data['cpu_pct']
+    c = data['conditions']
+    lines = [f"## CPU of one core per process, standard mission ({c['world']}, 640x480 at 15 fps, "
+             f"recorder without images; median (min–max) of {c['window_s']:.0f} s windows "
+             f"mid-mission, {c['runs']} run(s) per mode; outcomes {data['outcomes']})", '',
+             '| process | previous design | separate processes | one process (container) |',
+             '|---|---|---|---|']
+    names = [n for n in ('fake_camera_node', 'detector_node', 'planner_node', 'driver_node',
+                         'robot_container', 'mock_mcu', 'record', 'launch', 'monitor',
+                         'detector+planner+driver') if any(n in cpu[m] for m in cpu)]
+    for n in names:
+        cells = []
+        for m in ('separate', 'container'):
+            xs = cpu.get(m, {}).get(n, [])
+            cells.append(f'{statistics.median(xs):.1f} ({min(xs):.1f}–{max(xs):.1f})'
+                         if xs else '—')
+        lines.append(f'| {n} | {PREVIOUS_CPU.get(n, "—")} | {cells[0]} | {cells[1]} |')
+    return '\n'.join(lines)
+
+
 def main() -> int:
     """Print the stack table and the packages' own outputs."""
     ap = argparse.ArgumentParser(description=__doc__)
@@ -87,8 +158,12 @@ def main() -> int:
                   '--fuzz', '2000' if ns.quick else '20000'], 600)
     driver_cpu = run([py, '-m', 'apf_base_driver.bench_cpu', '--windows', '1' if ns.quick
                       else '3'], 300)
-    e2e_json = run([py, str(REPO / 'tools' / 'bench_e2e.py'), '--json',
-                    '--trials', '15' if ns.quick else '40'], 400)
+    trials = '15' if ns.quick else '40'
+    e2e = {mode: run([py, str(REPO / 'tools' / 'bench_e2e.py'), '--json', '--trials', trials,
+                      *(['--container'] if mode == 'container' else [])], 600)
+           for mode in ('separate', 'container')}
+    cpu_json = run([py, str(REPO / 'tools' / 'bench_cpu.py'), '--json',
+                    '--runs', '1' if ns.quick else '2'], 900)
     tick50, tick99 = planner_tick_us('fig10', 1000 if ns.quick else 4000)
     many = run([py, '-m', 'apf_planner_ros.planner.bench_tick', '--obstacles', '200', '1000',
                 '--methods', 'robust', '--ticks', '100' if ns.quick else '300'], 1200)
@@ -122,25 +197,15 @@ def main() -> int:
     rows.append(('command round trip SET_RATES → ACK (pty, 115200 baud modelled)',
                  f'{m.group(1)} ms p50' if m else 'n/a',
                  f'p99 {m.group(2)} ms' if m else driver[-200:]))
-    try:
-        e2e = json.loads(e2e_json)
-        cam, ser = e2e['camera_to_detections'], e2e['detections_to_serial']
-        rows.append(('frame stamp → detections received (fake camera → detector)',
-                     f"{cam['p50_ms']:.1f} ms p50", f"p99 {cam['p99_ms']:.1f} ms, n={cam['n']}"))
-        rows.append(('detection → SET_RATES received by the MCU (planner → driver → pty)',
-                     f"{ser['p50_ms']:.1f} ms p50", f"p99 {ser['p99_ms']:.1f} ms, n={ser['n']}"))
-        full = e2e['frame_to_serial']
-        rows.append(('**end to end**, frame stamp → SET_RATES received by the MCU (whole chain)',
-                     f"{full['p50_ms']:.1f} ms p50",
-                     f"p99 {full['p99_ms']:.1f} ms, n={full['n']}; goal p50 ≤ 5, p99 ≤ 15"))
-    except (json.JSONDecodeError, KeyError, TypeError):
-        rows.append(('end to end', 'n/a', e2e_json.strip()[-300:]))
+    rows += e2e_rows(e2e)
 
     load = os.getloadavg()[0]
     print(f'# APF stack benchmark ({os.cpu_count()} CPUs, load {load:.1f})\n')
     print('| what | result | notes |\n|---|---|---|')
     for r in rows:
         print(f'| {r[0]} | {r[1]} | {r[2]} |')
+    print()
+    print(cpu_table(cpu_json))
     print('\n## apf_vision.bench --quick --no-nodes\n')
     print(vision)
     print('## apf_base_driver.bench\n')

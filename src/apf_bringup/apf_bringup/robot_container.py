@@ -2,7 +2,8 @@
 
 The Python analogue of a ROS 2 component container: ``detector_node``, ``planner_node`` and
 ``driver_node`` (by default; ``--nodes`` chooses) are created in one process and spun by one
-executor (:func:`apf_common.node.run_nodes` with several factories). Topics, node names and
+executor (:func:`apf_common.node.run_nodes` with several factories; rclpy's EventsExecutor by
+default, ``--executor single`` for the SingleThreadedExecutor). Topics, node names and
 parameters are those of the separate processes, so nothing else changes; the launch files start
 it with ``container:=true``::
 
@@ -92,6 +93,9 @@ def main(argv: Sequence[str] | None = None) -> None:
                          f'(default {",".join(DEFAULT_NODES)})')
     ap.add_argument('--param', action='append', default=[], metavar='NODE:NAME:=VALUE',
                     help='one node\'s parameter (repeatable)')
+    ap.add_argument('--executor', choices=('events', 'single'), default='events',
+                    help="rclpy's EventsExecutor (C++ event queue, the default) or the "
+                         'SingleThreadedExecutor')
     ns = ap.parse_args(own)
     kinds = [k.strip() for k in ns.nodes.split(',') if k.strip()]
     bad = [k for k in kinds if k not in NODES]
@@ -107,7 +111,8 @@ def main(argv: Sequence[str] | None = None) -> None:
             extra = ['--params-file', str(params_file(node_params, Path(tmp)))]
             ros = [*ros, *extra] if ros else ['--ros-args', *extra]
         factories = [FACTORIES[k] for k in kinds]
-        code = run_nodes(factories, 'robot_container', [sys.argv[0], *ros])
+        code = run_nodes(factories, 'robot_container', [sys.argv[0], *ros],
+                         events_executor=ns.executor == 'events')
     if code:
         raise SystemExit(code)
 
