@@ -532,3 +532,16 @@ def test_fake_camera_renders_moving_objects_at_the_frame_stamp(graph: Graph,
         assert len(found) == 1, t
         assert math.hypot(found[0].x_m - want.x, found[0].y_m - want.y) < 0.03, (t, want,
                                                                                   found[0])
+
+
+def test_detector_parameters_as_users_write_them(graph: Graph) -> None:
+    node = graph.add(DetectorNode(context=graph.context, parameter_overrides=[
+        Parameter('max_range_m', value=3)]))  # an integer for a float parameter
+    assert node.get_parameter('max_range_m').value == 3
+    res = node.set_parameters([Parameter('max_objetcs', value=5)])[0]
+    assert not res.successful and 'did you mean max_objects' in res.reason
+    assert node.set_parameters([Parameter('min_radius_m', value=1)])[0].successful is False
+    assert node.set_parameters([Parameter('max_objects', value=5)])[0].successful
+    with pytest.raises(Exception, match='camera_height_m'):
+        DetectorNode(context=graph.context, parameter_overrides=[
+            Parameter('camera_height_m', value=float('nan'))])
