@@ -545,3 +545,28 @@ def test_detector_parameters_as_users_write_them(graph: Graph) -> None:
     with pytest.raises(Exception, match='camera_height_m'):
         DetectorNode(context=graph.context, parameter_overrides=[
             Parameter('camera_height_m', value=float('nan'))])
+
+
+def test_detector_storm_of_random_camera_info_and_images(graph: Graph) -> None:
+    """200 seeded random CameraInfo and Image messages: refused or used, never an exception."""
+    h = DetectorHarness(graph)
+    rng = np.random.default_rng(5)
+    wild = [0.0, -1.0, math.nan, math.inf, -math.inf, 1e308, 1e-308, 554.3, 319.5]
+    for _ in range(200):
+        w = int(rng.choice([0, 1, 3, 16, 64, 640, 2**31]))
+        hh = int(rng.choice([0, 1, 3, 16, 48, 480, 2**31]))
+        k = [float(rng.choice(wild)) for _ in range(9)]
+        d = [float(rng.choice(wild)) for _ in range(int(rng.choice([0, 4, 5, 8, 3])))]
+        info = raw_info(w, hh, k, d)
+        info.distortion_model = str(rng.choice(['plumb_bob', 'equidistant', '', 'x' * 300]))
+        h.pub_info.publish(info)
+        iw, ih = int(rng.choice([1, 16, 64, 640])), int(rng.choice([1, 16, 48, 480]))
+        step = iw * 3 + int(rng.choice([0, 0, 1, -1]))
+        n = max(0, step * ih + int(rng.choice([0, 0, -1, 7])))
+        h.pub_img.publish(raw_image(iw, ih, step, n, str(rng.choice(['bgr8', 'rgb8', 'mono8']))))
+        graph.executor.spin_once(timeout_sec=0.005)
+    d = h.send(image_msg(frame(), 'camera_optical', h.node.get_clock().now().to_msg()), 901)
+    assert d is not None
+    assert_scene(d)
+    graph.spin_until(lambda: len(diag_values(h.diags, 'callback_errors')) >= 1, 5.0, 'diag')
+    assert diag_values(h.diags, 'callback_errors')[-1] == '0'  # every input handled, none raised
