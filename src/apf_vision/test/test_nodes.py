@@ -570,3 +570,38 @@ def test_detector_storm_of_random_camera_info_and_images(graph: Graph) -> None:
     assert_scene(d)
     graph.spin_until(lambda: len(diag_values(h.diags, 'callback_errors')) >= 1, 5.0, 'diag')
     assert diag_values(h.diags, 'callback_errors')[-1] == '0'  # every input handled, none raised
+
+
+def test_fake_camera_draws_the_odometry_pose_interpolated_to_the_capture_time(
+        graph: Graph, tmp_path: Path) -> None:
+    from apf_vision.detector import Detector
+
+    world_file = tmp_path / 'one.yaml'
+    world_file.write_text('arena: {x_min: -1.0, x_max: 4.0, y_min: -2.0, y_max: 2.0}\n'
+                          'start: [0.0, 0.0, 0.0]\nobstacles:\n  - [2.2, 0.0, 0.07, 0.2]\n')
+    graph.add(FakeCameraNode(context=graph.context, parameter_overrides=[
+        Parameter('world_file', value=str(world_file)), Parameter('fps', value=30.0)]))
+    images = graph.collect(Image, 'camera/image_raw', qos_profile_sensor_data)
+    pub = graph.probe.create_publisher(Odometry, 'odom', 10)
+    graph.spin_until(lambda: pub.get_subscription_count() > 0, 5.0, 'odom subscriber')
+    # Two samples bracketing the next 1.5 s: x goes 0 → 0.6 m; frames in between are drawn at
+    # the pose interpolated to their stamps.
+    t0 = graph.probe.get_clock().now().nanoseconds * 1e-9 + 0.2
+    for t, x in ((t0, 0.0), (t0 + 1.5, 0.6)):
+        m = odom(x, 0.0, 0.0, stamp_s=int(t))
+        m.header.stamp.nanosec = int(round((t - int(t)) * 1e9)) % 1_000_000_000
+        pub.publish(m)
+    graph.spin_until(lambda: any(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 > t0 + 1.2
+                                 for m in images), 10.0, 'frames across the interval')
+    det = Detector(MODEL)
+    checked = 0
+    for m in images:
+        t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+        if not t0 + 0.1 < t < t0 + 1.4:
+            continue
+        x_robot = 0.6 * (t - t0) / 1.5
+        found = det.detect(np.frombuffer(m.data, np.uint8).reshape(480, 640, 3)).detections
+        assert len(found) == 1
+        assert abs(found[0].x_m - (2.2 - x_robot)) < 0.03, (t - t0, found[0].x_m, 2.2 - x_robot)
+        checked += 1
+    assert checked >= 10
