@@ -2,6 +2,10 @@
 from __future__ import annotations
 
 import json
+import os
+import signal
+import subprocess
+import sys
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -85,3 +89,63 @@ def test_monitor_bad_world_file(ros: None, tmp_path: Path) -> None:
 
     with pytest.raises(WorldError, match='cannot read world file'):
         MissionMonitor([Parameter('world_file', value=str(tmp_path / 'none.yaml'))])
+
+
+# ---------------------------------------------------------------------- main(): the node idiom
+def _monitor_proc(*ros_args: str) -> subprocess.Popen[str]:
+    return subprocess.Popen([sys.executable, '-m', 'apf_bringup.mission_monitor', '--ros-args',
+                             *ros_args], env=dict(os.environ), stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+
+
+@pytest.mark.parametrize(('args', 'expect'), [
+    (('-p', 'world_file:=/no/such/world.yaml'), 'cannot read world file'),
+    (('-p', f'world_file:={WORLD}', '-p', 'timeout_sx:=5.0'),
+     'timeout_sx (did you mean timeout_s?)'),
+    (('-p', f'world_file:={WORLD}', '-p', 'timeout_s:=0.0'), 'timeout_s'),
+])
+def test_main_invalid_configuration_exits_2(args: tuple[str, ...], expect: str) -> None:
+    proc = _monitor_proc(*args)
+    out, _ = proc.communicate(timeout=30.0)
+    assert proc.returncode == 2, out
+    assert expect in out and 'Traceback' not in out, out
+
+
+def test_main_exit_status_is_the_verdict(ros: None) -> None:
+    """0 after a safe REACHED; 1 when stopped by SIGTERM before the end (not a success)."""
+    source = rclpy.create_node('fake_stack_main')
+    odom_pub = source.create_publisher(Odometry, 'odom', 10)
+    status_pub = source.create_publisher(PlannerStatus, 'apf/status', 10)
+    ex = SingleThreadedExecutor()
+    ex.add_node(source)
+    procs = []
+    try:
+        stopped = _monitor_proc('-p', f'world_file:={WORLD}')
+        procs.append(stopped)
+        run_until(ex, lambda: odom_pub.get_subscription_count() > 0, 20.0)
+        stopped.send_signal(signal.SIGTERM)
+        assert stopped.wait(timeout=10.0) == 1
+        proc = _monitor_proc('-p', f'world_file:={WORLD}', '-p', 'settle_s:=0.2')
+        procs.append(proc)
+        run_until(ex, lambda: odom_pub.get_subscription_count() > 0, 20.0)
+        x, deadline = 0.0, time.monotonic() + 20.0
+        while proc.poll() is None and time.monotonic() < deadline:
+            o = Odometry()
+            o.pose.pose.position.x = x
+            o.pose.pose.orientation.w = 1.0
+            odom_pub.publish(o)
+            s = PlannerStatus()
+            s.state = PlannerStatus.REACHED if x >= 1.0 else PlannerStatus.MOVING
+            status_pub.publish(s)
+            x = min(x + 0.05, 1.0)
+            run_until(ex, lambda: False, 0.02)
+        out = proc.communicate(timeout=10.0)[0]
+        assert proc.returncode == 0, out
+        assert 'MISSION ' in out and '"REACHED"' in out
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+            p.wait()
+        ex.shutdown()
+        source.destroy_node()
