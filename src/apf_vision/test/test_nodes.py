@@ -589,7 +589,7 @@ def test_fake_camera_draws_the_odometry_pose_interpolated_to_the_capture_time(
     t0 = graph.probe.get_clock().now().nanoseconds * 1e-9 + 0.2
     for t, x in ((t0, 0.0), (t0 + 1.5, 0.6)):
         m = odom(x, 0.0, 0.0, stamp_s=int(t))
-        m.header.stamp.nanosec = int(round((t - int(t)) * 1e9)) % 1_000_000_000
+        m.header.stamp.nanosec = round((t - int(t)) * 1e9) % 1_000_000_000
         pub.publish(m)
     graph.spin_until(lambda: any(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 > t0 + 1.2
                                  for m in images), 10.0, 'frames across the interval')
