@@ -70,11 +70,12 @@ def _yaw(q: Any) -> float:
 
 
 # Unit circles of the marker rings, computed once: (cos, sin) per vertex, closed.
-_RING48 = tuple((math.cos(2.0 * math.pi * k / 48), math.sin(2.0 * math.pi * k / 48))
-                for k in range(49))
+_RING24 = tuple((math.cos(2.0 * math.pi * k / 24), math.sin(2.0 * math.pi * k / 24))
+                for k in range(25))
 _RING32 = tuple((math.cos(2.0 * math.pi * k / 32), math.sin(2.0 * math.pi * k / 32))
                 for k in range(33))
 _MARKER_OBSTACLES_MAX = 200  # obstacles drawn at most (the nearest to the robot)
+_MARKER_PATH_MAX = 500  # points of the travelled path drawn at most (evenly thinned beyond)
 
 
 class PlannerNode(Node):
@@ -104,6 +105,8 @@ class PlannerNode(Node):
         self._seen_points: list[Point] = []      # observed floor, as marker points
         self._seen_points_s = -math.inf          # when they were built [s, node clock]
         self._tick_ms: deque[float] = deque(maxlen=200)
+        # Detections callback entry (message received) -> its /cmd_vel published [ms].
+        self._react_ms: deque[float] = deque(maxlen=200)
         self._counts = {'detections': 0, 'odom': 0, 'rejected': 0, 'commands': 0, 'ticks': 0}
         self._rates_at = (time.monotonic(), 0, 0)
         self._ticks_since_markers = 0
@@ -178,6 +181,7 @@ class PlannerNode(Node):
             self._tick_now()
 
     def _on_detections(self, msg: Detections) -> None:
+        t_in = time.perf_counter()
         self._counts['detections'] += 1
         if msg.header.frame_id != self._params.base_frame:
             self._counts['rejected'] += 1
@@ -197,7 +201,10 @@ class PlannerNode(Node):
             self.get_logger().warning('; '.join(report.rejected), throttle_duration_sec=1.0)
         if self._params.react_to_detections:
             # Act on what the camera saw now rather than up to one timer period later.
+            published = self._counts['commands']
             self._on_tick(from_timer=False)
+            if self._counts['commands'] != published:
+                self._react_ms.append(1e3 * (time.perf_counter() - t_in))
 
     def _on_pause(self, _req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
         self._controller.pause()
@@ -327,7 +334,7 @@ class PlannerNode(Node):
             ring = marker('influence', ob.track_id, Marker.LINE_STRIP, (0.1, 0.8, 0.1, 0.4))
             ring.scale.x = 0.01
             r = ob.radius_m + p.robot_radius_m + p.influence_radius_m
-            ring.points = [Point(x=ob.x_m + r * c, y=ob.y_m + r * s) for c, s in _RING48]
+            ring.points = [Point(x=ob.x_m + r * c, y=ob.y_m + r * s) for c, s in _RING24]
             out.markers.append(ring)
         if d.pose is not None:
             foot = marker('robot', 0, Marker.LINE_STRIP, (0.2, 0.4, 1.0, 0.8))
@@ -354,7 +361,9 @@ class PlannerNode(Node):
         if len(self._path) >= 2:
             path = marker('path', 0, Marker.LINE_STRIP, (0.2, 0.4, 1.0, 0.8))
             path.scale.x = 0.015
-            path.points = list(self._path_points)
+            step = -(-len(self._path_points) // _MARKER_PATH_MAX)
+            pts = list(self._path_points)
+            path.points = pts[::step] + ([pts[-1]] if (len(pts) - 1) % step else [])
             out.markers.append(path)
         self._issue12_markers(marker, out)
         self._marker_pub.publish(out)
@@ -385,6 +394,15 @@ class PlannerNode(Node):
             seen.points = self._seen_points
             out.markers.append(seen)
 
+    def _react_values(self) -> dict[str, str]:
+        """The planner's share of the end-to-end latency: detections in -> /cmd_vel out."""
+        react = sorted(self._react_ms)
+        if not react:
+            return {'detection_to_cmd_ms_p50': 'nan', 'detection_to_cmd_ms_p99': 'nan'}
+        p99 = react[min(len(react) - 1, int(0.99 * len(react)))]
+        return {'detection_to_cmd_ms_p50': f'{react[len(react) // 2]:.3f}',
+                'detection_to_cmd_ms_p99': f'{p99:.3f}'}
+
     def _publish_diagnostics(self) -> None:
         if self._diag_pub.get_subscription_count() == 0:
             return  # nobody listening; the rates below are then over the longer span
@@ -411,6 +429,7 @@ class PlannerNode(Node):
             'obstacles_tracked': str(len(self._controller.world)),
             'tick_ms_p50': f'{ticks[len(ticks) // 2]:.3f}' if ticks else 'nan',
             'tick_ms_max': f'{ticks[-1]:.3f}' if ticks else 'nan',
+            **self._react_values(),
             'rejected_inputs': str(self._counts['rejected']),
             'commands_published': str(self._counts['commands']),
             'callback_errors': str(self._guard.total),
@@ -429,8 +448,10 @@ class PlannerNode(Node):
 
 
 #: Console script ``planner_node``: runs the node until SIGINT/SIGTERM, always leaving a zero
-#: command behind (``PlannerNode.stop_safely``); exit status 2 for invalid parameters.
-main = main_for(PlannerNode, 'planner_node')
+#: command behind (``PlannerNode.stop_safely``); exit status 2 for invalid parameters. It spins
+#: on rclpy's EventsExecutor (a C++ event queue): the SingleThreadedExecutor's Python loop
+#: rebuilding its wait set for every message was a large share of the node's CPU.
+main = main_for(PlannerNode, 'planner_node', events_executor=True)
 
 
 if __name__ == '__main__':
