@@ -36,6 +36,7 @@ from pathlib import Path
 
 import rclpy
 import ros_domain
+from apf_bringup.processes import Managed, ProcessGroup
 from setuptools import find_packages  # type: ignore[import-untyped]
 
 # Console scripts that run as ROS nodes: extra arguments so they can start on any machine
@@ -43,7 +44,9 @@ from setuptools import find_packages  # type: ignore[import-untyped]
 # ``{install}`` is replaced by the install base.
 NODE_ARGS: dict[str, list[str]] = {
     'driver_node': ['--ros-args', '-p', 'port:=mock'],
-    'camera_node': ['--ros-args', '-p', 'device:=/nonexistent/video0'],
+    # autostart:=false: with autostart a camera that cannot be opened exits 1 (EXIT_FAILURE);
+    # unconfigured, the lifecycle node starts and waits for a manager.
+    'camera_node': ['--ros-args', '-p', 'device:=/nonexistent/video0', '-p', 'autostart:=false'],
     'mission_monitor': ['--ros-args', '-p', 'timeout_s:=600.0', '-p',
                         'world_file:={install}/apf_common/share/apf_common/worlds/fig4.yaml'],
 }
@@ -145,8 +148,7 @@ def import_errors(install_base: Path, src: Path) -> list[str]:
 class _Started:
     exe: str
     path: Path
-    proc: subprocess.Popen[str]
-    log: Path
+    proc: Managed
 
 
 def _has_traceback(text: str) -> bool:
@@ -185,45 +187,37 @@ def script_errors(install_base: Path, src: Path, log_dir: Path) -> list[str]:
     """Start every console script: ``--help`` exits 0, or the node starts and stops cleanly."""
     errors: list[str] = []
     reservation = ros_domain.reserve()
-    env = dict(os.environ, ROS_DOMAIN_ID=str(reservation.domain_id), PYTHONUNBUFFERED='1',
+    env = dict(os.environ, ROS_DOMAIN_ID=str(reservation.domain_id),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    cwd = tempfile.gettempdir()  # never the source tree
     started: list[_Started] = []
     try:
-        for setup_py in sorted(src.glob('*/setup.py')):
-            pkg = setup_py.parent.name
-            if (setup_py.parent / pkg / '__main__.py').is_file():
-                p = subprocess.run([sys.executable, '-m', pkg, '--help'], capture_output=True,
-                                   text=True, env=env, timeout=60, check=False,
-                                   cwd=tempfile.gettempdir())
-                if p.returncode != 0:
-                    errors.append(f'python -m {pkg} --help: exit {p.returncode}: '
-                                  f'{(p.stderr or p.stdout)[-500:]}')
-            for exe in console_scripts(setup_py):
-                path = install_base / pkg / 'lib' / pkg / exe
-                if not os.access(path, os.X_OK):
-                    errors.append(f'{pkg}: console script {exe} not installed at {path}')
-                    continue
-                log = log_dir / f'{pkg}.{exe}.log'
-                with log.open('w') as f:
+        with ProcessGroup(env, log_dir) as group:
+            for setup_py in sorted(src.glob('*/setup.py')):
+                pkg = setup_py.parent.name
+                if (setup_py.parent / pkg / '__main__.py').is_file():
+                    p = subprocess.run([sys.executable, '-m', pkg, '--help'], capture_output=True,
+                                       text=True, env=env, timeout=60, check=False, cwd=cwd)
+                    if p.returncode != 0:
+                        errors.append(f'python -m {pkg} --help: exit {p.returncode}: '
+                                      f'{(p.stderr or p.stdout)[-500:]}')
+                for exe in console_scripts(setup_py):
+                    path = install_base / pkg / 'lib' / pkg / exe
+                    if not os.access(path, os.X_OK):
+                        errors.append(f'{pkg}: console script {exe} not installed at {path}')
+                        continue
                     args = [a.replace('{install}', str(install_base))
                             for a in NODE_ARGS.get(exe, [])]
-                    proc = subprocess.Popen([str(path), '--help', *args],
-                                            env=env, stdout=f, stderr=subprocess.STDOUT,
-                                            text=True, cwd=tempfile.gettempdir(),
-                                            start_new_session=True)
-                started.append(_Started(exe, path, proc, log))
-        errors += _judge(started, reservation.domain_id)
+                    proc = group.start([path, '--help', *args], f'{pkg}.{exe}', cwd=cwd)
+                    started.append(_Started(exe, path, proc))
+            errors += _judge(group, started, reservation.domain_id)
     finally:
-        for s in started:
-            if s.proc.poll() is None:
-                s.proc.kill()
-                s.proc.wait()
         reservation.release()
     return errors
 
 
-def _judge(started: list[_Started], domain_id: int) -> list[str]:
-    """Wait until each script exited (help) or its node is in the graph; then stop the nodes."""
+def _wait_up(started: list[_Started], domain_id: int) -> tuple[list[_Started], list[str]]:
+    """Each script exits (``--help``) or its node is up; (the nodes, the errors)."""
     errors: list[str] = []
     pending = {s.exe: s for s in started}
     deadline = time.monotonic() + START_TIMEOUT_S
@@ -235,11 +229,11 @@ def _judge(started: list[_Started], domain_id: int) -> list[str]:
         graph = probe.names()
         now = time.monotonic()
         for exe, s in list(pending.items()):
-            rc = s.proc.poll()
+            rc = s.proc.returncode
             name = NODE_NAMES.get(exe, exe)
             if rc is not None:
                 del pending[exe]
-                text = s.log.read_text(errors='replace')
+                text = s.proc.output()
                 if rc != 0 or _has_traceback(text):
                     errors.append(f'{s.path} --help: exit {rc}: {text[-800:]}')
             elif name in graph:
@@ -255,17 +249,19 @@ def _judge(started: list[_Started], domain_id: int) -> list[str]:
     for exe, s in pending.items():
         errors.append(f'{s.path}: neither exited on --help nor appeared in the ROS graph as '
                       f'{NODE_NAMES.get(exe, exe)!r} within {START_TIMEOUT_S} s: '
-                      f'{s.log.read_text(errors="replace")[-800:]}')
+                      f'{s.proc.output()[-800:]}')
+    return nodes, errors
+
+
+def _judge(group: ProcessGroup, started: list[_Started], domain_id: int) -> list[str]:
+    """Wait until each script exited (help) or its node is up; then SIGTERM the nodes."""
+    nodes, errors = _wait_up(started, domain_id)
+    codes = group.stop_many([s.proc for s in nodes], signal.SIGTERM, STOP_TIMEOUT_S)
     for s in nodes:
-        os.killpg(s.proc.pid, signal.SIGTERM)
-    for s in nodes:
-        try:
-            rc = s.proc.wait(STOP_TIMEOUT_S)
-        except subprocess.TimeoutExpired:
+        rc, text = codes[s.proc.name], s.proc.output()
+        if rc == -signal.SIGKILL:
             errors.append(f'{s.path}: still running {STOP_TIMEOUT_S} s after SIGTERM')
-            continue
-        text = s.log.read_text(errors='replace')
-        if rc not in SIGTERM_OK.get(s.exe, {0}) or _has_traceback(text):
+        elif rc not in SIGTERM_OK.get(s.exe, {0}) or _has_traceback(text):
             errors.append(f'{s.path}: started, then exit {rc} on SIGTERM: {text[-800:]}')
     print(f'install_check: {len(started)} console scripts started ({len(nodes)} nodes, '
           f'{len(started) - len(nodes)} with --help)')

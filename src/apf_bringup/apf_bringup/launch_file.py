@@ -26,6 +26,7 @@ from typing import Any
 import yaml
 
 from apf_bringup.errors import LaunchFileError
+from apf_bringup.processes import unique_name
 from apf_bringup.substitutions import Context, split_command, substitute, truthy
 from apf_common import yamlio
 
@@ -141,13 +142,7 @@ class _Reader:
         return tuple(out)
 
     def _unique(self, name: str) -> str:
-        taken = {p.name for p in self.processes}
-        if name not in taken:
-            return name
-        n = 2
-        while f'{name}-{n}' in taken:
-            n += 1
-        return f'{name}-{n}'
+        return unique_name(name, {p.name for p in self.processes})
 
     def _output(self, body: dict[str, Any], scope: _Scope, where: str) -> None:
         if 'output' in body and self._text(body['output'], scope, where) not in _OUTPUTS:

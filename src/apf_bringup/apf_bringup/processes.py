@@ -23,13 +23,23 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from pathlib import Path
 from types import TracebackType
 from typing import IO
 
 STOP_TIMEOUT_S = 5.0  # default bound between SIGTERM and SIGKILL [s]
 _STARTED = re.compile(r'^\[launch\] started (\S+) pid (\d+):', re.M)
+
+
+def unique_name(name: str, taken: Collection[str]) -> str:
+    """``name``, or ``name-2``, ``name-3``, ... if it is taken (labels of processes and logs)."""
+    if name not in taken:
+        return name
+    n = 2
+    while f'{name}-{n}' in taken:
+        n += 1
+    return f'{name}-{n}'
 
 
 class WaitTimeoutError(AssertionError):
@@ -110,15 +120,6 @@ class ProcessGroup:
         self._lock = threading.Lock()
 
     # --- starting ----------------------------------------------------------------------------
-    def _unique(self, name: str) -> str:
-        taken = {p.name for p in self.procs}
-        if name not in taken:
-            return name
-        n = 2
-        while f'{name}-{n}' in taken:
-            n += 1
-        return f'{name}-{n}'
-
     def start(self, cmd: Sequence[str | os.PathLike[str]], name: str, *,
               env: Mapping[str, str] | None = None, cwd: str | os.PathLike[str] | None = None,
               ) -> Managed:
@@ -127,7 +128,7 @@ class ProcessGroup:
         Raises:
             OSError: the executable cannot be started (missing, not executable).
         """
-        name = self._unique(name)
+        name = unique_name(name, {p.name for p in self.procs})
         full_env = dict(self.env, PYTHONUNBUFFERED='1', **(env or {}))
         argv = [str(a) for a in cmd]
         log_path = self.log_dir / f'{name}.log' if self.log_dir is not None else None
