@@ -43,6 +43,8 @@ from .typenames import message_class
 
 READ_AHEAD = 64  # messages read ahead of playback
 ACK_TIMEOUT_S = 2.0  # longest wait for reliable subscribers to acknowledge [s]
+FAST_DEPTH = 1000  # publisher history at rate 0 (writer side) [messages]
+FAST_WINDOW_BYTES = 32 << 20  # unacknowledged bytes per topic before waiting, at rate 0
 
 T = TypeVar('T')
 
@@ -167,7 +169,7 @@ class Player:
         self.stop = stop
         self.stats = PlayStats()
         self.publishers: dict[str, Publisher] = {}
-        self._unacked: dict[str, int] = {}
+        self._unacked: dict[str, tuple[int, int]] = {}  # since the last wait: messages, bytes
         self.clock_pub = (node.create_publisher(Clock, '/clock', CLOCK_QOS)
                           if opts.clock_hz > 0 else None)
 
@@ -186,7 +188,9 @@ class Player:
                     raise BagError(f'topic {name} has several types in the bag ({", ".join(types)})'
                                    ': leave it out with --topics')
             self._create_publishers([topics[name] for name in chosen])
-            self._wait_for_subscribers()
+            # Only topics with something to play are waited for (a bag lists /parameter_events
+            # and the like with no message).
+            self._wait_for_subscribers([name for name in chosen if topics[name].message_count])
             if self.opts.delay_s > 0 and self.stop.wait(self.opts.delay_s):
                 self.stats.interrupted = True
                 return self.stats
@@ -218,7 +222,9 @@ class Player:
                 raise UnknownTypeError(f'cannot play {t.name}: {exc} (or leave the topic out '
                                        'with --topics)') from None
             bag_qos = playback_qos(list(t.offered_qos))
-            if t.name in self.opts.qos_overrides:
+            if self.opts.rate <= 0 and bag_qos.depth < FAST_DEPTH:
+                bag_qos = bag_qos._replace(depth=FAST_DEPTH)
+            if t.name in self.opts.qos_overrides:  # the user's choice, depth included, wins
                 bag_qos = self.opts.qos_overrides[t.name].apply(bag_qos)
             elif '/' + t.name in self.opts.qos_overrides:
                 bag_qos = self.opts.qos_overrides['/' + t.name].apply(bag_qos)
@@ -226,15 +232,16 @@ class Player:
                                                                        t.name)
             self.publishers[t.name] = self.node.create_publisher(cls, out, to_rclpy_qos(bag_qos))
 
-    def _wait_for_subscribers(self) -> None:
-        if self.opts.wait_for_subscribers_s <= 0:
+    def _wait_for_subscribers(self, names: list[str]) -> None:
+        if self.opts.wait_for_subscribers_s <= 0 or not names:
             return
+        pubs = [self.publishers[n] for n in names]
         deadline = time.monotonic() + self.opts.wait_for_subscribers_s
         while time.monotonic() < deadline and not self.stop.is_set():
-            if all(p.get_subscription_count() > 0 for p in self.publishers.values()):
+            if all(p.get_subscription_count() > 0 for p in pubs):
                 return
             self.stop.wait(0.02)
-        lonely = [p.topic_name for p in self.publishers.values() if p.get_subscription_count() == 0]
+        lonely = [p.topic_name for p in pubs if p.get_subscription_count() == 0]
         if lonely:
             self.node.get_logger().warning(f'no subscriber on {", ".join(lonely)}; playing anyway')
 
@@ -271,27 +278,31 @@ class Player:
             count.published(topic)
             self.stats.published += 1
             if fast:
-                self._flow_control(pub)
+                self._flow_control(pub, len(data))
             if not fast:
                 self.stats.lateness_s.append(time.monotonic() - t0 - due_s)
 
-    def _flow_control(self, pub: Publisher) -> None:
+    def _flow_control(self, pub: Publisher, size: int) -> None:
         """As fast as possible, but not faster than reliable subscribers take the messages.
 
         A KEEP_LAST writer overwrites what its readers have not acknowledged yet, so after half
-        the history depth the player waits for the acknowledgements (bounded; a subscriber that
-        stays stuck gets the usual KEEP_LAST behaviour).
+        the history depth (or FAST_WINDOW_BYTES) the player waits for the acknowledgements
+        (bounded; a subscriber that stays stuck gets the usual KEEP_LAST behaviour). Fast DDS
+        acknowledges on its heartbeat, up to its 3 s period later, so the waits are kept few: at
+        rate 0 the publishers get a deep history (FAST_DEPTH, writer side only: it does not change
+        QoS compatibility).
         """
         if pub.qos_profile.reliability != ReliabilityPolicy.RELIABLE:
             return
-        n = self._unacked.get(pub.topic_name, 0) + 1
-        if n >= max(1, pub.qos_profile.depth // 2):
+        n, b = self._unacked.get(pub.topic_name, (0, 0))
+        n, b = n + 1, b + size
+        if n >= max(1, pub.qos_profile.depth // 2) or b >= FAST_WINDOW_BYTES:
             if not pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S)):
                 self.node.get_logger().warning(
                     f'{pub.topic_name}: a subscriber did not acknowledge within '
                     f'{ACK_TIMEOUT_S} s; it may miss messages', throttle_duration_sec=5.0)
-            n = 0
-        self._unacked[pub.topic_name] = n
+            n = b = 0
+        self._unacked[pub.topic_name] = (n, b)
 
     def _publish_clock(self, bag_ns: int) -> None:
         assert self.clock_pub is not None
