@@ -136,6 +136,8 @@ class Controller:
         self._looking: NavOutput | None = None  # navigator output held while looking
         self._scene_ids: frozenset[int] = frozenset()  # track ids of the last tick
         self._scene_new_s = -math.inf  # when a track last appeared [s]
+        # obstacle track id → (x, y, radius, in view) at the last tick
+        self._track_last: dict[int, tuple[float, float, float, bool]] = {}
         self.seen = self._make_seen(params)
         self.boundary = Boundary.from_params(params)
         self._walls, self._wall_circles = self._boundary_arrays(params)
@@ -341,6 +343,24 @@ class Controller:
         wz = self._last_cmd.wz + max(-step, min(step, look.command.wz - self._last_cmd.wz))
         return LookResult(Twist2D(0.0, 0.0, wz), looking=True, detail=look.detail)
 
+    def _note_tracks(self, now_s: float, target: TrackedObject) -> None:
+        """Issue 12: note new tracks (SETTLE_S) and un-observe where one was forgotten.
+
+        A track dropped while out of view (``memory_s``) is an obstacle the planner no longer
+        knows of, on floor the memory still holds as observed: that floor must be looked at
+        again before the robot drives there.
+        """
+        obstacles = self.world.obstacles()
+        ids = frozenset([target.track_id, *(o.track_id for o in obstacles)])
+        if not ids <= self._scene_ids:
+            self._scene_new_s = now_s  # a track appeared
+        for tid in self._scene_ids - ids:
+            last = self._track_last.pop(tid, None)
+            if last is not None and not last[3]:
+                self.seen.forget_disk(last[0], last[1], last[2] + self.params.seen_object_radius_m)
+        self._track_last = {o.track_id: (o.x_m, o.y_m, o.radius_m, o.in_view) for o in obstacles}
+        self._scene_ids = ids
+
     # A navigator verdict "no way" within this long of a new track is not latched [s].
     SETTLE_S = 1.0
 
@@ -502,10 +522,7 @@ class Controller:
             self._navigator.reset()
         tracked = self.world.obstacle_array()
         velocities = self.world.obstacle_velocities()
-        ids = frozenset([target.track_id, *(o.track_id for o in self.world.obstacles())])
-        if not ids <= self._scene_ids:
-            self._scene_new_s = now_s  # a track appeared (issue 12: see SETTLE_S)
-        self._scene_ids = ids
+        self._note_tracks(now_s, target)
         # The boundary's walls are obstacles for the navigator and the goal (issue 12).
         obstacles = np.vstack([tracked, self._wall_circles]) if len(self._wall_circles) \
             else tracked

@@ -183,6 +183,16 @@ class SeenSpace:
         view = self._t[si, sj]
         view[inside] = now_s
 
+    def forget_disk(self, x: float, y: float, r: float) -> None:
+        """Mark a disk (odom) unobserved again: where a remembered obstacle was forgotten."""
+        box = self._box(x - r, x + r, y - r, y + r)
+        if box is None:
+            return
+        si, sj, xs, ys = box
+        inside = (xs[:, None] - x) ** 2 + (ys[None, :] - y) ** 2 <= r * r
+        view = self._t[si, sj]
+        view[inside] = _NEVER
+
     def mark_frame(self, stamp_s: float, pose: Pose2D, wedge: ViewWedge,
                    objects: Sequence[tuple[float, float, float]]) -> None:
         """One camera frame: its wedge, minus the shadows of ``objects``, was observed.
