@@ -31,6 +31,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import socket
 import statistics
 import sys
 import tempfile
@@ -106,6 +107,10 @@ class Config:
     container: bool
     rates: tuple[float, float] | None = None  # planner rate_hz, driver send_rate_hz
     image_probe: bool = False
+    # The live view: 'off', 'idle' (view_node, nobody watching) or 'watched' (view_node with one
+    # Foxglove client on every channel and one open page, tools/view_load.py); its ports.
+    view: str = 'off'
+    view_ports: tuple[int, int] = (0, 0)   # page, Foxglove
 
 
 # The robot's pose is held constant: the planner's look-before-move (translate only through floor
@@ -134,11 +139,60 @@ def launch_stack(group: ProcessGroup, cfg: Config, run_dir: Path, world: Path) -
         'sim', f'world:={world}', f'mcu_link:={run_dir / "mcu"}', f'mcu_frame_log:={frames}',
         f'camera:={str(cfg.camera).lower()}', f'container:={str(cfg.container).lower()}',
         'driver_odom:=/bench/driver_odom', f'params_file:={params_file(cfg, run_dir)}',
-        '--sigterm-timeout', '3'])
-    expected = (2 if cfg.camera else 1) + (1 if cfg.container else (3 if cfg.camera else 2))
+        *view_arguments(cfg), '--sigterm-timeout', '3'])
+    expected = (2 if cfg.camera else 1) + (1 if cfg.container else (3 if cfg.camera else 2)) \
+        + (cfg.view != 'off')
     group.wait_for(lambda: len(ProcessGroup.launched_pids(launch)) == expected, 30.0,
                    'the benchmark stack to start')
     return frames
+
+
+def view_arguments(cfg: Config) -> list[str]:
+    """Launch arguments of the live view for ``cfg.view``."""
+    if cfg.view == 'off':
+        return []
+    return ['view:=true', f'view_port:={cfg.view_ports[0]}', f'foxglove_port:={cfg.view_ports[1]}']
+
+
+def free_port() -> int:
+    """A TCP port free on 127.0.0.1 now."""
+    with socket.socket() as s:
+        s.bind(('127.0.0.1', 0))
+        return int(s.getsockname()[1])
+
+
+def cpu_s(pid: int) -> float:
+    """CPU time [s] (user + system) a running process used so far (Linux /proc)."""
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+class ViewWatch:
+    """The view during one measurement: its watchers, CPU and traffic."""
+
+    def __init__(self, group: ProcessGroup, cfg: Config) -> None:
+        launch = next(p for p in group.procs if p.name == 'launch')
+        self.pid = ProcessGroup.launched_pids(launch)['view_node']
+        self.load = group.start([sys.executable, str(REPO / 'tools' / 'view_load.py'),
+                                 '--page-port', str(cfg.view_ports[0]),
+                                 '--foxglove-port', str(cfg.view_ports[1])],
+                                'view_load') if cfg.view == 'watched' else None
+        self.t0, self.cpu0 = time.monotonic(), cpu_s(self.pid)
+        self.load_cpu0 = cpu_s(self.load.pid) if self.load is not None else 0.0
+
+    def finish(self, group: ProcessGroup) -> dict[str, float]:
+        """CPU [% of one core] of view_node and the watchers since the start; traffic [1/s]."""
+        wall = max(1e-3, time.monotonic() - self.t0)
+        out = {'view_node_cpu_pct': round(100.0 * (cpu_s(self.pid) - self.cpu0) / wall, 1)}
+        if self.load is not None:
+            out['watchers_cpu_pct'] = round(
+                100.0 * (cpu_s(self.load.pid) - self.load_cpu0) / wall, 1)
+            group.stop(self.load)
+            for line in reversed(self.load.output().splitlines()):
+                if line.startswith('{'):
+                    out.update(json.loads(line))
+                    break
+        return out
 
 
 def read_frames(frames: Path) -> list[dict[str, Any]]:
@@ -184,6 +238,7 @@ class Observed:
     image_s: list[float] = field(default_factory=list)
     cmds: list[tuple[float, tuple[float, float, float]]] = field(default_factory=list)
     diag_ms: dict[str, float] = field(default_factory=dict)
+    planner_ms: dict[str, list[float]] = field(default_factory=dict)   # its /diagnostics, 1 Hz
 
 
 class BenchNode:
@@ -207,7 +262,7 @@ class BenchNode:
         if cfg.image_probe:
             node.create_subscription(Image, 'camera/image_raw', self._on_image,
                                      qos_profile_sensor_data)
-            node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 10)
+        node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 10)
         self.executor = SingleThreadedExecutor(context=self.ctx)
         self.executor.add_node(node)
         self._spin = threading.Thread(target=self.executor.spin, daemon=True)
@@ -273,6 +328,13 @@ class BenchNode:
                 if kv.key in ('render_ms_mean', 'ms_per_frame'):
                     with self.seen.lock:
                         self.seen.diag_ms[kv.key] = float(kv.value)
+                elif kv.key in PLANNER_KEYS and st.name.startswith('planner_node'):
+                    try:
+                        value = float(kv.value)
+                    except ValueError:
+                        continue   # 'nan' before the first tick
+                    with self.seen.lock:
+                        self.seen.planner_ms.setdefault(kv.key, []).append(value)
 
     def split(self, stamp: float, t_frame: float) -> tuple[float, float] | None:
         """(planner hop, driver hop) [s] of one trial, at the first changed cmd_vel after stamp."""
@@ -287,6 +349,10 @@ class BenchNode:
         return None
 
 
+# The planner's own timings in its /diagnostics [ms]: its tick, and its share of the latency.
+PLANNER_KEYS = ('tick_ms_p50', 'tick_ms_max', 'detection_to_cmd_ms_p50',
+                'detection_to_cmd_ms_p99')
+
 # --- one measurement ------------------------------------------------------------------------
 
 @dataclass
@@ -299,6 +365,8 @@ class SerialRun:
     detections_s: list[float] = field(default_factory=list)
     image_s: list[float] = field(default_factory=list)
     diag_ms: dict[str, float] = field(default_factory=dict)
+    planner_ms: dict[str, list[float]] = field(default_factory=dict)
+    view: dict[str, float] = field(default_factory=dict)   # --view / --view-idle: ViewWatch
 
 
 def wait_until(cond: Callable[[], Any], timeout_s: float, poll_s: float = 0.02) -> Any:
@@ -347,6 +415,7 @@ def measure(env: dict[str, str], log_dir: Path, cfg: Config, trials: int, settle
     out = SerialRun()
     with ProcessGroup(env, run_dir) as group:
         frames = launch_stack(group, cfg, run_dir, worlds[TARGET_Y[0]])
+        view = ViewWatch(group, cfg) if cfg.view != 'off' else None
         bench = BenchNode(int(env['ROS_DOMAIN_ID']), cfg, worlds)
         try:
             if cfg.image_probe:
@@ -365,10 +434,13 @@ def measure(env: dict[str, str], log_dir: Path, cfg: Config, trials: int, settle
                     since = time.time() + settle_s / 2
         finally:
             bench.close()
+        if view is not None:
+            out.view = view.finish(group)
         with bench.seen.lock:
             out.detections_s = list(bench.seen.detections_s[15:])  # after warm-up
             out.image_s = list(bench.seen.image_s)
             out.diag_ms = dict(bench.seen.diag_ms)
+            out.planner_ms = {k: list(v) for k, v in bench.seen.planner_ms.items()}
     return out
 
 
@@ -392,7 +464,10 @@ def report(ser: SerialRun, full: SerialRun, probe: SerialRun, as_json: bool,
                           'detections_to_serial': s_ser.__dict__,
                           'frame_to_serial': s_full.__dict__,
                           'stages': {k: v.__dict__ for k, v in stages.items()},
-                          'node_means_ms': probe.diag_ms}))
+                          'node_means_ms': probe.diag_ms,
+                          'planner_ms': {k: statistics.median(v) for k, v in (
+                              full if full.planner_ms else ser).planner_ms.items() if v},
+                          'view': full.view or ser.view or None}))
         return
     mode = 'one process (container:=true)' if container else 'separate processes'
     print(f'{mode}\n\n| latency | n | p50 [ms] | p99 [ms] | max [ms] |\n|---|---|---|---|---|')
@@ -424,7 +499,16 @@ def main() -> int:
                     help='also print the stage breakdown (one more camera run with an image probe)')
     ap.add_argument('--container', action='store_true',
                     help='detector, planner and driver in one process (container:=true)')
+    ap.add_argument('--no-synthetic', action='store_true',
+                    help='skip measurement 2 (detections published by this process)')
+    ap.add_argument('--view', action='store_true',
+                    help='with the live view (view:=true) watched by one Foxglove client on every '
+                    'channel and one open page (tools/view_load.py)')
+    ap.add_argument('--view-idle', action='store_true',
+                    help='with the live view (view:=true) but nobody watching it')
     ns = ap.parse_args()
+    view = 'idle' if ns.view_idle else 'watched' if ns.view else 'off'
+    ports = (free_port(), free_port()) if view != 'off' else (0, 0)
     rates = (ns.rates[0], ns.rates[1]) if ns.rates else None
     domain = ros_domain.reserve()
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain.domain_id), PYTHONUNBUFFERED='1',
@@ -432,11 +516,13 @@ def main() -> int:
     try:
         with tempfile.TemporaryDirectory(prefix='apf-bench-') as tmp:
             log_dir = Path(tmp)
-            ser = measure(env, log_dir, Config(False, ns.container, rates), ns.trials, ns.settle)
-            full = probe = SerialRun()
+            ser = full = probe = SerialRun()
+            if not ns.no_synthetic:
+                ser = measure(env, log_dir, Config(False, ns.container, rates, view=view,
+                                                   view_ports=ports), ns.trials, ns.settle)
             if not ns.no_camera:
-                full = measure(env, log_dir, Config(True, ns.container, rates), ns.trials,
-                               ns.settle)
+                full = measure(env, log_dir, Config(True, ns.container, rates, view=view,
+                                                    view_ports=ports), ns.trials, ns.settle)
             if ns.stages and not ns.no_camera:
                 probe = measure(env, log_dir, Config(True, ns.container, rates, True), 0, 0.0,
                                 seconds=ns.camera_s)

@@ -57,19 +57,21 @@ def summarize(runs: list[dict[str, Any]]) -> dict[str, float]:
             vals.append(v)
         return _med(vals)
     return {
-        'tick_p50': col(('planner_tick_ms', 'p50')), 'tick_max': col(('planner_tick_ms', 'max')),
+        'tick_p50': col(('planner_ms', 'tick_ms_p50')), 'tick_max': col(('planner_ms',
+                                                                         'tick_ms_max')),
+        'hop_p50': col(('planner_ms', 'detection_to_cmd_ms_p50')),
+        'hop_p99': col(('planner_ms', 'detection_to_cmd_ms_p99')),
         'cam_p50': col(('camera_to_detections', 'p50_ms')),
         'cam_p99': col(('camera_to_detections', 'p99_ms')),
         'e2e_p50': col(('frame_to_serial', 'p50_ms')),
         'e2e_p99': col(('frame_to_serial', 'p99_ms')),
         'e2e_n': sum(r['frame_to_serial']['n'] for r in runs),
-        'view_cpu': col(('view', 'chain', 'view_node_cpu_pct')),
-        'watchers_cpu': col(('view', 'chain', 'watchers_cpu_pct')),
-        'fox_mb_s': col(('view', 'chain', 'foxglove_bytes')) / 1e6,
-        'fox_msgs': col(('view', 'chain', 'foxglove_msgs')),
-        'page_jpeg': col(('view', 'chain', 'page_jpeg_msgs')),
-        'page_kb_s': (col(('view', 'chain', 'page_state_bytes'))
-                      + col(('view', 'chain', 'page_jpeg_bytes'))) / 1e3,
+        'view_cpu': col(('view', 'view_node_cpu_pct')),
+        'watchers_cpu': col(('view', 'watchers_cpu_pct')),
+        'fox_mb_s': col(('view', 'foxglove_bytes')) / 1e6,
+        'fox_msgs': col(('view', 'foxglove_msgs')),
+        'page_jpeg': col(('view', 'page_jpeg_msgs')),
+        'page_kb_s': (col(('view', 'page_state_bytes')) + col(('view', 'page_jpeg_bytes'))) / 1e3,
     }
 
 
@@ -94,6 +96,7 @@ def main() -> int:
     print('|---|---|---|---|')
     rows = [
         ("planner tick, p50 / max of the planner's own [ms]", 'tick_p50', 'tick_max', 3),
+        ("planner's detection → cmd_vel, p50 / p99 of its own [ms]", 'hop_p50', 'hop_p99', 2),
         ('frame stamp → /apf/detections, p50 / p99 [ms]', 'cam_p50', 'cam_p99', 1),
         ('**frame stamp → SET_RATES at the MCU**, p50 / p99 [ms]', 'e2e_p50', 'e2e_p99', 1),
     ]
@@ -104,7 +107,7 @@ def main() -> int:
     print(f"| view_node CPU [% of one core] | – | {i['view_cpu']:.1f} | {b['view_cpu']:.1f} "
           f"(the watchers: {b['watchers_cpu']:.1f}) |")
     print(f"| sent to the Foxglove client | – | – | {b['fox_msgs']:.0f} msg/s, "
-          f"{b['fox_mb_s']:.2f} MB/s (camera at image_rate_hz 5) |")
+          f"{b['fox_mb_s']:.2f} MB/s (two image topics at image_rate_hz 5) |")
     print(f"| sent to the page | – | – | {b['page_jpeg']:.1f} JPEG/s, {b['page_kb_s']:.0f} kB/s |")
     return 0
 
