@@ -154,3 +154,18 @@ def test_foxglove_gets_the_cdr_bytes_while_subscribed(graph: dict[str, Any]) -> 
     assert (msg.state, msg.method, msg.attractive.x) == (PlannerStatus.MOVING, 'robust', 1.0)
     _until(lambda: _subscribers(robot, '/apf/status') == 0, 5.0,
            'the status subscription to go when the client leaves')
+
+
+def test_a_namespaced_view_watches_its_robot() -> None:
+    rclpy.init(args=['--ros-args', '-r', '__ns:=/robot1', '-p', f'page_port:={_free_port()}',
+                     '-p', f'foxglove_port:={_free_port()}'])
+    try:
+        view = ViewNode(web_dir=WEB)
+        hello = view.hello()
+        assert hello['actions']['pause'] == '/robot1/planner_node/pause'
+        assert hello['actions']['estop'] == '/robot1/driver_node/estop'
+        assert {'/robot1/apf/status', '/robot1/odom', '/diagnostics'} <= set(hello['topics'])
+        assert hello['image_topic'] == '/robot1/apf/debug_image'
+        view.destroy_node()
+    finally:
+        rclpy.try_shutdown()
