@@ -143,7 +143,7 @@ class ApfNavigator:
 
 
 class RobustNavigator:
-    """Our method (see the module docstring): sub-goal field + watchdog recovery + safety filter."""
+    """Ours (see the module docstring): sub-goal field + watchdog recovery + clearance projection."""
 
     method = Method.ROBUST
 
