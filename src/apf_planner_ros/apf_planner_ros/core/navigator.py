@@ -143,7 +143,7 @@ class ApfNavigator:
 
 
 class RobustNavigator:
-    """Ours (see the module docstring): sub-goal field + watchdog recovery + clearance projection."""
+    """Ours (module docstring): sub-goal field + watchdog recovery + clearance projection."""
 
     method = Method.ROBUST
 
