@@ -41,6 +41,7 @@ class SimStack:
     namespace: str = ''
     monitor: subprocess.Popen[bytes] | None = None
     pids: dict[str, int] = field(default_factory=dict)
+    monitor_args: list[str] = field(default_factory=list)  # more -p name:=value for the monitor
 
     @classmethod
     def launch(cls, procs: ProcessGroup, tmp: Path, world: str, method: str = 'robust', *,
@@ -74,7 +75,8 @@ class SimStack:
         ns = ['-r', f'__ns:=/{self.namespace}'] if self.namespace else []
         self.monitor = self.procs.start([
             MONITOR, '--ros-args', '-p', f'world_file:={world_file(self.world)}',
-            '-p', f'output_dir:={self.out_dir}', '-p', f'timeout_s:={timeout_s}', *ns],
+            '-p', f'output_dir:={self.out_dir}', '-p', f'timeout_s:={timeout_s}',
+            *self.monitor_args, *ns],
             'monitor')
         return self.monitor
 

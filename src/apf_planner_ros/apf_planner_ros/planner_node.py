@@ -394,6 +394,16 @@ class PlannerNode(Node):
             seen.points = self._seen_points
             out.markers.append(seen)
 
+    def _world_values(self) -> dict[str, str]:
+        """World model counters (issue 17/18): moving tracks, what it did to stay bounded."""
+        w = self._controller.world
+        st = w.stats
+        return {'tracks_moving': str(w.moving_count()),
+                'radius_substituted': str(st.radius_substituted),
+                'frames_merged': str(st.frames_merged),
+                'tracks_dropped': str(st.tracks_dropped),
+                'world_model_note': st.note or '-'}
+
     def _react_values(self) -> dict[str, str]:
         """The planner's share of the end-to-end latency: detections in -> /cmd_vel out."""
         react = sorted(self._react_ms)
@@ -427,6 +437,7 @@ class PlannerNode(Node):
             'drive_mode': self._params.drive_mode,
             'detections_hz': f'{det_hz:.1f}', 'odom_hz': f'{odom_hz:.1f}',
             'obstacles_tracked': str(len(self._controller.world)),
+            **self._world_values(),
             'tick_ms_p50': f'{ticks[len(ticks) // 2]:.3f}' if ticks else 'nan',
             'tick_ms_max': f'{ticks[-1]:.3f}' if ticks else 'nan',
             **self._react_values(),

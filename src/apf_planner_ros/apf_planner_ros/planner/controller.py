@@ -393,6 +393,7 @@ class Controller:
         k = 1.0 / self._VELOCITY_WINDOW_S
         return (k * (p1.x - p0.x), k * (p1.y - p0.y))
 
+    _NOTE_S = 2.0  # a world-model note (safe radius, merge, drop) stays in the detail this long [s]
     _GOAL_ROOM_M = 0.02  # clearance a navigation goal needs to count as reachable [m]
 
     def _free(self, point: np.ndarray, obstacles: np.ndarray) -> float:
@@ -585,5 +586,8 @@ class Controller:
             detail = look.detail
         else:
             detail = 'moving' if out.state == NavState.MOVING else f'recovering: {out.detail}'
+        note = self.world.stats
+        if note.note and self.world.now_s - note.note_s <= self._NOTE_S:  # issue 18: say it
+            detail = f'{detail}; {note.note}'
         return Decision(PlannerState.MOVING, cmd, True, detail, out.forces, direction, pose,
                         target, dist, len(self.world))

@@ -259,6 +259,10 @@ class _Track:
                              self.motion.moving, self.merged)
 
 
+# Association extrapolates a track this many track_coast_s past its last detection.
+_ASSOCIATION_COAST = 4.0
+
+
 def _q(p: PlannerParams) -> float:
     """Process noise spectral density of the constant-velocity filter [m²/s³]."""
     return p.track_accel_sigma_mps2 ** 2
@@ -393,7 +397,11 @@ class WorldModel:
         tracks = self._obstacles
         pairs: list[tuple[int, int]] = []
         if tracks:
-            pred = np.array([tr.kf.predicted(t, p.track_coast_s) for tr in tracks])
+            # Association predicts further than the outputs (which hold a track after
+            # track_coast_s): an object hidden behind another while their paths cross is found
+            # again where its velocity took it, not handed the other's detection.
+            pred = np.array([tr.kf.predicted(t, _ASSOCIATION_COAST * p.track_coast_s)
+                             for tr in tracks])
             last = np.array([(tr.kf.x, tr.kf.y, tr.last_seen) for tr in tracks])
             dist = np.hypot(xy[:, None, 0] - pred[None, :, 0], xy[:, None, 1] - pred[None, :, 1])
             s = pred[:, 2] + p.track_position_sigma_m ** 2
@@ -430,7 +438,7 @@ class WorldModel:
         wx, wy = pose.to_world(det.x_m, det.y_m)
         tr = self._target
         if tr is not None:
-            px, py, ppp = tr.kf.predicted(t, p.track_coast_s)
+            px, py, ppp = tr.kf.predicted(t, _ASSOCIATION_COAST * p.track_coast_s)
             gate = min(max(3.03 * math.sqrt(ppp + p.track_position_sigma_m ** 2),
                            p.association_gate_m), 3.0 * p.association_gate_m)
             jump = math.hypot(wx - tr.kf.x, wy - tr.kf.y)

@@ -1,0 +1,160 @@
+"""Tracks with velocity (issue 17) and a bounded world model (issue 18): pure, no ROS."""
+from __future__ import annotations
+
+import itertools
+import math
+import time
+
+import numpy as np
+import pytest
+from apf_common.geometry import Pose2D
+from apf_planner_ros.planner.params import PlannerParams
+from apf_planner_ros.planner.prediction import nearest_on_path, sweep_cover, time_to_collision
+from apf_planner_ros.planner.tracking import (
+    CvTrack,
+    MotionWindow,
+    merge_circles,
+    min_cost_assignment,
+)
+from apf_planner_ros.planner.world_model import Detection, ObjectKind, WorldModel
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(1, 5), st.integers(1, 5), st.integers(0, 2**32 - 1))
+def test_assignment_is_optimal_like_brute_force(n: int, m: int, seed: int) -> None:
+    """The Hungarian assignment against the reference: every injective map, the cheapest."""
+    rng = np.random.default_rng(seed)
+    cost = rng.uniform(0.0, 10.0, (n, m))
+    cost[rng.uniform(size=(n, m)) < 0.2] = 1e12          # forbidden pairs
+    got = min_cost_assignment(cost)
+    assert len({i for i, _ in got}) == len(got) == len({j for _, j in got})
+    k = min(n, m)
+    total = sum(cost[i, j] for i, j in got) + (k - len(got)) * 1e12
+    best = min(sum(cost[i, p[i]] for i in range(n)) for p in itertools.permutations(range(m), n)) \
+        if n <= m else \
+        min(sum(cost[p[j], j] for j in range(m)) for p in itertools.permutations(range(n), m))
+    assert total == pytest.approx(best, rel=1e-9)
+
+
+def test_merge_is_conservative_and_bounded() -> None:
+    rng = np.random.default_rng(3)
+    xy = np.column_stack([rng.uniform(0.0, 3.0, 1000), rng.uniform(0.9, 1.1, 1000)])  # a hedge
+    r = rng.uniform(0.01, 0.05, 1000)
+    centre, radius, cell = merge_circles(xy, r, 40)
+    assert len(centre) <= 40 and cell > 0.0
+    # Every blob lies inside one of the merged circles (nothing uncovered).
+    d = np.hypot(xy[:, None, 0] - centre[None, :, 0], xy[:, None, 1] - centre[None, :, 1])
+    assert np.all(np.min(d + r[:, None] - radius[None, :], axis=1) <= 1e-9)
+    same, _, zero = merge_circles(xy[:10], r[:10], 40)
+    assert zero == 0.0 and len(same) == 10
+
+
+def test_cv_filter_learns_velocity_and_motion_window_tells_it_from_noise() -> None:
+    rng = np.random.default_rng(1)
+    for speed, moving in ((0.0, False), (0.1, True), (0.25, True)):
+        kf, win = CvTrack(1.0, 0.0, 0.0, 4e-4, 0.5), MotionWindow()
+        flags = []
+        for k in range(1, 45):
+            t = k / 15.0
+            z = (1.0 + rng.normal(0.0, 0.01), speed * t + rng.normal(0.0, 0.01))
+            kf.predict(t, 0.25)
+            kf.update(*z, 4e-4, 1.5)
+            win.add(t, *z)
+            flags.append(win.classify(0.04, 0.02))
+        assert all(f == moving for f in flags[-15:]), (speed, flags)
+        if moving:
+            assert kf.vy == pytest.approx(speed, abs=0.04)
+
+
+def _crossing_frames(noise: float, rng: np.random.Generator) -> list[tuple[float, list[Detection]]]:
+    """Two obstacles crossing in an X at 0.2 m/s; one blob while they overlap (< 0.12 m)."""
+    frames = []
+    for k in range(90):
+        t = k / 15.0
+        a = (1.0 + 0.2 * t * 0.6, -0.6 + 0.2 * t * 0.8)
+        b = (1.72 - 0.2 * t * 0.6, -0.6 + 0.2 * t * 0.8)
+        if math.dist(a, b) < 0.12:
+            dets = [Detection(ObjectKind.OBSTACLE, (a[0] + b[0]) / 2, (a[1] + b[1]) / 2, 0.12)]
+        else:
+            dets = [Detection(ObjectKind.OBSTACLE, x + rng.normal(0, noise),
+                              y + rng.normal(0, noise), 0.06) for x, y in (a, b)]
+        frames.append((t, dets))
+    return frames
+
+
+def test_two_crossing_tracks_stay_two_and_keep_their_identities() -> None:
+    rng = np.random.default_rng(2)
+    wm = WorldModel(PlannerParams())
+    ids: list[tuple[int, int]] = []
+    for t, dets in _crossing_frames(0.01, rng):
+        wm.add_odometry(t, Pose2D(0.0, 0.0, 0.0))
+        wm.add_detections(t, dets)
+        wm.update(t, Pose2D(0.0, 0.0, 0.0))
+        obs = sorted(wm.obstacles(), key=lambda o: o.track_id)
+        a = (1.0 + 0.2 * t * 0.6, -0.6 + 0.2 * t * 0.8)
+        near_a = [o.track_id for o in obs if math.hypot(o.x_m - a[0], o.y_m - a[1]) < 0.1]
+        if t < 2.0 or t > 4.0:
+            assert len(near_a) == 1, (t, obs)
+            ids.append((near_a[0], len(obs)))
+    assert {i for i, _ in ids} == {ids[0][0]}, 'the track on obstacle A changed identity'
+    assert max(n for _, n in ids) <= 3   # the merged blob may start one short-lived track
+
+
+def test_bad_radius_is_kept_with_the_safe_radius_and_said() -> None:
+    p = PlannerParams(unknown_radius_m=0.15)
+    wm = WorldModel(p)
+    wm.add_odometry(0.0, Pose2D(0.0, 0.0, 0.0))
+    r = wm.add_detections(0.0, [Detection(ObjectKind.OBSTACLE, 1.0, 0.0, math.nan),
+                                Detection(ObjectKind.OBSTACLE, 1.5, 0.5, math.inf),
+                                Detection(ObjectKind.OBSTACLE, 1.5, -0.5, -0.2)])
+    assert r.accepted == 3 and len(wm) == 3
+    assert all(o.radius_m == pytest.approx(0.15) for o in wm.obstacles())
+    assert wm.stats.radius_substituted == 3
+    assert any('kept as 0.15 m' in n for n in r.notes)
+
+
+def test_hedge_of_blobs_is_merged_bounded_and_conservative() -> None:
+    p = PlannerParams(max_frame_obstacles=48, max_tracks=64)
+    wm = WorldModel(p)
+    wm.add_odometry(0.0, Pose2D(0.0, 0.0, 0.0))
+    rng = np.random.default_rng(5)
+    blobs = [(float(x), float(y), 0.03) for x, y in
+             zip(rng.uniform(0.6, 2.5, 1000), rng.uniform(0.3, 0.5, 1000), strict=True)]
+    t0 = time.perf_counter()
+    r = wm.add_detections(0.0, [Detection(ObjectKind.OBSTACLE, x, y, rr) for x, y, rr in blobs])
+    wm.update(0.0, Pose2D(0.0, 0.0, 0.0))
+    elapsed = time.perf_counter() - t0
+    arr = wm.obstacle_array()
+    assert len(arr) <= 48 and wm.stats.frames_merged == 1 and 'merged' in r.notes[0]
+    assert elapsed < 0.5, f'{elapsed:.3f} s for one frame of 1000 blobs'
+    for x, y, rr in blobs:
+        assert np.min(np.hypot(arr[:, 0] - x, arr[:, 1] - y) + rr - arr[:, 2]) <= 1e-6
+
+
+def test_track_cap_drops_the_farthest_and_says_so() -> None:
+    p = PlannerParams(max_tracks=5, max_frame_obstacles=100)
+    wm = WorldModel(p)
+    wm.add_odometry(0.0, Pose2D(0.0, 0.0, 0.0))
+    r = wm.add_detections(0.0, [Detection(ObjectKind.OBSTACLE, 0.5 + 0.3 * k, 0.0, 0.05)
+                                for k in range(8)])
+    assert len(wm) == 5
+    assert max(o.x_m for o in wm.obstacles()) == pytest.approx(0.5 + 0.3 * 4)
+    assert wm.stats.tracks_dropped == 3 and any('max_tracks 5' in n for n in r.notes)
+
+
+def test_prediction_geometry() -> None:
+    obs = np.array([[1.0, -0.5, 0.06], [2.0, 0.0, 0.06]])
+    vel = np.array([[0.0, 0.2], [0.0, 0.0]])
+    here = np.array([0.5, 0.0])
+    near = nearest_on_path(obs, vel, here, 5.0)
+    assert near[0, :2] == pytest.approx([1.0, 0.0])      # the crossing point of its path
+    assert near[1] == pytest.approx(obs[1])              # static: unchanged
+    cover = sweep_cover(obs, vel, 2.0, keep_clear=np.array([[1.0, 0.5]]), clear_m=0.3)
+    assert np.hypot(cover[0, 0] - 1.0, cover[0, 1] - 0.5) - cover[0, 2] > 0.3
+    assert cover[0, 2] > 0.06                            # it does cover part of the path
+    # Head-on: 1.0 m apart, closing at 0.3 m/s, touching at 0.305 m: (1.0 - 0.305) / 0.3.
+    ttc = time_to_collision(np.array([0.0, 0.0]), np.array([0.2, 0.0]),
+                            np.array([[1.0, 0.0, 0.06]]), np.array([[-0.1, 0.0]]), 0.245)
+    assert ttc[0] == pytest.approx((1.0 - 0.305) / 0.3)
