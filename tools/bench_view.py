@@ -103,6 +103,9 @@ def main() -> int:
     for label, k50, k99, d in rows:
         print(f'| {label} | ' + ' | '.join(f'{x[k50]:.{d}f} / {x[k99]:.{d}f}' for x in (a, i, b))
               + ' |')
+    print('| whole chain p50 of each run [ms] | ' + ' | '.join(
+        ', '.join(f"{r['frame_to_serial']['p50_ms']:.1f}" for r in runs[k]) for k in FLAGS)
+        + ' |')
     print(f"| trials (whole chain) | {a['e2e_n']:.0f} | {i['e2e_n']:.0f} | {b['e2e_n']:.0f} |")
     print(f"| view_node CPU [% of one core] | – | {i['view_cpu']:.1f} | {b['view_cpu']:.1f} "
           f"(the watchers: {b['watchers_cpu']:.1f}) |")
