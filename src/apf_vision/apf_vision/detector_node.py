@@ -25,6 +25,7 @@ from sensor_msgs.msg import CameraInfo, Image
 
 from apf_msgs.msg import Detections
 from apf_vision import qos
+from apf_vision.alloc import keep_large_buffers
 from apf_vision.camera_model import (
     CameraModel,
     CameraModelError,
@@ -54,6 +55,7 @@ class DetectorNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         kwargs.setdefault('allow_undeclared_parameters', True)
         super().__init__('detector_node', **kwargs)
+        keep_large_buffers()  # images: reuse 0.9 MB buffers instead of page-faulting new ones
         self._guard = CallbackGuard(self, log_period_s=LOG_PERIOD_S)
         self._binding = ParamBinding(self, DetectorNodeParams, self._on_params)
         p = self._binding.values

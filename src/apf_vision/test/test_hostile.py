@@ -257,3 +257,16 @@ def test_fuzz_campaign_raises_nothing_and_publishes_nothing_invalid() -> None:
     assert counts['exceptions'] == 0 and counts['invalid_detections'] == 0, counts
     assert counts['image_refused'] > 0 and counts['camera_refused'] > 0  # it did probe both
     assert counts['frames_detected'] > 0
+
+
+def test_keep_large_buffers_is_accepted_by_glibc() -> None:
+    import platform
+
+    from apf_vision.alloc import keep_large_buffers
+
+    ok = keep_large_buffers()
+    assert isinstance(ok, bool)
+    if platform.libc_ver()[0] == 'glibc':
+        assert ok
+    big = bytearray(4_000_000)  # still allocates and frees normally
+    del big
