@@ -142,8 +142,13 @@ class Renderer:
                                     [-s, c, s * robot.x - c * robot.y],
                                     [0.0, 0.0, 1.0]])
         h = self._h_img_from_base @ base_from_world @ self._world_from_tex
-        img = cv2.warpPerspective(self._texture, h, self._size, flags=cv2.INTER_LINEAR,
-                                  borderMode=cv2.BORDER_CONSTANT, borderValue=self._border)
+        o = self.options
+        # Without post-processing the frame is drawn straight into ``out`` (no extra buffer).
+        direct = out is not None and self._distort_maps is None and o.blur_ksize <= 1 and \
+            not self._noise
+        img = cv2.warpPerspective(self._texture, h, self._size, dst=out if direct else None,
+                                  flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
+                                  borderValue=self._border)
         img[:self._sky_rows] = self._sky
         world = self.world.at(t_s)
         items: list[tuple[Cylinder, tuple[int, int, int]]] = []
@@ -162,13 +167,12 @@ class Renderer:
         if self._distort_maps is not None:
             img = cv2.remap(img, *self._distort_maps, interpolation=cv2.INTER_LINEAR,
                             borderMode=cv2.BORDER_REPLICATE)
-        o = self.options
         if o.blur_ksize > 1:
             img = cv2.GaussianBlur(img, (o.blur_ksize, o.blur_ksize), 0)
         if self._noise:
             pos, neg = self._noise[int(self._rng.integers(len(self._noise)))]
             img = cv2.subtract(cv2.add(img, pos), neg)
-        if out is not None:
+        if out is not None and img is not out:
             np.copyto(out, img)
             return out
         return img

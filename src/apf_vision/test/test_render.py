@@ -96,3 +96,17 @@ def test_checker_floor_tiles() -> None:
     uv, _ = MODEL.project_base(pts)
     a, b = (img[round(v), round(u)].astype(float) for u, v in uv)
     assert {round(a[0]), round(b[0])} == {150, round(150 * 0.82)}
+
+
+@pytest.mark.parametrize('opts', [RenderOptions(), RenderOptions(noise_sigma=3.0, blur_ksize=3,
+                                                                  seed=4)])
+def test_render_into_a_buffer_gives_the_same_image(opts: RenderOptions) -> None:
+    import array
+
+    m = default_camera()
+    world = scene([*polar(1.2, 0.1, m), 0.05, 0.2], [[*polar(0.8, -0.2, m), 0.07, 0.2]])
+    buf = array.array('B', bytes(640 * 480 * 3))
+    view = np.frombuffer(buf, np.uint8).reshape(480, 640, 3)
+    got = Renderer(m, world, opts).render(Pose2D(0.1, 0.05, 0.1), out=view)
+    assert got is view
+    assert np.array_equal(view, Renderer(m, world, opts).render(Pose2D(0.1, 0.05, 0.1)))
