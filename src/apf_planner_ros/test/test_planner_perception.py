@@ -90,6 +90,15 @@ def test_memory_expires_and_the_window_rolls_with_bounded_memory() -> None:
     assert not len(s.swept_unknown(1.0, (9.9, 0.0), (9.9, 0.0), -0.1)), 'body disk kept'
 
 
+def test_forgotten_obstacle_floor_is_unobserved_again() -> None:
+    s = _space()
+    s.mark_frame(0.0, ORIGIN, WEDGE, [])
+    assert not len(s.swept_unknown(0.0, (1.5, 0.0), (1.5, 0.0), 0.0))
+    s.forget_disk(1.5, 0.0, 0.16)
+    assert len(s.swept_unknown(0.0, (1.5, 0.0), (1.5, 0.0), 0.0))
+    assert not len(s.swept_unknown(0.0, (1.5, 0.5), (1.5, 0.5), 0.0))
+
+
 # ---------------------------------------------------------------------- boundary
 def test_rectangle_in_the_world_frame_is_placed_in_odom_by_the_start_pose() -> None:
     b = Boundary.rectangle(0.0, 3.0, 0.0, 2.0, start=Pose2D(1.0, 1.0, math.pi / 2))
