@@ -85,6 +85,10 @@ class Throttle:
         """Change the rate (takes effect from the next allowed event)."""
         self.period_s = 1.0 / rate_hz
 
+    def due(self, now: float) -> bool:
+        """Whether an event at ``now`` would go through (nothing changes)."""
+        return now >= self._next
+
     def allow(self, now: float) -> bool:
         """Whether an event at ``now`` [s, monotonic] goes through."""
         if now < self._next:

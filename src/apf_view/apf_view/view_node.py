@@ -20,8 +20,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import rclpy
 from ament_index_python.packages import get_package_share_directory
 from apf_common.node import CallbackGuard, ParamBinding, StartupError, main_for
+from rclpy.exceptions import InvalidHandle
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rclpy.subscription import Subscription
@@ -115,6 +117,13 @@ class ViewNode(Node):
                                       and page_on and p.keep_path_without_viewers])
         self._update_page_topics()
         self._wake = self.create_guard_condition(self._guard.wrap('wake', self._on_wake))
+        # Image subscriptions live on a node no executor spins (see _reconcile).
+        self._image_node = rclpy.create_node(f'{self.get_name()}_images',
+                                             namespace=self.get_namespace(),
+                                             context=self.context,
+                                             start_parameter_services=False)
+        self._poll_timer = self.create_timer(0.02, self._guard.wrap('images', self._poll_images))
+        self._poll_timer.cancel()
         self.create_timer(1.0, self._guard.wrap('discover', self._discover))
         self._bridge: FoxgloveBridge | None = None
         self._page: PageServer | None = None
@@ -222,20 +231,46 @@ class ViewNode(Node):
         wanted = self._demand.wanted()
         for t in self._topics.values():
             if t.name in wanted and t.sub is None and t.msg_class is not None:
-                qos = VIEW_IMAGE if t.msg_type in IMAGE_TYPES else VIEW_DATA
-                t.sub = self.create_subscription(
-                    t.msg_class, t.name,
-                    self._guard.wrap(t.name, lambda data, t=t: self._on_raw(t, data)), qos,
-                    raw=True)
+                if t.throttle is not None:
+                    # Images: on the node nobody spins, taken by _poll_images at image_rate_hz;
+                    # the frames in between are dropped by DDS (depth 1), never copied here.
+                    t.sub = self._image_node.create_subscription(
+                        t.msg_class, t.name, _ignore, VIEW_IMAGE, raw=True)
+                else:
+                    t.sub = self.create_subscription(
+                        t.msg_class, t.name,
+                        self._guard.wrap(t.name, lambda data, t=t: self._on_raw(t, data)),
+                        VIEW_DATA, raw=True)
             elif t.name not in wanted and t.sub is not None:
-                self.destroy_subscription(t.sub)
+                node = self._image_node if t.throttle is not None else self
+                node.destroy_subscription(t.sub)
                 t.sub = None
+        if any(t.sub is not None and t.throttle is not None for t in self._topics.values()):
+            if self._poll_timer.is_canceled():
+                self._poll_timer.reset()
+        elif not self._poll_timer.is_canceled():
+            self._poll_timer.cancel()
 
-    def _on_raw(self, t: _Topic, data: bytes) -> None:
+    def _poll_images(self) -> None:
+        """Take the newest frame of each watched image topic when its rate allows."""
+        now = time.monotonic()
+        for t in self._topics.values():
+            if t.sub is None or t.throttle is None or not t.throttle.due(now):
+                continue
+            try:
+                with t.sub.handle:
+                    got = t.sub.handle.take_message(t.sub.msg_type, True)
+            except InvalidHandle:
+                continue
+            if got is not None:
+                t.throttle.allow(now)
+                self._on_raw(t, got[0], rate_checked=True)
+
+    def _on_raw(self, t: _Topic, data: bytes, rate_checked: bool = False) -> None:
         """One serialized message: to Foxglove as is, to the page deserialized (not images)."""
         bridge = self._bridge
         if bridge is not None and bridge.has_subscribers(t.name) and (
-                t.throttle is None or t.throttle.allow(time.monotonic())):
+                rate_checked or t.throttle is None or t.throttle.allow(time.monotonic())):
             bridge.publish(t.name, data, time.time_ns())
             t.forwarded += 1
         if self._page is None:
@@ -351,9 +386,14 @@ class ViewNode(Node):
             self._bridge.stop()
 
     def destroy_node(self) -> None:
-        """Close both servers, then the node."""
+        """Close both servers, then the nodes."""
         self._stop_servers()
+        self._image_node.destroy_node()
         super().destroy_node()
+
+
+def _ignore(_msg: Any) -> None:
+    """Callback of the polled image subscriptions (never called: nobody spins their node)."""
 
 
 def _settle(fut: concurrent.futures.Future[CallResult], result: CallResult) -> None:

@@ -76,3 +76,9 @@ def test_throttle_passes_slow_input_and_restarts_after_a_gap() -> None:
     assert th.allow(100.0) and not th.allow(100.1) and th.allow(100.2)
     th.set_rate(1.0)
     assert th.allow(100.4) and not th.allow(101.0) and th.allow(101.4)
+
+
+def test_throttle_due_does_not_use_up_a_slot() -> None:
+    th = Throttle(5.0)
+    assert th.due(0.0) and th.due(0.0) and th.allow(0.0)
+    assert not th.due(0.1) and th.due(0.2) and th.allow(0.2)

@@ -20,6 +20,8 @@ from mcap_ros2._dynamic import generate_dynamic
 from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import Image
 from std_srvs.srv import Trigger
 
 from apf_msgs.msg import PlannerStatus
@@ -70,6 +72,19 @@ def graph() -> Iterator[dict[str, Any]]:
         odom_pub.publish(o)
 
     robot.create_timer(0.05, publish)
+    cam_pub = robot.create_publisher(Image, 'camera/image_raw', qos_profile_sensor_data)
+    dbg_pub = robot.create_publisher(Image, 'apf/debug_image', qos_profile_sensor_data)
+    frame = [0]
+
+    def publish_images() -> None:                     # a 30 Hz camera, 64x48 bgr8
+        frame[0] += 1
+        img = Image(width=64, height=48, encoding='bgr8', step=192)
+        img.header.frame_id = f'frame{frame[0]}'
+        img.data = bytes([frame[0] % 256]) * (192 * 48)
+        cam_pub.publish(img)
+        dbg_pub.publish(img)
+
+    robot.create_timer(1.0 / 30.0, publish_images)
     ex = SingleThreadedExecutor()
     ex.add_node(view)
     ex.add_node(robot)
@@ -102,7 +117,10 @@ def test_page_subscribes_while_open_and_its_button_calls_the_service(graph: dict
             json.loads(await ws.recv())
             path: list[list[float]] = []          # the page gets only the new points each time
             while True:
-                state = json.loads(await asyncio.wait_for(ws.recv(), 10))
+                raw = await asyncio.wait_for(ws.recv(), 10)
+                if isinstance(raw, bytes):
+                    continue                        # a JPEG frame
+                state = json.loads(raw)
                 if state.get('op') == 'state':
                     path += state['path']['pts']
                     if state['status'] is not None and path:
@@ -112,7 +130,8 @@ def test_page_subscribes_while_open_and_its_button_calls_the_service(graph: dict
                                     5.0, 'the status subscription while the page is open')
             await ws.send(json.dumps({'op': 'call', 'id': 3, 'action': 'pause'}))
             while True:
-                m = json.loads(await asyncio.wait_for(ws.recv(), 10))
+                raw = await asyncio.wait_for(ws.recv(), 10)
+                m = json.loads(raw) if isinstance(raw, str) else {}
                 if m.get('op') == 'result':
                     return state, m
 
@@ -169,3 +188,43 @@ def test_a_namespaced_view_watches_its_robot() -> None:
         view.destroy_node()
     finally:
         rclpy.try_shutdown()
+
+
+def test_images_go_out_at_image_rate_hz_and_as_jpeg_to_the_page(graph: dict[str, Any]) -> None:
+    async def fox() -> list[tuple[int, Any]]:
+        async with websockets.connect(f'ws://127.0.0.1:{graph["fox"]}',
+                                      subprotocols=['foxglove.sdk.v1']) as ws:
+            channels: dict[str, Any] = {}
+            while '/camera/image_raw' not in channels:
+                m = await asyncio.wait_for(ws.recv(), 10)
+                if isinstance(m, str) and json.loads(m)['op'] == 'advertise':
+                    channels.update({c['topic']: c for c in json.loads(m)['channels']})
+            ch = channels['/camera/image_raw']
+            decode = generate_dynamic(ch['schemaName'], ch['schema'])[ch['schemaName']]
+            await ws.send(json.dumps({'op': 'subscribe',
+                                      'subscriptions': [{'id': 1, 'channelId': ch['id']}]}))
+            got: list[tuple[int, Any]] = []
+            while len(got) < 12:
+                m = await asyncio.wait_for(ws.recv(), 10)
+                if isinstance(m, bytes) and m[0] == 1:
+                    got.append((struct.unpack_from('<Q', m, 5)[0], decode(m[13:])))
+            return got
+
+    got = asyncio.run(fox())
+    span_s = (got[-1][0] - got[2][0]) * 1e-9
+    rate = (len(got) - 3) / span_s
+    assert 4.0 < rate < 5.6, f'{rate:.2f} Hz from a 30 Hz camera, image_rate_hz 5'
+    assert all((m.width, m.height, len(m.data)) == (64, 48, 192 * 48) for _, m in got)
+    assert len({m.header.frame_id for _, m in got}) == len(got)      # newest frames, no repeats
+
+    async def page() -> list[bytes]:
+        async with websockets.connect(f'ws://127.0.0.1:{graph["page"]}/ws') as ws:
+            frames: list[bytes] = []
+            while len(frames) < 3:
+                m = await asyncio.wait_for(ws.recv(), 10)
+                if isinstance(m, bytes):
+                    frames.append(m)
+            return frames
+
+    frames = asyncio.run(page())
+    assert all(f[:2] == b'\xff\xd8' for f in frames)                 # JPEG
