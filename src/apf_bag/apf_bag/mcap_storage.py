@@ -376,7 +376,12 @@ class McapStorage:
             return None
         if len(text) > self.limits.max_record_bytes:
             raise corrupt(self.path, 'the rosbag2 metadata record is too large')
-        return load_metadata_text(text, f'{self.path} (rosbag2 metadata record)', embedded=True)
+        # Only a copy: metadata.yaml (or the file's own index) is what counts; a copy this reader
+        # cannot use (another writer's dialect, damage) is left aside rather than fail the bag.
+        try:
+            return load_metadata_text(text, f'{self.path} (rosbag2 metadata record)', embedded=True)
+        except BadMetadataError:
+            return None
 
 
 _NAMES = {_HEADER: 'Header', _SCHEMA: 'Schema', _CHANNEL: 'Channel', _STATISTICS: 'Statistics',

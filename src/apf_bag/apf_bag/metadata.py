@@ -190,8 +190,9 @@ def parse_metadata(doc: object, source: str, embedded: bool = False) -> BagMetad
     paths = tuple(_file_name(source, i, p)
                   for i, p in enumerate(info.items('relative_file_paths')))
     count = info.integer('message_count')
-    start = info.sub('starting_time').integer('nanoseconds_since_epoch')
-    duration = info.sub('duration').integer('nanoseconds')
+    # Signed: some writers put negative values into an empty bag's times (clamped to 0 below).
+    start = max(0, info.sub('starting_time').integer('nanoseconds_since_epoch', -2**63))
+    duration = max(0, info.sub('duration').integer('nanoseconds', -2**63))
     topics = tuple(_topic(source, version, i, t)
                    for i, t in enumerate(info.items('topics_with_message_count', [])))
     fmt = info.text('compression_format', '') if version >= 3 or info.has('compression_format') \
@@ -253,8 +254,9 @@ def _topic_name(source: str, meta: _Fields) -> str:
 def _file_info(source: str, i: int, doc: object) -> FileInfo:
     f = _Fields(source, doc, f'files[{i}]')
     return FileInfo(_file_name(source, i, f.raw('path')),
-                    f.sub('starting_time').integer('nanoseconds_since_epoch'),
-                    f.sub('duration').integer('nanoseconds'), f.integer('message_count'))
+                    max(0, f.sub('starting_time').integer('nanoseconds_since_epoch', -2**63)),
+                    max(0, f.sub('duration').integer('nanoseconds', -2**63)),
+                    f.integer('message_count'))
 
 
 def parse_qos_profiles(value: object, source: str, where: str) -> tuple[Qos, ...]:

@@ -102,7 +102,12 @@ class Sqlite3Storage:
                                    ).fetchone()
         if isinstance(text, bytes):
             raise BadMetadataError(f'{self.path}: its metadata table holds binary data, not YAML')
-        return load_metadata_text(str(text), f'{self.path} (metadata table)', embedded=True)
+        # Only a copy: metadata.yaml (or the file's own index) is what counts; a copy this reader
+        # cannot use (another writer's dialect, damage) is left aside rather than fail the bag.
+        try:
+            return load_metadata_text(str(text), f'{self.path} (metadata table)', embedded=True)
+        except BadMetadataError:
+            return None
 
     def contents(self) -> StorageContents:
         """Topics with counts and times from the tables (as ``ros2 bag reindex`` rebuilds them).

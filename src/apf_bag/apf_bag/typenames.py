@@ -64,11 +64,28 @@ def message_class(msgtype: str) -> type:
     cls = getattr(module, name, None)
     if cls is None:
         cls = _nested(module, kind, name)
+    if cls is None and kind in ('srv', 'action'):  # the generated module itself: pkg.srv._name
+        cls = _private(pkg, kind, name)
     if not isinstance(cls, type) or not hasattr(cls, 'get_fields_and_field_types'):
         raise UnknownTypeError(
             f'message type {canonical} is not installed here ({pkg}.{kind} has no message '
             f'{name}): rebuild {pkg} or source the workspace that has this version of it')
     return cls
+
+
+def _snake(name: str) -> str:
+    """The module name rosidl gives an interface: ``AddTwoInts`` -> ``add_two_ints``."""
+    s = re.sub(r'([a-z0-9])([A-Z])', r'\1_\2', name)
+    return re.sub(r'([A-Z])([A-Z][a-z])', r'\1_\2', s).lower()
+
+
+def _private(pkg: str, kind: str, name: str) -> object:
+    base = name.split('_', 1)[0]
+    try:
+        module = importlib.import_module(f'{pkg}.{kind}._{_snake(base)}')
+    except ImportError:
+        return None
+    return getattr(module, name, None)
 
 
 def _nested(module: object, kind: str, name: str) -> object:
