@@ -104,6 +104,7 @@ class PlannerNode(Node):
         self._path_points: deque[Point] = deque(maxlen=5000)  # the same, as marker points
         self._seen_points: list[Point] = []      # observed floor, as marker points
         self._seen_points_s = -math.inf          # when they were built [s, node clock]
+        self._seen_point_m = 0.0                 # their drawn size [m]
         self._tick_ms: deque[float] = deque(maxlen=200)
         # Detections callback entry (message received) -> its /cmd_vel published [ms].
         self._react_ms: deque[float] = deque(maxlen=200)
@@ -368,7 +369,7 @@ class PlannerNode(Node):
         self._issue12_markers(marker, out)
         self._marker_pub.publish(out)
 
-    _SEEN_MARKER_MAX = 1500  # observed-floor cells drawn at most (subsampled beyond) [cells]
+    _SEEN_MARKER_MAX = 600  # observed-floor cells drawn at most (subsampled beyond) [cells]
     _SEEN_MARKER_PERIOD_S = 1.0  # the observed-floor points are rebuilt at most this often [s]
 
     def _issue12_markers(self, marker: Any, out: MarkerArray) -> None:
@@ -388,9 +389,11 @@ class PlannerNode(Node):
             step = max(1, -(-len(cells) // self._SEEN_MARKER_MAX))
             self._seen_points = [Point(x=float(x), y=float(y)) for x, y in cells[::step]]
             self._seen_points_s = now
+            # Thinned points drawn larger, so they still cover the observed area.
+            self._seen_point_m = self._params.seen_cell_m * math.sqrt(step)
         if self._seen_points:
             seen = marker('seen_floor', 0, Marker.POINTS, (0.3, 0.7, 1.0, 0.25))
-            seen.scale.x = seen.scale.y = self._params.seen_cell_m
+            seen.scale.x = seen.scale.y = self._seen_point_m
             seen.points = self._seen_points
             out.markers.append(seen)
 
