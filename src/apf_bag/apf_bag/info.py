@@ -81,8 +81,8 @@ def format_summary(s: BagSummary) -> str:
         f'Bag size:          {_size(s.size_bytes)}',
         f'Storage id:        {s.storage}',
         f'ROS Distro:        {s.ros_distro or "unknown"}',
-        f'Metadata:          version {s.version}'
-        + ('' if s.from_metadata_file else ' (no metadata.yaml: rebuilt from the storage files)'),
+        (f'Metadata:          version {s.version}' if s.from_metadata_file
+         else 'Metadata:          none (no metadata.yaml: rebuilt from the storage files)'),
         f'Duration:          {s.duration_ns / NS_PER_S:.3f}s',
     ]
     if s.message_count:
