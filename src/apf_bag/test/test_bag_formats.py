@@ -252,3 +252,20 @@ def test_metadata_listing_a_missing_file(tmp_path: Path) -> None:
     with pytest.raises(Exception, match=r'wbag_3\.mcap, which is missing'):
         summarize(bag)
     shutil.rmtree(bag)
+
+
+@pytest.mark.parametrize('compression', ['', 'zstd', 'lz4'])
+@pytest.mark.parametrize('chunk_size', [256, 4096, 1 << 20])
+def test_mcap_reader_agrees_with_foxglove(tmp_path: Path, compression: str,
+                                          chunk_size: int) -> None:
+    # Foxglove's reader is the reference: same messages, same log-time order, same bytes.
+    from mcap.reader import make_reader
+
+    path = tmp_path / 'x.mcap'
+    topics = F.wbag_topics()[:3] + F.talker_topics()
+    F.write_mcap(path, topics, compression=compression, chunk_size=chunk_size)
+    with path.open('rb') as f:
+        ref = [(c.topic, m.log_time, m.data) for _, c, m in
+               make_reader(f).iter_messages(log_time_order=True)]
+    assert read_all(path) == ref
+    assert [(t, s) for t, s, _ in ref] == [(n, s) for n, s, _ in expected(topics)]
