@@ -31,6 +31,20 @@ import ros_domain  # noqa: E402
 TICK = os.sysconf('SC_CLK_TCK')
 
 
+def stop(proc: subprocess.Popen[bytes], sig: int = signal.SIGTERM, timeout_s: float = 8.0) -> None:
+    """Signal ``proc``'s process group (it was started in its own session); SIGKILL if it stays."""
+    if proc.poll() is not None:
+        return
+    try:
+        os.killpg(proc.pid, sig)
+        proc.wait(timeout_s)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    except ProcessLookupError:
+        pass
+
+
 def cpu_s(pid: int) -> float:
     """utime + stime of ``pid`` [s]."""
     fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
@@ -82,12 +96,12 @@ def run_once(world: Path, images: bool, timeout_s: float,
         t1, c1 = time.monotonic(), cpu_s(rec.pid)
         load = os.getloadavg()[0]
         life = t1 - t_start
-        demo.stop(rec, signal.SIGINT)
+        stop(rec, signal.SIGINT)
         m = re.search(r'recorded (\d+) messages', (tmp / 'record.log').read_text(errors='replace'))
         return t1 - t0, c1 - c0, int(m.group(1)) if m else -1, load, life, c1
     finally:
         for p in reversed(procs):
-            demo.stop(p)
+            stop(p)
         domain.release()
         shutil.rmtree(tmp, ignore_errors=True)
 
