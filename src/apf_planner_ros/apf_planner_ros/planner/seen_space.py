@@ -45,6 +45,10 @@ from apf_common.geometry import Pose2D
 
 _NEVER = -np.inf
 _BIN_RAD = math.radians(0.25)  # bearing bins of the shadow test [rad]
+# Floor within an object's radius plus this many seen_object_radius_m of a tracked object does
+# not block (see SeenSpace.swept_unknown).
+LIFT_OBJECT_RADII = 1.0
+LIFT_ROBOT_RADII = 0.75
 
 
 @dataclass(frozen=True)
@@ -249,10 +253,23 @@ class SeenSpace:
                     np.minimum(hide_from[lo:hi + 1], d, out=hide_from[lo:hi + 1])
             idx = np.clip(((bearing + h) / _BIN_RAD).astype(np.int64), 0, nbins - 1)
             seen &= rng <= hide_from[idx]
+        # A detected object's own disk is never free floor: should its track go astray (be
+        # forgotten, or drawn onto another object's detections), the floor where it stands
+        # stays unobserved. (Tracked objects lift a larger disk round themselves in
+        # swept_unknown, so passing beside one is not blocked.)
+        c = self.cell_m
+        for ox, oy, orad in objects:
+            wx, wy = pose.to_world(ox, oy)
+            r = orad + c
+            i_lo = max(math.floor((wx - r) / c) - self._i0 - si.start, 0)
+            i_hi = min(math.floor((wx + r) / c) - self._i0 - si.start + 1, len(xs))
+            j_lo = max(math.floor((wy - r) / c) - self._j0 - sj.start, 0)
+            j_hi = min(math.floor((wy + r) / c) - self._j0 - sj.start + 1, len(ys))
+            if i_lo < i_hi and j_lo < j_hi:
+                sub = (xs[i_lo:i_hi, None] - wx) ** 2 + (ys[None, j_lo:j_hi] - wy) ** 2 <= r * r
+                seen[i_lo:i_hi, j_lo:j_hi] &= ~sub
         view = self._t[si, sj]
         view[seen] = stamp_s
-        # The objects' own disks are not marked: the tracked ones lift a larger disk round
-        # themselves in swept_unknown.
 
     # ------------------------------------------------------------------ queries
     def swept_unknown(self, now_s: float, a: tuple[float, float], b: tuple[float, float],
@@ -262,14 +279,18 @@ class SeenSpace:
         """Cells where an unseen obstacle could touch a disk of ``radius_m`` swept from a to b.
 
         ``objects`` (N, 3: x, y, radius, odom) are the tracked objects: a cell closer to one
-        than its radius + ``radius_m`` + ``object_radius_m`` does not count. The floor right
-        behind an obstacle lies in its shadow while the robot approaches and in the lens's
+        than its radius + 0.75 ``radius_m`` + ``object_radius_m`` does not count. The floor
+        right behind an obstacle lies in its shadow while the robot approaches and in the lens's
         blind zone once the robot is beside it: no viewpoint on a path round it observes it,
         and without this the robot could never pass an obstacle. An obstacle hidden there
         would stand directly behind the tracked one (seen from the approach); the camera sees
         a same-height object behind another above it, and the safety filter takes it as soon
-        as it is detected (a known limit: a taller obstacle hiding a small one). ``widen_m``
-        widens the swept disk (a preview of the floor beside the path), not that exclusion.
+        as it is detected (a known limit: a taller obstacle hiding a small one). The lift is
+        kept smaller than the stand-off the robot keeps (robot + margins): a track that goes
+        astray (drawn onto another object's detections) must not lift the floor where its
+        obstacle really stands (a detected object's own disk is never marked free).
+        ``widen_m`` widens the swept disk (a preview of the floor beside the path), not that
+        exclusion.
         ``walls`` (K, 3: inward normal, offset; ``planner.boundary``): cells outside the
         boundary do not count either (no obstacle stands beyond the arena's wall).
 
@@ -298,7 +319,7 @@ class SeenSpace:
         out = np.column_stack([xs[ii], ys[jj]])
         if len(out) and objects is not None and len(objects):
             # Only the few unknown cells are compared with the objects.
-            lift = objects[:, 2] + radius_m + self.object_radius_m
+            lift = objects[:, 2] + LIFT_ROBOT_RADII * radius_m + LIFT_OBJECT_RADII * self.object_radius_m
             d2 = (out[:, None, 0] - objects[None, :, 0]) ** 2 + \
                 (out[:, None, 1] - objects[None, :, 1]) ** 2
             out = out[~np.any(d2 <= lift[None, :] ** 2, axis=1)]
