@@ -319,7 +319,8 @@ class SeenSpace:
         out = np.column_stack([xs[ii], ys[jj]])
         if len(out) and objects is not None and len(objects):
             # Only the few unknown cells are compared with the objects.
-            lift = objects[:, 2] + LIFT_ROBOT_RADII * radius_m + LIFT_OBJECT_RADII * self.object_radius_m
+            lift = objects[:, 2] + LIFT_ROBOT_RADII * radius_m + \
+                LIFT_OBJECT_RADII * self.object_radius_m
             d2 = (out[:, None, 0] - objects[None, :, 0]) ** 2 + \
                 (out[:, None, 1] - objects[None, :, 1]) ** 2
             out = out[~np.any(d2 <= lift[None, :] ** 2, axis=1)]
