@@ -3,11 +3,12 @@
 A lifecycle node (it owns hardware): configure loads the calibration, activate opens the camera
 and starts capturing, deactivate releases the camera.
 
-Publishes camera/image_raw (bgr8) and camera/camera_info with sensor-data QoS, stamped with the
-time the frame was read. When the camera fails (unplugged, end of a file) it releases it, reports
-WARN on /diagnostics and tries to reopen every ``reopen_period_s``; the node stays up. With
-``autostart`` (the default) ``main()`` configures and activates it: a calibration that cannot be
-used exits with EXIT_CONFIG (2), a camera that cannot be opened at all with EXIT_FAILURE (1).
+Publishes camera/image_raw (bgr8) and camera/camera_info with sensor-data QoS, stamped when the
+frame was grabbed from the device (before it is decoded). When the camera fails (unplugged, end
+of a file) it releases it, reports WARN on /diagnostics and tries to reopen every
+``reopen_period_s``; the node stays up. With ``autostart`` (the default) ``main()`` configures
+and activates it: a calibration that cannot be used exits with EXIT_CONFIG (2), a camera that
+cannot be opened at all with EXIT_FAILURE (1).
 """
 from __future__ import annotations
 
@@ -220,8 +221,9 @@ class CameraNode(LifecycleNode):
                 return
             self._reconnects += 1
             self.get_logger().info('camera reopened')
-        frame = self._source.read()
-        stamp = self.get_clock().now().to_msg()
+        grabbed = self._source.grab()
+        stamp = self.get_clock().now().to_msg()  # at capture: before the frame is decoded
+        frame = self._source.retrieve() if grabbed else None
         if frame is None or frame.ndim != 3 or frame.shape[2] != 3 or frame.dtype != np.uint8:
             self._failures += 1
             self._open = False

@@ -14,8 +14,15 @@ class FrameSource(Protocol):
         """(Re)open the device; True when frames can be read."""
         ...
 
-    def read(self) -> np.ndarray | None:
-        """The next BGR frame, or None when the device failed (unplugged, end of file)."""
+    def grab(self) -> bool:
+        """Wait for the next frame and take it from the device; False when the device failed.
+
+        The frame's stamp is taken when this returns (capture), before it is decoded.
+        """
+        ...
+
+    def retrieve(self) -> np.ndarray | None:
+        """The grabbed frame decoded to BGR, or None when the device failed (unplugged, EOF)."""
         ...
 
     def close(self) -> None:
@@ -50,11 +57,15 @@ class OpenCvSource:
         self._cap = cap
         return True
 
-    def read(self) -> np.ndarray | None:
-        """Grab and decode one frame."""
+    def grab(self) -> bool:
+        """Take the next frame from the device (not yet decoded)."""
+        return self._cap is not None and bool(self._cap.grab())
+
+    def retrieve(self) -> np.ndarray | None:
+        """Decode the grabbed frame."""
         if self._cap is None:
             return None
-        ok, frame = self._cap.read()
+        ok, frame = self._cap.retrieve()
         if not ok or frame is None or frame.ndim != 3:
             return None
         return frame
