@@ -42,6 +42,7 @@ class SimStack:
     monitor: subprocess.Popen[bytes] | None = None
     pids: dict[str, int] = field(default_factory=dict)
     monitor_args: list[str] = field(default_factory=list)  # more -p name:=value for the monitor
+    probe: subprocess.Popen[bytes] | None = None            # a test's topic probe, if any
 
     @classmethod
     def launch(cls, procs: ProcessGroup, tmp: Path, world: str, method: str = 'robust', *,

@@ -22,6 +22,7 @@ import socket
 import subprocess
 import sys
 import tempfile
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,6 +32,7 @@ from apf_bringup.processes import Managed, ProcessGroup, WaitTimeoutError
 
 REPO = Path(__file__).resolve().parents[1]
 WORLDS = REPO / 'install' / 'apf_common' / 'share' / 'apf_common' / 'worlds'
+WORLD_START_DELAY_S = 4.0  # world time 0 of a moving world this long after the launch starts [s]
 RECORDED = ['/odom', '/cmd_vel', '/apf/status', '/apf/detections', '/apf/markers', '/base/state',
             '/diagnostics', '/camera/camera_info', '/camera/image_raw']
 
@@ -70,11 +72,16 @@ def start_mission(group: ProcessGroup, world: Path, method: str, out: Path, link
     if record:
         recorder = group.start([sys.executable, '-m', 'apf_bag', 'record', '-o', str(out / 'bag'),
                                 '-s', 'mcap', '-t', *record], 'record')
+    # A moving world (issue 17): camera and monitor share the world clock (docs/CONTRACTS.md),
+    # started a few seconds from now so the objects wait at rest while the stack comes up.
+    world_start = f'{time.time() + WORLD_START_DELAY_S:.3f}'
     launch = group.start_launch(['sim', f'world:={world}', f'method:={method}',
                                  f'mcu_link:={link_dir / "mcu"}',
-                                 f'container:={str(container).lower()}', *launch_args])
+                                 f'container:={str(container).lower()}',
+                                 f'world_start_s:={world_start}', *launch_args])
     monitor = group.start([str(MONITOR), '--ros-args', '-p', f'world_file:={world}',
-                           '-p', f'output_dir:={out}', '-p', f'timeout_s:={timeout_s}'], 'monitor')
+                           '-p', f'output_dir:={out}', '-p', f'timeout_s:={timeout_s}',
+                           '-p', f'world_start_s:={world_start}'], 'monitor')
     return Mission(launch, monitor, recorder)
 
 

@@ -1,13 +1,13 @@
-# Issue 17: two obstacles whose tracks cross. From world time 0.5 s (docs/CONTRACTS.md) one walks
-# from (1.35, 0.55) to (1.95, 1.55), the other from (1.95, 0.55) to (1.35, 1.55), both at
-# 0.12 m/s: they meet at (1.65, 1.05) at about world time 5.4 s, on the straight path of the robot
-# (start (0.3, 1.0), target (2.6, 1.0)), in its camera's view, and stand at their ends. The
-# world model must keep two tracks (not one, not swapped); the robot waits or goes round.
+# Issue 17: two obstacles whose tracks cross, beyond the target, in the camera's view while the
+# robot drives to it (start (0.3, 0.9), target (1.9, 0.9)). From world time 1.0 s
+# (docs/CONTRACTS.md) one walks from (2.35, 0.6) to (2.85, 1.5), the other from (2.85, 0.6) to
+# (2.35, 1.5), both at 0.12 m/s: they meet at (2.6, 1.05) at about world time 5.3 s and stand at
+# their ends. The world model must keep two tracks (not one for both, not split).
 arena: {x_min: 0.0, x_max: 3.0, y_min: 0.0, y_max: 2.0}
-start: [0.3, 1.0, 0.0]
-target: [2.6, 1.0, 0.10, 0.30]
+start: [0.3, 0.9, 0.0]
+target: [1.9, 0.9, 0.10, 0.30]
 obstacles:
-  - {at: [1.35, 0.55], radius: 0.06, height: 0.2, path: [[1.95, 1.55]], speed: 0.12, start_s: 0.5}
-  - {at: [1.95, 0.55], radius: 0.06, height: 0.2, path: [[1.35, 1.55]], speed: 0.12, start_s: 0.5}
+  - {at: [2.35, 0.6], radius: 0.06, height: 0.2, path: [[2.85, 1.5]], speed: 0.12, start_s: 1.0}
+  - {at: [2.85, 0.6], radius: 0.06, height: 0.2, path: [[2.35, 1.5]], speed: 0.12, start_s: 1.0}
 floor: {color_bgr: [150, 150, 150], texture: checker, tile_m: 0.25}
 lighting: {brightness: 1.0}

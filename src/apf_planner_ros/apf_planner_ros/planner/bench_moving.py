@@ -4,12 +4,14 @@ Issue 17's benchmark: seeded :func:`~apf_planner_ros.planner.world_gen.random_mo
 scenes (obstacles at 0.05–0.3 m/s that cross the robot's way, come head-on or go ahead of it,
 among static ones — or, ``--kind patrols``, every obstacle patrolling anywhere; optionally a
 target that walks away and stops) driven by
-:func:`~apf_planner_ros.planner.sim_loop.run_closed_loop` with the same camera, latency and noise as the static tables. Each contact is classified
+:func:`~apf_planner_ros.planner.sim_loop.run_closed_loop` with the same camera, latency and
+noise as the static tables. Each contact is classified
 (:class:`~apf_planner_ros.planner.sim_loop.Contact`): the robot was moving (it caused it; split
-by whether the world model knew where the obstacle was — a track within 0.1 m of it in the last
-0.5 s — or it came unseen from outside the camera's view), or it was already at rest ("struck":
-it could not avoid it). Scenes are also split by whether every obstacle is slower
-than the robot's ``max_speed_mps``. Also reachable as ``sim_loop --random N --moving``.
+by whether the world model knew where the obstacle was — a track detected in the last 2 s whose
+circle held it within 0.1 m in the last 0.5 s — or it came unseen from outside the camera's
+view), or it was already at rest ("struck": it could not avoid it). Scenes are also split by
+whether every obstacle is slower than the robot's ``max_speed_mps``. Also reachable as
+``sim_loop --random N --moving``.
 """
 from __future__ import annotations
 

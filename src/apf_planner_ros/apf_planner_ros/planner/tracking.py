@@ -142,15 +142,18 @@ class MotionWindow:
         n = len(self._t)
         if n < 4 or self._t[-1] - self._t[0] < 0.25 * self.window_s:
             return 0.0, 0.0, math.inf
-        t = np.asarray(self._t)
-        t = t - t.mean()
-        stt = float(t @ t)
+        # Plain sums: a dozen points, faster than numpy's per-call overhead.
+        tm, xm, ym = sum(self._t) / n, sum(self._x) / n, sum(self._y) / n
+        t = [v - tm for v in self._t]
+        stt = sum(v * v for v in t)
         if stt <= 0.0:
             return 0.0, 0.0, math.inf
-        x, y = np.asarray(self._x), np.asarray(self._y)
-        vx, vy = float(t @ (x - x.mean())) / stt, float(t @ (y - y.mean())) / stt
-        res = np.concatenate([x - x.mean() - vx * t, y - y.mean() - vy * t])
-        rms = math.sqrt(float(res @ res) / max(2 * n - 4, 1))
+        x = [v - xm for v in self._x]
+        y = [v - ym for v in self._y]
+        vx = sum(a * b for a, b in zip(t, x, strict=True)) / stt
+        vy = sum(a * b for a, b in zip(t, y, strict=True)) / stt
+        res = sum((a - vx * c) ** 2 + (b - vy * c) ** 2 for a, b, c in zip(x, y, t, strict=True))
+        rms = math.sqrt(res / max(2 * n - 4, 1))
         return vx, vy, max(rms, sigma_m) / math.sqrt(stt)
 
     def classify(self, moving_speed_mps: float, sigma_m: float) -> bool:

@@ -229,7 +229,7 @@ class _Track:
         self.last_seen = max(self.last_seen, t)
         self.hits += 1
 
-    def state_at(self, now: float, p: PlannerParams
+    def state_at(self, now: float, p: PlannerParams, caution: bool = False
                  ) -> tuple[float, float, float, float, float]:
         """Position [m], velocity [m/s] and radius [m] at ``now``.
 
@@ -242,6 +242,11 @@ class _Track:
         """
         kf = self.kf
         if not self.motion.moving:
+            unseen = now - self.last_seen - _CAUTION_AFTER_S
+            if caution and unseen > 0.0:
+                # Objects move here: one out of sight for a while may have moved too.
+                return self.sx, self.sy, 0.0, 0.0, self.radius + min(
+                    _CAUTION_SPEED_MPS * unseen, _CAUTION_MAX_M)
             return self.sx, self.sy, 0.0, 0.0, self.radius
         age = max(now - kf.t, 0.0)
         dt = min(age, p.track_coast_s)
@@ -259,6 +264,12 @@ class _Track:
                              self.motion.moving, self.merged)
 
 
+# Caution while objects move (a track was moving within _CAUTION_S): a static track out of sight
+# for more than _CAUTION_AFTER_S grows at _CAUTION_SPEED_MPS, up to _CAUTION_MAX_M.
+_CAUTION_S = 30.0
+_CAUTION_AFTER_S = 0.5
+_CAUTION_SPEED_MPS = 0.1
+_CAUTION_MAX_M = 0.25
 # Association extrapolates a track this many track_coast_s past its last detection.
 _ASSOCIATION_COAST = 4.0
 
@@ -297,6 +308,7 @@ class WorldModel:
         self._velocity_array: npt.NDArray[np.float64] = np.zeros((0, 2))
         self._array_dirty = False
         self._now = -math.inf  # time of the last update() [s]
+        self._moving_seen_s = -math.inf  # last update() with a moving track [s]
         self.stats = WorldStats()
 
     def set_params(self, params: PlannerParams) -> None:
@@ -378,13 +390,17 @@ class WorldModel:
         """
         p = self.params
         notes: list[str] = []
-        xy = np.array([pose.to_world(d.x_m, d.y_m) for d in dets], dtype=np.float64)
-        rad = np.array([d.radius_m for d in dets], dtype=np.float64)
-        var = np.array([_variance(p, d) for d in dets])
-        weights = [_weight(p, d) for d in dets]
-        truncated = [d.truncated for d in dets]
+        body = np.array([(d.x_m, d.y_m, d.radius_m) for d in dets], dtype=np.float64)
+        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+        xy = np.column_stack([pose.x + c * body[:, 0] - s * body[:, 1],
+                              pose.y + s * body[:, 0] + c * body[:, 1]])
+        rad = body[:, 2]
         merged = False
-        if len(dets) > p.max_frame_obstacles:
+        if len(dets) <= p.max_frame_obstacles:
+            var = np.array([_variance(p, d) for d in dets])
+            weights = [_weight(p, d) for d in dets]
+            truncated = [d.truncated for d in dets]
+        else:
             n_in = len(dets)
             xy, rad, cell = merge_circles(xy, rad, p.max_frame_obstacles)
             var = np.full(len(xy), p.track_position_sigma_m ** 2)
@@ -404,8 +420,9 @@ class WorldModel:
                              for tr in tracks])
             last = np.array([(tr.kf.x, tr.kf.y, tr.last_seen) for tr in tracks])
             dist = np.hypot(xy[:, None, 0] - pred[None, :, 0], xy[:, None, 1] - pred[None, :, 1])
-            s = pred[:, 2] + p.track_position_sigma_m ** 2
-            gate_m = np.clip(3.03 * np.sqrt(s), p.association_gate_m, 3.0 * p.association_gate_m)
+            var_pred = pred[:, 2] + p.track_position_sigma_m ** 2
+            gate_m = np.clip(3.03 * np.sqrt(var_pred), p.association_gate_m,
+                             3.0 * p.association_gate_m)
             since = np.maximum(t - last[:, 2], 0.0)
             jump = np.hypot(xy[:, None, 0] - last[None, :, 0], xy[:, None, 1] - last[None, :, 1])
             consistent = jump <= p.association_gate_m + p.track_max_speed_mps * since[None, :]
@@ -459,6 +476,8 @@ class WorldModel:
         if now_s != self._now:
             self._array_dirty = True
         self._now = now_s
+        if any(t.motion.moving for t in self._obstacles):
+            self._moving_seen_s = now_s
         tracks = [*self._obstacles, *([self._target] if self._target is not None else [])]
         if not tracks:
             return
@@ -514,7 +533,8 @@ class WorldModel:
 
     def _refresh(self) -> None:
         if self._array_dirty or len(self._obstacle_array) != len(self._obstacles):
-            states = [t.state_at(self._now, self.params) for t in self._obstacles]
+            caution = self._now - self._moving_seen_s <= _CAUTION_S
+            states = [t.state_at(self._now, self.params, caution) for t in self._obstacles]
             self._obstacle_array = np.array([(s[0], s[1], s[4]) for s in states],
                                             dtype=np.float64).reshape(-1, 3)
             self._velocity_array = np.array([(s[2], s[3]) for s in states],
