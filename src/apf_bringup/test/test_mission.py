@@ -129,3 +129,43 @@ def test_paper_scale() -> None:
     w4 = load_world(WORLDS / 'fig4.yaml')
     assert (w4.obstacles[0].x - sx, w4.obstacles[0].y - sy) == pytest.approx(
         (38 * s, 40 * s), abs=2e-3)
+
+
+def moving_world() -> MissionTracker:
+    """An obstacle walking along y = 1.0 towards -x at 0.2 m/s from (2.0, 1.0), from t = 0."""
+    w = parse_world({'arena': {'x_min': 0.0, 'x_max': 3.0, 'y_min': 0.0, 'y_max': 2.0},
+                     'start': [0.5, 1.0, 0.0], 'target': [2.8, 1.8, 0.05, 0.2],
+                     'obstacles': [{'at': [2.0, 1.0], 'radius': 0.05,
+                                    'velocity': [-0.2, 0.0]}]})
+    return MissionTracker(w, FP, 'moving')
+
+
+def test_moving_world_clearance_at_world_time_and_struck_at_rest() -> None:
+    """The robot stands still; the obstacle walks into it: a contact it did not cause."""
+    t = moving_world()
+    for k in range(80):                      # 8 s at rest at the start
+        t.on_odom(0.1 * k, 0.0, 0.0, 0.0, world_time_s=0.1 * k)
+        if t.contact is not None:
+            break
+    c = t.contact
+    assert c is not None and t.outcome is Outcome.COLLISION
+    # Touches the footprint's front (x = 0.5 + 0.16) when its centre is at 0.71: t = 6.45 s;
+    # sampled every 0.1 s, the first sample after it.
+    assert c.world_time_s == pytest.approx(6.5)
+    assert not c.caused_by_robot and c.robot_speed_mps == 0.0
+    assert c.obstacle_approach_mps == pytest.approx(0.2, abs=1e-3)
+    s = t.summary()
+    assert s.moving_world and s.collision is not None and not s.collision['caused_by_robot']
+    assert t.objects and len(t.objects[1]['path']) > 10      # the obstacle's track, sampled
+
+
+def test_moving_world_robot_driving_into_it_caused() -> None:
+    t = moving_world()
+    for k in range(60):                      # the robot drives at 0.2 m/s towards it
+        t.on_odom(0.1 * k, 0.02 * k, 0.0, 0.0, world_time_s=0.1 * k)
+        if t.contact is not None:
+            break
+    c = t.contact
+    assert c is not None and c.caused_by_robot
+    assert c.robot_speed_mps == pytest.approx(0.2, abs=0.01)
+    assert c.robot_approach_mps == pytest.approx(0.2, abs=0.01)
