@@ -24,6 +24,7 @@ from typing import Any
 
 from apf_common.geometry import Pose2D, Twist2D
 from apf_common.node import CallbackGuard, ParamBinding, main_for
+from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, Twist
 from nav_msgs.msg import Odometry
@@ -110,8 +111,14 @@ class PlannerNode(Node):
         self._react_ms: deque[float] = deque(maxlen=200)
         self._counts = {'detections': 0, 'odom': 0, 'rejected': 0, 'commands': 0, 'ticks': 0}
         self._rates_at = (time.monotonic(), 0, 0)
-        self._ticks_since_markers = 0
-        self._last_tick_s = -math.inf
+        self._markers_due_s = -math.inf          # next /apf/markers publication [s, node clock]
+        self._last_det_tick_s = -math.inf        # last tick run by a detections message [s]
+        # Outgoing messages built once and refilled (publish copies them synchronously): a
+        # fresh Twist / PlannerStatus per tick was Python object churn on the node's CPU.
+        self._cmd_msg = Twist()
+        self._status_msg = PlannerStatus()
+        self._marker_pool: dict[tuple[str, int], Marker] = {}  # see _publish_markers
+        self._marker_stamp = TimeMsg()
 
         self._cmd_pub = self.create_publisher(Twist, 'cmd_vel', _reliable(QOS_CMD))
         self._status_pub = self.create_publisher(PlannerStatus, 'apf/status',
@@ -203,7 +210,7 @@ class PlannerNode(Node):
         if self._params.react_to_detections:
             # Act on what the camera saw now rather than up to one timer period later.
             published = self._counts['commands']
-            self._on_tick(from_timer=False)
+            self._on_tick(from_timer=False, from_detections=True)
             if self._counts['commands'] != published:
                 self._react_ms.append(1e3 * (time.perf_counter() - t_in))
 
@@ -225,12 +232,16 @@ class PlannerNode(Node):
         """Run a tick immediately (a fault or pause must not wait for the timer)."""
         self._on_tick(from_timer=False)
 
-    def _on_tick(self, from_timer: bool = True) -> None:
-        now = self._now_s()
-        if from_timer and self._params.react_to_detections and \
-                now - self._last_tick_s < 0.5 * self._params.period_s:
-            return  # a detection just ticked: keep the tick spacing near the period
-        self._last_tick_s = now
+    def _on_tick(self, from_timer: bool = True, from_detections: bool = False) -> None:
+        now_ns = self.get_clock().now().nanoseconds
+        now = now_ns * 1e-9
+        if self._params.react_to_detections:
+            if from_detections:
+                self._last_det_tick_s = now
+            elif from_timer and now - self._last_det_tick_s < self._params.period_s:
+                # A detections tick ran within the last period: it replaces this timer tick
+                # (ticks stay at about rate_hz in all, the timer covers missing detections).
+                return
         t0 = time.perf_counter()
         try:
             d = self._controller.tick(now)
@@ -238,12 +249,14 @@ class PlannerNode(Node):
             self._guard.record('tick', exc)   # logged, counted, zero command, FAULT held
             d = Decision(PlannerState.FAULT, Twist2D(), False, f'internal error: {exc!r}')
             self._last = d
-            self._publish_status(d)
+            self._publish_status(d, now_ns)
             return
         self._tick_ms.append(1e3 * (time.perf_counter() - t0))
         self._counts['ticks'] += 1
         if d.publish:
-            self._cmd_pub.publish(self._twist(d.command))
+            c, t = d.command, self._cmd_msg
+            t.linear.x, t.linear.y, t.angular.z = float(c.vx), float(c.vy), float(c.wz)
+            self._cmd_pub.publish(t)
             self._counts['commands'] += 1
         prev = self._last
         if prev is None or prev.state != d.state:
@@ -257,19 +270,18 @@ class PlannerNode(Node):
                                                                (d.pose.x, d.pose.y)) > 0.02):
             self._path.append((d.pose.x, d.pose.y))
             self._path_points.append(Point(x=float(d.pose.x), y=float(d.pose.y)))
-        self._publish_status(d)
-        self._ticks_since_markers += 1
-        if self._params.markers_rate_hz > 0.0 and \
-                self._ticks_since_markers * self._params.markers_rate_hz >= self._params.rate_hz:
-            self._ticks_since_markers = 0
-            if self._marker_pub.get_subscription_count() > 0:   # nobody watching: no work
-                self._publish_markers(d)
-
-    @staticmethod
-    def _twist(c: Twist2D) -> Twist:
-        t = Twist()
-        t.linear.x, t.linear.y, t.angular.z = float(c.vx), float(c.vy), float(c.wz)
-        return t
+        self._publish_status(d, now_ns)
+        rate = self._params.markers_rate_hz
+        if rate > 0.0:
+            # On the clock, not per tick: markers_rate_hz whatever the tick rate (counting
+            # ticks gave 6.25 Hz at the ~25 ticks/s of detections + timer).
+            period, due = 1.0 / rate, self._markers_due_s
+            if now >= due or due - now > period:      # due (or the clock went back)
+                # Keep the average rate; restart after a gap, at the start, or a clock jump.
+                self._markers_due_s = due + period if now - period <= due <= now \
+                    else now + period
+                if self._marker_pub.get_subscription_count() > 0:  # nobody watching: no work
+                    self._publish_markers(d, now_ns)
 
     def stop_safely(self) -> None:
         """Publish a zero command and wait briefly until subscribers have it (shutdown)."""
@@ -277,40 +289,49 @@ class PlannerNode(Node):
         self._cmd_pub.wait_for_all_acked(Duration(seconds=0.3))
 
     # ------------------------------------------------------------------ outputs
-    def _publish_status(self, d: Decision) -> None:
+    def _publish_status(self, d: Decision, now_ns: int) -> None:
         if self._status_pub.get_subscription_count() == 0:
             return
-        m = PlannerStatus()
-        m.header.stamp = self.get_clock().now().to_msg()
+        m = self._status_msg   # refilled: every field is set here
+        m.header.stamp.sec, m.header.stamp.nanosec = divmod(now_ns, 1_000_000_000)
         m.header.frame_id = self._params.odom_frame
         m.state = int(d.state)
         m.method = self._params.method
-        if d.forces is not None:
-            for vec, f in ((m.attractive, d.forces.attractive), (m.repulsive, d.forces.repulsive),
-                           (m.total, d.forces.total)):
-                vec.x, vec.y = float(f[0]), float(f[1])
+        for vec, f in ((m.attractive, None if d.forces is None else d.forces.attractive),
+                       (m.repulsive, None if d.forces is None else d.forces.repulsive),
+                       (m.total, None if d.forces is None else d.forces.total)):
+            vec.x, vec.y = (0.0, 0.0) if f is None else (float(f[0]), float(f[1]))
         m.distance_to_goal = float(d.distance_to_goal_m)
         m.obstacles_tracked = int(d.obstacles_tracked)
         m.detail = d.detail
         self._status_pub.publish(m)
 
-    def _publish_markers(self, d: Decision) -> None:
+    def _publish_markers(self, d: Decision, now_ns: int) -> None:
         p = self._params
-        stamp = self.get_clock().now().to_msg()
+        stamp = self._marker_stamp
+        stamp.sec, stamp.nanosec = divmod(now_ns, 1_000_000_000)
         out = MarkerArray()
+        pool = self._marker_pool
 
-        def marker(ns: str, mid: int, mtype: int, rgba: tuple[float, float, float, float]
-                   ) -> Marker:
-            mk = Marker()
+        def marker(ns: str, mid: int, mtype: int, rgba: tuple[float, float, float, float],
+                   slot: int = 0) -> Marker:
+            # Marker objects are kept per (namespace, slot) and refilled: constructing one
+            # costs ~25 us of Python. Within a namespace the type and the fields set are
+            # always the same, so a refilled marker equals a fresh one.
+            mk = pool.get((ns, slot))
+            if mk is None:
+                mk = pool[(ns, slot)] = Marker()
+                mk.pose.orientation.w = 1.0
             mk.header.frame_id, mk.header.stamp = p.odom_frame, stamp
             mk.ns, mk.id, mk.type, mk.action = ns, mid, mtype, Marker.ADD
-            mk.pose.orientation.w = 1.0
             mk.color.r, mk.color.g, mk.color.b, mk.color.a = rgba
             return mk
 
-        clear = Marker()
+        clear = pool.get(('', -1))
+        if clear is None:
+            clear = pool[('', -1)] = Marker()
+            clear.action = Marker.DELETEALL
         clear.header.frame_id, clear.header.stamp = p.odom_frame, stamp
-        clear.action = Marker.DELETEALL
         out.markers.append(clear)
         target = self._controller.world.target
         if target is not None:
@@ -324,15 +345,16 @@ class PlannerNode(Node):
         if len(obstacles) > _MARKER_OBSTACLES_MAX and d.pose is not None:
             x0, y0 = d.pose.x, d.pose.y
             obstacles.sort(key=lambda o: (o.x_m - x0) ** 2 + (o.y_m - y0) ** 2)
-        for ob in obstacles[:_MARKER_OBSTACLES_MAX]:
+        for slot, ob in enumerate(obstacles[:_MARKER_OBSTACLES_MAX]):
             mk = marker('obstacles', ob.track_id, Marker.CYLINDER,
-                        (0.1, 0.8, 0.1, 0.9 if ob.in_view else 0.5))
+                        (0.1, 0.8, 0.1, 0.9 if ob.in_view else 0.5), slot)
             mk.pose.position.x, mk.pose.position.y, mk.pose.position.z = ob.x_m, ob.y_m, 0.1
             mk.scale.x = mk.scale.y = max(0.02, 2.0 * ob.radius_m)
             mk.scale.z = 0.2
             out.markers.append(mk)
             # Where the robot's centre feels the obstacle: radius + robot radius + rho0.
-            ring = marker('influence', ob.track_id, Marker.LINE_STRIP, (0.1, 0.8, 0.1, 0.4))
+            ring = marker('influence', ob.track_id, Marker.LINE_STRIP, (0.1, 0.8, 0.1, 0.4),
+                          slot)
             ring.scale.x = 0.01
             r = ob.radius_m + p.robot_radius_m + p.influence_radius_m
             ring.points = [Point(x=ob.x_m + r * c, y=ob.y_m + r * s) for c, s in _RING24]
@@ -366,13 +388,13 @@ class PlannerNode(Node):
             pts = list(self._path_points)
             path.points = pts[::step] + ([pts[-1]] if (len(pts) - 1) % step else [])
             out.markers.append(path)
-        self._issue12_markers(marker, out)
+        self._issue12_markers(marker, out, now_ns * 1e-9)
         self._marker_pub.publish(out)
 
     _SEEN_MARKER_MAX = 600  # observed-floor cells drawn at most (subsampled beyond) [cells]
     _SEEN_MARKER_PERIOD_S = 1.0  # the observed-floor points are rebuilt at most this often [s]
 
-    def _issue12_markers(self, marker: Any, out: MarkerArray) -> None:
+    def _issue12_markers(self, marker: Any, out: MarkerArray, now: float) -> None:
         """Boundary polygon (``boundary``) and the observed-free floor (``seen_floor``)."""
         boundary = self._controller.boundary
         if boundary is not None:
@@ -381,7 +403,6 @@ class PlannerNode(Node):
             v = boundary.vertices
             wall.points = [Point(x=float(x), y=float(y)) for x, y in [*v, v[0]]]
             out.markers.append(wall)
-        now = self._now_s()
         if abs(now - self._seen_points_s) >= self._SEEN_MARKER_PERIOD_S:
             # Building geometry_msgs/Point objects costs ~12 us each in Python: rebuild the
             # thousands of floor points once a second, not at every marker publication.

@@ -31,8 +31,8 @@ class PlannerParams(ParamTable):
     # Control loop and force model.
     rate_hz: float = _p(20.0, 'Control rate of the timer [Hz].', 1.0, 200.0)
     react_to_detections: bool = _p(True, 'Tick as soon as a detections message is fused (low '
-                                   'latency); the timer ticks only when none came for half a '
-                                   'period.')
+                                   'latency); such a tick replaces the timer\'s: the timer ticks '
+                                   'only when none came for a period.')
     method: str = _p('robust', 'APF force model.', choices=tuple(m.value for m in Method))
     drive_mode: str = _p('holonomic', 'holonomic (mecanum: vx, vy + heading on target) or '
                          'differential (turn to the force, then drive).', choices=DRIVE_MODES)
