@@ -22,7 +22,7 @@ from sim_stack import REPO, SimStack, world_file
 # machine.
 TIME_BOUND_S = 75.0
 PROBE = Path(__file__).resolve().parent / 'scripts' / 'markers_probe.py'
-SET_START = Path(__file__).resolve().parent / 'scripts' / 'set_world_start.py'
+SET_START = REPO / 'tools' / 'set_world_start.py'
 
 
 def launch(procs: Any, tmp: Path, name: str, *, probe: bool = False

@@ -22,17 +22,16 @@ import socket
 import subprocess
 import sys
 import tempfile
-import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import ros_domain
 from apf_bringup.processes import Managed, ProcessGroup, WaitTimeoutError
+from apf_common.world import load_world
 
 REPO = Path(__file__).resolve().parents[1]
 WORLDS = REPO / 'install' / 'apf_common' / 'share' / 'apf_common' / 'worlds'
-WORLD_START_DELAY_S = 4.0  # world time 0 of a moving world this long after the launch starts [s]
 RECORDED = ['/odom', '/cmd_vel', '/apf/status', '/apf/detections', '/apf/markers', '/base/state',
             '/diagnostics', '/camera/camera_info', '/camera/image_raw']
 
@@ -72,17 +71,34 @@ def start_mission(group: ProcessGroup, world: Path, method: str, out: Path, link
     if record:
         recorder = group.start([sys.executable, '-m', 'apf_bag', 'record', '-o', str(out / 'bag'),
                                 '-s', 'mcap', '-t', *record], 'record')
-    # A moving world (issue 17): camera and monitor share the world clock (docs/CONTRACTS.md),
-    # started a few seconds from now so the objects wait at rest while the stack comes up.
-    world_start = f'{time.time() + WORLD_START_DELAY_S:.3f}'
     launch = group.start_launch(['sim', f'world:={world}', f'method:={method}',
                                  f'mcu_link:={link_dir / "mcu"}',
-                                 f'container:={str(container).lower()}',
-                                 f'world_start_s:={world_start}', *launch_args])
+                                 f'container:={str(container).lower()}', *launch_args])
+    # A moving world (issue 17): its clock starts once the camera renders, and the monitor gets
+    # the same origin (docs/CONTRACTS.md), so the objects wait at rest while the stack comes up.
+    world_start = start_world_clock(group) if not load_world(world).is_static else 0.0
     monitor = group.start([str(MONITOR), '--ros-args', '-p', f'world_file:={world}',
                            '-p', f'output_dir:={out}', '-p', f'timeout_s:={timeout_s}',
-                           '-p', f'world_start_s:={world_start}'], 'monitor')
+                           '-p', f'world_start_s:={world_start:.6f}'], 'monitor')
     return Mission(launch, monitor, recorder)
+
+
+def start_world_clock(group: ProcessGroup, timeout_s: float = 60.0) -> float:
+    """Set the fake camera's ``world_start_s`` to now once it renders; returns the value [s].
+
+    0 when it could not be set: then each node takes its first /odom stamp.
+    """
+    setter = group.start([sys.executable, str(REPO / 'tools' / 'set_world_start.py'), '0.0',
+                          str(timeout_s)], 'set_world_start')
+    try:
+        group.wait_for(lambda: not setter.alive(), timeout_s + 5.0, 'the world clock', poll_s=0.1)
+    except WaitTimeoutError:
+        return 0.0
+    for line in reversed(setter.output().splitlines()):
+        if line.startswith('{'):
+            value = json.loads(line)
+            return float(value['world_start_s']) if value.get('ok') else 0.0
+    return 0.0
 
 
 def wait_mission(group: ProcessGroup, mission: Mission, bound_s: float) -> str | None:

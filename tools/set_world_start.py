@@ -19,6 +19,7 @@ from sensor_msgs.msg import CameraInfo
 
 
 def main() -> None:
+    """Command line: delay [s], timeout [s]."""
     delay_s, timeout_s = float(sys.argv[1]), float(sys.argv[2])
     rclpy.init()
     node = rclpy.create_node('set_world_start')
