@@ -31,10 +31,12 @@ from nav_msgs.msg import Odometry
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
 from apf_msgs.msg import DetectedObject, Detections, PlannerStatus
+from apf_planner_ros.planner.cdr import odometry_pose
 from apf_planner_ros.planner.controller import Controller, Decision, PlannerState
 from apf_planner_ros.planner.params import PlannerParams
 from apf_planner_ros.planner.world_model import Detection, ObjectKind
@@ -67,7 +69,11 @@ def _stamp_s(stamp: Any) -> float:
 
 
 def _yaw(q: Any) -> float:
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+    return _yaw_q(q.x, q.y, q.z, q.w)
+
+
+def _yaw_q(x: float, y: float, z: float, w: float) -> float:
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 # Unit circles of the marker rings, computed once: (cos, sin) per vertex, closed.
@@ -129,7 +135,10 @@ class PlannerNode(Node):
                                                _reliable(QOS_DIAGNOSTICS))
         self.create_subscription(Detections, 'apf/detections',
                                  g('detections', self._on_detections), _reliable(QOS_DETECTIONS))
-        self.create_subscription(Odometry, 'odom', g('odom', self._on_odom), _reliable(QOS_ODOM))
+        # Odometry (50 Hz) as serialized CDR: the stamp and pose are read from the buffer
+        # (planner.cdr) instead of rclpy building a dozen message objects per message.
+        self.create_subscription(Odometry, 'odom', g('odom', self._on_odom_raw),
+                                 _reliable(QOS_ODOM), raw=True)
         self.create_service(Trigger, '~/pause', self._guarded_service('pause', self._on_pause))
         self.create_service(Trigger, '~/resume', self._guarded_service('resume',
                                                                       self._on_resume))
@@ -178,11 +187,21 @@ class PlannerNode(Node):
     def _now_s(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
+    def _on_odom_raw(self, buf: bytes) -> None:
+        o = odometry_pose(buf)
+        if o is None:   # not plain little-endian CDR: the ordinary conversion
+            self._on_odom(deserialize_message(buf, Odometry))
+            return
+        self._odom(o.stamp_s, Pose2D(o.x, o.y, _yaw_q(o.qx, o.qy, o.qz, o.qw)))
+
     def _on_odom(self, msg: Odometry) -> None:
-        self._counts['odom'] += 1
         p = msg.pose.pose
-        pose = Pose2D(float(p.position.x), float(p.position.y), _yaw(p.orientation))
-        reason = self._controller.on_odometry(self._now_s(), _stamp_s(msg.header.stamp), pose)
+        self._odom(_stamp_s(msg.header.stamp),
+                   Pose2D(float(p.position.x), float(p.position.y), _yaw(p.orientation)))
+
+    def _odom(self, stamp_s: float, pose: Pose2D) -> None:
+        self._counts['odom'] += 1
+        reason = self._controller.on_odometry(self._now_s(), stamp_s, pose)
         if reason is not None:
             self.get_logger().warning(f'{reason}: robot stopped (FAULT)',
                                       throttle_duration_sec=1.0)
