@@ -22,11 +22,12 @@ from collections import deque
 from collections.abc import Callable
 from typing import Any
 
+import numpy as np
+import numpy.typing as npt
 from apf_common.geometry import Pose2D, Twist2D
 from apf_common.node import CallbackGuard, ParamBinding, main_for
-from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Point, Twist
+from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -36,7 +37,7 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
 from apf_msgs.msg import DetectedObject, Detections, PlannerStatus
-from apf_planner_ros.planner.cdr import odometry_pose
+from apf_planner_ros.planner.cdr import MarkerSpec, marker_array_cdr, odometry_pose
 from apf_planner_ros.planner.controller import Controller, Decision, PlannerState
 from apf_planner_ros.planner.params import PlannerParams
 from apf_planner_ros.planner.world_model import Detection, ObjectKind
@@ -77,10 +78,21 @@ def _yaw_q(x: float, y: float, z: float, w: float) -> float:
 
 
 # Unit circles of the marker rings, computed once: (cos, sin) per vertex, closed.
-_RING24 = tuple((math.cos(2.0 * math.pi * k / 24), math.sin(2.0 * math.pi * k / 24))
-                for k in range(25))
-_RING32 = tuple((math.cos(2.0 * math.pi * k / 32), math.sin(2.0 * math.pi * k / 32))
-                for k in range(33))
+_RING24 = np.array([(math.cos(2.0 * math.pi * k / 24), math.sin(2.0 * math.pi * k / 24))
+                    for k in range(25)])
+_RING32 = np.array([(math.cos(2.0 * math.pi * k / 32), math.sin(2.0 * math.pi * k / 32))
+                    for k in range(33)])
+_NO_POSE = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)   # a fresh Marker's pose (identity)
+_NO_SCALE = (0.0, 0.0, 0.0)
+
+
+def _ring(unit: npt.NDArray[np.float64], x: float, y: float, r: float
+          ) -> npt.NDArray[np.float64]:
+    """Points (N, 3) of a closed circle of radius ``r`` round (x, y), z = 0."""
+    out = np.zeros((len(unit), 3))
+    out[:, 0] = x + r * unit[:, 0]
+    out[:, 1] = y + r * unit[:, 1]
+    return out
 _MARKER_OBSTACLES_MAX = 200  # obstacles drawn at most (the nearest to the robot)
 _MARKER_PATH_MAX = 500  # points of the travelled path drawn at most (evenly thinned beyond)
 
@@ -108,8 +120,7 @@ class PlannerNode(Node):
         self._controller = Controller(self._params)
         self._last: Decision | None = None
         self._path: deque[tuple[float, float]] = deque(maxlen=5000)
-        self._path_points: deque[Point] = deque(maxlen=5000)  # the same, as marker points
-        self._seen_points: list[Point] = []      # observed floor, as marker points
+        self._seen_points = np.zeros((0, 3))     # observed floor, as marker points (x, y, z)
         self._seen_points_s = -math.inf          # when they were built [s, node clock]
         self._seen_point_m = 0.0                 # their drawn size [m]
         self._tick_ms: deque[float] = deque(maxlen=200)
@@ -123,8 +134,6 @@ class PlannerNode(Node):
         # fresh Twist / PlannerStatus per tick was Python object churn on the node's CPU.
         self._cmd_msg = Twist()
         self._status_msg = PlannerStatus()
-        self._marker_pool: dict[tuple[str, int], Marker] = {}  # see _publish_markers
-        self._marker_stamp = TimeMsg()
 
         self._cmd_pub = self.create_publisher(Twist, 'cmd_vel', _reliable(QOS_CMD))
         self._status_pub = self.create_publisher(PlannerStatus, 'apf/status',
@@ -288,7 +297,6 @@ class PlannerNode(Node):
         if d.pose is not None and (not self._path or math.dist(self._path[-1],
                                                                (d.pose.x, d.pose.y)) > 0.02):
             self._path.append((d.pose.x, d.pose.y))
-            self._path_points.append(Point(x=float(d.pose.x), y=float(d.pose.y)))
         self._publish_status(d, now_ns)
         rate = self._params.markers_rate_hz
         if rate > 0.0:
@@ -326,64 +334,46 @@ class PlannerNode(Node):
         self._status_pub.publish(m)
 
     def _publish_markers(self, d: Decision, now_ns: int) -> None:
+        """All markers in one MarkerArray, written as CDR bytes (``planner.cdr``).
+
+        No ``Marker`` / ``geometry_msgs/Point`` objects: building and converting them field
+        by field was ~1.4 ms of CPU per publication; the bytes are what rclpy would send.
+        """
         p = self._params
-        stamp = self._marker_stamp
-        stamp.sec, stamp.nanosec = divmod(now_ns, 1_000_000_000)
-        out = MarkerArray()
-        pool = self._marker_pool
+        frame = p.odom_frame
+        sec, nanosec = divmod(now_ns, 1_000_000_000)
+        out: list[MarkerSpec] = []
 
-        def marker(ns: str, mid: int, mtype: int, rgba: tuple[float, float, float, float],
-                   slot: int = 0) -> Marker:
-            # Marker objects are kept per (namespace, slot) and refilled: constructing one
-            # costs ~25 us of Python. Within a namespace the type and the fields set are
-            # always the same, so a refilled marker equals a fresh one.
-            mk = pool.get((ns, slot))
-            if mk is None:
-                mk = pool[(ns, slot)] = Marker()
-                mk.pose.orientation.w = 1.0
-            mk.header.frame_id, mk.header.stamp = p.odom_frame, stamp
-            mk.ns, mk.id, mk.type, mk.action = ns, mid, mtype, Marker.ADD
-            mk.color.r, mk.color.g, mk.color.b, mk.color.a = rgba
-            return mk
+        def marker(ns: str, mid: int, mtype: int, rgba: tuple[float, float, float, float], *,
+                   pose: tuple[float, float, float, float, float, float, float] = _NO_POSE,
+                   scale: tuple[float, float, float] = _NO_SCALE,
+                   points: npt.NDArray[np.float64] | None = None) -> None:
+            out.append(MarkerSpec(frame, sec, nanosec, ns, mid, mtype, Marker.ADD, pose, scale,
+                                  rgba, points))
 
-        clear = pool.get(('', -1))
-        if clear is None:
-            clear = pool[('', -1)] = Marker()
-            clear.action = Marker.DELETEALL
-        clear.header.frame_id, clear.header.stamp = p.odom_frame, stamp
-        out.markers.append(clear)
+        out.append(MarkerSpec(frame, sec, nanosec, '', 0, 0, Marker.DELETEALL, _NO_POSE,
+                              _NO_SCALE, (0.0, 0.0, 0.0, 0.0)))
         target = self._controller.world.target
         if target is not None:
-            mk = marker('target', 0, Marker.CYLINDER, (0.9, 0.1, 0.1, 0.9))
-            mk.pose.position.x, mk.pose.position.y, mk.pose.position.z = \
-                target.x_m, target.y_m, 0.1
-            mk.scale.x = mk.scale.y = max(0.02, 2.0 * target.radius_m)
-            mk.scale.z = 0.2
-            out.markers.append(mk)
+            w = max(0.02, 2.0 * target.radius_m)
+            marker('target', 0, Marker.CYLINDER, (0.9, 0.1, 0.1, 0.9),
+                   pose=(target.x_m, target.y_m, 0.1, 0.0, 0.0, 0.0, 1.0), scale=(w, w, 0.2))
         obstacles = list(self._controller.world.obstacles())
         if len(obstacles) > _MARKER_OBSTACLES_MAX and d.pose is not None:
             x0, y0 = d.pose.x, d.pose.y
             obstacles.sort(key=lambda o: (o.x_m - x0) ** 2 + (o.y_m - y0) ** 2)
-        for slot, ob in enumerate(obstacles[:_MARKER_OBSTACLES_MAX]):
-            mk = marker('obstacles', ob.track_id, Marker.CYLINDER,
-                        (0.1, 0.8, 0.1, 0.9 if ob.in_view else 0.5), slot)
-            mk.pose.position.x, mk.pose.position.y, mk.pose.position.z = ob.x_m, ob.y_m, 0.1
-            mk.scale.x = mk.scale.y = max(0.02, 2.0 * ob.radius_m)
-            mk.scale.z = 0.2
-            out.markers.append(mk)
+        for ob in obstacles[:_MARKER_OBSTACLES_MAX]:
+            w = max(0.02, 2.0 * ob.radius_m)
+            marker('obstacles', ob.track_id, Marker.CYLINDER,
+                   (0.1, 0.8, 0.1, 0.9 if ob.in_view else 0.5),
+                   pose=(ob.x_m, ob.y_m, 0.1, 0.0, 0.0, 0.0, 1.0), scale=(w, w, 0.2))
             # Where the robot's centre feels the obstacle: radius + robot radius + rho0.
-            ring = marker('influence', ob.track_id, Marker.LINE_STRIP, (0.1, 0.8, 0.1, 0.4),
-                          slot)
-            ring.scale.x = 0.01
             r = ob.radius_m + p.robot_radius_m + p.influence_radius_m
-            ring.points = [Point(x=ob.x_m + r * c, y=ob.y_m + r * s) for c, s in _RING24]
-            out.markers.append(ring)
+            marker('influence', ob.track_id, Marker.LINE_STRIP, (0.1, 0.8, 0.1, 0.4),
+                   scale=(0.01, 0.0, 0.0), points=_ring(_RING24, ob.x_m, ob.y_m, r))
         if d.pose is not None:
-            foot = marker('robot', 0, Marker.LINE_STRIP, (0.2, 0.4, 1.0, 0.8))
-            foot.scale.x = 0.01
-            rr = p.robot_radius_m
-            foot.points = [Point(x=d.pose.x + rr * c, y=d.pose.y + rr * s) for c, s in _RING32]
-            out.markers.append(foot)
+            marker('robot', 0, Marker.LINE_STRIP, (0.2, 0.4, 1.0, 0.8), scale=(0.01, 0.0, 0.0),
+                   points=_ring(_RING32, d.pose.x, d.pose.y, p.robot_radius_m))
         if d.forces is not None and d.pose is not None:
             vecs = (('attractive', d.forces.attractive, (0.2, 0.4, 1.0, 1.0)),
                     ('repulsive', d.forces.repulsive, (1.0, 0.5, 0.0, 1.0)),
@@ -394,48 +384,48 @@ class PlannerNode(Node):
                     break
                 # Lengths relative to the largest force: 0.4 m for it.
                 k = 0.4 / norm
-                arrow = marker(f'force_{ns}', i, Marker.ARROW, rgba)
-                arrow.scale.x, arrow.scale.y, arrow.scale.z = 0.02, 0.04, 0.05
-                arrow.points = [Point(x=d.pose.x, y=d.pose.y, z=0.05),
-                                Point(x=d.pose.x + k * float(v[0]),
-                                      y=d.pose.y + k * float(v[1]), z=0.05)]
-                out.markers.append(arrow)
+                marker(f'force_{ns}', i, Marker.ARROW, rgba, scale=(0.02, 0.04, 0.05),
+                       points=np.array([[d.pose.x, d.pose.y, 0.05],
+                                        [d.pose.x + k * float(v[0]),
+                                         d.pose.y + k * float(v[1]), 0.05]]))
         if len(self._path) >= 2:
-            path = marker('path', 0, Marker.LINE_STRIP, (0.2, 0.4, 1.0, 0.8))
-            path.scale.x = 0.015
-            step = -(-len(self._path_points) // _MARKER_PATH_MAX)
-            pts = list(self._path_points)
-            path.points = pts[::step] + ([pts[-1]] if (len(pts) - 1) % step else [])
-            out.markers.append(path)
-        self._issue12_markers(marker, out, now_ns * 1e-9)
-        self._marker_pub.publish(out)
+            step = -(-len(self._path) // _MARKER_PATH_MAX)
+            pts = list(self._path)
+            kept = pts[::step] + ([pts[-1]] if (len(pts) - 1) % step else [])
+            xyz = np.zeros((len(kept), 3))
+            xyz[:, :2] = kept
+            marker('path', 0, Marker.LINE_STRIP, (0.2, 0.4, 1.0, 0.8), scale=(0.015, 0.0, 0.0),
+                   points=xyz)
+        self._issue12_markers(marker, now_ns * 1e-9)
+        self._marker_pub.publish(marker_array_cdr(out))
 
     _SEEN_MARKER_MAX = 600  # observed-floor cells drawn at most (subsampled beyond) [cells]
     _SEEN_MARKER_PERIOD_S = 1.0  # the observed-floor points are rebuilt at most this often [s]
 
-    def _issue12_markers(self, marker: Any, out: MarkerArray, now: float) -> None:
+    def _issue12_markers(self, marker: Any, now: float) -> None:
         """Boundary polygon (``boundary``) and the observed-free floor (``seen_floor``)."""
         boundary = self._controller.boundary
         if boundary is not None:
-            wall = marker('boundary', 0, Marker.LINE_STRIP, (0.9, 0.6, 0.1, 0.9))
-            wall.scale.x = 0.02
-            v = boundary.vertices
-            wall.points = [Point(x=float(x), y=float(y)) for x, y in [*v, v[0]]]
-            out.markers.append(wall)
+            v = [*boundary.vertices, boundary.vertices[0]]
+            xyz = np.zeros((len(v), 3))
+            xyz[:, :2] = [(float(x), float(y)) for x, y in v]
+            marker('boundary', 0, Marker.LINE_STRIP, (0.9, 0.6, 0.1, 0.9),
+                   scale=(0.02, 0.0, 0.0), points=xyz)
         if abs(now - self._seen_points_s) >= self._SEEN_MARKER_PERIOD_S:
-            # Building geometry_msgs/Point objects costs ~12 us each in Python: rebuild the
-            # thousands of floor points once a second, not at every marker publication.
+            # The observed floor changes slowly: its points are rebuilt once a second, not at
+            # every marker publication.
             cells = self._controller.seen.cells(now)
             step = max(1, -(-len(cells) // self._SEEN_MARKER_MAX))
-            self._seen_points = [Point(x=float(x), y=float(y)) for x, y in cells[::step]]
+            thinned = cells[::step]
+            self._seen_points = np.zeros((len(thinned), 3))
+            self._seen_points[:, :2] = thinned
             self._seen_points_s = now
             # Thinned points drawn larger, so they still cover the observed area.
             self._seen_point_m = self._params.seen_cell_m * math.sqrt(step)
-        if self._seen_points:
-            seen = marker('seen_floor', 0, Marker.POINTS, (0.3, 0.7, 1.0, 0.25))
-            seen.scale.x = seen.scale.y = self._seen_point_m
-            seen.points = self._seen_points
-            out.markers.append(seen)
+        if len(self._seen_points):
+            m = self._seen_point_m
+            marker('seen_floor', 0, Marker.POINTS, (0.3, 0.7, 1.0, 0.25), scale=(m, m, 0.0),
+                   points=self._seen_points)
 
     def _world_values(self) -> dict[str, str]:
         """World model counters (issue 17/18): moving tracks, what it did to stay bounded."""
