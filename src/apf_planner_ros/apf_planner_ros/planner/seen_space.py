@@ -48,7 +48,7 @@ _BIN_RAD = math.radians(0.25)  # bearing bins of the shadow test [rad]
 # Floor within an object's radius plus this many seen_object_radius_m of a tracked object does
 # not block (see SeenSpace.swept_unknown).
 LIFT_OBJECT_RADII = 1.0
-LIFT_ROBOT_RADII = 0.75
+LIFT_ROBOT_RADII = 0.85
 
 
 @dataclass(frozen=True)
@@ -279,7 +279,7 @@ class SeenSpace:
         """Cells where an unseen obstacle could touch a disk of ``radius_m`` swept from a to b.
 
         ``objects`` (N, 3: x, y, radius, odom) are the tracked objects: a cell closer to one
-        than its radius + 0.75 ``radius_m`` + ``object_radius_m`` does not count. The floor
+        than its radius + 0.85 ``radius_m`` + ``object_radius_m`` does not count. The floor
         right behind an obstacle lies in its shadow while the robot approaches and in the lens's
         blind zone once the robot is beside it: no viewpoint on a path round it observes it,
         and without this the robot could never pass an obstacle. An obstacle hidden there
