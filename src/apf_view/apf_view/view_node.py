@@ -49,6 +49,7 @@ BASE = 'apf_msgs/msg/StepperState'
 MARKERS = 'visualization_msgs/msg/MarkerArray'
 DETECTIONS = 'apf_msgs/msg/Detections'
 PAGE_TYPES = frozenset({ODOM, STATUS, BASE, MARKERS, DETECTIONS})
+WAKE_PERIOD_S = 0.05   # how often the executor looks for the servers' requests [s]
 
 
 def message_class(msg_type: str) -> Any:
@@ -116,7 +117,10 @@ class ViewNode(Node):
         self._demand = Demand(always=[t.name for t in self._topics.values() if t.msg_type == ODOM
                                       and page_on and p.keep_path_without_viewers])
         self._update_page_topics()
-        self._wake = self.create_guard_condition(self._guard.wrap('wake', self._on_wake))
+        # Woken from the servers' threads: a flag the executor checks at 20 Hz (the
+        # EventsExecutor has no guard conditions; a button waits at most 50 ms for it).
+        self._wake = threading.Event()
+        self.create_timer(WAKE_PERIOD_S, self._guard.wrap('wake', self._on_wake))
         # Image subscriptions live on a node no executor spins (see _reconcile).
         self._image_node = rclpy.create_node(f'{self.get_name()}_images',
                                              namespace=self.get_namespace(),
@@ -130,7 +134,7 @@ class ViewNode(Node):
         try:
             if p.foxglove_port:
                 self._bridge = FoxgloveBridge(p.address, p.foxglove_port, self._demand,
-                                              self._wake.trigger, name=self._server_name())
+                                              self._wake.set, name=self._server_name())
                 for t in self._topics.values():
                     self._advertise(t)
             if page_on:
@@ -301,7 +305,10 @@ class ViewNode(Node):
 
     # --- buttons ----------------------------------------------------------------------------
     def _on_wake(self) -> None:
-        """Woken from a server thread: subscription demand changed, or a button was pressed."""
+        """After a server thread's wake-up: subscription demand changed, or a button pressed."""
+        if not self._wake.is_set():
+            return
+        self._wake.clear()
         self._reconcile()
         while self._calls:
             action, fut = self._calls.popleft()
@@ -369,14 +376,14 @@ class ViewNode(Node):
         """Queue a button's service call for the executor thread."""
         fut: concurrent.futures.Future[CallResult] = concurrent.futures.Future()
         self._calls.append((action, fut))
-        self._wake.trigger()
+        self._wake.set()
         return fut
 
     def pages_changed(self, opened: bool) -> None:
         """A page connected or left: subscribe or unsubscribe the page's topics."""
         n = self._demand.page_opened() if opened else self._demand.page_closed()
         self.get_logger().info(f'page {"opened" if opened else "closed"} ({n} open)')
-        self._wake.trigger()
+        self._wake.set()
 
     # --- shutdown ---------------------------------------------------------------------------
     def _stop_servers(self) -> None:
@@ -401,4 +408,5 @@ def _settle(fut: concurrent.futures.Future[CallResult], result: CallResult) -> N
         fut.set_result(result)
 
 
-main = main_for(ViewNode, 'view_node')
+# The EventsExecutor: no per-message wait-set rebuild in Python (as the other nodes).
+main = main_for(ViewNode, 'view_node', events_executor=True)

@@ -18,7 +18,7 @@ import websockets
 from apf_view.view_node import ViewNode
 from mcap_ros2._dynamic import generate_dynamic
 from nav_msgs.msg import Odometry
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Image
@@ -85,16 +85,23 @@ def graph() -> Iterator[dict[str, Any]]:
         dbg_pub.publish(img)
 
     robot.create_timer(1.0 / 30.0, publish_images)
-    ex = SingleThreadedExecutor()
+    ex = EventsExecutor()              # as view_node's main() runs it (run_nodes: spin_once)
     ex.add_node(view)
     ex.add_node(robot)
-    spin = threading.Thread(target=ex.spin, daemon=True)
-    spin.start()
+    stop = threading.Event()
+
+    def spin() -> None:
+        while not stop.is_set():
+            ex.spin_once(timeout_sec=0.1)
+
+    spinner = threading.Thread(target=spin, daemon=True)
+    spinner.start()
     try:
         yield {'view': view, 'robot': robot, 'page': page, 'fox': fox, 'calls': calls}
     finally:
+        stop.set()
+        spinner.join(5.0)
         ex.shutdown()
-        spin.join(5.0)
         view.destroy_node()
         robot.destroy_node()
         rclpy.try_shutdown()
