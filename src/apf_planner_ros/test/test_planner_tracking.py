@@ -158,3 +158,23 @@ def test_prediction_geometry() -> None:
     ttc = time_to_collision(np.array([0.0, 0.0]), np.array([0.2, 0.0]),
                             np.array([[1.0, 0.0, 0.06]]), np.array([[-0.1, 0.0]]), 0.245)
     assert ttc[0] == pytest.approx((1.0 - 0.305) / 0.3)
+
+
+def test_motion_confirmation_time_is_kept_and_reset() -> None:
+    """moving_since marks when a track became moving (the world model waits before caution)."""
+    w = MotionWindow(window_s=1.0)
+    for i in range(15):                       # static: never moving
+        w.add(i / 15, 1.0, 1.0)
+        assert not w.classify(0.04, 0.005)
+    assert w.moving_since == math.inf
+    t0 = 1.0
+    for i in range(30):                       # then 0.2 m/s along x
+        t = t0 + i / 15
+        w.add(t, 1.0 + 0.2 * (t - t0), 1.0)
+        w.classify(0.04, 0.005)
+    assert w.moving and t0 < w.moving_since < t0 + 1.0
+    for i in range(30):                       # stops: the flag and its time reset
+        t = t0 + 2.0 + i / 15
+        w.add(t, 1.4, 1.0)
+        w.classify(0.04, 0.005)
+    assert not w.moving and w.moving_since == math.inf

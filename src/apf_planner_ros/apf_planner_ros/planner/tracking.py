@@ -113,7 +113,7 @@ class MotionWindow:
     (0.02 m noise, 15 frames over 1 s: 0.018 m/s), so 0.1 m/s is told from noise.
     """
 
-    __slots__ = ('_t', '_x', '_y', 'moving', 'window_s')
+    __slots__ = ('_t', '_x', '_y', 'moving', 'moving_since', 'window_s')
 
     def __init__(self, window_s: float = 1.0) -> None:
         self.window_s = window_s
@@ -121,6 +121,7 @@ class MotionWindow:
         self._x: list[float] = []
         self._y: list[float] = []
         self.moving = False
+        self.moving_since = math.inf  # time of the last position when it became moving [s]
 
     def add(self, t: float, x: float, y: float) -> None:
         """Record one measured position (older than the window: dropped)."""
@@ -169,6 +170,10 @@ class MotionWindow:
             self.moving = speed >= 0.5 * moving_speed_mps and speed >= 1.5 * sd
         else:
             self.moving = speed > moving_speed_mps and speed > 3.0 * sd
+            if self.moving:
+                self.moving_since = self._t[-1]
+        if not self.moving:
+            self.moving_since = math.inf
         return self.moving
 
 

@@ -267,6 +267,7 @@ class _Track:
 # Caution while objects move (a track was moving within _CAUTION_S): a static track out of sight
 # for more than _CAUTION_AFTER_S grows at _CAUTION_SPEED_MPS, up to _CAUTION_MAX_M.
 _CAUTION_S = 30.0
+_CAUTION_CONFIRM_S = 1.0
 _CAUTION_AFTER_S = 0.5
 _CAUTION_SPEED_MPS = 0.1
 _CAUTION_MAX_M = 0.25
@@ -476,7 +477,10 @@ class WorldModel:
         if now_s != self._now:
             self._array_dirty = True
         self._now = now_s
-        if any(t.motion.moving for t in self._obstacles):
+        # Caution (static tracks out of sight may have moved) only once motion is confirmed: a
+        # track moving for _CAUTION_CONFIRM_S, not one noisy fit (a false alarm would shrink
+        # every gap for _CAUTION_S and can block a static scene).
+        if any(now_s - t.motion.moving_since >= _CAUTION_CONFIRM_S for t in self._obstacles):
             self._moving_seen_s = now_s
         tracks = [*self._obstacles, *([self._target] if self._target is not None else [])]
         if not tracks:
