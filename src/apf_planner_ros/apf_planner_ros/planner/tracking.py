@@ -160,16 +160,20 @@ class MotionWindow:
     def classify(self, moving_speed_mps: float, sigma_m: float) -> bool:
         """Update and return :attr:`moving`: the fitted speed is both fast and significant.
 
-        Becomes moving when the fitted speed exceeds ``moving_speed_mps`` and three standard
-        deviations; stays moving until it falls below half that speed or 1.5 standard
-        deviations (hysteresis, so a slow object does not flicker).
+        Becomes moving when the fitted speed exceeds ``moving_speed_mps`` and 3.5 standard
+        deviations; stays moving until it falls below half that speed or 2 standard
+        deviations (hysteresis, so a slow object does not flicker). The speed of a static
+        object's fit is Rayleigh-distributed: it exceeds k standard deviations with probability
+        exp(-k²/2) — 1.1 % per frame at 3 (with a few tracks at 15 Hz, a false "moving" every
+        second or two; it grew the unseen tracks and trapped the robot in static worlds),
+        0.2 % at 3.5.
         """
         vx, vy, sd = self.velocity(sigma_m)
         speed = math.hypot(vx, vy)
         if self.moving:
-            self.moving = speed >= 0.5 * moving_speed_mps and speed >= 1.5 * sd
+            self.moving = speed >= 0.5 * moving_speed_mps and speed >= 2.0 * sd
         else:
-            self.moving = speed > moving_speed_mps and speed > 3.0 * sd
+            self.moving = speed > moving_speed_mps and speed > 3.5 * sd
             if self.moving:
                 self.moving_since = self._t[-1]
         if not self.moving:
