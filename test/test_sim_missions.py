@@ -31,7 +31,16 @@ def test_robust_reaches_the_target(procs, tmp_path: Path, world: str) -> None:
 
 def test_sun_is_trapped_on_the_axis_and_robust_is_not(procs, tmp_path: Path) -> None:
     """Axis-aligned collinear scene: Sun's (1+α, 1+β) scaling cannot turn a repulsion along X."""
-    sun = SimStack.launch(procs, tmp_path / 'sun', 'collinear_axis', 'sun')
+    # The paper's claim is about the force model: without the arena walls (a sideways repulsion)
+    # and the look-around before moving (it turns the robot off the axis), which break the axis
+    # symmetry the trap needs.
+    params = tmp_path / 'paper_only.yaml'
+    params.write_text((Path(__file__).resolve().parents[1] / 'src/apf_bringup/config/sim.yaml')
+                      .read_text().replace(
+                          '    camera_x_m: 0.16', '    camera_x_m: 0.16\n'
+                          '    look_before_move: false\n    search_enabled: false', 1))
+    sun = SimStack.launch(procs, tmp_path / 'sun', 'collinear_axis', 'sun',
+                          extra_args=['boundary_world:=', f'params_file:={params}'])
     s = sun.wait_mission(TIME_BOUND_S)
     assert s['outcome'] == 'TRAPPED', f'{s}\n{procs.dump()}'
     assert s['min_clearance_m'] > 0.0, s        # trapped in front of the obstacle, not on it
