@@ -19,7 +19,7 @@ def load_ros_params(path: str | Path, node_name: str = 'driver_node') -> dict[st
         ValueError: the file is unreadable, not YAML, or has no parameters for ``node_name``.
     """
     doc = yamlio.load(path, what='parameter file')
-    for key in (node_name, f'/{node_name}', '/**'):
+    for key in (f'/**/{node_name}', node_name, f'/{node_name}', '/**'):
         if isinstance(doc, dict) and isinstance(doc.get(key), dict):
             params = doc[key].get('ros__parameters', {})
             if isinstance(params, dict):

@@ -12,7 +12,7 @@
 # 16 k step interrupts/s, comfortable for the firmware's timer ISR.
 # Acceleration: 4000 steps/s² ≈ 0.63 m/s², 0 → 0.3 m/s in 0.48 s; gentle enough that a 3 kg base
 # on rubber rollers does not skip steps or slip.
-driver_node:
+/**/driver_node:
   ros__parameters:
     port: /dev/apf_base            # udev symlink (README); "mock" = in-process simulator
     baud: 115200

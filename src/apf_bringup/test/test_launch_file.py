@@ -335,3 +335,26 @@ def test_namespaced_params_file_is_accepted(tmp_path: Path, ctx: Context) -> Non
     f = write(tmp_path, f'launch:\n- node: {{pkg: pkg, exec: talker, param: [{{from: {params}}}]}}'
                         '\n')
     assert str(params) in read_launch_file(f, {}, ctx).processes[0].cmd
+
+
+def test_shipped_params_files_apply_in_any_namespace() -> None:
+    """Every node section of a shipped params file is keyed ``/**/<node>``.
+
+    rcl matches a bare ``detector_node:`` key only against the node's full name, so under
+    ``namespace:=robot1`` (``/robot1/detector_node``) a bare key is silently ignored and the node
+    runs on its built-in defaults.
+    """
+    import yaml
+
+    src = Path(__file__).resolve().parents[2]
+    files = sorted(src.glob('*/config/*.yaml'))
+    checked = 0
+    for f in files:
+        doc = yaml.safe_load(f.read_text())
+        if not isinstance(doc, dict):
+            continue
+        for key, value in doc.items():
+            if isinstance(value, dict) and 'ros__parameters' in value:
+                checked += 1
+                assert str(key).startswith('/**'), f'{f}: section {key!r} needs the /**/ prefix'
+    assert checked >= 7, checked

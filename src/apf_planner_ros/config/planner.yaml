@@ -4,7 +4,7 @@
 # metres: eta/xi scales with length^4, kappa with length (80 units -> 2.13 m).
 # Camera view model (fov/range/offset) must match the detector: ~60 deg, 0.4-2.5 m.
 # Load with: planner_node --ros-args --params-file config/planner.yaml
-planner_node:
+/**/planner_node:
   ros__parameters:
     rate_hz: 20.0
     react_to_detections: true

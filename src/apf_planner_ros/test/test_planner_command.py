@@ -146,7 +146,7 @@ def test_config_yaml_is_complete_and_valid() -> None:
     import yaml
 
     path = pathlib.Path(__file__).resolve().parents[1] / 'config' / 'planner.yaml'
-    values = yaml.safe_load(path.read_text())['planner_node']['ros__parameters']
+    values = yaml.safe_load(path.read_text())['/**/planner_node']['ros__parameters']
     assert set(values) == {s.name for s in param_specs()}
     p = PlannerParams.from_mapping(values)
     assert p == PlannerParams(), 'config/planner.yaml drifted from the PlannerParams defaults'

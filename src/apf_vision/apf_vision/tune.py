@@ -50,8 +50,8 @@ class Tuned:
                             self.green_val_min),))
 
     def params_yaml(self, node_name: str = 'detector_node') -> str:
-        """ROS 2 parameter file text."""
-        return yaml.safe_dump({node_name: {'ros__parameters': dict(vars(self))}},
+        """ROS 2 parameter file text, keyed ``/**/<node>`` so it applies in any namespace."""
+        return yaml.safe_dump({f'/**/{node_name}': {'ros__parameters': dict(vars(self))}},
                                sort_keys=False)
 
 

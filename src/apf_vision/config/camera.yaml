@@ -1,5 +1,5 @@
 # camera_node defaults for a USB camera.
-camera_node:
+/**/camera_node:
   ros__parameters:
     device: '0'               # index, /dev/videoN or a video file
     width: 640

@@ -1,6 +1,6 @@
 # detector_node defaults (load with --ros-args --params-file detector.yaml). Regenerate the HSV
 # part for your camera and lighting with: python -m apf_vision.tune IMAGE --out my.yaml
-detector_node:
+/**/detector_node:
   ros__parameters:
     red_hue_low_max: 10       # red = hue 0..10 or 168..179 (OpenCV hue 0..179 wraps at red)
     red_hue_high_min: 168

@@ -1,5 +1,5 @@
 # fake_camera_node defaults; world_file '' = share/apf_common/worlds/default.yaml.
-fake_camera_node:
+/**/fake_camera_node:
   ros__parameters:
     world_file: ''
     fps: 15.0

@@ -33,7 +33,7 @@ def test_tune_writes_params_the_detector_works_with(tmp_path: Path) -> None:
     cv2.imwrite(str(path), img)
     out = tmp_path / 'params.yaml'
     assert tune.main([str(path), '--out', str(out), '--preview', str(tmp_path / 'p.png')]) == 0
-    values = yaml.safe_load(out.read_text())['detector_node']['ros__parameters']
+    values = yaml.safe_load(out.read_text())['/**/detector_node']['ros__parameters']
     params = DetectorNodeParams.from_mapping(values).detector_params()  # valid for the node
     dets = Detector(MODEL, params).detect(img).detections
     assert sorted(d.colour for d in dets) == [0, 1]
@@ -98,7 +98,7 @@ TABLES: dict[str, type[ParamTable]] = {
 @pytest.mark.parametrize('name', list(TABLES))
 def test_shipped_param_files_match_the_declared_defaults(name: str) -> None:
     path = Path(__file__).resolve().parents[1] / 'config' / f'{name}.yaml'
-    values = yaml.safe_load(path.read_text())[f'{name}_node']['ros__parameters']
+    values = yaml.safe_load(path.read_text())[f'/**/{name}_node']['ros__parameters']
     defaults = {s.name: s.default for s in TABLES[name].specs()}
     assert set(values) <= set(defaults), set(values) - set(defaults)
     for k, v in values.items():
