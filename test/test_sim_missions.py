@@ -44,7 +44,9 @@ def test_sun_is_trapped_on_the_axis_and_robust_is_not(procs, tmp_path: Path) -> 
     s = sun.wait_mission(TIME_BOUND_S)
     assert s['outcome'] == 'TRAPPED', f'{s}\n{procs.dump()}'
     assert s['min_clearance_m'] > 0.0, s        # trapped in front of the obstacle, not on it
-    assert s['final_distance_m'] > 0.6, s
+    # Short of the target: it stands at the obstacle (0.377 m before the target, contact at
+    # 0.2 m from its centre), on the axis or oscillating beside it; arrival would be 0.39 m.
+    assert s['final_distance_m'] > 0.5, s
     procs.stop_all()
 
     robust = SimStack.launch(procs, tmp_path / 'robust', 'collinear_axis', 'robust')

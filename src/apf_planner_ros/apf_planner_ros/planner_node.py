@@ -40,7 +40,9 @@ from apf_msgs.msg import DetectedObject, Detections, PlannerStatus
 from apf_planner_ros.planner.cdr import MarkerSpec, marker_array_cdr, odometry_pose
 from apf_planner_ros.planner.controller import Controller, Decision, PlannerState
 from apf_planner_ros.planner.params import PlannerParams
-from apf_planner_ros.planner.world_model import Detection, ObjectKind
+from apf_planner_ros.planner.world_model import Detection, Fit, ObjectKind
+
+_FITS = frozenset(int(f) for f in Fit)  # an unknown fit value (a newer detector) counts as FULL
 
 
 # ---------------------------------------------------------------------- QoS, one place
@@ -229,7 +231,8 @@ class PlannerNode(Node):
         dets = [Detection(ObjectKind.TARGET if o.kind == DetectedObject.TARGET
                           else ObjectKind.OBSTACLE,
                           float(o.position.x), float(o.position.y), float(o.radius),
-                          float(o.confidence), bool(o.truncated))
+                          float(o.confidence), bool(o.truncated),
+                          Fit(o.fit) if o.fit in _FITS else Fit.FULL)
                 for o in msg.objects]
         report = self._controller.on_detections(self._now_s(), _stamp_s(msg.header.stamp), dets)
         if report.rejected:

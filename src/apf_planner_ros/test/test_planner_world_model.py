@@ -13,6 +13,7 @@ from apf_planner_ros.planner.view_sim import ViewModel, detect
 from apf_planner_ros.planner.world_gen import ARENA
 from apf_planner_ros.planner.world_model import (
     Detection,
+    Fit,
     ObjectKind,
     Pose2D,
     PoseHistory,
@@ -236,3 +237,39 @@ def test_two_close_obstacles_stay_two_tracks() -> None:
     assert len(obs) == 2
     assert obs[0].y_m == pytest.approx(0.0, abs=0.02)
     assert obs[1].y_m == pytest.approx(0.14, abs=0.02)
+
+
+@pytest.mark.parametrize('kind', [ObjectKind.TARGET, ObjectKind.OBSTACLE])
+@pytest.mark.parametrize('fit', [Fit.EDGES, Fit.BASE_POINT])
+def test_prior_radius_detections_take_the_measured_radius(kind: ObjectKind, fit: Fit) -> None:
+    """A hidden base leaves the detector's default radius; the track measured whole knows better.
+
+    The camera (camera_x_m = 0.16) saw a 0.10 m cylinder at x = 2.0 whole; closer, a nearer
+    object hides its base and the detector, assuming 0.06 m, reports it nearer: 0.6 of the range
+    from the camera for edges (the angular size is fixed), 0.04 m nearer for a base point.
+    Re-placed with the track's radius, the track stays where the object is.
+    """
+    p = PlannerParams(camera_x_m=0.16)
+    wm = WorldModel(p)
+    wm.add_odometry(0.0, Pose2D(0.0, 0.0, 0.0))
+    wm.add_detections(0.0, [Detection(kind, 2.0, 0.0, 0.10)])
+    rng = 2.0 - 0.16
+    near = 0.16 + (rng * 0.6 if fit == Fit.EDGES else rng - 0.04)
+    for _ in range(30):
+        wm.add_detections(0.0, [Detection(kind, near, 0.0, 0.06, 0.35, True, fit)])
+    tr = wm.target if kind == ObjectKind.TARGET else wm.obstacles()[0]
+    assert tr is not None and len(wm.obstacles()) == (kind == ObjectKind.OBSTACLE)
+    assert (tr.x_m, tr.y_m, tr.radius_m) == pytest.approx((2.0, 0.0, 0.10), abs=1e-6)
+
+
+def test_prior_radius_detection_of_an_unmeasured_track_stays_as_it_came() -> None:
+    """No whole view yet: the detector's prior is all there is, and the radius is not learnt."""
+    wm = WorldModel(PlannerParams(camera_x_m=0.16))
+    wm.add_odometry(0.0, Pose2D(0.0, 0.0, 0.0))
+    wm.add_detections(0.0, [Detection(ObjectKind.TARGET, 1.2, 0.0, 0.06, 0.35, True, Fit.EDGES)])
+    wm.add_detections(0.0, [Detection(ObjectKind.TARGET, 1.2, 0.0, 0.06, 0.35, True, Fit.EDGES)])
+    t = wm.target
+    assert t is not None and (t.x_m, t.radius_m) == pytest.approx((1.2, 0.06))
+    # The first whole view sets the radius at once (a prior is not averaged into it).
+    wm.add_detections(0.0, [Detection(ObjectKind.TARGET, 1.2, 0.0, 0.11)])
+    assert wm.target is not None and wm.target.radius_m == pytest.approx(0.11)

@@ -50,7 +50,9 @@ class Fit(enum.Enum):
 
     FULL = 'full'  # both silhouette edges and the bottom seen
     ONE_SIDE = 'one_side'  # one edge + bottom + bottom-arc fit
-    RADIUS_PRIOR = 'radius_prior'  # not enough seen: default radius assumed
+    RADIUS_PRIOR = 'radius_prior'  # nearest visible base point + the default radius
+    EDGES = 'edges'  # both edges, base hidden: default radius, range along the bearing scales
+    # with the true radius (the edges fix the angular size)
 
 
 @dataclass(frozen=True)
@@ -143,6 +145,7 @@ class _Profile:
     down: np.ndarray
     range_m: np.ndarray
     base_like: np.ndarray  # the lowest pixel lies on the base circle, not on a leaning edge
+    hidden: np.ndarray     # the lowest pixel touches a nearer blob of the other colour
 
 
 @dataclass
@@ -152,6 +155,18 @@ class _Segment:
     c1: int  # last column, inclusive
     left_ok: bool = True
     right_ok: bool = True
+
+
+def _runs_at_least(flags: np.ndarray, n: int) -> np.ndarray:
+    """Which True entries belong to a run of at least ``n`` consecutive True entries."""
+    f = np.concatenate(([False], flags.astype(bool), [False]))
+    edges = np.flatnonzero(np.diff(f.astype(np.int8)))
+    starts, ends = edges[::2], edges[1::2]
+    out = np.zeros(len(flags), dtype=bool)
+    for a, b in zip(starts, ends, strict=True):
+        if b - a >= n:
+            out[a:b] = True
+    return out
 
 
 def _median3(x: np.ndarray) -> np.ndarray:
@@ -238,10 +253,13 @@ class Detector:
             base_like[1:] |= gentle
         else:
             base_like[:] = True
-        # A column whose lowest pixel sits on a nearer blob of the other colour shows where that
+        # A column whose lowest pixel touches a nearer blob of the other colour shows where that
         # blob hides this one, not this one's base.
-        base_like &= ~self._hidden(cols, rows + 2, others, blob)
-        return _Profile(rows, fl, down, np.hypot(fl[:, 0], fl[:, 1]), base_like)
+        hidden = self._hidden_below(cols, rows, others, blob)
+        base_like &= ~hidden
+        # A base arc is a run of columns; an isolated gentle pair on a leaning edge is not one.
+        base_like &= _runs_at_least(base_like, 3)
+        return _Profile(rows, fl, down, np.hypot(fl[:, 0], fl[:, 1]), base_like, hidden)
 
     # -- splitting -------------------------------------------------------------------------
     def _split(self, blob: Blob, prof: _Profile) -> list[_Segment]:
@@ -278,7 +296,10 @@ class Detector:
             suf_r = np.minimum.accumulate(rng[::-1])[::-1][centre + 1]
             depth_px = np.minimum(pre_v, suf_v) - v[centre]
             prom = np.minimum(rng[centre] - pre_r, rng[centre] - suf_r)
-            notch = local_min & (depth_px >= 3) & (prom > np.maximum(0.02, 0.02 * rng[centre]))
+            # A notch whose floor is a nearer blob's outline is that blob hiding the middle of
+            # this one (a wide target behind a narrow obstacle), not a gap between two objects.
+            notch = local_min & (depth_px >= 3) & (prom > np.maximum(0.02, 0.02 * rng[centre])) \
+                & ~prof.hidden[centre]
             for i in centre[notch]:
                 if not any(abs(c - i) <= m for c, _, _ in cuts):
                     cuts.append((int(i), 'notch', -1))
@@ -318,18 +339,20 @@ class Detector:
         right_ok = seg.right_ok and good_r.mean() >= 0.3
         cut = slice(seg.c0, seg.c1 + 1)
         rows_b, fl, down = prof.rows[cut], prof.floor[cut], prof.down[cut]
-        cols_b = np.arange(seg.c0, seg.c1 + 1) + blob.x0
-        arc_ok = (down & prof.base_like[cut] & (rows_b < height - 1)
-                  & ~self._hidden(cols_b, rows_b + 2, others, blob))
+        hid = prof.hidden[cut]
+        arc_ok = down & prof.base_like[cut] & (rows_b < height - 1)
         bottom_ok = bool(arc_ok.any())
+        nearest_hidden = False
         if bottom_ok:
             i_min = int(np.argmin(np.where(arc_ok, fl[:, 0], np.inf)))
             f_min = float(fl[i_min, 0])
-            # The nearest point is hidden if it sits at an occluded cut or the image bottom.
+            # The nearest point is hidden if it sits at an occluded cut or the image bottom, or
+            # beside columns a nearer blob hides (the true nearest point may lie behind it).
             if (i_min == 0 and not seg.left_ok) or (i_min == len(fl) - 1 and not seg.right_ok):
                 bottom_ok = False
             if rows_b.max() >= height - 1 and rows_b[i_min] < rows_b.max():
                 bottom_ok = False
+            nearest_hidden = bool(hid[max(0, i_min - 3):i_min + 4].any())
         gl = good_l if good_l.any() else np.ones_like(good_l)
         gr = good_r if good_r.any() else np.ones_like(good_r)
         n_l = int(gl.sum())
@@ -339,7 +362,14 @@ class Detector:
         truncated = not (left_ok and right_ok and bottom_ok)
         arc = fl[arc_ok]
         centre: tuple[float, float] | None = None
-        if left_ok and right_ok and bottom_ok:
+        if nearest_hidden:
+            # Part of the base is behind a nearer object: both edges and the visible base
+            # points fix the cylinder (f_min is not its nearest point); one edge does not.
+            found = self._tangents_arc_fit(a_left, a_right, arc) if left_ok and right_ok \
+                else None
+            if found is not None:
+                centre, r, fit = (found[0], found[1]), found[2], Fit.FULL
+        elif left_ok and right_ok and bottom_ok:
             found = cylinder_from_silhouette(a_left, a_right, f_min)
             if found is not None:
                 centre, r, fit = (found[0], found[1]), found[2], Fit.FULL
@@ -350,11 +380,12 @@ class Detector:
             r = p.default_radius_m
             fit = Fit.RADIUS_PRIOR
             if left_ok and right_ok and a_left > a_right:
+                fit = Fit.EDGES
                 delta = (a_left - a_right) / 2
                 d = r / math.sin(delta)
                 beta = (a_left + a_right) / 2
                 centre = (d * math.cos(beta), d * math.sin(beta))
-            elif len(arc):
+            elif len(arc) and not nearest_hidden:
                 # Nearest visible bottom point, pushed back by the radius along its bearing.
                 j = int(np.argmin(np.hypot(arc[:, 0], arc[:, 1])))
                 b = math.atan2(arc[j, 1], arc[j, 0])
@@ -362,6 +393,9 @@ class Detector:
                 centre = (rho * math.cos(b), rho * math.sin(b))
             else:
                 return None
+        # Partly hidden base: measured whole (FULL from both edges and the visible base
+        # points) or not (a prior radius: truncated).
+        truncated = truncated or (nearest_hidden and fit is not Fit.FULL)
         if not p.min_radius_m <= r <= p.max_radius_m:
             return None
         # Back from the heading frame to base_link.
@@ -391,6 +425,43 @@ class Detector:
             if o.bbox[3] > own_bottom:
                 hit |= o.contains(u, v)
         return hit
+
+    @staticmethod
+    def _hidden_below(u: np.ndarray, v: np.ndarray, others: list[Blob],
+                      blob: Blob) -> np.ndarray:
+        """Which lowest pixels (``u``, ``v``) touch a nearer blob of the other colour below.
+
+        Probed 1-3 rows below and up to 3 columns aside: where the nearer blob is a little
+        narrower, or their outlines meet at a slant, the pixel straight below misses it.
+        """
+        hit = np.zeros(np.shape(u), dtype=bool)
+        own_bottom = blob.bbox[3]
+        near = [o for o in others if o.bbox[3] > own_bottom]
+        for o in near:
+            for dv in (1, 2, 3):
+                for du in (-3, -2, -1, 0, 1, 2, 3):
+                    hit |= o.contains(u + du, v + dv)
+        return hit
+
+    @staticmethod
+    def _tangents_arc_fit(a_left: float, a_right: float,
+                          arc: np.ndarray) -> tuple[float, float, float] | None:
+        """A cylinder from its two edge azimuths and visible base points (heading frame).
+
+        The centre lies on the bisector at distance d with r = d sin δ; a near-side base point p
+        gives d = (p·u + √((p·u)² − |p|² cos²δ)) / cos²δ. The median over the points is taken.
+        """
+        beta, delta = 0.5 * (a_left + a_right), 0.5 * (a_left - a_right)
+        if delta <= 0.0 or len(arc) == 0:
+            return None
+        c2 = math.cos(delta) ** 2
+        pu = arc[:, 0] * math.cos(beta) + arc[:, 1] * math.sin(beta)
+        disc = pu * pu - (arc[:, 0] ** 2 + arc[:, 1] ** 2) * c2
+        ok = (disc >= 0.0) & (pu > 0.0)
+        if not ok.any():
+            return None
+        d = float(np.median((pu[ok] + np.sqrt(disc[ok])) / c2))
+        return d * math.cos(beta), d * math.sin(beta), d * math.sin(delta)
 
     def _one_side_fit(self, arc: np.ndarray, f_min: float, alpha: float,
                       left: bool) -> tuple[tuple[float, float] | None, float]:
@@ -429,5 +500,5 @@ class Detector:
             shape = math.exp(-((med / tol) ** 2))
         else:
             shape = 0.5
-        kind = {Fit.FULL: 1.0, Fit.ONE_SIDE: 0.7, Fit.RADIUS_PRIOR: 0.35}[fit]
+        kind = {Fit.FULL: 1.0, Fit.ONE_SIDE: 0.7, Fit.RADIUS_PRIOR: 0.35, Fit.EDGES: 0.35}[fit]
         return float(np.clip(size * (0.4 + 0.6 * shape) * kind, 0.0, 1.0))

@@ -19,7 +19,7 @@ from sensor_msgs.msg import CameraInfo, Image
 from apf_msgs.msg import DetectedObject, Detections
 from apf_vision import image_codec
 from apf_vision.camera_model import Intrinsics
-from apf_vision.detector import Detection
+from apf_vision.detector import Detection, Fit
 
 
 def intrinsics_from_msg(msg: CameraInfo) -> Intrinsics:
@@ -93,6 +93,10 @@ def image_from_msg(msg: Image) -> np.ndarray:
                               memoryview(msg.data))
 
 
+_FIT = {Fit.FULL: DetectedObject.FIT_FULL, Fit.ONE_SIDE: DetectedObject.FIT_ONE_SIDE,
+        Fit.EDGES: DetectedObject.FIT_EDGES, Fit.RADIUS_PRIOR: DetectedObject.FIT_BASE_POINT}
+
+
 def detections_msg(dets: tuple[Detection, ...], frame_id: str, stamp: Time) -> Detections:
     """Core detections → apf_msgs/Detections; a detection that is not valid is never included.
 
@@ -113,6 +117,7 @@ def detections_msg(dets: tuple[Detection, ...], frame_id: str, stamp: Time) -> D
         o.pixel.x, o.pixel.y, o.pixel.z = d.u_px, d.v_px, 0.0
         o.area_px = float(d.area_px)
         o.truncated = d.truncated
+        o.fit = _FIT[d.fit]
         out.objects.append(o)
     return out
 

@@ -140,7 +140,7 @@ def test_object_below_the_image_uses_the_radius_prior() -> None:
     c = [*polar(0.3, 0.0, MODEL), 0.06, 0.2]  # its base is below the bottom image row
     img = Renderer(MODEL, scene(None, [c])).render(Pose2D(0, 0, 0))
     d = DETECTOR.detect(img).detections[0]
-    assert d.truncated and d.fit is Fit.RADIUS_PRIOR
+    assert d.truncated and d.fit is Fit.EDGES  # both edges seen, the radius is the prior
     assert math.hypot(d.x_m - c[0], d.y_m - c[1]) < 0.03  # prior = true radius here
 
 
@@ -241,3 +241,76 @@ def test_random_clutter_never_raises_and_stays_sane(seed: int) -> None:
         assert p.min_radius_m <= d.radius_m <= p.max_radius_m
         assert 0.0 <= d.confidence <= 1.0
         assert d.x_m > MODEL.mounting.x_m and math.hypot(d.x_m, d.y_m) <= p.max_range_m
+
+
+def hidden_scene(rng: np.random.Generator) -> tuple[list[float], list[float]]:
+    """A red target partly hidden behind a nearer green obstacle on (or near) its line of sight.
+
+    The obstacle stands 15-85 % of the way, offset sideways by less than the two radii, so it
+    hides the middle, one side or the whole base of the target; both stay inside the image.
+    """
+    while True:
+        t_rng, bearing = rng.uniform(1.0, 2.4), math.radians(rng.uniform(-20.0, 20.0))
+        target = [*polar(t_rng, bearing, MODEL), rng.uniform(0.06, 0.14), rng.uniform(0.2, 0.35)]
+        o_r = rng.uniform(0.03, 0.08)
+        off = rng.uniform(-1.0, 1.0) * (target[2] + o_r) * 0.9
+        o_rng = t_rng * rng.uniform(0.15, 0.85)
+        if o_rng < 0.45 or o_rng > t_rng - target[2] - o_r - 0.05:
+            continue
+        ox, oy = polar(o_rng, bearing, MODEL)
+        obstacle = [ox - math.sin(bearing) * off, oy + math.cos(bearing) * off, o_r,
+                    rng.uniform(0.1, 0.25)]
+        if inside(MODEL, target) and hull_bbox(MODEL, obstacle)[0] > 3 and \
+                hull_bbox(MODEL, obstacle)[2] < MODEL.intrinsics.width - 4:
+            return target, obstacle
+
+
+def check_hidden(dets: tuple[Detection, ...], target: list[float],
+                 obstacle: list[float]) -> None:
+    reds = [d for d in dets if d.colour is Colour.RED]
+    assert len(reds) <= 1, f'the target came out as {len(reds)} pieces: {reds}'
+    for d in reds:
+        rng = cam_range(target)
+        err = math.hypot(d.x_m - target[0], d.y_m - target[1])
+        if not d.truncated:
+            assert err <= 1.5 * max(0.03, 0.03 * rng), (d, target, obstacle)
+            assert abs(d.radius_m - target[2]) <= 0.3 * target[2], (d, target)
+        # Bearing from the camera: within the target's silhouette, whatever the range.
+        m = MODEL.mounting
+        want = math.atan2(target[1] - m.y_m, target[0] - m.x_m)
+        got = math.atan2(d.y_m - m.y_m, d.x_m - m.x_m)
+        assert abs(got - want) <= math.asin(target[2] / rng), (d, target, obstacle)
+
+
+@pytest.mark.parametrize('seed', range(12))
+def test_approaching_a_target_behind_an_obstacle(seed: int) -> None:
+    """The robot drives at an obstacle in line with the target, as in the collinear scene.
+
+    From far (the target shows on both sides and above) to near (the obstacle hides its whole
+    base), every frame obeys the occlusion rules of the test below.
+    """
+    rng = np.random.default_rng(100 + seed)
+    gap = rng.uniform(0.25, 0.6)                       # obstacle centre to target centre [m]
+    t_r, o_r = rng.uniform(0.07, 0.14), rng.uniform(0.03, 0.07)
+    t_h, o_h = rng.uniform(0.22, 0.35), rng.uniform(0.12, 0.25)
+    side = rng.uniform(-0.5, 0.5) * (t_r - o_r)
+    for t_rng in np.arange(2.4, gap + 0.5, -0.1):
+        target = [*polar(float(t_rng), 0.0, MODEL), t_r, t_h]
+        obstacle = [target[0] - gap, side, o_r, o_h]
+        img = Renderer(MODEL, scene(target, [obstacle])).render(Pose2D(0, 0, 0))
+        check_hidden(DETECTOR.detect(img).detections, target, obstacle)
+
+
+@pytest.mark.parametrize('seed', range(40))
+def test_partly_hidden_target_is_placed_right_or_flagged(seed: int) -> None:
+    """Occlusion by a nearer object: no confident wrong place, no phantom slivers.
+
+    Where the nearer blob's outline is taken for the hidden object's base or side (the class of
+    the collinear-axis defect: a 0.2 m target behind a 0.1 m obstacle came out as two 2 cm
+    slivers 8 cm aside, or at 3.6 m with r = 0.3 m), the fit is wrong but looks whole.
+    A detection that is not truncated must be as accurate as a fully visible one; a truncated
+    one may be off, but only in range (along its bearing).
+    """
+    target, obstacle = hidden_scene(np.random.default_rng(seed))
+    img = Renderer(MODEL, scene(target, [obstacle])).render(Pose2D(0, 0, 0))
+    check_hidden(DETECTOR.detect(img).detections, target, obstacle)

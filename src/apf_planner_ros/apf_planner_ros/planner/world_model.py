@@ -97,6 +97,15 @@ class ObjectKind(enum.IntEnum):
     OBSTACLE = 1
 
 
+class Fit(enum.IntEnum):
+    """How the detector recovered a cylinder; same values as ``apf_msgs/DetectedObject`` FIT_*."""
+
+    FULL = 0        # both edges and the base: position and radius measured
+    ONE_SIDE = 1    # one edge and the base arc
+    EDGES = 2       # both edges, base hidden: radius is a prior, range scales with the radius
+    BASE_POINT = 3  # nearest visible base point + a prior radius
+
+
 @dataclass(frozen=True)
 class Detection:
     """One detected cylinder in base_link at the detection's stamp."""
@@ -107,6 +116,27 @@ class Detection:
     radius_m: float
     confidence: float = 1.0
     truncated: bool = False
+    fit: Fit = Fit.FULL
+
+    def with_radius(self, radius_m: float, camera_x_m: float) -> Detection:
+        """This detection re-placed for a known ``radius_m``, when its radius was a prior.
+
+        ``EDGES``: the edges fix the bearing and the angular size from the camera (at
+        ``camera_x_m`` on the x axis of base_link), so the range scales with the radius;
+        ``BASE_POINT``: the nearest visible base point stays, the centre lies one radius behind
+        it. Measured fits are returned unchanged.
+        """
+        if self.fit not in (Fit.EDGES, Fit.BASE_POINT) or not self.radius_m > 0.0 or \
+                not radius_m > 0.0:
+            return self
+        fx, ly = self.x_m - camera_x_m, self.y_m
+        rng = math.hypot(fx, ly)
+        if rng <= self.radius_m:
+            return self
+        new = rng * radius_m / self.radius_m if self.fit == Fit.EDGES else \
+            rng - self.radius_m + radius_m
+        k = new / rng
+        return replace(self, x_m=camera_x_m + k * fx, y_m=k * ly, radius_m=radius_m)
 
     def is_finite(self) -> bool:
         """True when position, radius and confidence are all finite."""
@@ -184,13 +214,15 @@ class _Track:
     exactly as without the filter; a moving one reports the filter's prediction.
     """
 
-    __slots__ = ('hits', 'in_view', 'kf', 'last_seen', 'merged', 'motion', 'radius', 'sx',
-                 'sy', 'track_id', 'view_since')
+    __slots__ = ('hits', 'in_view', 'kf', 'last_seen', 'measured', 'merged', 'motion', 'radius',
+                 'sx', 'sy', 'track_id', 'view_since')
 
     def __init__(self, track_id: int, xy: tuple[float, float], *, radius: float, t: float,
-                 r: float, p: PlannerParams, merged: bool = False) -> None:
+                 r: float, p: PlannerParams, merged: bool = False,
+                 measured: bool = False) -> None:
         x, y = xy
         self.track_id, self.radius, self.merged = track_id, radius, merged
+        self.measured = measured  # the radius comes from at least one whole silhouette
         self.kf = CvTrack(x, y, t, r, _prior_speed_sigma(p))
         self.motion = MotionWindow()
         self.motion.add(t, x, y)
@@ -222,7 +254,9 @@ class _Track:
             self.sx += w * (x - self.sx)
             self.sy += w * (y - self.sy)
         if update_radius:
-            self.radius += w * (radius - self.radius)
+            self.radius = radius if not self.measured else \
+                self.radius + w * (radius - self.radius)
+            self.measured = True
         if merged:  # a merged circle's radius follows at once: it must contain its blobs
             self.radius = max(self.radius, radius)
         self.merged = merged
@@ -391,6 +425,7 @@ class WorldModel:
         """
         p = self.params
         notes: list[str] = []
+        dets = self._known_radii(pose, t, dets)
         body = np.array([(d.x_m, d.y_m, d.radius_m) for d in dets], dtype=np.float64)
         c, s = math.cos(pose.yaw), math.sin(pose.yaw)
         xy = np.column_stack([pose.x + c * body[:, 0] - s * body[:, 1],
@@ -438,7 +473,7 @@ class WorldModel:
             if i not in done:
                 tracks.append(_Track(self._next_id, (float(xy[i, 0]), float(xy[i, 1])),
                                      radius=float(rad[i]), t=t, r=float(var[i]), p=p,
-                                     merged=merged))
+                                     merged=merged, measured=not truncated[i]))
                 self._next_id += 1
         if len(tracks) > p.max_tracks:
             d = [math.hypot(tr.kf.x - pose.x, tr.kf.y - pose.y) for tr in tracks]
@@ -451,10 +486,40 @@ class WorldModel:
         self._array_dirty = True
         return notes
 
+    def _known_radii(self, pose: Pose2D, t: float,
+                     dets: Sequence[Detection]) -> Sequence[Detection]:
+        """Detections whose radius was the detector's prior, re-placed for a track's radius.
+
+        A hidden base (behind a nearer object, or below the image) leaves the range to the
+        detector's default radius; a track measured whole knows the true one. Each such
+        detection takes the measured track that, re-placed with its radius, it lands nearest
+        (within the widest association gate); the rest stay as they came.
+        """
+        p = self.params
+        known = [tr for tr in self._obstacles if tr.measured]
+        if not known or all(d.fit not in (Fit.EDGES, Fit.BASE_POINT) for d in dets):
+            return dets
+        pred = [tr.kf.predicted(t, _ASSOCIATION_COAST * p.track_coast_s) for tr in known]
+        out = list(dets)
+        for i, d in enumerate(dets):
+            if d.fit not in (Fit.EDGES, Fit.BASE_POINT):
+                continue
+            best, best_m = d, 3.0 * p.association_gate_m
+            for tr, (px, py, _) in zip(known, pred, strict=True):
+                cand = d.with_radius(tr.radius, p.camera_x_m)
+                wx, wy = pose.to_world(cand.x_m, cand.y_m)
+                gap = math.hypot(wx - px, wy - py)
+                if gap < best_m:
+                    best, best_m = cand, gap
+            out[i] = best
+        return out
+
     def _fuse_target(self, pose: Pose2D, t: float, det: Detection) -> None:
         p = self.params
-        wx, wy = pose.to_world(det.x_m, det.y_m)
         tr = self._target
+        if tr is not None and tr.measured:
+            det = det.with_radius(tr.radius, p.camera_x_m)  # a prior radius: use the known one
+        wx, wy = pose.to_world(det.x_m, det.y_m)
         if tr is not None:
             px, py, ppp = tr.kf.predicted(t, _ASSOCIATION_COAST * p.track_coast_s)
             gate = min(max(3.03 * math.sqrt(ppp + p.track_position_sigma_m ** 2),
@@ -467,7 +532,7 @@ class WorldModel:
                 return
         # First sighting, or the target was moved (put down elsewhere): follow the new one.
         self._target = _Track(self._next_id, (wx, wy), radius=det.radius_m, t=t,
-                              r=_variance(p, det), p=p)
+                              r=_variance(p, det), p=p, measured=not det.truncated)
         self._next_id += 1
 
     # ------------------------------------------------------------------ maintenance
