@@ -68,6 +68,27 @@ def test_cv_filter_learns_velocity_and_motion_window_tells_it_from_noise() -> No
             assert kf.vy == pytest.approx(speed, abs=0.04)
 
 
+def test_static_objects_are_not_called_moving_over_missions_of_frames() -> None:
+    """False alarms per mission, not per frame, are what a static world feels.
+
+    50 static objects seen at 15 Hz for 30 s with the assumed 2 cm noise: 22 500 motion tests,
+    about what 25 static missions make. At the old 3.5 sd (0.22 % per test, Rayleigh) that is
+    ~50 false "moving" calls — each one made the planner cautious and yield, and static missions
+    ended TRAPPED; at ENTER_SD = 4.5 (4e-5 per test) about one.
+    """
+    rng = np.random.default_rng(7)
+    false_alarms = 0
+    for _ in range(50):
+        win = MotionWindow()
+        was = False
+        for k in range(450):
+            win.add(k / 15.0, 1.0 + rng.normal(0.0, 0.02), rng.normal(0.0, 0.02))
+            now = win.classify(0.04, 0.02)
+            false_alarms += now and not was
+            was = now
+    assert false_alarms <= 3, false_alarms
+
+
 def _crossing_frames(noise: float, rng: np.random.Generator) -> list[tuple[float, list[Detection]]]:
     """Two obstacles crossing in an X at 0.2 m/s; one blob while they overlap (< 0.12 m)."""
     frames = []

@@ -104,6 +104,15 @@ class CvTrack:
         return nis
 
 
+# Standard deviations of the fitted speed at which a static track becomes moving. The speed of a
+# static object's fit is Rayleigh-distributed: P(> k sd) = exp(-k²/2): 1.1 % per update at 3,
+# 0.22 % at 3.5, 4e-5 at 4.5. Measured in the closed loop (static paper worlds, 2 cm noise, 16
+# runs, 3245 updates): 1.2 % above 3 sd, 0.28 % above 3.5, none above 4 — but a few hundred
+# updates per mission made 3.5 a false "moving" in one mission of two, which turned on caution
+# (unseen tracks grow) and "yielding", and ended static missions TRAPPED.
+ENTER_SD = 4.5
+
+
 class MotionWindow:
     """Least-squares velocity over the last ``window_s`` of measured positions: the motion test.
 
@@ -160,20 +169,16 @@ class MotionWindow:
     def classify(self, moving_speed_mps: float, sigma_m: float) -> bool:
         """Update and return :attr:`moving`: the fitted speed is both fast and significant.
 
-        Becomes moving when the fitted speed exceeds ``moving_speed_mps`` and 3.5 standard
-        deviations; stays moving until it falls below half that speed or 2 standard
-        deviations (hysteresis, so a slow object does not flicker). The speed of a static
-        object's fit is Rayleigh-distributed: it exceeds k standard deviations with probability
-        exp(-k²/2) — 1.1 % per frame at 3 (with a few tracks at 15 Hz, a false "moving" every
-        second or two; it grew the unseen tracks and trapped the robot in static worlds),
-        0.2 % at 3.5.
+        Becomes moving when the fitted speed exceeds ``moving_speed_mps`` and :data:`ENTER_SD`
+        standard deviations; stays moving until it falls below half that speed or 2 standard
+        deviations (hysteresis, so a slow object does not flicker).
         """
         vx, vy, sd = self.velocity(sigma_m)
         speed = math.hypot(vx, vy)
         if self.moving:
             self.moving = speed >= 0.5 * moving_speed_mps and speed >= 2.0 * sd
         else:
-            self.moving = speed > moving_speed_mps and speed > 3.5 * sd
+            self.moving = speed > moving_speed_mps and speed > ENTER_SD * sd
             if self.moving:
                 self.moving_since = self._t[-1]
         if not self.moving:
