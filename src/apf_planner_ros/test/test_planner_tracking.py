@@ -199,3 +199,32 @@ def test_motion_confirmation_time_is_kept_and_reset() -> None:
         w.add(t, 1.4, 1.0)
         w.classify(0.04, 0.005)
     assert not w.moving and w.moving_since == math.inf
+
+
+@pytest.mark.parametrize('travels', [False, True])
+def test_caution_needs_an_object_that_travels(travels: bool) -> None:
+    """Unseen static tracks grow (caution) only once something has really gone somewhere.
+
+    Obstacle A ahead either drifts 0.2 m at 0.1 m/s and back, again and again (a static object
+    whose fit drifts with the view: moving by the speed test for 2 s at a time, but it stays
+    within 0.2 m) or walks away at 0.2 m/s; B, seen
+    once behind the robot, is out of view from then on. Only a travelling A may grow B.
+    """
+    wm = WorldModel(PlannerParams())
+    pose = Pose2D(0.0, 0.0, 0.0)
+    wm.add_odometry(0.0, pose)
+    wm.add_detections(0.0, [Detection(ObjectKind.OBSTACLE, -1.0, 0.3, 0.05)])
+    for k in range(1, 150):
+        t = k / 15.0
+        wm.add_odometry(t, pose)
+        # A triangle wave: 0.1 m/s for 2 s one way, then back (0 to 0.2 m and back).
+        y = 0.2 * t if travels else 0.2 - abs(0.1 * (t % 4.0) - 0.2)
+        wm.add_detections(t, [Detection(ObjectKind.OBSTACLE, 1.5, y, 0.05)])
+        wm.update(t, pose)
+    arr = wm.obstacle_array()          # what the navigator and the safety filter get
+    b = arr[int(np.argmin(arr[:, 0]))]
+    assert b[0] == pytest.approx(-1.0)
+    if travels:
+        assert b[2] > 0.2, arr           # A went 2 m: B may have moved while unseen
+    else:
+        assert b[2] == pytest.approx(0.05), arr

@@ -214,8 +214,8 @@ class _Track:
     exactly as without the filter; a moving one reports the filter's prediction.
     """
 
-    __slots__ = ('hits', 'in_view', 'kf', 'last_seen', 'measured', 'merged', 'motion', 'radius',
-                 'sx', 'sy', 'track_id', 'view_since')
+    __slots__ = ('first_xy', 'hits', 'in_view', 'kf', 'last_seen', 'measured', 'merged',
+                 'motion', 'radius', 'sx', 'sy', 'track_id', 'view_since')
 
     def __init__(self, track_id: int, xy: tuple[float, float], *, radius: float, t: float,
                  r: float, p: PlannerParams, merged: bool = False,
@@ -223,6 +223,7 @@ class _Track:
         x, y = xy
         self.track_id, self.radius, self.merged = track_id, radius, merged
         self.measured = measured  # the radius comes from at least one whole silhouette
+        self.first_xy = xy  # where it was first seen (odom)
         self.kf = CvTrack(x, y, t, r, _prior_speed_sigma(p))
         self.motion = MotionWindow()
         self.motion.add(t, x, y)
@@ -302,6 +303,7 @@ class _Track:
 # for more than _CAUTION_AFTER_S grows at _CAUTION_SPEED_MPS, up to _CAUTION_MAX_M.
 _CAUTION_S = 30.0
 _CAUTION_CONFIRM_S = 1.0
+_CAUTION_CONFIRM_M = 0.3
 _CAUTION_AFTER_S = 0.5
 _CAUTION_SPEED_MPS = 0.1
 _CAUTION_MAX_M = 0.25
@@ -545,7 +547,13 @@ class WorldModel:
         # Caution (static tracks out of sight may have moved) only once motion is confirmed: a
         # track moving for _CAUTION_CONFIRM_S, not one noisy fit (a false alarm would shrink
         # every gap for _CAUTION_S and can block a static scene).
-        if any(now_s - t.motion.moving_since >= _CAUTION_CONFIRM_S for t in self._obstacles):
+        # And it must have gone somewhere: _CAUTION_CONFIRM_M from where it was first seen. A
+        # static object whose detections drift with the view (the fit's bias changes as it
+        # crosses the image while the robot turns) can pass the speed test for a second, but it
+        # does not travel; in launched fig10 missions that grew every unseen track by 0.25 m.
+        if any(now_s - t.motion.moving_since >= _CAUTION_CONFIRM_S and
+               math.hypot(t.kf.x - t.first_xy[0], t.kf.y - t.first_xy[1]) >= _CAUTION_CONFIRM_M
+               for t in self._obstacles):
             self._moving_seen_s = now_s
         tracks = [*self._obstacles, *([self._target] if self._target is not None else [])]
         if not tracks:
