@@ -50,6 +50,13 @@
     track_position_sigma_m: 0.02
     track_accel_sigma_mps2: 0.5
     track_moving_speed_mps: 0.04
+    track_moving_enter_sd: 4.5
+    caution_s: 30.0
+    caution_confirm_s: 1.0
+    caution_confirm_m: 0.3
+    caution_after_s: 0.5
+    caution_speed_mps: 0.1
+    caution_max_m: 0.25
     track_max_speed_mps: 1.5
     track_coast_s: 1.0
     prediction_horizon_s: 1.5

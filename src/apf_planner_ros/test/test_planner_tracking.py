@@ -74,8 +74,9 @@ def test_static_objects_are_not_called_moving_over_missions_of_frames() -> None:
     50 static objects seen at 15 Hz for 30 s with the assumed 2 cm noise: 22 500 motion tests,
     about what 25 static missions make. At the old 3.5 sd (0.22 % per test, Rayleigh) that is
     ~50 false "moving" calls — each one made the planner cautious and yield, and static missions
-    ended TRAPPED; at ENTER_SD = 4.5 (4e-5 per test) about one.
+    ended TRAPPED; at the default track_moving_enter_sd 4.5 (4e-5 per test) about one.
     """
+    enter_sd = PlannerParams().track_moving_enter_sd
     rng = np.random.default_rng(7)
     false_alarms = 0
     for _ in range(50):
@@ -83,7 +84,7 @@ def test_static_objects_are_not_called_moving_over_missions_of_frames() -> None:
         was = False
         for k in range(450):
             win.add(k / 15.0, 1.0 + rng.normal(0.0, 0.02), rng.normal(0.0, 0.02))
-            now = win.classify(0.04, 0.02)
+            now = win.classify(0.04, 0.02, enter_sd)
             false_alarms += now and not was
             was = now
     assert false_alarms <= 3, false_alarms

@@ -152,20 +152,26 @@ def test_page_subscribes_while_open_and_its_button_calls_the_service(graph: dict
            'the status subscription to go when the page closes')
 
 
+async def _fox_subscribe(ws: Any, topic: str, sub_id: int) -> dict[str, Any]:
+    """Wait for ``topic``'s channel to be advertised, subscribe as ``sub_id``; the channel."""
+    channels: dict[str, Any] = {}
+    while topic not in channels:
+        m = await asyncio.wait_for(ws.recv(), 10)
+        if isinstance(m, str) and json.loads(m)['op'] == 'advertise':
+            channels.update({c['topic']: c for c in json.loads(m)['channels']})
+    ch = channels[topic]
+    await ws.send(json.dumps({'op': 'subscribe',
+                              'subscriptions': [{'id': sub_id, 'channelId': ch['id']}]}))
+    return ch
+
+
 def test_foxglove_gets_the_cdr_bytes_while_subscribed(graph: dict[str, Any]) -> None:
     robot = graph['robot']
 
     async def fox() -> Any:
         async with websockets.connect(f'ws://127.0.0.1:{graph["fox"]}',
                                       subprotocols=['foxglove.sdk.v1']) as ws:
-            channels: dict[str, Any] = {}
-            while '/apf/status' not in channels:
-                m = await asyncio.wait_for(ws.recv(), 10)
-                if isinstance(m, str) and json.loads(m)['op'] == 'advertise':
-                    channels.update({c['topic']: c for c in json.loads(m)['channels']})
-            ch = channels['/apf/status']
-            await ws.send(json.dumps({'op': 'subscribe',
-                                      'subscriptions': [{'id': 9, 'channelId': ch['id']}]}))
+            ch = await _fox_subscribe(ws, '/apf/status', 9)
             while True:
                 m = await asyncio.wait_for(ws.recv(), 10)
                 if isinstance(m, bytes) and m[0] == 1:
@@ -201,15 +207,8 @@ def test_images_go_out_at_image_rate_hz_and_as_jpeg_to_the_page(graph: dict[str,
     async def fox() -> list[tuple[int, Any]]:
         async with websockets.connect(f'ws://127.0.0.1:{graph["fox"]}',
                                       subprotocols=['foxglove.sdk.v1']) as ws:
-            channels: dict[str, Any] = {}
-            while '/camera/image_raw' not in channels:
-                m = await asyncio.wait_for(ws.recv(), 10)
-                if isinstance(m, str) and json.loads(m)['op'] == 'advertise':
-                    channels.update({c['topic']: c for c in json.loads(m)['channels']})
-            ch = channels['/camera/image_raw']
+            ch = await _fox_subscribe(ws, '/camera/image_raw', 1)
             decode = generate_dynamic(ch['schemaName'], ch['schema'])[ch['schemaName']]
-            await ws.send(json.dumps({'op': 'subscribe',
-                                      'subscriptions': [{'id': 1, 'channelId': ch['id']}]}))
             got: list[tuple[int, Any]] = []
             while len(got) < 12:
                 m = await asyncio.wait_for(ws.recv(), 10)

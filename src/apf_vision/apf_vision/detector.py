@@ -435,12 +435,11 @@ class Detector:
         narrower, or their outlines meet at a slant, the pixel straight below misses it.
         """
         hit = np.zeros(np.shape(u), dtype=bool)
-        own_bottom = blob.bbox[3]
-        near = [o for o in others if o.bbox[3] > own_bottom]
-        for o in near:
-            for dv in (1, 2, 3):
-                for du in (-3, -2, -1, 0, 1, 2, 3):
-                    hit |= o.contains(u + du, v + dv)
+        if not any(o.bbox[3] > blob.bbox[3] for o in others):
+            return hit
+        for dv in (1, 2, 3):
+            for du in (-3, -2, -1, 0, 1, 2, 3):
+                hit |= Detector._hidden(u + du, v + dv, others, blob)
         return hit
 
     @staticmethod

@@ -266,9 +266,10 @@ def hidden_scene(rng: np.random.Generator) -> tuple[list[float], list[float]]:
 
 
 def check_hidden(dets: tuple[Detection, ...], target: list[float],
-                 obstacle: list[float]) -> None:
-    reds = [d for d in dets if d.colour is Colour.RED]
-    assert len(reds) <= 1, f'the target came out as {len(reds)} pieces: {reds}'
+                 obstacle: list[float], colour: Colour = Colour.RED) -> None:
+    """``target``: the hidden cylinder (of ``colour``); ``obstacle``: the nearer one."""
+    reds = [d for d in dets if d.colour is colour]
+    assert len(reds) <= 1, f'the hidden object came out as {len(reds)} pieces: {reds}'
     for d in reds:
         rng = cam_range(target)
         err = math.hypot(d.x_m - target[0], d.y_m - target[1])
@@ -301,8 +302,9 @@ def test_approaching_a_target_behind_an_obstacle(seed: int) -> None:
         check_hidden(DETECTOR.detect(img).detections, target, obstacle)
 
 
+@pytest.mark.parametrize('hidden', [Colour.RED, Colour.GREEN], ids=['red_behind', 'green_behind'])
 @pytest.mark.parametrize('seed', range(40))
-def test_partly_hidden_target_is_placed_right_or_flagged(seed: int) -> None:
+def test_partly_hidden_target_is_placed_right_or_flagged(seed: int, hidden: Colour) -> None:
     """Occlusion by a nearer object: no confident wrong place, no phantom slivers.
 
     Where the nearer blob's outline is taken for the hidden object's base or side (the class of
@@ -311,6 +313,9 @@ def test_partly_hidden_target_is_placed_right_or_flagged(seed: int) -> None:
     A detection that is not truncated must be as accurate as a fully visible one; a truncated
     one may be off, but only in range (along its bearing).
     """
-    target, obstacle = hidden_scene(np.random.default_rng(seed))
-    img = Renderer(MODEL, scene(target, [obstacle])).render(Pose2D(0, 0, 0))
-    check_hidden(DETECTOR.detect(img).detections, target, obstacle)
+    far, near = hidden_scene(np.random.default_rng(seed))
+    # Either colour may stand in front: the red target behind a green obstacle, or a green
+    # obstacle behind the red target.
+    world = scene(far, [near]) if hidden is Colour.RED else scene(near, [far])
+    img = Renderer(MODEL, world).render(Pose2D(0, 0, 0))
+    check_hidden(DETECTOR.detect(img).detections, far, near, hidden)

@@ -118,9 +118,26 @@ class PlannerParams(ParamTable):
                                        '[m/s^2].', 0.0, 20.0)
     track_moving_speed_mps: float = _p(0.04, 'A track counts as moving when the straight-line '
                                        'fit of its last second of positions is faster than this '
-                                       'and than three standard deviations of the fit; then its '
-                                       'filtered velocity predicts where it will be [m/s].',
-                                       0.0, 5.0)
+                                       'and than track_moving_enter_sd standard deviations of '
+                                       'the fit; then its filtered velocity predicts where it '
+                                       'will be [m/s].', 0.0, 5.0)
+    track_moving_enter_sd: float = _p(4.5, 'Standard deviations of the fitted speed a static '
+                                      'track must exceed to become moving (Rayleigh false alarm '
+                                      'exp(-k^2/2) per update: 0.22 % at 3.5, 4e-5 at 4.5); it '
+                                      'stays moving down to 2.', 2.0, 10.0)
+    caution_s: float = _p(30.0, 'Caution lasts this long after a track was confirmed moving: '
+                          'unseen static tracks grow, since they may have moved too [s].',
+                          0.0, 600.0)
+    caution_confirm_s: float = _p(1.0, 'A track confirms motion (starts caution) once moving '
+                                  'for this long [s] ...', 0.0, 10.0)
+    caution_confirm_m: float = _p(0.3, '... and this far from where it was first seen (a static '
+                                  "object whose fit drifts with the view does not travel) [m].",
+                                  0.0, 10.0)
+    caution_after_s: float = _p(0.5, 'Under caution, a static track out of sight for longer than '
+                                'this starts to grow [s].', 0.0, 60.0)
+    caution_speed_mps: float = _p(0.1, 'Under caution, an unseen static track grows this fast '
+                                  '[m/s] ...', 0.0, 5.0)
+    caution_max_m: float = _p(0.25, '... up to this much [m].', 0.0, 5.0)
     track_max_speed_mps: float = _p(1.5, 'Velocity-consistency gate: a detection that would '
                                     'make a track move faster than this since its last '
                                     'detection starts a new track; estimates are clamped to it '

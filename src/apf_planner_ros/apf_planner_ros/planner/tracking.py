@@ -104,12 +104,13 @@ class CvTrack:
         return nis
 
 
-# Standard deviations of the fitted speed at which a static track becomes moving. The speed of a
-# static object's fit is Rayleigh-distributed: P(> k sd) = exp(-k²/2): 1.1 % per update at 3,
-# 0.22 % at 3.5, 4e-5 at 4.5. Measured in the closed loop (static paper worlds, 2 cm noise, 16
-# runs, 3245 updates): 1.2 % above 3 sd, 0.28 % above 3.5, none above 4 — but a few hundred
-# updates per mission made 3.5 a false "moving" in one mission of two, which turned on caution
-# (unseen tracks grow) and "yielding", and ended static missions TRAPPED.
+# Default standard deviations of the fitted speed at which a static track becomes moving
+# (parameter track_moving_enter_sd). The speed of a static object's fit is Rayleigh-distributed:
+# P(> k sd) = exp(-k²/2): 1.1 % per update at 3, 0.22 % at 3.5, 4e-5 at 4.5. Measured in the
+# closed loop (static paper worlds, 2 cm noise, 16 runs, 3245 updates): 1.2 % above 3 sd, 0.28 %
+# above 3.5, none above 4 — but a few hundred updates per mission made 3.5 a false "moving" in
+# one mission of two, which turned on caution (unseen tracks grow) and "yielding", and ended
+# static missions TRAPPED.
 ENTER_SD = 4.5
 
 
@@ -166,10 +167,11 @@ class MotionWindow:
         rms = math.sqrt(res / max(2 * n - 4, 1))
         return vx, vy, max(rms, sigma_m) / math.sqrt(stt)
 
-    def classify(self, moving_speed_mps: float, sigma_m: float) -> bool:
+    def classify(self, moving_speed_mps: float, sigma_m: float,
+                 enter_sd: float = ENTER_SD) -> bool:
         """Update and return :attr:`moving`: the fitted speed is both fast and significant.
 
-        Becomes moving when the fitted speed exceeds ``moving_speed_mps`` and :data:`ENTER_SD`
+        Becomes moving when the fitted speed exceeds ``moving_speed_mps`` and ``enter_sd``
         standard deviations; stays moving until it falls below half that speed or 2 standard
         deviations (hysteresis, so a slow object does not flicker).
         """
@@ -178,7 +180,7 @@ class MotionWindow:
         if self.moving:
             self.moving = speed >= 0.5 * moving_speed_mps and speed >= 2.0 * sd
         else:
-            self.moving = speed > moving_speed_mps and speed > ENTER_SD * sd
+            self.moving = speed > moving_speed_mps and speed > enter_sd * sd
             if self.moving:
                 self.moving_since = self._t[-1]
         if not self.moving:

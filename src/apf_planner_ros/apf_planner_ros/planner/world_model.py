@@ -248,7 +248,8 @@ class _Track:
         kf.predict(t, _q(p))
         kf.update(x, y, r, p.track_max_speed_mps)
         self.motion.add(t, x, y)
-        if self.motion.classify(p.track_moving_speed_mps, p.track_position_sigma_m) or \
+        if self.motion.classify(p.track_moving_speed_mps, p.track_position_sigma_m,
+                                p.track_moving_enter_sd) or \
                 was_moving:
             self.sx, self.sy = kf.x, kf.y  # static again: continue from where the filter is
         else:
@@ -277,11 +278,11 @@ class _Track:
         """
         kf = self.kf
         if not self.motion.moving:
-            unseen = now - self.last_seen - _CAUTION_AFTER_S
+            unseen = now - self.last_seen - p.caution_after_s
             if caution and unseen > 0.0:
                 # Objects move here: one out of sight for a while may have moved too.
                 return self.sx, self.sy, 0.0, 0.0, self.radius + min(
-                    _CAUTION_SPEED_MPS * unseen, _CAUTION_MAX_M)
+                    p.caution_speed_mps * unseen, p.caution_max_m)
             return self.sx, self.sy, 0.0, 0.0, self.radius
         age = max(now - kf.t, 0.0)
         dt = min(age, p.track_coast_s)
@@ -299,14 +300,6 @@ class _Track:
                              self.motion.moving, self.merged)
 
 
-# Caution while objects move (a track was moving within _CAUTION_S): a static track out of sight
-# for more than _CAUTION_AFTER_S grows at _CAUTION_SPEED_MPS, up to _CAUTION_MAX_M.
-_CAUTION_S = 30.0
-_CAUTION_CONFIRM_S = 1.0
-_CAUTION_CONFIRM_M = 0.3
-_CAUTION_AFTER_S = 0.5
-_CAUTION_SPEED_MPS = 0.1
-_CAUTION_MAX_M = 0.25
 # Association extrapolates a track this many track_coast_s past its last detection.
 _ASSOCIATION_COAST = 4.0
 
@@ -545,14 +538,14 @@ class WorldModel:
             self._array_dirty = True
         self._now = now_s
         # Caution (static tracks out of sight may have moved) only once motion is confirmed: a
-        # track moving for _CAUTION_CONFIRM_S, not one noisy fit (a false alarm would shrink
-        # every gap for _CAUTION_S and can block a static scene).
-        # And it must have gone somewhere: _CAUTION_CONFIRM_M from where it was first seen. A
-        # static object whose detections drift with the view (the fit's bias changes as it
-        # crosses the image while the robot turns) can pass the speed test for a second, but it
-        # does not travel; in launched fig10 missions that grew every unseen track by 0.25 m.
-        if any(now_s - t.motion.moving_since >= _CAUTION_CONFIRM_S and
-               math.hypot(t.kf.x - t.first_xy[0], t.kf.y - t.first_xy[1]) >= _CAUTION_CONFIRM_M
+        # track moving for caution_confirm_s, not one noisy fit (a false alarm would shrink
+        # every gap for caution_s and can block a static scene). And it must have gone
+        # somewhere: caution_confirm_m from where it was first seen. A static object whose
+        # detections drift with the view (the fit's bias changes as it crosses the image while
+        # the robot turns) can pass the speed test for a second, but it does not travel; in
+        # launched fig10 missions that grew every unseen track by 0.25 m.
+        if any(now_s - t.motion.moving_since >= p.caution_confirm_s and
+               math.hypot(t.kf.x - t.first_xy[0], t.kf.y - t.first_xy[1]) >= p.caution_confirm_m
                for t in self._obstacles):
             self._moving_seen_s = now_s
         tracks = [*self._obstacles, *([self._target] if self._target is not None else [])]
@@ -610,7 +603,7 @@ class WorldModel:
 
     def _refresh(self) -> None:
         if self._array_dirty or len(self._obstacle_array) != len(self._obstacles):
-            caution = self._now - self._moving_seen_s <= _CAUTION_S
+            caution = self._now - self._moving_seen_s <= self.params.caution_s
             states = [t.state_at(self._now, self.params, caution) for t in self._obstacles]
             self._obstacle_array = np.array([(s[0], s[1], s[4]) for s in states],
                                             dtype=np.float64).reshape(-1, 3)
