@@ -59,6 +59,7 @@
     caution_max_m: 0.25
     track_max_speed_mps: 1.5
     track_coast_s: 1.0
+    keep_right_m: 0.1
     prediction_horizon_s: 1.5
     max_tracks: 64
     max_frame_obstacles: 48

@@ -85,9 +85,22 @@ def test_memory_expires_and_the_window_rolls_with_bounded_memory() -> None:
     assert not len(s.swept_unknown(1.0, off_path, off_path, -0.1))
     for k in range(1, 101):      # drive 10 m along x: the window follows, memory stays the same
         s.mark_body(1.0, Pose2D(0.1 * k, 0.0, 0.0), 0.245)
-    assert s.nbytes == nbytes == 200 * 200 * 4
+    assert s.nbytes == nbytes == 200 * 200 * 8
     assert len(s.swept_unknown(1.0, off_path, off_path, -0.1)), 'fell out of the window'
     assert not len(s.swept_unknown(1.0, (9.9, 0.0), (9.9, 0.0), -0.1)), 'body disk kept'
+
+
+@pytest.mark.parametrize('epoch', [0.0, 1.797e9, 4.1e9])
+def test_memory_holds_for_memory_s_at_stamps_since_the_epoch(epoch: float) -> None:
+    # The node's stamps are seconds since 1970 (~1.8e9): the memory must resolve them to well
+    # under a second (float32 resolves 1.8e9 only to 128 s: an observation then lasted anywhere
+    # from memory_s - 64 s to memory_s + 64 s).
+    s = _space()                                                       # memory_s = 10 s
+    s.start(epoch, ORIGIN, 0.65)
+    s.mark_frame(epoch + 0.25, ORIGIN, WEDGE, [])
+    a, b = (1.2, 0.0), (1.6, 0.0)
+    assert not len(s.swept_unknown(epoch + 10.2, a, b, 0.245))
+    assert len(s.swept_unknown(epoch + 10.3, a, b, 0.245)), 'forgotten 10 s after 0.25 s'
 
 
 def test_forgotten_obstacle_floor_is_unobserved_again() -> None:

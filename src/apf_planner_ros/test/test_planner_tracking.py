@@ -9,7 +9,13 @@ import numpy as np
 import pytest
 from apf_common.geometry import Pose2D
 from apf_planner_ros.planner.params import PlannerParams
-from apf_planner_ros.planner.prediction import nearest_on_path, sweep_cover, time_to_collision
+from apf_planner_ros.core.geometry import shortest_path
+from apf_planner_ros.planner.prediction import (
+    keep_right,
+    nearest_on_path,
+    sweep_cover,
+    time_to_collision,
+)
 from apf_planner_ros.planner.tracking import (
     CvTrack,
     MotionWindow,
@@ -180,6 +186,59 @@ def test_prediction_geometry() -> None:
     ttc = time_to_collision(np.array([0.0, 0.0]), np.array([0.2, 0.0]),
                             np.array([[1.0, 0.0, 0.06]]), np.array([[-0.1, 0.0]]), 0.245)
     assert ttc[0] == pytest.approx((1.0 - 0.305) / 0.3)
+
+
+def test_keep_right_widens_moving_obstacles_on_the_way_to_the_left_only() -> None:
+    here, goal = np.array([0.0, 0.0]), np.array([3.0, 0.0])
+    obs = np.array([[1.5, 0.0, 0.06],     # coming at the robot
+                    [1.5, 0.8, 0.06],     # static, on the way
+                    [1.5, -0.3, 0.06],    # crossing towards the robot's right
+                    [-1.0, 0.0, 0.06],    # moving, behind the robot
+                    [1.2, 0.1, 0.06]])    # going ahead of the robot, held (velocity kept)
+    motion = np.array([[1.0, -0.1, 0.0], [0.0, 0.0, 0.0], [1.0, 0.0, -0.2],
+                       [1.0, 0.1, 0.0], [1.0, 0.1, 0.0]])
+    out = keep_right(obs, motion, here, goal, 0.1, keep_clear=np.array([here, goal]),
+                     clear_m=0.3)
+    changed = np.any(out != obs, axis=1)
+    assert changed.tolist() == [True, False, False, False, True]
+    for k in np.flatnonzero(changed):
+        o, w = obs[k], out[k]
+        sight = o[:2] - here
+        right = np.array([sight[1], -sight[0]]) / np.hypot(*sight)
+        # The right-hand edge stays, the circle contains the old one and grew on the left.
+        assert (w[:2] + w[2] * right) == pytest.approx(o[:2] + o[2] * right)
+        assert np.hypot(*(w[:2] - o[:2])) + o[2] <= w[2] + 1e-12
+        assert (w[:2] - o[:2]) @ right < 0.0
+    # A circle that would come too near the robot or the goal stays as it was.
+    tight = keep_right(obs, motion, here, goal, 0.1, keep_clear=np.array([here, goal]),
+                       clear_m=1.4)
+    assert tight[0] == pytest.approx(obs[0])
+    assert keep_right(obs, motion, here, goal, 0.0, keep_clear=here[None], clear_m=0.3) is obs
+
+
+@pytest.mark.parametrize('widen', [0.0, 0.1])
+def test_oncoming_obstacle_is_passed_on_one_side_whatever_the_noise(widen: float) -> None:
+    # An obstacle on the robot's straight way, moving at it: the estimates of a real track
+    # (positions within 2 cm, velocities off by up to 0.1 m/s, even pointing away while it was
+    # seen at the edge of the view) must not make the plan change sides from frame to frame.
+    rng = np.random.default_rng(3)
+    here, goal = np.array([0.0, 0.0]), np.array([2.3, 0.0])
+    sides = []
+    for _ in range(200):
+        o = np.array([[1.4 + rng.normal(0, 0.02), rng.normal(0, 0.02), 0.06]])
+        vx = rng.uniform(-0.2, -0.05) if rng.random() < 0.8 else rng.uniform(0.05, 0.15)
+        motion = np.array([[1.0, vx, rng.uniform(-0.05, 0.05)]])
+        vel = motion[:, 1:]
+        ahead = sweep_cover(o, vel, 1.5, keep_clear=np.array([here, goal]), clear_m=0.295)
+        ahead = keep_right(ahead, motion, here, goal, widen,
+                           keep_clear=np.array([here, goal]), clear_m=0.295)
+        path = shortest_path(here, goal, ahead, 0.245 + 0.05, sides=16)
+        assert path is not None
+        sides.append(float(np.sign(path.waypoints[0][1])))
+    if widen:
+        assert set(sides) == {-1.0}, 'passed on its right (y < 0) every time'
+    else:
+        assert set(sides) == {-1.0, 1.0}, 'without it the noise picks the side'
 
 
 def test_motion_confirmation_time_is_kept_and_reset() -> None:

@@ -36,7 +36,7 @@ from apf_planner_ros.planner.command import (
     limit_twist,
 )
 from apf_planner_ros.planner.params import PlannerParams
-from apf_planner_ros.planner.prediction import nearest_on_path, sweep_cover
+from apf_planner_ros.planner.prediction import keep_right, nearest_on_path, sweep_cover
 from apf_planner_ros.planner.safety import safety_filter, stopping_horizon_s
 from apf_planner_ros.planner.search import (
     RANGE_EDGE_M,
@@ -534,6 +534,9 @@ class Controller:
         ahead = sweep_cover(tracked, velocities, p.prediction_horizon_s,
                             keep_clear=np.array([here, nav_goal]),
                             clear_m=p.robot_radius_m + p.safety_margin_m)
+        ahead = keep_right(ahead, self.world.motion_estimates(), here, nav_goal, p.keep_right_m,
+                           keep_clear=np.array([here, nav_goal]),
+                           clear_m=p.robot_radius_m + p.safety_margin_m)
         nearest = nearest_on_path(tracked, velocities, here, stopping_horizon_s(p))
         if len(self._wall_circles):
             ahead = np.vstack([ahead, self._wall_circles])

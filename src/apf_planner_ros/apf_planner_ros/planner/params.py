@@ -144,6 +144,11 @@ class PlannerParams(ParamTable):
                                     '[m/s].', 0.05, 20.0)
     track_coast_s: float = _p(1.0, 'A moving track is extrapolated at most this long past its '
                               'last detection, then held [s].', 0.0, 10.0)
+    keep_right_m: float = _p(0.1, 'A moving obstacle on the robot\'s way (coming at it or '
+                             'going ahead, not crossing to its right) is avoided as if this '
+                             'much wider on the robot\'s left, so the robot passes it on its '
+                             'right, not on whichever side detection noise favours; 0 = off '
+                             '[m].', 0.0, 1.0)
     prediction_horizon_s: float = _p(1.5, 'The navigator avoids the area a moving obstacle '
                                      'sweeps over this time (one circle around its predicted '
                                      'path); the safety filter uses the stopping horizon '

@@ -14,6 +14,8 @@ sweeps a capsule: the segment from ``o`` to ``o + u·T``, widened by ``r``.
   radius ``r + |u|·T/2``), so the plan goes round where it is moving to (behind a crossing
   obstacle, aside of an oncoming one). The horizon is shortened per obstacle so the circle never
   swallows the robot or the goal (the plan must start and end in free space).
+* :func:`keep_right` — for the navigator: a moving obstacle on the robot's way widened on the
+  robot's left, so the robot passes it on its right instead of letting noise choose a side.
 * :func:`time_to_collision` — when the robot's circle first touches each obstacle if both keep
   their velocities (reported in the status detail).
 """
@@ -89,6 +91,61 @@ def sweep_cover(obstacles: npt.NDArray[np.float64], velocities: npt.NDArray[np.f
         out[ok, :2] = centre[ok]
         out[ok, 2] = radius[ok]
         chosen |= ok
+    return out
+
+
+def keep_right(obstacles: npt.NDArray[np.float64], motion: npt.NDArray[np.float64],
+               position: npt.NDArray[np.float64], goal: npt.NDArray[np.float64],
+               widen_m: float, *, keep_clear: npt.NDArray[np.float64], clear_m: float
+               ) -> npt.NDArray[np.float64]:
+    """Moving obstacles on the robot's way widened on its left: the robot passes them on its right.
+
+    An obstacle that moves on the robot's way (coming at it, or going ahead of it) leaves two
+    ways round it of nearly the same length, and detection noise — and the velocity estimate of
+    an obstacle seen at the edge of the view, which can even point the wrong way — picks one
+    or the other from frame to frame: the robot turns to look one way, then the other, while the
+    obstacle closes in. As road traffic and ships do, the robot keeps right: each moving
+    obstacle within 60° of the robot's way to the goal is grown by ``widen_m`` and moved
+    ``widen_m`` to the left (seen from the robot), so its right-hand edge stays where it was and
+    only the way round its left gets longer. Not an obstacle crossing towards the robot's right
+    (passing it on the right would be passing in front of it: the swept circle of
+    :func:`sweep_cover` already sends the robot behind it). It only ever covers more floor; a
+    circle that would then come within ``clear_m`` of a ``keep_clear`` point stays as it was.
+
+    Args:
+        obstacles: (N, 3) x, y, radius [m] (e.g. the output of :func:`sweep_cover`).
+        motion: (N, 3) moving (1/0), vx, vy [m/s] (``WorldModel.motion_estimates``).
+        position: (2,) the robot's position [m].
+        goal: (2,) where it is going [m].
+        widen_m: how much [m]; 0 leaves every obstacle unchanged.
+        keep_clear: (K, 2) points that must stay outside every circle (robot, goal) [m].
+        clear_m: by at least this much [m].
+    """
+    if obstacles.shape[0] == 0 or widen_m <= 0.0 or not motion[:, 0].any():
+        return obstacles
+    way = goal - position
+    n = float(np.hypot(way[0], way[1]))
+    if n <= 1e-9:
+        return obstacles
+    hx, hy = way[0] / n, way[1] / n
+    rel = obstacles[:, :2] - position[None, :]
+    dist = np.hypot(rel[:, 0], rel[:, 1])
+    ahead = (rel[:, 0] * hx + rel[:, 1] * hy) > 0.5 * dist
+    speed = np.hypot(motion[:, 1], motion[:, 2])
+    to_right = (motion[:, 1] * hy - motion[:, 2] * hx) > 0.87 * speed  # v · (right of the way)
+    chosen = (motion[:, 0] > 0.0) & ahead & ~(to_right & (speed > _MIN_SPEED_MPS)) & (dist > 1e-9)
+    if not chosen.any():
+        return obstacles
+    # Left of the line of sight robot → obstacle.
+    left = np.column_stack([-rel[:, 1], rel[:, 0]]) / np.maximum(dist, 1e-300)[:, None]
+    out = obstacles.copy()
+    centre = obstacles[:, :2] + widen_m * left
+    radius = obstacles[:, 2] + widen_m
+    d = np.hypot(centre[:, None, 0] - keep_clear[None, :, 0],
+                 centre[:, None, 1] - keep_clear[None, :, 1])
+    ok = chosen & (d - radius[:, None] > clear_m).all(axis=1)
+    out[ok, :2] = centre[ok]
+    out[ok, 2] = radius[ok]
     return out
 
 

@@ -9,7 +9,8 @@ the centre of an obstacle of radius up to ``seen_object_radius_m`` could touch t
 footprint swept along a segment — only where there are none may the robot translate.
 
 **Representation: a small rolling grid of last-seen times.** ``seen_window_m`` × ``seen_window_m``
-around the robot with ``seen_cell_m`` cells (8 m / 0.04 m: 200 × 200 float32 = 160 kB, fixed);
+around the robot with ``seen_cell_m`` cells (8 m / 0.04 m: 200 × 200 float64 = 320 kB, fixed;
+float64 because the times are stamps since the epoch: float32 resolves them only to 128 s);
 the window re-centres by whole cells when the robot nears its edge, forgetting what falls out.
 Chosen over polar sectors (they are tied to one viewpoint: once the robot moves, "behind the
 obstacle seen from there" is a region no sector around the new pose describes) and over
@@ -95,7 +96,7 @@ class SeenSpace:
         self.n = max(8, math.ceil(window_m / cell_m))
         self.memory_s = memory_s
         self.object_radius_m = object_radius_m
-        self._t = np.full((self.n, self.n), _NEVER, dtype=np.float32)
+        self._t = np.full((self.n, self.n), _NEVER, dtype=np.float64)
         self._i0 = 0  # odom cell index of the window's row/column 0 (x, y)
         self._j0 = 0
         self._started = False

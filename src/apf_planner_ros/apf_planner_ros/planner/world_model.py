@@ -566,6 +566,18 @@ class WorldModel:
             if now_s - self._target.last_seen > p.memory_s:
                 self._target = None
 
+    def _in_wedge(self, pose: Pose2D, xy: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
+        """Which points (odom) lie well inside the camera's view (edge and range margins)."""
+        p = self.params
+        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+        dx = xy[:, 0] - (pose.x + c * p.camera_x_m)
+        dy = xy[:, 1] - (pose.y + s * p.camera_x_m)
+        fwd, left = c * dx + s * dy, -s * dx + c * dy
+        rng = np.hypot(fwd, left)
+        # Margins: an object at the edge of the view or range is often not detected.
+        return (np.abs(np.arctan2(left, fwd)) < 0.5 * p.camera_fov_rad * 0.85) & \
+            (rng > p.camera_min_range_m + 0.05) & (rng < p.camera_max_range_m - 0.1)
+
     def _visible(self, pose: Pose2D, tracks: Sequence[_Track]) -> npt.NDArray[np.bool_]:
         """Which tracks the camera would report: inside the (slightly shrunk) view, not hidden."""
         p = self.params
@@ -578,10 +590,7 @@ class WorldModel:
         fwd, left = c * dx + s * dy, -s * dx + c * dy
         rng = np.hypot(fwd, left)
         bearing = np.arctan2(left, fwd)
-        # Margins: an object at the edge of the view or range is often not detected; do not
-        # forget it for that.
-        vis = (np.abs(bearing) < 0.5 * p.camera_fov_rad * 0.85) & \
-            (rng > p.camera_min_range_m + 0.05) & (rng < p.camera_max_range_m - 0.1)
+        vis = self._in_wedge(pose, xy)  # not forgotten for being at the edge of the view
         if len(tracks) > 1 and vis.any():
             half = np.arcsin(np.clip(rad / np.maximum(rng, 1e-6), 0.0, 1.0))
             diff = np.abs((bearing[:, None] - bearing[None, :] + np.pi) % (2 * np.pi) - np.pi)
@@ -620,6 +629,15 @@ class WorldModel:
         """Velocities (N, 2) [m/s] in odom, rows as :meth:`obstacle_array` (0 when static)."""
         self._refresh()
         return self._velocity_array
+
+    def motion_estimates(self) -> npt.NDArray[np.float64]:
+        """(N, 3) rows as :meth:`obstacle_array`: moving (1/0) and the filter's velocity [m/s].
+
+        Unlike :meth:`obstacle_velocities`, the velocity stays while a track is held (past
+        ``track_coast_s``); zeros for a static track.
+        """
+        return np.array([(1.0, t.kf.vx, t.kf.vy) if t.motion.moving else (0.0, 0.0, 0.0)
+                         for t in self._obstacles], dtype=np.float64).reshape(-1, 3)
 
     def moving_count(self) -> int:
         """How many obstacle tracks count as moving."""
