@@ -8,8 +8,8 @@ import time
 import numpy as np
 import pytest
 from apf_common.geometry import Pose2D
-from apf_planner_ros.planner.params import PlannerParams
 from apf_planner_ros.core.geometry import shortest_path
+from apf_planner_ros.planner.params import PlannerParams
 from apf_planner_ros.planner.prediction import (
     keep_right,
     nearest_on_path,
