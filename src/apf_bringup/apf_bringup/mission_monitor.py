@@ -21,7 +21,6 @@ the end), 2 invalid parameters or world file.
 """
 from __future__ import annotations
 
-import json
 import math
 import time
 from collections.abc import Callable
@@ -29,7 +28,14 @@ from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import ClassVar
 
-from apf_common.node import EXIT_FAILURE, EXIT_OK, ConfigError, ParamBinding, run_nodes
+from apf_common.node import (
+    EXIT_FAILURE,
+    EXIT_OK,
+    CallbackGuard,
+    ConfigError,
+    ParamBinding,
+    run_nodes,
+)
 from apf_common.params import ParamTable, param
 from apf_common.world import WorldError, load_world
 from nav_msgs.msg import Odometry
@@ -38,6 +44,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from apf_bringup.mission import Footprint, MissionTracker, Outcome
+from apf_common import jsonio
 from apf_msgs.msg import PlannerStatus
 
 
@@ -99,8 +106,11 @@ class MissionMonitor(Node):
         self.done = False
         self.exit_code = 1
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        self.create_subscription(Odometry, 'odom', self._on_odom, qos)
-        self.create_subscription(PlannerStatus, 'apf/status', self._on_status, qos)
+        # One odd message must not end the judging: logged (rate-limited), counted, ignored.
+        self.guard = CallbackGuard(self)
+        self.create_subscription(Odometry, 'odom', self.guard.wrap('odom', self._on_odom), qos)
+        self.create_subscription(PlannerStatus, 'apf/status',
+                                 self.guard.wrap('apf/status', self._on_status), qos)
         self.create_timer(0.1, self._on_timer)
         self.get_logger().info(f'monitoring {world_file}: timeout {self.timeout_s} s')
 
@@ -144,19 +154,27 @@ class MissionMonitor(Node):
         self.done = True
         summary = self.tracker.summary()
         self.exit_code = 0 if summary.success else 1
-        print('MISSION ' + json.dumps(summary.to_json()), flush=True)
+        result = summary.to_json()
+        ignored = sum(self.guard.counts.values())
+        if ignored:
+            result['ignored_messages'] = ignored
+            result['ignored_last_error'] = self.guard.last_error
+        print('MISSION ' + jsonio.dumps(result), flush=True)
         self.get_logger().info(
             f'{summary.outcome}: time {summary.time_s:.2f} s, path {summary.path_length_m:.2f} m,'
             f' min clearance {summary.min_clearance_m} m, final distance '
             f'{summary.final_distance_m:.3f} m')
         if self.output_dir is not None:
-            self.output_dir.mkdir(parents=True, exist_ok=True)
-            (self.output_dir / 'summary.json').write_text(
-                json.dumps(summary.to_json(), indent=2) + '\n')
             track = {'path': [asdict(s) for s in self.tracker.path],
                      'forces': [asdict(s) for s in self.tracker.forces],
                      'objects': self.tracker.objects}
-            (self.output_dir / 'track.json').write_text(json.dumps(track) + '\n')
+            try:
+                self.output_dir.mkdir(parents=True, exist_ok=True)
+                (self.output_dir / 'summary.json').write_text(jsonio.dumps(result, indent=2) + '\n')
+                (self.output_dir / 'track.json').write_text(jsonio.dumps(track) + '\n')
+            except OSError as exc:  # judged, but the files are not there: not a success
+                self.get_logger().error(f'cannot write the results to {self.output_dir}: {exc}')
+                self.exit_code = EXIT_FAILURE
         c = self.tracker.contact
         if c is not None:
             who = (f'the robot was moving at {c.robot_speed_mps:.2f} m/s '

@@ -149,3 +149,97 @@ def test_main_exit_status_is_the_verdict(ros: None) -> None:
             p.wait()
         ex.shutdown()
         source.destroy_node()
+
+
+def _drive_to_reached(monitor: MissionMonitor, *, nan_forces: bool = False,
+                      poison: Callable[[PlannerStatus], None] | None = None) -> None:
+    """Odometry along x and MOVING statuses until 1 m, then REACHED (as the first test)."""
+    source = rclpy.create_node('fake_stack')
+    odom_pub = source.create_publisher(Odometry, 'odom', 10)
+    status_pub = source.create_publisher(PlannerStatus, 'apf/status', 10)
+    ex = SingleThreadedExecutor()
+    ex.add_node(monitor)
+    ex.add_node(source)
+    try:
+        run_until(ex, lambda: odom_pub.get_subscription_count() > 0
+                  and status_pub.get_subscription_count() > 0, 10.0)
+        x, state = 0.0, PlannerStatus.MOVING
+        deadline = time.monotonic() + 15.0
+        while not monitor.done and time.monotonic() < deadline:
+            o = Odometry()
+            o.pose.pose.position.x = x
+            o.pose.pose.orientation.w = 1.0
+            odom_pub.publish(o)
+            s = PlannerStatus()
+            s.state, s.method = state, 'robust'
+            s.total.x = float('nan') if nan_forces else 1.0
+            if poison is not None:
+                poison(s)
+            status_pub.publish(s)
+            x = min(x + 0.05, 1.0)
+            if x >= 1.0:
+                state = PlannerStatus.REACHED
+            run_until(ex, lambda: False, 0.02)
+    finally:
+        ex.shutdown()
+        source.destroy_node()
+
+
+def test_monitor_writes_strict_json_when_the_forces_are_not_finite(ros: None,
+                                                                   tmp_path: Path) -> None:
+    monitor = MissionMonitor([Parameter('world_file', value=str(WORLD)),
+                              Parameter('output_dir', value=str(tmp_path)),
+                              Parameter('settle_s', value=0.2)])
+    try:
+        _drive_to_reached(monitor, nan_forces=True)
+        assert monitor.done and monitor.exit_code == 0
+    finally:
+        monitor.destroy_node()
+
+    def refuse(token: str) -> None:
+        raise AssertionError(f'{token} in strict JSON')
+
+    track = json.loads((tmp_path / 'track.json').read_text(), parse_constant=refuse)
+    assert any(f['total'][0] is None for f in track['forces'])     # NaN written as null
+    json.loads((tmp_path / 'summary.json').read_text(), parse_constant=refuse)
+
+
+def test_monitor_survives_a_callback_that_raises_and_says_so(ros: None, tmp_path: Path,
+                                                             monkeypatch: pytest.MonkeyPatch
+                                                             ) -> None:
+    monitor = MissionMonitor([Parameter('world_file', value=str(WORLD)),
+                              Parameter('output_dir', value=str(tmp_path)),
+                              Parameter('settle_s', value=0.2)])
+    real = monitor.tracker.on_status
+    calls = {'n': 0}
+
+    def sometimes_raises(*args: object, **kwargs: object) -> None:
+        calls['n'] += 1
+        if calls['n'] % 3 == 0:
+            raise ValueError('an odd status')
+        real(*args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(monitor.tracker, 'on_status', sometimes_raises)
+    try:
+        _drive_to_reached(monitor)
+        assert monitor.done and monitor.exit_code == 0     # still judged the mission
+        assert monitor.guard.counts['apf/status'] >= 1
+    finally:
+        monitor.destroy_node()
+    summary = json.loads((tmp_path / 'summary.json').read_text())
+    assert summary['outcome'] == 'REACHED'
+    assert summary['ignored_messages'] == monitor.guard.counts['apf/status']
+    assert 'an odd status' in summary['ignored_last_error']
+
+
+def test_monitor_unwritable_output_is_not_a_success(ros: None, tmp_path: Path) -> None:
+    blocker = tmp_path / 'file'
+    blocker.write_text('')
+    monitor = MissionMonitor([Parameter('world_file', value=str(WORLD)),
+                              Parameter('output_dir', value=str(blocker / 'run')),
+                              Parameter('settle_s', value=0.2)])
+    try:
+        _drive_to_reached(monitor)
+        assert monitor.done and monitor.exit_code == 1
+    finally:
+        monitor.destroy_node()
