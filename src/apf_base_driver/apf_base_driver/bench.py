@@ -20,11 +20,12 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from apf_base_driver import cli, fuzz
+from apf_base_driver import fuzz
 from apf_base_driver import kinematics as kin
 from apf_base_driver import protocol as p
 from apf_base_driver.driver_core import DriverCore
 from apf_base_driver.link import SerialLink, SimLink
+from apf_common import cli
 
 
 def _pct(xs: list[float], q: float) -> float:

@@ -23,7 +23,7 @@ from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 
-from apf_base_driver import cli
+from apf_common import cli
 from apf_msgs.msg import StepperState
 
 CLK_TCK = os.sysconf('SC_CLK_TCK')

@@ -35,9 +35,9 @@ from pathlib import Path
 from types import FrameType
 from typing import Any, TextIO
 
-from apf_base_driver import cli
 from apf_base_driver.config import kinematics_from_params, load_ros_params
 from apf_base_driver.mcu_sim import McuConfig, McuSim, SetRatesEvent
+from apf_common import cli
 
 
 @dataclass(frozen=True)

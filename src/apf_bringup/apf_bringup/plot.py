@@ -9,7 +9,6 @@ Usage: ``python -m apf_bringup.plot WORLD.yaml RUN_DIR`` reads ``RUN_DIR/track.j
 """
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys
@@ -21,6 +20,11 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Polygon, Rectangle
 
 from apf_bringup.mission import Footprint, footprint_corners, rectangle_clearance
+from apf_common import cli
+
+PROG = 'python -m apf_bringup.plot'
+MAX_RUN_FILE_BYTES = 200_000_000  # track.json / summary.json larger than this are refused [bytes]
+FORCE_KEYS = ('attractive', 'repulsive', 'total')
 
 
 def plot_run(world: World, track: dict[str, Any], summary: dict[str, Any], out: Path, *,
@@ -84,11 +88,10 @@ def plot_run(world: World, track: dict[str, Any], summary: dict[str, Any], out: 
     ax.set_xlabel('x [m]')
     ax.set_ylabel('y [m]')
     ax.grid(alpha=0.3)
-    clearance = summary.get('min_clearance_m')
     ax.set_title(f"{summary.get('world', '')} / {summary.get('method', '')}: "
-                 f"{summary.get('outcome', '')} in {summary.get('time_s', 0):.1f} s, "
-                 f"path {summary.get('path_length_m', 0):.2f} m, min clearance "
-                 f"{clearance if clearance is None else round(clearance, 3)} m")
+                 f"{summary.get('outcome', '')} in {_number(summary.get('time_s'), '.1f')} s, "
+                 f"path {_number(summary.get('path_length_m'), '.2f')} m, min clearance "
+                 f"{_number(summary.get('min_clearance_m'), '.3f')} m")
     ax.legend(loc='upper left', fontsize=7)
     fig.tight_layout()
     fig.savefig(out)
@@ -115,17 +118,103 @@ def _draw_object_tracks(ax: Any, objects: list[dict[str, Any]]) -> None:
                         xytext=(2, 2), textcoords='offset points')
 
 
+def _number(value: Any, spec: str) -> str:
+    """``value`` formatted with ``spec``, or ``None`` (strict JSON writes NaN as null)."""
+    return format(value, spec) if _is_number(value) else 'None'
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def read_json_object(path: Path, what: str) -> dict[str, Any]:
+    """A JSON file holding one object (a run's ``summary.json`` or ``track.json``).
+
+    Raises:
+        OSError: missing or unreadable.
+        ValueError: too large, binary, not JSON or not an object (the message names the file).
+    """
+    size = path.stat().st_size
+    if size > MAX_RUN_FILE_BYTES:
+        raise ValueError(f'{what} {path}: {size} bytes, larger than {MAX_RUN_FILE_BYTES}')
+    try:
+        text = path.read_bytes().decode('utf-8')
+    except UnicodeDecodeError as err:
+        raise ValueError(f'{what} {path}: not UTF-8 text (binary file?) at byte {err.start}'
+                         ) from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as err:
+        raise ValueError(f'{what} {path}: not JSON: {err}') from None
+    except RecursionError:
+        raise ValueError(f'{what} {path}: nested too deeply') from None
+    if not isinstance(data, dict):
+        raise ValueError(f'{what} {path}: expected a JSON object at the top level, got '
+                         f'{type(data).__name__}')
+    return data
+
+
+def _objects(data: dict[str, Any], key: str, where: str) -> list[dict[str, Any]]:
+    items = data.get(key) or []
+    if not isinstance(items, list) or not all(isinstance(i, dict) for i in items):
+        raise ValueError(f'{where}: {key} must be a list of objects')
+    return items
+
+
+def _check_numbers(item: dict[str, Any], keys: tuple[str, ...], where: str) -> None:
+    for key in keys:
+        if not _is_number(item.get(key)):
+            raise ValueError(f'{where}.{key}: expected a finite number, got '
+                             f'{str(item.get(key))[:40]!r}')
+
+
+def check_track(track: dict[str, Any], where: str) -> dict[str, Any]:
+    """The parts of a ``track.json`` :func:`plot_run` draws, checked.
+
+    Poses and object paths must be finite numbers. A force sample whose vectors are not
+    (strict JSON writes a NaN force as null) is left out: it has no arrow to draw.
+
+    Raises:
+        ValueError: naming the sample and the key.
+    """
+    path = _objects(track, 'path', where)
+    for i, p in enumerate(path):
+        _check_numbers(p, ('x', 'y', 'yaw') + (('world_t',) if 'world_t' in p else ()),
+                       f'{where}: path[{i}]')
+    forces = []
+    for i, f in enumerate(_objects(track, 'forces', where)):
+        if not isinstance(f.get('state'), str):
+            raise ValueError(f'{where}: forces[{i}].state: expected a string')
+        if all(isinstance(f.get(k), list) and len(f[k]) == 2 and all(map(_is_number, f[k]))
+               for k in FORCE_KEYS):
+            _check_numbers(f, ('x', 'y'), f'{where}: forces[{i}]')
+            forces.append(f)
+    objects = _objects(track, 'objects', where)
+    for i, obj in enumerate(objects):
+        pts = obj.get('path') or []
+        if not isinstance(pts, list) or not all(
+                isinstance(q, list) and len(q) == 3 and all(map(_is_number, q)) for q in pts):
+            raise ValueError(f'{where}: objects[{i}].path must be a list of [t, x, y] numbers')
+        if 'radius' in obj:
+            _check_numbers(obj, ('radius',), f'{where}: objects[{i}]')
+    return {'path': path, 'forces': forces, 'objects': objects}
+
+
+@cli.guard_main(PROG)
 def main(argv: list[str] | None = None) -> int:
     """Command line: world file and run directory."""
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument('world')
+    parser = cli.Parser(prog=PROG, description=__doc__)
+    parser.add_argument('world', type=cli.nonempty)
     parser.add_argument('run_dir', type=Path)
-    parser.add_argument('--out', type=Path, default=None, help='PNG path (default RUN_DIR/run.png)')
+    parser.add_argument('--out', type=cli.output_file, default=None,
+                        help='PNG path (default RUN_DIR/run.png)')
     ns = parser.parse_args(argv)
-    track = json.loads((ns.run_dir / 'track.json').read_text())
-    summary = json.loads((ns.run_dir / 'summary.json').read_text())
+    world = load_world(ns.world)
+    track_file = ns.run_dir / 'track.json'
+    track = check_track(read_json_object(track_file, 'track file'), str(track_file))
+    summary = read_json_object(ns.run_dir / 'summary.json', 'summary file')
     out = ns.out or ns.run_dir / 'run.png'
-    plot_run(load_world(ns.world), track, summary, out)
+    plot_run(world, track, summary, out)
     print(f'wrote {out}')
     return 0
 

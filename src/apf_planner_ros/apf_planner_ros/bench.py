@@ -31,11 +31,14 @@ from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 
 import numpy as np
+from apf_common.jsonio import json_safe
+
+from apf_common import cli
 
 from .core.api import ApfParams, Method
 from .core.forces import compute_forces, compute_forces_loop, compute_forces_rows
 from .core.geometry import shortest_path
-from .core.simulator import SimConfig, SimStatus, json_safe, simulate
+from .core.simulator import SimConfig, SimStatus, simulate
 
 SUBSETS = ('general', 'collinear')
 MAX_SCENES = 100_000
@@ -260,10 +263,11 @@ def _format(summary: dict[str, dict[str, dict[str, float]]]) -> str:
     return '\n'.join(lines)
 
 
+@cli.guard_main('python -m apf_planner_ros.bench')
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit status."""
-    parser = argparse.ArgumentParser(prog='python -m apf_planner_ros.bench', description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = cli.Parser(prog='python -m apf_planner_ros.bench', description=__doc__,
+                        formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--scenes', type=int, default=1000, help='scenes (half per subset)')
     parser.add_argument('--seed', type=int, default=1)
     parser.add_argument('--jobs', type=int, default=min(2, os.cpu_count() or 1),

@@ -27,11 +27,13 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from apf_common import yamlio
+from apf_common.jsonio import json_safe
+
+from apf_common import cli, yamlio
 
 from .core.api import Method
 from .core.scenario import ScenarioError, load_scenario, rotated, with_overrides
-from .core.simulator import SimResult, json_safe, simulate
+from .core.simulator import SimResult, simulate
 
 MAX_SET_CHARS = 1000  # one --set value [characters]
 
@@ -79,10 +81,11 @@ def _table(results: Sequence[SimResult]) -> str:
     return '\n'.join(lines)
 
 
+@cli.guard_main('python -m apf_planner_ros.sim')
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit status."""
-    parser = argparse.ArgumentParser(prog='python -m apf_planner_ros.sim', description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = cli.Parser(prog='python -m apf_planner_ros.sim', description=__doc__,
+                        formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('scenario', help='scenario YAML file')
     parser.add_argument('--method', action='append', help='force model, repeatable, or "all"')
     parser.add_argument('--set', action='append', default=[], metavar='KEY=VALUE',

@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from apf_common.jsonio import json_safe
 from apf_planner_ros.core.api import Method
 from apf_planner_ros.core.scenario import (
     MAX_OBSTACLES,
@@ -19,7 +20,7 @@ from apf_planner_ros.core.scenario import (
     ScenarioError,
     loads_scenario,
 )
-from apf_planner_ros.core.simulator import json_safe, simulate
+from apf_planner_ros.core.simulator import simulate
 from hypothesis import given, settings
 from hypothesis import strategies as st
 

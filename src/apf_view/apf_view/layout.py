@@ -9,10 +9,16 @@ its status message, the e-stop and the diagnostics. Regenerate after a change::
 """
 from __future__ import annotations
 
+import errno
 import json
 import sys
+from collections.abc import Sequence
 
 import foxglove.layouts as fl
+
+from apf_common import cli
+
+PROG = 'python -m apf_view.layout'
 
 
 def build_layout() -> fl.Layout:
@@ -59,10 +65,15 @@ def layout_json() -> str:
     return json.dumps(json.loads(build_layout().to_json()), indent=2) + '\n'
 
 
-def main() -> None:
-    """Print the layout JSON."""
+@cli.guard_main(PROG)
+def main(argv: Sequence[str] | None = None) -> int:
+    """Print the layout JSON (no options; an unwritable stdout is a one-line error, status 2)."""
+    cli.Parser(prog=PROG, description=__doc__.split('\n')[0]).parse_args(argv)
+    if sys.stdout is None:
+        raise OSError(errno.EBADF, 'standard output is closed: redirect it to the layout file')
     sys.stdout.write(layout_json())
+    return 0
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())

@@ -9,7 +9,6 @@ per second by this process at requested camera rates.
 """
 from __future__ import annotations
 
-import argparse
 import math
 import os
 import random
@@ -24,10 +23,14 @@ import numpy as np
 from apf_common.geometry import Pose2D
 from apf_common.world import World
 
+from apf_common import cli
 from apf_vision.camera_model import CameraModel
 from apf_vision.detector import Detector, DetectorParams
 from apf_vision.render import Renderer, RenderOptions
 from apf_vision.scenes import default_camera, polar, scene
+
+PROG = 'python -m apf_vision.bench'
+MAX_FUZZ_CASES = 1_000_000  # --fuzz bound [cases] (about 1 ms each: some 20 min)
 
 HARD = RenderOptions(noise_sigma=5.0, blur_ksize=3, brightness=0.8, seed=1)
 
@@ -336,12 +339,13 @@ def bench_nodes(rates: list[float], seconds: float) -> list[tuple[float, float, 
     return rows
 
 
-def main(argv: list[str] | None = None) -> None:
+@cli.guard_main(PROG, cv2.error)
+def main(argv: list[str] | None = None) -> int:
     """Run the benchmark and print the tables."""
-    ap = argparse.ArgumentParser(description=__doc__)
+    ap = cli.Parser(prog=PROG, description=__doc__)
     ap.add_argument('--quick', action='store_true', help='fewer repetitions')
     ap.add_argument('--no-nodes', action='store_true', help='skip the DDS throughput part')
-    ap.add_argument('--fuzz', type=int, default=0, metavar='N',
+    ap.add_argument('--fuzz', type=cli.int_in(0, MAX_FUZZ_CASES), default=0, metavar='N',
                     help='only run N random hostile cases through the cores and print the counts')
     args = ap.parse_args(argv)
     if args.fuzz:
@@ -349,7 +353,7 @@ def main(argv: list[str] | None = None) -> None:
         print('| outcome | count |\n|---|---|')
         for key, value in counts.items():
             print(f'| {key} | {value} |')
-        return
+        return 0
     cv2.setNumThreads(1)
     repeat = 30 if args.quick else 200
     print(f'# apf_vision benchmark (OpenCV {cv2.__version__}, 1 OpenCV thread, median thread CPU '
@@ -373,7 +377,7 @@ def main(argv: list[str] | None = None) -> None:
         print(f'| {name} | {n} | {pm:.2f} | {px:.2f} | {100 * rm:.1f} % | {100 * rx:.1f} % | '
               f'{miss} |')
     if args.no_nodes:
-        return
+        return 0
     print('\n| camera fps requested | camera frames/s | detector frames/s | detections/s '
           'received | detector node ms/frame | render ms/frame |')
     print('|---|---|---|---|---|---|')
@@ -381,7 +385,8 @@ def main(argv: list[str] | None = None) -> None:
             [15.0, 30.0, 60.0], 4.0 if args.quick else 8.0):
         print(f'| {fps:.0f} | {cam_hz:.1f} | {det_hz:.1f} | {got_hz:.1f} | {det_ms:.2f} | '
               f'{ren_ms:.2f} |')
+    return 0
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())

@@ -14,9 +14,9 @@ callback time and (when the detector reports it) stamp → publish.
 """
 from __future__ import annotations
 
-import argparse
 import os
 import random
+import shutil
 import signal
 import statistics
 import subprocess
@@ -26,6 +26,11 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from apf_common.world import find_world, load_world
+
+from apf_common import cli
+
+PROG = 'python -m apf_vision.bench_mission'
 NODES = ('fake_camera_node', 'detector_node', 'planner_node', 'driver_node', 'mock_mcu')
 
 
@@ -66,7 +71,6 @@ def _session_pids(sid: int) -> dict[str, int]:
 
 
 def _world_path(world: str) -> str:
-    from apf_common.world import find_world  # noqa: PLC0415
     return str(find_world(world))
 
 
@@ -181,16 +185,26 @@ def _pct(xs: list[float], q: float) -> float:
     return s[min(len(s) - 1, round(q * (len(s) - 1)))] if s else float('nan')
 
 
-def main(argv: list[str] | None = None) -> None:
+@cli.guard_main(PROG)
+def main(argv: list[str] | None = None) -> int:
     """Run the missions and print the tables."""
-    ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-    ap.add_argument('--world', default='fig10')
-    ap.add_argument('--runs', type=int, default=2)
-    ap.add_argument('--windows', type=int, default=2)
-    ap.add_argument('--window-s', type=float, default=5.0)
-    ap.add_argument('--warmup-s', type=float, default=1.0)
+    ap = cli.Parser(prog=PROG, description=__doc__.split('\n')[0])
+    ap.add_argument('--world', type=cli.nonempty, default='fig10')
+    ap.add_argument('--runs', type=cli.int_in(1, 100), default=2)
+    ap.add_argument('--windows', type=cli.int_in(1, 100), default=2)
+    ap.add_argument('--window-s', type=cli.float_in(0.1, 600.0), default=5.0)
+    ap.add_argument('--warmup-s', type=cli.float_in(0.0, 600.0), default=1.0)
     ap.add_argument('--profile', type=Path, help='py-spy the vision nodes into this directory')
     args = ap.parse_args(argv)
+    # Everything a mission needs is checked before the first one is launched.
+    load_world(find_world(args.world))
+    if args.profile is not None:
+        if shutil.which('py-spy') is None:
+            ap.error('argument --profile: py-spy not found (pip install py-spy)')
+        try:
+            args.profile.mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            ap.error(f'argument --profile: cannot make directory {args.profile}: {err.strerror}')
     runs = [run_mission(args.world, args.windows, args.window_s, args.warmup_s, args.profile)
             for _ in range(args.runs)]
     print(f'# launched sim mission, world {args.world}: {args.runs} runs x {args.windows} '
@@ -212,7 +226,8 @@ def main(argv: list[str] | None = None) -> None:
         if key.endswith('_ms') or key.startswith('ms_') or '_ms_' in key:
             print(f'| detector diagnostics {key} (1 Hz values) | {len(vals)} | '
                   f'{statistics.median(vals):.2f} | {max(vals):.2f} |')
+    return 0
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())

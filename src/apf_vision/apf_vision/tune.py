@@ -13,7 +13,10 @@ The ranges are robust percentiles of those pixels with a margin. Load the result
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
 import sys
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -21,7 +24,12 @@ import cv2
 import numpy as np
 import yaml
 
+from apf_common import cli
+from apf_vision.camera_model import MAX_IMAGE_SIDE_PX, MIN_IMAGE_SIDE_PX
 from apf_vision.segmentation import Colour, HsvRange, SegmentationParams, segment, threshold
+
+PROG = 'python -m apf_vision.tune'
+MAX_IMAGE_FILE_BYTES = 200_000_000  # an image file larger than this is refused unread [bytes]
 
 
 class TuneError(ValueError):
@@ -100,30 +108,98 @@ def tune(bgr: np.ndarray, red_roi: tuple[int, int, int, int] | None = None,
                  green_sat_min=gs, green_val_min=gv)
 
 
+@contextlib.contextmanager
+def _stderr_silenced() -> Iterator[None]:
+    """File descriptor 2 on /dev/null for the block (C libraries write there directly)."""
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError):
+        yield
+        return
+    try:
+        null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(null, 2)
+        os.close(null)
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+
+
+def read_image(path: Path) -> np.ndarray:
+    """A BGR image file (any format OpenCV decodes), bounded in size.
+
+    Read here rather than by ``cv2.imread``, which prints its own warning and returns None.
+
+    Raises:
+        OSError: missing, unreadable, or a directory.
+        ValueError: larger than :data:`MAX_IMAGE_FILE_BYTES`, not an image, or a size outside
+            the camera model's ``MIN_IMAGE_SIDE_PX..MAX_IMAGE_SIDE_PX`` per side.
+    """
+    size = path.stat().st_size
+    if size > MAX_IMAGE_FILE_BYTES:
+        raise ValueError(f'image {path}: {size} bytes, larger than {MAX_IMAGE_FILE_BYTES}')
+    data = np.frombuffer(path.read_bytes(), np.uint8)
+    with _stderr_silenced():  # libpng and OpenCV print their own lines about a broken file
+        bgr = cv2.imdecode(data, cv2.IMREAD_COLOR) if data.size else None
+    if bgr is None:
+        raise ValueError(f'image {path}: not an image file OpenCV can decode (PNG, JPEG, ...)')
+    h, w = bgr.shape[:2]
+    if not (MIN_IMAGE_SIDE_PX <= w <= MAX_IMAGE_SIDE_PX
+            and MIN_IMAGE_SIDE_PX <= h <= MAX_IMAGE_SIDE_PX):
+        raise ValueError(f'image {path}: {w}x{h} px, outside {MIN_IMAGE_SIDE_PX}..'
+                         f'{MAX_IMAGE_SIDE_PX} px per side')
+    return bgr
+
+
+def write_image(path: Path, bgr: np.ndarray) -> None:
+    """Write ``bgr`` in the format ``path``'s extension names.
+
+    Raises:
+        OSError: the file cannot be written.
+        ValueError: an extension OpenCV has no encoder for.
+    """
+    try:
+        ok, data = cv2.imencode(path.suffix, bgr)
+    except cv2.error:  # no encoder for the extension (or none given)
+        ok = False
+    if not ok:
+        raise ValueError(f'{path}: cannot write {path.suffix or "extension-less"} images: use '
+                         '.png or .jpg')
+    path.write_bytes(data.tobytes())
+
+
 def _roi(text: str) -> tuple[int, int, int, int]:
-    parts = [int(p) for p in text.split(',')]
-    if len(parts) != 4 or parts[2] <= 0 or parts[3] <= 0:
-        raise argparse.ArgumentTypeError(f'ROI must be X,Y,W,H with W,H > 0, got {text!r}')
+    try:
+        parts = [int(p) for p in text.split(',')]
+    except ValueError:
+        parts = []
+    if len(parts) != 4 or min(parts[:2]) < 0 or min(parts[2:]) <= 0:
+        raise argparse.ArgumentTypeError(
+            f'ROI must be X,Y,W,H with X,Y >= 0 and W,H > 0, got {text[:40]!r}')
     return parts[0], parts[1], parts[2], parts[3]
 
 
+@cli.guard_main(PROG)
 def main(argv: list[str] | None = None) -> int:
-    """Command line entry point."""
-    ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    """Command line entry point; exit status 1 when too few coloured pixels are found."""
+    ap = cli.Parser(prog=PROG, description=__doc__.split('\n')[0])
     ap.add_argument('image', type=Path)
-    ap.add_argument('--out', type=Path, default=Path('detector_params.yaml'))
+    ap.add_argument('--out', type=cli.output_file, default=Path('detector_params.yaml'))
     ap.add_argument('--red-roi', type=_roi)
     ap.add_argument('--green-roi', type=_roi)
-    ap.add_argument('--preview', type=Path, help='write the masks found with the new values')
+    ap.add_argument('--preview', type=cli.output_file,
+                    help='write the masks found with the new values')
     args = ap.parse_args(argv)
-    bgr = cv2.imread(str(args.image), cv2.IMREAD_COLOR)
-    if bgr is None:
-        print(f'tune: cannot read image {args.image}', file=sys.stderr)
-        return 2
+    if args.preview and not cv2.haveImageWriter(str(args.preview)):
+        ap.error(f'argument --preview: cannot write {args.preview.suffix or "extension-less"} '
+                 'images: use .png or .jpg')
+    bgr = read_image(args.image)
     try:
         tuned = tune(bgr, args.red_roi, args.green_roi)
     except TuneError as err:
-        print(f'tune: {err}', file=sys.stderr)
+        print(f'{PROG}: {err}', file=sys.stderr)
         return 1
     args.out.write_text(tuned.params_yaml())
     seg = tuned.segmentation()
@@ -136,7 +212,7 @@ def main(argv: list[str] | None = None) -> int:
         prev = bgr // 3
         prev[threshold(hsv, seg.red) > 0] = (0, 0, 255)
         prev[threshold(hsv, seg.green) > 0] = (0, 255, 0)
-        cv2.imwrite(str(args.preview), prev)
+        write_image(args.preview, prev)
     return 0
 
 

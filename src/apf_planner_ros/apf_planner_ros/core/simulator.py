@@ -126,7 +126,7 @@ class SimResult:
         return self.status is SimStatus.REACHED
 
     def summary(self) -> dict[str, object]:
-        """JSON-ready metrics (no path); pass through :func:`json_safe` for strict JSON."""
+        """JSON-ready metrics (no path); pass through ``apf_common.jsonio`` for strict JSON."""
         return {'method': self.method, 'status': self.status.value, 'reached': self.reached,
                 'steps': self.steps, 'path_length': self.path_length,
                 'smoothness': self.smoothness,
@@ -134,17 +134,6 @@ class SimResult:
                 'final_distance': self.final_distance,
                 'oscillation_count': self.oscillation_count, 'recoveries': self.recoveries,
                 'detail': self.detail, 'elapsed_ms': self.elapsed_ms}
-
-
-def json_safe(value: object) -> object:
-    """``value`` with every non-finite float replaced by None (strict JSON has no NaN/inf)."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {k: json_safe(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [json_safe(v) for v in value]
-    return value
 
 
 _NAV_TO_STATUS = {NavState.LOCAL_MINIMUM: SimStatus.LOCAL_MINIMUM,

@@ -15,7 +15,6 @@ whether every obstacle is slower than the robot's ``max_speed_mps``. Also reacha
 """
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 import time
@@ -25,12 +24,21 @@ from typing import Any
 
 import numpy as np
 
+from apf_common import cli
 from apf_planner_ros.planner.controller import PlannerState
 from apf_planner_ros.planner.params import PlannerParams
-from apf_planner_ros.planner.sim_loop import LoopResult, run_closed_loop
+from apf_planner_ros.planner.sim_loop import (
+    MAX_SCENES,
+    LoopResult,
+    add_loop_arguments,
+    checked_params,
+    run_closed_loop,
+)
 from apf_planner_ros.planner.view_sim import ViewModel
 from apf_planner_ros.planner.world_gen import random_moving_world
 
+PROG = 'python -m apf_planner_ros.planner.bench_moving'
+MIN_SPEED_MPS, MAX_SPEED_MPS = 0.01, 5.0  # --speed bounds [m/s] (a moving object moves)
 CATEGORIES = ('reached', 'caused_tracked', 'caused_unseen', 'struck_at_rest', 'other')
 
 
@@ -114,27 +122,27 @@ def run(n: int, *, methods: Sequence[str], drive_modes: Sequence[str], seed: int
     return bad, lines
 
 
+@cli.guard_main(PROG)
 def main(argv: Sequence[str] | None = None) -> int:
     """Print the table; exit status 1 if the robot drove into a tracked obstacle."""
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument('--scenes', type=int, default=200)
-    ap.add_argument('--methods', nargs='+', default=['robust'])
-    ap.add_argument('--drive-modes', nargs='+', default=['holonomic', 'differential'])
-    ap.add_argument('--seed', type=int, default=7)
-    ap.add_argument('--noise-m', type=float, default=0.01)
-    ap.add_argument('--latency-s', type=float, default=0.06)
-    ap.add_argument('--speed', type=float, nargs=2, default=(0.05, 0.3), metavar=('MIN', 'MAX'),
+    ap = cli.Parser(prog=PROG, description=__doc__.splitlines()[0])
+    ap.add_argument('--scenes', type=cli.int_in(1, MAX_SCENES), default=200)
+    add_loop_arguments(ap, seed=7)
+    ap.add_argument('--speed', type=cli.float_in(MIN_SPEED_MPS, MAX_SPEED_MPS), nargs=2,
+                    default=(0.05, 0.3), metavar=('MIN', 'MAX'),
                     help='obstacle speeds [m/s] (default 0.05 0.3)')
     ap.add_argument('--moving-target', action='store_true', help='the target walks away too')
     ap.add_argument('--kind', choices=('encounters', 'patrols'), default='encounters',
                     help='encounters: obstacles that cross / come head-on / go ahead on the '
                          "robot's way; patrols: every obstacle patrols anywhere (stress case)")
     ap.add_argument('--verbose', action='store_true', help='each failure on stderr')
-    ap.add_argument('--set', action='append', default=[], metavar='NAME=VALUE')
+    ap.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
+                    type=cli.name_value)
     args = ap.parse_args(argv)
-    import yaml  # noqa: PLC0415
-
-    overrides = {k: yaml.safe_load(v) for k, v in (a.split('=', 1) for a in args.set)}
+    if args.speed[0] > args.speed[1]:
+        ap.error(f'argument --speed: MIN {args.speed[0]:g} above MAX {args.speed[1]:g}')
+    overrides = dict(args.set)
+    checked_params(args.methods, args.drive_modes, overrides)
     bad, lines = run(args.scenes, methods=args.methods, drive_modes=args.drive_modes,
                      seed=args.seed, noise_m=args.noise_m, latency_s=args.latency_s,
                      overrides=overrides, moving_target=args.moving_target,

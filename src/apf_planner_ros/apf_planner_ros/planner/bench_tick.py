@@ -13,7 +13,6 @@ obstacles on the line, so the navigator re-plans with every blob tracked.
 """
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 import time
@@ -23,6 +22,7 @@ import numpy as np
 from apf_common.geometry import Cylinder, Pose2D, wrap_angle
 from apf_common.world import Arena, World
 
+from apf_common import cli
 from apf_planner_ros.core.motion import KinematicLimits, MotionState, step_motion
 from apf_planner_ros.planner.controller import Controller
 from apf_planner_ros.planner.params import PlannerParams
@@ -42,6 +42,10 @@ def random_world(n: int, rng: np.random.Generator) -> World:
 
 
 HEDGE_ABOVE = 50  # obstacle counts above this use hedge_world
+PROG = 'python -m apf_planner_ros.planner.bench_tick'
+MAX_OBSTACLES = 5000  # per row: association is N detections x N tracks per tick
+MAX_TICKS = 100_000  # per row
+MAX_SEED = 2**63 - 1
 
 
 def hedge_world(n: int, rng: np.random.Generator) -> World:
@@ -161,23 +165,29 @@ def seen_table(seed: int, frames: int = 300) -> None:
               f'{seen.nbytes / 1024:.0f} |', flush=True)
 
 
+@cli.guard_main(PROG)
 def main(argv: Sequence[str] | None = None) -> int:
     """Print the table; exit status 1 if the 20-obstacle CPU p99 exceeds ``--budget-ms``."""
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument('--ticks', type=int, default=600, help='ticks per row (default 600)')
-    ap.add_argument('--obstacles', type=int, nargs='+', default=[0, 5, 10, 20, 50, 200, 1000],
+    ap = cli.Parser(prog=PROG, description=__doc__.splitlines()[0])
+    ap.add_argument('--ticks', type=cli.int_in(1, MAX_TICKS), default=600,
+                    help='ticks per row (default 600)')
+    ap.add_argument('--obstacles', type=cli.int_in(0, MAX_OBSTACLES), nargs='+',
+                    default=[0, 5, 10, 20, 50, 200, 1000],
                     help=f'obstacle counts (above {HEDGE_ABOVE}: the hedge scene)')
     ap.add_argument('--methods', nargs='+', default=['robust', 'sun'])
-    ap.add_argument('--seed', type=int, default=1)
-    ap.add_argument('--budget-ms', type=float, default=1.0)
-    ap.add_argument('--uncapped-from', type=int, default=200, metavar='N',
+    ap.add_argument('--seed', type=cli.int_in(0, MAX_SEED), default=1)
+    ap.add_argument('--budget-ms', type=cli.float_in(0.0, 1e6), default=1.0)
+    ap.add_argument('--uncapped-from', type=cli.int_in(0, MAX_OBSTACLES), default=200,
+                    metavar='N',
                     help='rows with N or more obstacles are also run with the track caps raised '
                     'to N (every obstacle tracked: the navigator\'s worst case); 0: never')
-    ap.add_argument('--goal-ms', type=float, default=20.0,
+    ap.add_argument('--goal-ms', type=cli.float_in(0.0, 1e6), default=20.0,
                     help='goal for the CPU p99 of the largest row (default 20 ms: 20 Hz holds)')
     ap.add_argument('--seen-only', action='store_true',
                     help='only the observed-floor memory table (issue 12)')
     args = ap.parse_args(argv)
+    for method in args.methods:   # a bad name is refused before any row runs
+        PlannerParams.from_mapping({'method': method})
     seen_table(args.seed)
     if args.seen_only:
         return 0

@@ -27,6 +27,7 @@ import numpy as np
 from apf_common.geometry import Pose2D, wrap_angle
 from apf_common.world import World
 
+from apf_common import cli
 from apf_planner_ros.core.motion import KinematicLimits, MotionState, step_motion
 from apf_planner_ros.planner.command import ZERO
 from apf_planner_ros.planner.controller import Controller, Decision, PlannerState
@@ -229,30 +230,54 @@ def _contact(world: World, t: float, i: int, motion: MotionState, tracked: bool)
     return Contact(t, i, math.hypot(vx, vy), -(nx * vx + ny * vy), nx * ux + ny * uy, tracked)
 
 
-def main(argv: list[str] | None = None) -> int:
-    """``python -m apf_planner_ros.planner.sim_loop``: the scaled paper worlds, closed loop."""
-    import argparse  # noqa: PLC0415
+PROG = 'python -m apf_planner_ros.planner.sim_loop'
+MAX_SCENES = 100_000  # --random, bench_moving --scenes: bounded work [scenes]
+MAX_SEED = 2**63 - 1
+MAX_NOISE_M = 1.0  # detection position noise σ [m]
+MAX_LATENCY_S = 10.0  # detection latency [s]
 
-    from apf_planner_ros.planner.world_gen import scaled_paper_worlds  # noqa: PLC0415
 
-    ap = argparse.ArgumentParser(description='Planner closed loop in the scaled paper worlds.')
+def add_loop_arguments(ap: cli.Parser, seed: int) -> None:
+    """The options ``sim_loop`` and ``bench_moving`` share, typed and ranged."""
     ap.add_argument('--methods', nargs='+', default=['robust'])
     ap.add_argument('--drive-modes', nargs='+', default=['holonomic', 'differential'])
-    ap.add_argument('--seed', type=int, default=7)
-    ap.add_argument('--noise-m', type=float, default=0.01, help='detection position noise σ [m]')
-    ap.add_argument('--latency-s', type=float, default=0.06)
-    ap.add_argument('--random', type=int, default=0, metavar='N',
+    ap.add_argument('--seed', type=cli.int_in(0, MAX_SEED), default=seed)
+    ap.add_argument('--noise-m', type=cli.float_in(0.0, MAX_NOISE_M), default=0.01,
+                    help='detection position noise σ [m]')
+    ap.add_argument('--latency-s', type=cli.float_in(0.0, MAX_LATENCY_S), default=0.06)
+
+
+def checked_params(methods: list[str], drive_modes: list[str], overrides: dict[str, Any]
+                   ) -> None:
+    """Refuse, before any run, a method, drive mode or ``--set`` the planner does not take.
+
+    Raises:
+        ParamError: naming the parameter and the accepted values.
+    """
+    for method in methods:
+        for drive in drive_modes:
+            PlannerParams.from_mapping({**overrides, 'method': method, 'drive_mode': drive})
+
+
+@cli.guard_main(PROG)
+def main(argv: list[str] | None = None) -> int:
+    """``python -m apf_planner_ros.planner.sim_loop``: the scaled paper worlds, closed loop."""
+    from apf_planner_ros.planner.world_gen import scaled_paper_worlds  # noqa: PLC0415
+
+    ap = cli.Parser(prog=PROG, description='Planner closed loop in the scaled paper worlds.')
+    add_loop_arguments(ap, seed=7)
+    ap.add_argument('--random', type=cli.int_in(0, MAX_SCENES), default=0, metavar='N',
                     help='instead: N seeded random arena scenes (world_gen.random_arena_world)')
     ap.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
+                    type=cli.name_value,
                     help='override a planner parameter, e.g. --set apf_frame_yaw_rad=0.785')
     ap.add_argument('--moving', action='store_true',
                     help='with --random: scenes whose obstacles move (bench_moving, issue 17)')
     ap.add_argument('--moving-target', action='store_true',
                     help='with --random --moving: the target walks away too')
     args = ap.parse_args(argv)
-    import yaml  # noqa: PLC0415
-
-    overrides = {k: yaml.safe_load(v) for k, v in (a.split('=', 1) for a in args.set)}
+    overrides = dict(args.set)
+    checked_params(args.methods, args.drive_modes, overrides)
     if args.random and args.moving:
         from apf_planner_ros.planner import bench_moving  # noqa: PLC0415 (imports this module)
 
