@@ -180,13 +180,16 @@ def in_time_order(topics: Sequence[Topic]) -> list[tuple[int, str, bytes]]:
 def write_mcap(path: Path, topics: Sequence[Topic], *, compression: str = 'zstd',
                chunk_size: int = 768 * 1024, rosbag2_metadata: dict[str, str] | None = None,
                channel_qos_version: int = 8, message_filter: object = None,
-               use_chunking: bool = True) -> None:
+               use_chunking: bool = True, compress_messages: bool = False) -> None:
     """One MCAP storage file as ``rosbag2_storage_mcap`` writes it (profile ``ros2``).
 
     Schemas: name = the topic type, encoding ``ros2msg``; channels: ``cdr``, metadata
     ``offered_qos_profiles`` (YAML string; integer policies before version 9) and
     ``topic_type_hash``; Iron+ adds the ``rosbag2`` metadata record.
+    ``compress_messages``: rosbag2_compression's message mode, which compresses each message's
+    data (one zstd frame) before any storage plugin writes it, MCAP as sqlite3.
     """
+    cctx = zstandard.ZstdCompressor()
     kinds = {'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4, '': CompressionType.NONE}
     with path.open('wb') as f:
         w = Writer(f, chunk_size=chunk_size, compression=kinds[compression],
@@ -205,7 +208,8 @@ def write_mcap(path: Path, topics: Sequence[Topic], *, compression: str = 'zstd'
             channels[tp.name] = w.register_channel(tp.name, 'cdr', schemas[tp.msgtype], meta)
         msgs = in_time_order(topics)
         for seq, (t, name, data) in enumerate(msgs):
-            w.add_message(channels[name], log_time=t, data=data, publish_time=t, sequence=seq)
+            w.add_message(channels[name], log_time=t, publish_time=t, sequence=seq,
+                          data=cctx.compress(data) if compress_messages else data)
         if rosbag2_metadata:
             w.add_metadata('rosbag2', rosbag2_metadata)
         w.finish()

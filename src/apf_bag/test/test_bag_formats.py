@@ -153,14 +153,22 @@ def test_zstd_file_compression(tmp_path: Path, storage: str) -> None:
     assert read_all(bag) == expected(topics)
 
 
-def test_zstd_message_compression(tmp_path: Path) -> None:
-    # rosbag2_compression, --compression-mode message: each message's data one zstd frame.
+@pytest.mark.parametrize('storage', ['sqlite3', 'mcap'])
+def test_zstd_message_compression(tmp_path: Path, storage: str) -> None:
+    # rosbag2_compression, --compression-mode message: each message's data one zstd frame,
+    # whatever the storage plugin (MCAP's own chunk compression off then, as ros2 bag does).
     bag = tmp_path / 'msgz'
     bag.mkdir()
     topics = F.talker_topics()
-    F.write_db3(bag / 'msgz_0.db3', topics, schema=2, compress_messages=True)
-    F.write_metadata(bag, F.metadata_doc(4, 'sqlite3', ['msgz_0.db3'], topics,
+    if storage == 'sqlite3':
+        name = 'msgz_0.db3'
+        F.write_db3(bag / name, topics, schema=2, compress_messages=True)
+    else:
+        name = 'msgz_0.mcap'
+        F.write_mcap(bag / name, topics, compression='', compress_messages=True)
+    F.write_metadata(bag, F.metadata_doc(4, storage, [name], topics,
                                          compression_mode='MESSAGE'))
+    assert_info_matches_metadata(bag)
     assert read_all(bag) == expected(topics)
 
 
