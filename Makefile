@@ -27,7 +27,7 @@ firmware:
 
 ## browser: Debian's chromium for the live page's browser tests (apt-get when root and missing)
 browser:
-	@tools/ensure_chromium.sh >/dev/null || echo "warning: chromium could not be installed: the browser tests will skip" >&2
+	@tools/ensure_chromium.sh >/dev/null || echo "warning: chromium could not be installed: make test will fail the browser tests" >&2
 
 ## test: build, then lint, type-check, colcon test of all packages, integration tests in test/
 test: build firmware browser

@@ -10,7 +10,9 @@ import os
 import subprocess
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import NoReturn
 
+import pytest
 from apf_bringup.processes import Managed
 from apf_bringup.processes import ProcessGroup as Harness
 
@@ -57,3 +59,15 @@ class ProcessGroup:
     def stop_all(self) -> None:
         """Stop every process still running, newest first."""
         self.harness.stop_all()
+
+
+# make test (tools/run_tests.sh) sets this: the project's set-up installs every tool the tests
+# need, so a missing one there is a failure, not a test silently left out.
+REQUIRE_ALL = 'APF_REQUIRE_ALL_TESTS'
+
+
+def missing(reason: str) -> NoReturn:
+    """A tool or privilege the test needs is missing: skip, or fail under ``make test``."""
+    if os.environ.get(REQUIRE_ALL) == '1':
+        pytest.fail(f'{reason} ({REQUIRE_ALL}=1: make test runs every test)', pytrace=False)
+    pytest.skip(reason)

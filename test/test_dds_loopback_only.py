@@ -13,6 +13,7 @@ import threading
 from pathlib import Path
 
 import pytest
+from procs import missing
 
 SCRIPTS = Path(__file__).resolve().parent / 'scripts'
 ETH_P_ALL = 0x0003
@@ -51,7 +52,7 @@ def test_no_rtps_outside_loopback(procs, ros_env) -> None:
         stop, seen = threading.Event(), {}
         sniffer = _rtps_sniffer(stop, seen)
     except PermissionError:
-        pytest.skip('AF_PACKET needs CAP_NET_RAW (run as root) to watch the interfaces')
+        missing('AF_PACKET needs CAP_NET_RAW (run as root) to watch the interfaces')
     try:
         procs.start([sys.executable, SCRIPTS / 'detections_talker.py'], 'talker')
         listener = procs.start([sys.executable, SCRIPTS / 'detections_listener.py', '20', '15'],

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from procs import missing
 
 from apf_base_driver import protocol as p
 
@@ -92,7 +93,7 @@ def vector_msg(v: dict[str, Any]) -> p.Message:
 def cli(tmp_path_factory: pytest.TempPathFactory) -> Iterator[CodecCli]:
     cc = shutil.which('cc') or shutil.which('gcc')
     if cc is None:
-        pytest.skip('no host C compiler (cc/gcc): install gcc to test the firmware codec')
+        missing('no host C compiler (cc/gcc): install gcc to test the firmware codec')
     exe = tmp_path_factory.mktemp('codec') / 'codec_cli'
     subprocess.run([cc, '-std=c99', '-O1', '-Wall', '-Wextra', '-Werror', '-pedantic',
                     '-fsanitize=address,undefined', '-fno-sanitize-recover=all', '-o', str(exe),
@@ -221,7 +222,7 @@ def test_controller_behaviour_host_unit_tests(tmp_path: Path) -> None:
     """firmware/controller.c (replies, ramps, watchdog, clamping, ESTOP) with a fake HAL."""
     cc = shutil.which('cc') or shutil.which('gcc')
     if cc is None:
-        pytest.skip('no host C compiler (cc/gcc): install gcc to test the firmware controller')
+        missing('no host C compiler (cc/gcc): install gcc to test the firmware controller')
     exe = tmp_path / 'controller_test'
     subprocess.run([cc, '-std=c99', '-O1', '-Wall', '-Wextra', '-Werror', '-pedantic',
                     '-fsanitize=address,undefined', '-fno-sanitize-recover=all', '-o', str(exe),

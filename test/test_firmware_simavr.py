@@ -29,7 +29,7 @@ REPO = Path(__file__).resolve().parents[1]
 FIRMWARE = REPO / 'src' / 'apf_base_driver' / 'firmware'
 sys.path.insert(0, str(FIRMWARE / 'sim'))
 
-from procs import ProcessGroup  # noqa: E402
+from procs import ProcessGroup, missing  # noqa: E402
 from simavr_session import SimMcu, build  # noqa: E402
 
 SCRIPTS = Path(__file__).resolve().parent / 'scripts'
@@ -53,8 +53,8 @@ def elf() -> Path:
     res = subprocess.run([str(REPO / 'tools' / 'ensure_avr_toolchain.sh')], capture_output=True,
                          text=True, check=False)
     if res.returncode != 0:
-        pytest.skip('gcc-avr/avr-libc/simavr not installed and cannot be installed here: '
-                    f'{res.stderr.strip()}')
+        missing('gcc-avr/avr-libc/simavr not installed and cannot be installed here: '
+                f'{res.stderr.strip()}')
     return build('uno')
 
 

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from procs import missing
 from sim_stack import REPO, SimStack, wheels_at_rest
 from view_clients import chromium, chromium_path, free_port, port_open
 
@@ -26,7 +27,7 @@ VIEW_YAML = REPO / 'install' / 'apf_view' / 'share' / 'apf_view' / 'config' / 'v
 def browser(tmp_path: Path) -> Iterator[Any]:
     """Debian's chromium (Playwright, new empty profile)."""
     if chromium_path() is None:
-        pytest.skip('Debian chromium is not installed: run tools/ensure_chromium.sh as root')
+        missing('Debian chromium is not installed: run tools/ensure_chromium.sh as root')
     with chromium(tmp_path / 'chromium-profile') as ctx:
         yield ctx
 

@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-import pytest
+from procs import missing
 from sim_stack import SimStack, wheels_at_rest
 from view_clients import PageSocket, chromium, chromium_path, free_port, port_open
 
@@ -78,7 +78,7 @@ def test_requests_without_the_token_are_refused_and_nothing_moves(procs, tmp_pat
 
 def test_page_without_the_token_is_read_only_in_the_browser(procs, tmp_path: Path) -> None:
     if chromium_path() is None:
-        pytest.skip('Debian chromium is not installed: run tools/ensure_chromium.sh as root')
+        missing('Debian chromium is not installed: run tools/ensure_chromium.sh as root')
     page_port = free_port()
     SimStack.launch(procs, tmp_path, 'fig10', extra_args=[
         'view:=true', f'view_token:={TOKEN}', f'view_port:={page_port}',

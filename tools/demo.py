@@ -1,7 +1,7 @@
 """The simulated mission of ``make demo``: launch ``sim``, record it, judge it, draw it.
 
     tools/demo.sh                         # WORLD=fig10 METHOD=robust by default
-    make demo WORLD=fig9 METHOD=sun       # a world name (apf_bringup/worlds) or a world file path
+    make demo WORLD=fig9 METHOD=sun       # a world name (apf_common/worlds) or a world file path
     make demo VIEW=1                      # watch it: live page :8080, Foxglove WebSocket :8765
 
 Starts ``python -m apf_bringup.launch sim`` (fake camera, detector, planner, driver, mock MCU as
