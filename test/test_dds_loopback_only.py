@@ -13,7 +13,6 @@ import threading
 from pathlib import Path
 
 import pytest
-from procs import missing
 
 SCRIPTS = Path(__file__).resolve().parent / 'scripts'
 ETH_P_ALL = 0x0003
@@ -52,7 +51,8 @@ def test_no_rtps_outside_loopback(procs, ros_env) -> None:
         stop, seen = threading.Event(), {}
         sniffer = _rtps_sniffer(stop, seen)
     except PermissionError:
-        missing('AF_PACKET needs CAP_NET_RAW (run as root) to watch the interfaces')
+        # A privilege, not a tool the set-up can install: skipped even under make test.
+        pytest.skip('AF_PACKET needs CAP_NET_RAW (run as root) to watch the interfaces')
     try:
         procs.start([sys.executable, SCRIPTS / 'detections_talker.py'], 'talker')
         listener = procs.start([sys.executable, SCRIPTS / 'detections_listener.py', '20', '15'],

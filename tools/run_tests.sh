@@ -43,8 +43,8 @@ cat "$robot_log"
 echo "== integration tests (separate processes over DDS on loopback)"
 # One pytest process per file: in-process rclpy state (contexts, executors) never leaks from one
 # file's tests into another's, and a crash is pinned to its file. Every file runs; any failure fails.
-# The set-up installs every tool these tests need (gcc, simavr, chromium; root for the sniffer):
-# here a missing one fails its test instead of skipping it (test/procs.py: missing()).
+# The set-up installs every tool these tests need (gcc, simavr, chromium): here a missing one
+# fails its test instead of skipping it (test/procs.py: missing()).
 export APF_REQUIRE_ALL_TESTS=${APF_REQUIRE_ALL_TESTS:-1}
 failed=()
 for f in test/test_*.py; do
