@@ -37,11 +37,9 @@ def run_until(executor: SingleThreadedExecutor, cond: Callable[[], bool], timeou
         executor.spin_once(timeout_sec=0.05)
 
 
-def test_monitor_reports_reached(ros: None, tmp_path: Path) -> None:
-    overrides = [Parameter('world_file', value=str(WORLD)),
-                 Parameter('output_dir', value=str(tmp_path)),
-                 Parameter('settle_s', value=0.2)]
-    monitor = MissionMonitor(overrides)
+def _drive_to_reached(monitor: MissionMonitor, *, nan_forces: bool = False,
+                      poison: Callable[[PlannerStatus], None] | None = None) -> None:
+    """Odometry along x and MOVING statuses until 1 m, then REACHED (as the first test)."""
     source = rclpy.create_node('fake_stack')
     odom_pub = source.create_publisher(Odometry, 'odom', 10)
     status_pub = source.create_publisher(PlannerStatus, 'apf/status', 10)
@@ -51,8 +49,7 @@ def test_monitor_reports_reached(ros: None, tmp_path: Path) -> None:
     try:
         run_until(ex, lambda: odom_pub.get_subscription_count() > 0
                   and status_pub.get_subscription_count() > 0, 10.0)
-        x = 0.0
-        state = PlannerStatus.MOVING
+        x, state = 0.0, PlannerStatus.MOVING
         deadline = time.monotonic() + 15.0
         while not monitor.done and time.monotonic() < deadline:
             o = Odometry()
@@ -60,21 +57,32 @@ def test_monitor_reports_reached(ros: None, tmp_path: Path) -> None:
             o.pose.pose.orientation.w = 1.0
             odom_pub.publish(o)
             s = PlannerStatus()
-            s.state = state
-            s.method = 'robust'
-            s.total.x = 1.0
+            s.state, s.method = state, 'robust'
+            s.total.x = float('nan') if nan_forces else 1.0
+            if poison is not None:
+                poison(s)
             status_pub.publish(s)
             x = min(x + 0.05, 1.0)
             if x >= 1.0:
                 state = PlannerStatus.REACHED
             run_until(ex, lambda: False, 0.02)
+    finally:
+        ex.shutdown()
+        source.destroy_node()
+
+
+def test_monitor_reports_reached(ros: None, tmp_path: Path) -> None:
+    overrides = [Parameter('world_file', value=str(WORLD)),
+                 Parameter('output_dir', value=str(tmp_path)),
+                 Parameter('settle_s', value=0.2)]
+    monitor = MissionMonitor(overrides)
+    try:
+        _drive_to_reached(monitor)
         assert monitor.done and monitor.exit_code == 0
         result = monitor.set_parameters([Parameter('robot_width_m', value=0.5)])
         assert result[0].successful and monitor.tracker.footprint.width_m == 0.5
     finally:
-        ex.shutdown()
         monitor.destroy_node()
-        source.destroy_node()
     summary = json.loads((tmp_path / 'summary.json').read_text())
     assert summary['outcome'] == 'REACHED' and summary['success']
     assert summary['path_length_m'] == pytest.approx(1.0, abs=0.06)
@@ -147,40 +155,6 @@ def test_main_exit_status_is_the_verdict(ros: None) -> None:
             if p.poll() is None:
                 p.kill()
             p.wait()
-        ex.shutdown()
-        source.destroy_node()
-
-
-def _drive_to_reached(monitor: MissionMonitor, *, nan_forces: bool = False,
-                      poison: Callable[[PlannerStatus], None] | None = None) -> None:
-    """Odometry along x and MOVING statuses until 1 m, then REACHED (as the first test)."""
-    source = rclpy.create_node('fake_stack')
-    odom_pub = source.create_publisher(Odometry, 'odom', 10)
-    status_pub = source.create_publisher(PlannerStatus, 'apf/status', 10)
-    ex = SingleThreadedExecutor()
-    ex.add_node(monitor)
-    ex.add_node(source)
-    try:
-        run_until(ex, lambda: odom_pub.get_subscription_count() > 0
-                  and status_pub.get_subscription_count() > 0, 10.0)
-        x, state = 0.0, PlannerStatus.MOVING
-        deadline = time.monotonic() + 15.0
-        while not monitor.done and time.monotonic() < deadline:
-            o = Odometry()
-            o.pose.pose.position.x = x
-            o.pose.pose.orientation.w = 1.0
-            odom_pub.publish(o)
-            s = PlannerStatus()
-            s.state, s.method = state, 'robust'
-            s.total.x = float('nan') if nan_forces else 1.0
-            if poison is not None:
-                poison(s)
-            status_pub.publish(s)
-            x = min(x + 0.05, 1.0)
-            if x >= 1.0:
-                state = PlannerStatus.REACHED
-            run_until(ex, lambda: False, 0.02)
-    finally:
         ex.shutdown()
         source.destroy_node()
 
