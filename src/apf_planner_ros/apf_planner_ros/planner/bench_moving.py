@@ -39,7 +39,8 @@ from apf_planner_ros.planner.world_gen import random_moving_world
 
 PROG = 'python -m apf_planner_ros.planner.bench_moving'
 MIN_SPEED_MPS, MAX_SPEED_MPS = 0.01, 5.0  # --speed bounds [m/s] (a moving object moves)
-CATEGORIES = ('reached', 'caused_tracked', 'caused_unseen', 'struck_at_rest', 'other')
+CATEGORIES = ('reached', 'caused_tracked', 'caused_lost', 'caused_unseen', 'struck_at_rest',
+              'other')
 
 
 @dataclass
@@ -57,7 +58,8 @@ class Tally:
         c = r.contact
         if c is not None:
             if c.caused_by_robot:
-                cat = 'caused_tracked' if c.tracked else 'caused_unseen'
+                cat = 'caused_tracked' if c.tracked else \
+                    'caused_lost' if c.ever_tracked else 'caused_unseen'
             else:
                 cat = 'struck_at_rest'
         elif r.state == PlannerState.REACHED:
@@ -76,13 +78,14 @@ class Tally:
         pct = 100.0 * c['reached'] / self.scenes if self.scenes else math.nan
         mean_t = float(np.mean(self.times)) if self.times else math.nan
         return (f"| {label} | {self.scenes} | {c['reached']} ({pct:.1f} %) | "
-                f"{c['caused_tracked']} | {c['caused_unseen']} | {c['struck_at_rest']} | "
+                f"{c['caused_tracked']} | {c['caused_lost']} | {c['caused_unseen']} | "
+                f"{c['struck_at_rest']} | "
                 f"{c['other']} | {mean_t:.1f} |")
 
 
 HEADER = ('| method / drive / scenes | runs | reached, no contact | robot moving: obstacle tracked '
-          '| robot moving: obstacle not tracked (came unseen) | struck at rest | other end | '
-          'mean time s |\n|---|---:|---:|---:|---:|---:|---:|---:|')
+          '| robot moving: track lost (seen earlier) | robot moving: never seen | struck at rest '
+          '| other end | mean time s |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|')
 
 
 def run(n: int, *, methods: Sequence[str], drive_modes: Sequence[str], seed: int,

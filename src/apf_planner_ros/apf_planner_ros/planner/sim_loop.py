@@ -58,6 +58,8 @@ class Contact:
             ``TRACKED_SEEN_S`` whose circle held the obstacle's (within ``TRACKED_WITHIN_M``)
             during the last ``TRACKED_WITHIN_S`` (else it came unseen, from outside the camera's
             view or through its blind zone).
+        ever_tracked: a track held it (within ``TRACKED_WITHIN_M``) at some time of the run:
+            when not ``tracked``, the robot had seen it and lost it (else it never saw it).
     """
 
     time_s: float
@@ -66,6 +68,7 @@ class Contact:
     robot_approach_mps: float
     obstacle_approach_mps: float
     tracked: bool = True
+    ever_tracked: bool = True
 
     @property
     def caused_by_robot(self) -> bool:
@@ -209,7 +212,8 @@ def run_closed_loop(world: World, params: PlannerParams, camera: ViewModel | Non
                 min_clear, closest = gaps[i_min], i_min
             if gaps[i_min] <= 0.0 and contact is None:
                 tracked = last_tracked.get(i_min, -math.inf) >= t - TRACKED_WITHIN_S
-                contact = _contact(world, t + dt, i_min, motion, tracked)
+                contact = _contact(world, t + dt, i_min, motion, tracked=tracked,
+                                   ever_tracked=i_min in ever_tracked)
     end_w = world.at(t)
     assert end_w.target is not None
     final = math.hypot(end_w.target.x - motion.position[0], end_w.target.y - motion.position[1])
@@ -218,7 +222,8 @@ def run_closed_loop(world: World, params: PlannerParams, camera: ViewModel | Non
                       contact)
 
 
-def _contact(world: World, t: float, i: int, motion: MotionState, tracked: bool) -> Contact:
+def _contact(world: World, t: float, i: int, motion: MotionState, *, tracked: bool,
+             ever_tracked: bool) -> Contact:
     """The contact with obstacle ``i`` at time ``t``: who was moving towards whom."""
     o = world.obstacles[i]
     ox, oy = world.obstacle_motions[i].position(o.x, o.y, t)
@@ -227,7 +232,8 @@ def _contact(world: World, t: float, i: int, motion: MotionState, tracked: bool)
     d = max(math.hypot(dx, dy), 1e-9)
     nx, ny = dx / d, dy / d                      # obstacle → robot
     vx, vy = float(motion.velocity[0]), float(motion.velocity[1])
-    return Contact(t, i, math.hypot(vx, vy), -(nx * vx + ny * vy), nx * ux + ny * uy, tracked)
+    return Contact(t, i, math.hypot(vx, vy), -(nx * vx + ny * vy), nx * ux + ny * uy, tracked,
+                   ever_tracked)
 
 
 PROG = 'python -m apf_planner_ros.planner.sim_loop'
