@@ -293,6 +293,17 @@ class _Track:
             return x, y, 0.0, 0.0, radius
         return x, y, kf.vx, kf.vy, radius
 
+    def confirmed_moving(self, now: float, p: PlannerParams) -> bool:
+        """Moving for ``caution_confirm_s`` and ``caution_confirm_m`` from where first seen.
+
+        A static object whose fit drifts as the robot turns can pass the motion test for a
+        moment, but it does not travel: caution (unseen static tracks grow) waits for this.
+        """
+        return bool(self.motion.moving) and \
+            now - self.motion.moving_since >= p.caution_confirm_s and \
+            math.hypot(self.kf.x - self.first_xy[0], self.kf.y - self.first_xy[1]) >= \
+            p.caution_confirm_m
+
     def frozen(self, now: float, p: PlannerParams) -> TrackedObject:
         x, y, vx, vy, radius = self.state_at(now, p)
         return TrackedObject(self.track_id, x, y, radius, self.last_seen, self.hits,
@@ -544,9 +555,7 @@ class WorldModel:
         # detections drift with the view (the fit's bias changes as it crosses the image while
         # the robot turns) can pass the speed test for a second, but it does not travel; in
         # launched fig10 missions that grew every unseen track by 0.25 m.
-        if any(now_s - t.motion.moving_since >= p.caution_confirm_s and
-               math.hypot(t.kf.x - t.first_xy[0], t.kf.y - t.first_xy[1]) >= p.caution_confirm_m
-               for t in self._obstacles):
+        if any(t.confirmed_moving(now_s, p) for t in self._obstacles):
             self._moving_seen_s = now_s
         tracks = [*self._obstacles, *([self._target] if self._target is not None else [])]
         if not tracks:
@@ -634,7 +643,9 @@ class WorldModel:
         """(N, 3) rows as :meth:`obstacle_array`: moving (1/0) and the filter's velocity [m/s].
 
         Unlike :meth:`obstacle_velocities`, the velocity stays while a track is held (past
-        ``track_coast_s``); zeros for a static track.
+        ``track_coast_s``); zeros for a static track. Keep right uses it at once, not only once
+        motion is confirmed (:meth:`_Track.confirmed_moving`): waiting for that brought the
+        launched ``head_on`` dithering back (1 of 4 runs TRAPPED).
         """
         return np.array([(1.0, t.kf.vx, t.kf.vy) if t.motion.moving else (0.0, 0.0, 0.0)
                          for t in self._obstacles], dtype=np.float64).reshape(-1, 3)
