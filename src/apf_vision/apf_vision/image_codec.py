@@ -3,9 +3,16 @@
 Every image is checked before any byte of it reaches OpenCV: the encoding, the size (at least
 :data:`~apf_vision.camera_model.MIN_IMAGE_SIDE_PX` and at most
 :data:`~apf_vision.camera_model.MAX_IMAGE_SIDE_PX` per side), the row step and the buffer length.
-Decoding is a numpy *view* of the message's buffer (no copy) for bgr8.
+Decoding is a numpy *view* of the message's buffer (no copy) for bgr8. Image *files* (the
+tools' input) are read by :func:`read_image`, with the same size checks.
 """
 from __future__ import annotations
+
+import contextlib
+import os
+import sys
+from collections.abc import Iterator
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -80,3 +87,51 @@ def encode_bgr(img: np.ndarray) -> tuple[str, int, int, int, bytes]:
         raise ImageFormatError(f'expected H×W×3 uint8, got {img.shape} {img.dtype}')
     h, w = img.shape[:2]
     return 'bgr8', w, h, w * 3, np.ascontiguousarray(img).tobytes()
+
+
+MAX_IMAGE_FILE_BYTES = 200_000_000  # an image file larger than this is refused unread [bytes]
+
+
+@contextlib.contextmanager
+def _stderr_silenced() -> Iterator[None]:
+    """File descriptor 2 on /dev/null for the block (C libraries write there directly)."""
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError):
+        yield
+        return
+    try:
+        null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(null, 2)
+        os.close(null)
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+
+
+def read_image(path: Path) -> np.ndarray:
+    """A BGR image file (any format OpenCV decodes), bounded in size.
+
+    Read here rather than by ``cv2.imread``, which prints its own warning and returns None.
+
+    Raises:
+        OSError: missing, unreadable, or a directory.
+        ValueError: larger than :data:`MAX_IMAGE_FILE_BYTES`, not an image, or a size outside
+            the camera model's ``MIN_IMAGE_SIDE_PX..MAX_IMAGE_SIDE_PX`` per side.
+    """
+    size = path.stat().st_size
+    if size > MAX_IMAGE_FILE_BYTES:
+        raise ValueError(f'image {path}: {size} bytes, larger than {MAX_IMAGE_FILE_BYTES}')
+    data = np.frombuffer(path.read_bytes(), np.uint8)
+    with _stderr_silenced():  # libpng and OpenCV print their own lines about a broken file
+        bgr = cv2.imdecode(data, cv2.IMREAD_COLOR) if data.size else None
+    if bgr is None:
+        raise ValueError(f'image {path}: not an image file OpenCV can decode (PNG, JPEG, ...)')
+    h, w = bgr.shape[:2]
+    if not (MIN_IMAGE_SIDE_PX <= w <= MAX_IMAGE_SIDE_PX
+            and MIN_IMAGE_SIDE_PX <= h <= MAX_IMAGE_SIDE_PX):
+        raise ValueError(f'image {path}: {w}x{h} px, outside {MIN_IMAGE_SIDE_PX}..'
+                         f'{MAX_IMAGE_SIDE_PX} px per side')
+    return bgr

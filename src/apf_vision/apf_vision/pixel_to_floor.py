@@ -26,8 +26,8 @@ from apf_vision.camera_model import (
     Mounting,
     load_camera_info_yaml,
 )
+from apf_vision.image_codec import read_image
 from apf_vision.scenes import default_camera
-from apf_vision.tune import read_image
 
 PROG = 'python -m apf_vision.pixel_to_floor'
 

@@ -13,10 +13,7 @@ The ranges are robust percentiles of those pixels with a margin. Load the result
 from __future__ import annotations
 
 import argparse
-import contextlib
-import os
 import sys
-from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,11 +22,10 @@ import numpy as np
 import yaml
 
 from apf_common import cli
-from apf_vision.camera_model import MAX_IMAGE_SIDE_PX, MIN_IMAGE_SIDE_PX
+from apf_vision.image_codec import read_image
 from apf_vision.segmentation import Colour, HsvRange, SegmentationParams, segment, threshold
 
 PROG = 'python -m apf_vision.tune'
-MAX_IMAGE_FILE_BYTES = 200_000_000  # an image file larger than this is refused unread [bytes]
 
 
 class TuneError(ValueError):
@@ -106,51 +102,6 @@ def tune(bgr: np.ndarray, red_roi: tuple[int, int, int, int] | None = None,
                  green_hue_min=int(np.clip(gl - 6, 25, 90)),
                  green_hue_max=int(np.clip(gh + 6, 45, 100)),
                  green_sat_min=gs, green_val_min=gv)
-
-
-@contextlib.contextmanager
-def _stderr_silenced() -> Iterator[None]:
-    """File descriptor 2 on /dev/null for the block (C libraries write there directly)."""
-    try:
-        sys.stderr.flush()
-        saved = os.dup(2)
-    except (OSError, ValueError):
-        yield
-        return
-    try:
-        null = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(null, 2)
-        os.close(null)
-        yield
-    finally:
-        os.dup2(saved, 2)
-        os.close(saved)
-
-
-def read_image(path: Path) -> np.ndarray:
-    """A BGR image file (any format OpenCV decodes), bounded in size.
-
-    Read here rather than by ``cv2.imread``, which prints its own warning and returns None.
-
-    Raises:
-        OSError: missing, unreadable, or a directory.
-        ValueError: larger than :data:`MAX_IMAGE_FILE_BYTES`, not an image, or a size outside
-            the camera model's ``MIN_IMAGE_SIDE_PX..MAX_IMAGE_SIDE_PX`` per side.
-    """
-    size = path.stat().st_size
-    if size > MAX_IMAGE_FILE_BYTES:
-        raise ValueError(f'image {path}: {size} bytes, larger than {MAX_IMAGE_FILE_BYTES}')
-    data = np.frombuffer(path.read_bytes(), np.uint8)
-    with _stderr_silenced():  # libpng and OpenCV print their own lines about a broken file
-        bgr = cv2.imdecode(data, cv2.IMREAD_COLOR) if data.size else None
-    if bgr is None:
-        raise ValueError(f'image {path}: not an image file OpenCV can decode (PNG, JPEG, ...)')
-    h, w = bgr.shape[:2]
-    if not (MIN_IMAGE_SIDE_PX <= w <= MAX_IMAGE_SIDE_PX
-            and MIN_IMAGE_SIDE_PX <= h <= MAX_IMAGE_SIDE_PX):
-        raise ValueError(f'image {path}: {w}x{h} px, outside {MIN_IMAGE_SIDE_PX}..'
-                         f'{MAX_IMAGE_SIDE_PX} px per side')
-    return bgr
 
 
 def write_image(path: Path, bgr: np.ndarray) -> None:

@@ -347,6 +347,7 @@ class WorldModel:
         self._next_id = 0
         self._obstacle_array: npt.NDArray[np.float64] = np.zeros((0, 3))
         self._velocity_array: npt.NDArray[np.float64] = np.zeros((0, 2))
+        self._motion_array: npt.NDArray[np.float64] = np.zeros((0, 3))
         self._array_dirty = False
         self._now = -math.inf  # time of the last update() [s]
         self._moving_seen_s = -math.inf  # last update() with a moving track [s]
@@ -575,18 +576,6 @@ class WorldModel:
             if now_s - self._target.last_seen > p.memory_s:
                 self._target = None
 
-    def _in_wedge(self, pose: Pose2D, xy: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
-        """Which points (odom) lie well inside the camera's view (edge and range margins)."""
-        p = self.params
-        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
-        dx = xy[:, 0] - (pose.x + c * p.camera_x_m)
-        dy = xy[:, 1] - (pose.y + s * p.camera_x_m)
-        fwd, left = c * dx + s * dy, -s * dx + c * dy
-        rng = np.hypot(fwd, left)
-        # Margins: an object at the edge of the view or range is often not detected.
-        return (np.abs(np.arctan2(left, fwd)) < 0.5 * p.camera_fov_rad * 0.85) & \
-            (rng > p.camera_min_range_m + 0.05) & (rng < p.camera_max_range_m - 0.1)
-
     def _visible(self, pose: Pose2D, tracks: Sequence[_Track]) -> npt.NDArray[np.bool_]:
         """Which tracks the camera would report: inside the (slightly shrunk) view, not hidden."""
         p = self.params
@@ -599,7 +588,10 @@ class WorldModel:
         fwd, left = c * dx + s * dy, -s * dx + c * dy
         rng = np.hypot(fwd, left)
         bearing = np.arctan2(left, fwd)
-        vis = self._in_wedge(pose, xy)  # not forgotten for being at the edge of the view
+        # Margins: an object at the edge of the view or range is often not detected; do not
+        # forget it for that.
+        vis = (np.abs(bearing) < 0.5 * p.camera_fov_rad * 0.85) & \
+            (rng > p.camera_min_range_m + 0.05) & (rng < p.camera_max_range_m - 0.1)
         if len(tracks) > 1 and vis.any():
             half = np.arcsin(np.clip(rad / np.maximum(rng, 1e-6), 0.0, 1.0))
             diff = np.abs((bearing[:, None] - bearing[None, :] + np.pi) % (2 * np.pi) - np.pi)
@@ -627,6 +619,9 @@ class WorldModel:
                                             dtype=np.float64).reshape(-1, 3)
             self._velocity_array = np.array([(s[2], s[3]) for s in states],
                                             dtype=np.float64).reshape(-1, 2)
+            self._motion_array = np.array(
+                [(1.0, t.kf.vx, t.kf.vy) if t.motion.moving else (0.0, 0.0, 0.0)
+                 for t in self._obstacles], dtype=np.float64).reshape(-1, 3)
             self._array_dirty = False
 
     def obstacle_array(self) -> npt.NDArray[np.float64]:
@@ -643,12 +638,11 @@ class WorldModel:
         """(N, 3) rows as :meth:`obstacle_array`: moving (1/0) and the filter's velocity [m/s].
 
         Unlike :meth:`obstacle_velocities`, the velocity stays while a track is held (past
-        ``track_coast_s``); zeros for a static track. Keep right uses it at once, not only once
-        motion is confirmed (:meth:`_Track.confirmed_moving`): waiting for that brought the
-        launched ``head_on`` dithering back (1 of 4 runs TRAPPED).
+        ``track_coast_s``); zeros for a static track. Moving means the motion test, not
+        :meth:`_Track.confirmed_moving` (keep right acts at once: ``docs/moving_world.md``).
         """
-        return np.array([(1.0, t.kf.vx, t.kf.vy) if t.motion.moving else (0.0, 0.0, 0.0)
-                         for t in self._obstacles], dtype=np.float64).reshape(-1, 3)
+        self._refresh()
+        return self._motion_array
 
     def moving_count(self) -> int:
         """How many obstacle tracks count as moving."""
