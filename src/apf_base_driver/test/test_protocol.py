@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from apf_base_driver import protocol as p
@@ -192,11 +192,16 @@ def test_after_silence_every_whole_frame_behind_cut_frames_comes_out(
         cuts: list[tuple[p.Message, int, int]], last: p.Message, seq: int) -> None:
     """Any run of cut frames followed by one whole frame, then silence: the whole one is read.
 
-    (The cut frames may accidentally contain a valid frame; only the last one is asserted.)
+    (The cut frames may accidentally contain a valid frame; only the last one is asserted.
+    A cut frame whose first missing byte is the byte that follows it is not cut: the bytes are
+    those of a whole frame, so such streams are not drawn.)
     """
     dec = p.Decoder(0.01)
-    stream = b''.join(p.encode(m, s)[:min(n, p.PAYLOAD_SIZE[m.TYPE] + p.OVERHEAD - 1)]
-                      for m, s, n in cuts) + p.encode(last, seq)
+    parts = [p.encode(m, s)[:min(n, p.PAYLOAD_SIZE[m.TYPE] + p.OVERHEAD - 1)] for m, s, n in cuts]
+    parts.append(p.encode(last, seq))
+    for (m, s, _), part, after in zip(cuts, parts, parts[1:], strict=False):
+        assume(p.encode(m, s)[len(part)] != after[0])
+    stream = b''.join(parts)
     got = dec.feed(stream, 0.0) + dec.expire(1.0)
     assert got and got[-1] == p.Frame(seq, last)
     assert dec.pending == 0
