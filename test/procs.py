@@ -1,4 +1,4 @@
-"""The integration tests' view of the stack's process harness (:mod:`apf_bringup.processes`).
+"""The integration tests' view of the stack's process harness (:mod:`apf_common.processes`).
 
 A thin fixture: ``start`` returns the ``Popen`` (tests wait on it and read its status), every
 process logs to ``<tmp_path>/<name>.log``, waits are condition-based with a bound, and
@@ -13,8 +13,8 @@ from pathlib import Path
 from typing import NoReturn
 
 import pytest
-from apf_bringup.processes import Managed
-from apf_bringup.processes import ProcessGroup as Harness
+from apf_common.processes import Managed
+from apf_common.processes import ProcessGroup as Harness
 
 
 class ProcessGroup:

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from apf_bringup.processes import ProcessGroup as Harness
+from apf_common.processes import ProcessGroup as Harness
 from procs import ProcessGroup
 
 REPO = Path(__file__).resolve().parents[1]

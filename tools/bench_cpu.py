@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import ros_domain
-from apf_bringup.processes import Managed, ProcessGroup, WaitTimeoutError
+from apf_common.processes import Managed, ProcessGroup, WaitTimeoutError
 from demo import RECORDED
 
 REPO = Path(__file__).resolve().parents[1]

@@ -1,7 +1,7 @@
 """End-to-end latency of the stack over DDS and the (pty) serial line, started from sim.launch.yaml.
 
 Every measurement starts the stack the way a user does (``python -m apf_bringup.launch sim ...``
-through :mod:`apf_bringup.processes`), so the node command lines are the launch file's; the
+through :mod:`apf_common.processes`), so the node command lines are the launch file's; the
 benchmark only sets launch arguments: ``camera:=false`` (it publishes the detections itself),
 ``driver_odom:=/bench/driver_odom`` (the driver's odometry moved away, so that this process's
 constant ``/odom`` holds the robot's pose and hence the settled command), ``container:=true``
@@ -45,7 +45,7 @@ from typing import Any
 import rclpy
 import ros_domain
 import yaml
-from apf_bringup.processes import ProcessGroup
+from apf_common.processes import ProcessGroup
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry

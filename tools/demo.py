@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import ros_domain
-from apf_bringup.processes import Managed, ProcessGroup, WaitTimeoutError
+from apf_common.processes import Managed, ProcessGroup, WaitTimeoutError
 from apf_common.world import load_world
 
 REPO = Path(__file__).resolve().parents[1]

@@ -36,7 +36,7 @@ from pathlib import Path
 
 import rclpy
 import ros_domain
-from apf_bringup.processes import Managed, ProcessGroup
+from apf_common.processes import Managed, ProcessGroup
 from setuptools import find_packages  # type: ignore[import-untyped]
 
 # Console scripts that run as ROS nodes: extra arguments so they can start on any machine

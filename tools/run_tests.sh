@@ -26,11 +26,13 @@ robot_pid=$!
 trap 'kill -- -"$robot_pid" 2>/dev/null || true' EXIT  # a failed step stops it too
 
 echo "== colcon test (unit and node tests of every package)"
+t_unit=$SECONDS
 rm -rf build/*/pytest.xml build/*/test_results
 colcon --log-base log test --base-paths src --return-code-on-test-failure \
   --event-handlers console_direct+ --pytest-args -q -p no:cacheprovider
 colcon test-result --test-result-base build --verbose
 python tools/check_test_counts.py build src
+echo "-- colcon test: $((SECONDS - t_unit)) s"
 
 echo "== robot set-up path and plain install (tools/check_robot_path.sh)"
 if ! wait "$robot_pid"; then
@@ -49,7 +51,9 @@ export APF_REQUIRE_ALL_TESTS=${APF_REQUIRE_ALL_TESTS:-1}
 failed=()
 for f in test/test_*.py; do
   echo "-- $f"
-  python -m pytest "$f" -q -p no:cacheprovider || failed+=("$f")
+  t0=$SECONDS
+  python -m pytest "$f" -q -p no:cacheprovider --durations=5 || failed+=("$f")
+  echo "-- $f: $((SECONDS - t0)) s"
 done
 if [ ${#failed[@]} -gt 0 ]; then
   echo "== FAILED integration test files: ${failed[*]}" >&2

@@ -13,12 +13,13 @@ import statistics
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
+
+from apf_common.processes import ProcessGroup
 
 from apf_base_driver import fuzz
 from apf_base_driver import kinematics as kin
@@ -26,6 +27,8 @@ from apf_base_driver import protocol as p
 from apf_base_driver.driver_core import DriverCore
 from apf_base_driver.link import SerialLink, SimLink
 from apf_common import cli
+
+MOCK_UP_S = 30.0  # bound for mock_mcu to print its pty path [s]
 
 
 def _pct(xs: list[float], q: float) -> float:
@@ -65,21 +68,24 @@ class Client:
         return self.acks.pop(seq, None)
 
 
+def start_mock(group: ProcessGroup, *args: str) -> str:
+    """Start ``mock_mcu ARGS`` in ``group``; return its pty path (its first line of output).
+
+    Raises:
+        WaitTimeoutError: it printed no pty path in time or exited first (with its log).
+    """
+    proc = group.start([sys.executable, '-m', 'apf_base_driver.mock_mcu', *args], 'mock_mcu')
+    return group.wait_for_line(proc, lambda line: line.startswith('/dev/'), MOCK_UP_S,
+                               'mock_mcu to print its pty path')
+
+
 @contextmanager
 def mock(baud: int, latency_ms: float) -> Iterator[str]:
     """Run mock_mcu; yield its pty path."""
-    proc = subprocess.Popen([sys.executable, '-m', 'apf_base_driver.mock_mcu', '--baud',
-                             str(baud), '--latency-ms', str(latency_ms), '--max-step-rate',
-                             '100000'], stdout=subprocess.PIPE, text=True)
-    try:
-        assert proc.stdout is not None
-        path = proc.stdout.readline().strip()
-        # Keep reading the state lines: a full pipe would block the mock.
-        threading.Thread(target=proc.stdout.read, daemon=True).start()
-        yield path
-    finally:
-        proc.terminate()
-        proc.wait()
+    with tempfile.TemporaryDirectory(prefix='apf_bench_') as d, \
+            ProcessGroup(log_dir=Path(d)) as group:
+        yield start_mock(group, '--baud', str(baud), '--latency-ms', str(latency_ms),
+                         '--max-step-rate', '100000')
 
 
 def round_trip(port: str, n: int) -> list[float]:
@@ -137,17 +143,9 @@ def watchdog_stop(stop_decel: int, rate: int = 4000) -> tuple[float, float]:
     """
     with tempfile.TemporaryDirectory() as d:
         log = Path(d) / 'frames.jsonl'
-        proc = subprocess.Popen([sys.executable, '-m', 'apf_base_driver.mock_mcu',
-                                 '--state-rate-hz', '1000', '--log-frames', str(log),
-                                 '--stop-decel', str(stop_decel)], stdout=subprocess.PIPE,
-                                text=True)
-        states: list[dict[str, Any]] = []
-        try:
-            assert proc.stdout is not None
-            c = Client(proc.stdout.readline().strip())
-            out = proc.stdout
-            threading.Thread(target=lambda: states.extend(json.loads(x) for x in out),
-                             daemon=True).start()
+        with ProcessGroup(log_dir=Path(d)) as group:
+            c = Client(start_mock(group, '--state-rate-hz', '1000', '--log-frames', str(log),
+                                  '--stop-decel', str(stop_decel)))
             c.wait_ack(c.send(p.Enable(1)))
             end = time.perf_counter() + 1.5
             while time.perf_counter() < end:
@@ -155,9 +153,10 @@ def watchdog_stop(stop_decel: int, rate: int = 4000) -> tuple[float, float]:
                 c.pump(0.02)
             time.sleep(0.5 + rate / stop_decel)
             c.link.close()
-        finally:
-            proc.terminate()
-            proc.wait()
+            mcu = group.get('mock_mcu')
+            group.stop(mcu)
+            states: list[dict[str, Any]] = [json.loads(x) for x in mcu.lines_since()[0]
+                                            if x.startswith('{')]
         last_rx = json.loads(log.read_text().splitlines()[-1])['t']
     zero = next(s for s in states if 'rate' in s and s['t'] > last_rx and s['watchdog_tripped']
                 and not any(s['rate']))
@@ -177,13 +176,9 @@ def command_latency(immediate: bool, n: int, send_rate_hz: float = 50.0) -> list
     twists = (kin.Twist2D(0.2, 0.0, 0.1), kin.Twist2D(0.1, 0.05, -0.2))
     with tempfile.TemporaryDirectory() as d:
         log = Path(d) / 'frames.jsonl'
-        proc = subprocess.Popen([sys.executable, '-m', 'apf_base_driver.mock_mcu',
-                                 '--log-frames', str(log)], stdout=subprocess.PIPE, text=True)
         sent: list[tuple[float, list[int]]] = []
-        try:
-            assert proc.stdout is not None
-            port = proc.stdout.readline().strip()
-            threading.Thread(target=proc.stdout.read, daemon=True).start()
+        with ProcessGroup(log_dir=Path(d)) as group:
+            port = start_mock(group, '--log-frames', str(log))
             core = DriverCore(lambda: SerialLink(port), k)
             period = 1.0 / send_rate_hz
             next_tick = time.monotonic()
@@ -217,9 +212,6 @@ def command_latency(immediate: bool, n: int, send_rate_hz: float = 50.0) -> list
                 core.tick(time.monotonic())
                 time.sleep(period)
             core.shutdown(time.monotonic())
-        finally:
-            proc.terminate()
-            proc.wait()
         frames = [json.loads(x) for x in log.read_text().splitlines()]
     out = []
     for t_cmd, rates in sent:

@@ -11,14 +11,13 @@ from __future__ import annotations
 
 import math
 import os
-import signal
-import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
 import rclpy
+from apf_common.processes import ProcessGroup
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
@@ -35,13 +34,15 @@ def cpu_s(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / CLK_TCK
 
 
-def _wait(cond: object, ex: SingleThreadedExecutor, timeout_s: float, what: str) -> None:
+def _wait(cond: object, ex: SingleThreadedExecutor, timeout_s: float, what: str,
+          group: ProcessGroup) -> None:
     end = time.monotonic() + timeout_s
     while time.monotonic() < end:
         ex.spin_once(timeout_sec=0.05)
         if cond():  # type: ignore[operator]
             return
-    raise SystemExit(f'bench_cpu: timed out after {timeout_s} s waiting for {what}')
+    raise SystemExit(f'bench_cpu: timed out after {timeout_s} s waiting for {what}\n'
+                     f'{group.dump()}')
 
 
 def measure(windows: int, window_s: float, cmd_hz: float, extra: list[str],
@@ -53,21 +54,16 @@ def measure(windows: int, window_s: float, cmd_hz: float, extra: list[str],
     """
     tmp = Path(tempfile.mkdtemp(prefix='apf_cpu_'))
     link = tmp / 'mcu'
-    procs: list[subprocess.Popen[bytes]] = []
+    group = ProcessGroup(log_dir=tmp)  # logs: tmp/mock_mcu.log, tmp/driver.log, tmp/py-spy.log
     try:
-        procs.append(subprocess.Popen(
-            [sys.executable, '-m', 'apf_base_driver.mock_mcu', '--link', str(link)],
-            stdout=subprocess.DEVNULL, start_new_session=True))
-        end = time.monotonic() + 10.0
-        while not link.exists() and time.monotonic() < end:
-            time.sleep(0.02)
+        mock = group.start([sys.executable, '-m', 'apf_base_driver.mock_mcu', '--link', str(link)],
+                           'mock_mcu')
+        group.wait_for(link.exists, 30.0, 'mock_mcu to create its pty link', needs=[mock])
         prof = os.environ.get('APF_BENCH_CPROFILE')  # a file: profile the driver (slower)
-        drv = subprocess.Popen(
+        drv = group.start(
             [sys.executable, *(['-m', 'cProfile', '-o', prof] if prof else []),
              '-m', 'apf_base_driver.driver_node', '--ros-args', '-p',
-             f'port:={link}', *extra], stdout=(tmp / 'driver.log').open('wb'),
-            stderr=subprocess.STDOUT, start_new_session=True)
-        procs.append(drv)
+             f'port:={link}', *extra], 'driver')
         rclpy.init()
         node = rclpy.create_node('bench_cpu_cmd')
         state: list[StepperState] = []
@@ -86,16 +82,15 @@ def measure(windows: int, window_s: float, cmd_hz: float, extra: list[str],
         ex = SingleThreadedExecutor()
         ex.add_node(node)
         _wait(lambda: any(s.link_up and max(abs(r) for r in s.rate_steps_per_s) > 200
-                          for s in state[-5:]), ex, 30.0, 'the wheels to turn')
+                          for s in state[-5:]), ex, 30.0, 'the wheels to turn', group)
         # Then listen as the planner does: odom only (base/state is for people and tests).
         node.destroy_subscription(sub_state)
         odom: list[int] = []
         node.create_subscription(Odometry, 'odom', lambda m: odom.append(1), 10)
         if py_spy:
-            spy = subprocess.Popen(['py-spy', 'record', '--format', 'raw', '-o', py_spy, '-d',
-                                    str(max(1, round(window_s))), '-p', str(drv.pid)],
-                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-            while spy.poll() is None:
+            spy = group.start(['py-spy', 'record', '--format', 'raw', '-o', py_spy, '-d',
+                               str(max(1, round(window_s))), '-p', str(drv.pid)], 'py-spy')
+            while spy.alive():
                 ex.spin_once(timeout_sec=0.05)
         out = []
         for _ in range(windows):
@@ -109,13 +104,8 @@ def measure(windows: int, window_s: float, cmd_hz: float, extra: list[str],
         rclpy.try_shutdown()
         return out
     finally:
-        for proc in reversed(procs):  # the driver first: it sends zero + ESTOP to a live MCU
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGTERM)
-            try:
-                proc.wait(5.0)
-            except subprocess.TimeoutExpired:
-                proc.kill()
+        for proc in reversed(group.procs):  # one by one, the driver before the mock: it sends
+            group.stop(proc)                # zero + ESTOP to a live MCU
 
 
 def _private_domain() -> None:

@@ -8,11 +8,8 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import signal
-import subprocess
 import sys
-import threading
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -20,6 +17,7 @@ from typing import Any
 
 import pytest
 import rclpy
+from apf_common.processes import Managed, ProcessGroup
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
@@ -35,33 +33,50 @@ KIN = kinematics_from_params(load_ros_params(CONFIG))
 
 
 class MockProc:
-    """``mock_mcu`` with its stdout parsed by a thread: the pty path, state lines, events."""
+    """``mock_mcu`` in the rig's process group, its output followed: pty path, states, events."""
 
-    def __init__(self, tmp: Path, *extra: str) -> None:
+    def __init__(self, group: ProcessGroup, tmp: Path, *extra: str) -> None:
+        self.group = group
         self.link = str(tmp / 'apf_base')
         self.frames_path = tmp / 'frames.jsonl'
-        self.proc = subprocess.Popen(
+        self.proc = group.start(
             [sys.executable, '-m', 'apf_base_driver.mock_mcu', '--link', self.link,
              '--geometry', str(CONFIG), '--log-frames', str(self.frames_path), *extra],
-            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
-        assert self.proc.stdout is not None
-        self.path = self.proc.stdout.readline().strip()
-        assert self.path.startswith('/dev/'), self.path
-        self.states: list[dict[str, Any]] = []
-        self.events: list[dict[str, Any]] = []
-        self.other: list[str] = []
-        self._thread = threading.Thread(target=self._read, daemon=True)
-        self._thread.start()
+            'mock_mcu')
+        self.path = group.wait_for_line(self.proc, lambda line: line.startswith('/dev/'), 30.0,
+                                        'mock_mcu to print its pty path')
+        self._states: list[dict[str, Any]] = []
+        self._events: list[dict[str, Any]] = []
+        self._other: list[str] = []
+        self._cursor = 0
 
     def _read(self) -> None:
-        assert self.proc.stdout is not None
-        for line in self.proc.stdout:
+        """Take in the lines printed since the last call."""
+        lines, self._cursor = self.proc.lines_since(self._cursor)
+        for line in lines:
+            if line == self.path:
+                continue
             try:
                 obj = json.loads(line)
             except json.JSONDecodeError:
-                self.other.append(line)
+                self._other.append(line + '\n')
                 continue
-            (self.events if 'event' in obj else self.states).append(obj)
+            (self._events if 'event' in obj else self._states).append(obj)
+
+    @property
+    def states(self) -> list[dict[str, Any]]:
+        self._read()
+        return self._states
+
+    @property
+    def events(self) -> list[dict[str, Any]]:
+        self._read()
+        return self._events
+
+    @property
+    def other(self) -> list[str]:
+        self._read()
+        return self._other
 
     @property
     def state(self) -> dict[str, Any]:
@@ -71,13 +86,7 @@ class MockProc:
         return [json.loads(x) for x in self.frames_path.read_text().splitlines() if x]
 
     def stop(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGTERM)
-            try:
-                self.proc.wait(5)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
+        self.group.stop(self.proc, timeout_s=5.0)
 
 
 class Graph:
@@ -155,28 +164,26 @@ class Rig:
     def __init__(self, tmp: Path, graph: Graph) -> None:
         self.tmp = tmp
         self.graph = graph
+        self.group = ProcessGroup(log_dir=tmp)  # tmp/driver.log, tmp/mock_mcu.log
         self.mock: MockProc | None = None
-        self.driver: subprocess.Popen[bytes] | None = None
-        self.driver_log = tmp / 'driver.log'
+        self.driver: Managed | None = None
 
     def start_mock(self, *extra: str) -> MockProc:
-        self.mock = MockProc(self.tmp, *extra)
+        self.mock = MockProc(self.group, self.tmp, *extra)
         return self.mock
 
-    def start_driver(self, port: str, *params: str) -> subprocess.Popen[bytes]:
-        with self.driver_log.open('wb') as out:
-            self.driver = subprocess.Popen(
-                [sys.executable, '-m', 'apf_base_driver.driver_node', '--ros-args',
-                 '-p', f'port:={port}', *[x for p in params for x in ('-p', p)]],
-                stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
+    def start_driver(self, port: str, *params: str) -> Managed:
+        self.driver = self.group.start(
+            [sys.executable, '-m', 'apf_base_driver.driver_node', '--ros-args',
+             '-p', f'port:={port}', *[x for p in params for x in ('-p', p)]], 'driver')
         return self.driver
 
     def logs(self) -> str:
         mock = '' if self.mock is None else (
             f'mock states: {self.mock.states[-1:]} events: {self.mock.events} '
             f'other: {"".join(self.mock.other)[-2000:]}')
-        return (f'--- driver ---\n{self.driver_log.read_text(errors="replace")[-3000:]}\n'
-                f'--- mock ---\n{mock}')
+        driver = '' if self.driver is None else self.driver.output()[-3000:]
+        return f'--- driver ---\n{driver}\n--- mock ---\n{mock}'
 
     def wait_link_up(self, timeout_s: float = 20.0) -> None:
         g = self.graph
@@ -185,15 +192,12 @@ class Rig:
                               'driver link up and /cmd_vel matched', logs=self.logs)
 
     def stop(self) -> None:
-        if self.driver is not None and self.driver.poll() is None:
-            os.killpg(self.driver.pid, signal.SIGTERM)
-            try:
-                self.driver.wait(10)
-            except subprocess.TimeoutExpired:
-                os.killpg(self.driver.pid, signal.SIGKILL)
-                self.driver.wait()
+        """The driver first (it sends zero + ESTOP to a live MCU), then the mock."""
+        if self.driver is not None:
+            self.group.stop(self.driver, timeout_s=10.0)
         if self.mock is not None:
             self.mock.stop()
+        self.group.stop_all()
 
 
 @pytest.fixture
@@ -258,8 +262,7 @@ def test_sigkill_driver_mock_watchdog_stops_within_300ms(rig: Rig) -> None:
     want = list(kin.twist_to_step_rates(KIN, cmd).rates)
     rig.graph.spin_until(lambda: mock.state['rate'] == want, 5.0, 'moving', cmd, rig.logs)
     t_kill = time.time()
-    os.killpg(drv.pid, signal.SIGKILL)
-    drv.wait()
+    rig.group.stop(drv, signal.SIGKILL)
     rig.graph.spin_until(lambda: mock.state['watchdog_tripped'] and mock.state['rate'] == [0] * 4,
                          3.0, 'mock watchdog stop', logs=rig.logs)
     tripped_at = mock.state['watchdog_tripped_at']
@@ -289,7 +292,7 @@ def test_unplug_replug_link_back_within_1s_without_restart(rig: Rig) -> None:
     assert time.time() - back['t'] <= 1.0
     g.spin_until(lambda: mock.state['target'] == want and mock.state['enabled'], 2.0,
                  'motion resumed', cmd, rig.logs)
-    assert drv.poll() is None  # same process, no restart
+    assert drv.alive()  # same process, no restart
     assert g.states[-1].reconnects == 1
 
 
@@ -334,7 +337,7 @@ def test_hostile_cmd_vel_over_dds_the_driver_process_lives_and_keeps_publishing(
         n = len(g.odom)
         g.spin_until(lambda n=n: len(g.odom) > n + 10, 3.0, '/odom still published', cmd,
                      rig.logs)
-        assert drv.poll() is None, rig.logs()
+        assert drv.alive(), rig.logs()
     forward = list(kin.twist_to_step_rates(KIN, kin.Twist2D(1e308, 0.0, 0.0)).rates)
     assert forward == [4000, -4000, 4000, -4000]  # full speed forward, not reversed or zero
     sane = list(kin.twist_to_step_rates(KIN, kin.Twist2D(0.1, 0.0, 0.0)).rates)

@@ -25,9 +25,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import IO
 
+from apf_common.processes import ProcessGroup
+
 from apf_bringup.errors import LaunchFileError
 from apf_bringup.launch_file import LaunchPlan, read_launch_file
-from apf_bringup.processes import ProcessGroup
 from apf_bringup.substitutions import Context, ament_package_prefix
 
 

@@ -24,9 +24,9 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from apf_common.processes import unique_name
 
 from apf_bringup.errors import LaunchFileError
-from apf_bringup.processes import unique_name
 from apf_bringup.substitutions import Context, split_command, substitute, truthy
 from apf_common import yamlio
 

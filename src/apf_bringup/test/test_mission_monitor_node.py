@@ -2,9 +2,7 @@
 from __future__ import annotations
 
 import json
-import os
 import signal
-import subprocess
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -13,6 +11,7 @@ from pathlib import Path
 import pytest
 import rclpy
 from apf_bringup.mission_monitor import MissionMonitor
+from apf_common.processes import Managed, ProcessGroup
 from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
@@ -100,10 +99,16 @@ def test_monitor_bad_world_file(ros: None, tmp_path: Path) -> None:
 
 
 # ---------------------------------------------------------------------- main(): the node idiom
-def _monitor_proc(*ros_args: str) -> subprocess.Popen[str]:
-    return subprocess.Popen([sys.executable, '-m', 'apf_bringup.mission_monitor', '--ros-args',
-                             *ros_args], env=dict(os.environ), stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
+@pytest.fixture
+def procs(tmp_path: Path) -> Iterator[ProcessGroup]:
+    """The harness for mission_monitor processes, their output in ``tmp_path``; stops them."""
+    with ProcessGroup(log_dir=tmp_path) as group:
+        yield group
+
+
+def _monitor_proc(procs: ProcessGroup, *ros_args: str) -> Managed:
+    return procs.start([sys.executable, '-m', 'apf_bringup.mission_monitor', '--ros-args',
+                        *ros_args], 'mission_monitor')
 
 
 @pytest.mark.parametrize(('args', 'expect'), [
@@ -112,32 +117,30 @@ def _monitor_proc(*ros_args: str) -> subprocess.Popen[str]:
      'timeout_sx (did you mean timeout_s?)'),
     (('-p', f'world_file:={WORLD}', '-p', 'timeout_s:=0.0'), 'timeout_s'),
 ])
-def test_main_invalid_configuration_exits_2(args: tuple[str, ...], expect: str) -> None:
-    proc = _monitor_proc(*args)
-    out, _ = proc.communicate(timeout=30.0)
+def test_main_invalid_configuration_exits_2(procs: ProcessGroup, args: tuple[str, ...],
+                                            expect: str) -> None:
+    proc = _monitor_proc(procs, *args)
+    procs.wait_exit(proc, 30.0)
+    out = proc.output()
     assert proc.returncode == 2, out
     assert expect in out and 'Traceback' not in out, out
 
 
-def test_main_exit_status_is_the_verdict(ros: None) -> None:
+def test_main_exit_status_is_the_verdict(ros: None, procs: ProcessGroup) -> None:
     """0 after a safe REACHED; 1 when stopped by SIGTERM before the end (not a success)."""
     source = rclpy.create_node('fake_stack_main')
     odom_pub = source.create_publisher(Odometry, 'odom', 10)
     status_pub = source.create_publisher(PlannerStatus, 'apf/status', 10)
     ex = SingleThreadedExecutor()
     ex.add_node(source)
-    procs = []
     try:
-        stopped = _monitor_proc('-p', f'world_file:={WORLD}')
-        procs.append(stopped)
+        stopped = _monitor_proc(procs, '-p', f'world_file:={WORLD}')
         run_until(ex, lambda: odom_pub.get_subscription_count() > 0, 20.0)
-        stopped.send_signal(signal.SIGTERM)
-        assert stopped.wait(timeout=10.0) == 1
-        proc = _monitor_proc('-p', f'world_file:={WORLD}', '-p', 'settle_s:=0.2')
-        procs.append(proc)
+        assert procs.stop(stopped, signal.SIGTERM, timeout_s=10.0) == 1, stopped.output()
+        proc = _monitor_proc(procs, '-p', f'world_file:={WORLD}', '-p', 'settle_s:=0.2')
         run_until(ex, lambda: odom_pub.get_subscription_count() > 0, 20.0)
         x, deadline = 0.0, time.monotonic() + 20.0
-        while proc.poll() is None and time.monotonic() < deadline:
+        while proc.alive() and time.monotonic() < deadline:
             o = Odometry()
             o.pose.pose.position.x = x
             o.pose.pose.orientation.w = 1.0
@@ -147,14 +150,12 @@ def test_main_exit_status_is_the_verdict(ros: None) -> None:
             status_pub.publish(s)
             x = min(x + 0.05, 1.0)
             run_until(ex, lambda: False, 0.02)
-        out = proc.communicate(timeout=10.0)[0]
+        procs.wait_exit(proc, 10.0)
+        out = proc.output()
         assert proc.returncode == 0, out
         assert 'MISSION ' in out and '"REACHED"' in out
     finally:
-        for p in procs:
-            if p.poll() is None:
-                p.kill()
-            p.wait()
+        procs.stop_all()
         ex.shutdown()
         source.destroy_node()
 

@@ -6,36 +6,46 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 from apf_bringup.errors import LaunchFileError
 from apf_bringup.substitutions import Context
+from apf_common.processes import Managed, ProcessGroup
 
 from apf_bringup.launch import parse_launch_arguments, resolve_launch_file
 
 PY = sys.executable
 
 
-def run_file(tmp_path: Path, text: str, *args: str) -> subprocess.Popen[str]:
+@pytest.fixture
+def procs(tmp_path: Path) -> Iterator[ProcessGroup]:
+    """The harness for the launch runner, its output in ``tmp_path/logs``; stops it after.
+
+    ``own_groups=False``: a signal goes to the runner alone, as in these tests before, so they
+    check that the runner itself passes SIGTERM / SIGINT on to its processes.
+    """
+    with ProcessGroup(log_dir=tmp_path / 'logs', own_groups=False) as group:
+        yield group
+
+
+def run_file(procs: ProcessGroup, tmp_path: Path, text: str, *args: str) -> Managed:
     f = tmp_path / 't.launch.yaml'
     f.write_text(text)
-    return subprocess.Popen([PY, '-m', 'apf_bringup.launch', str(f), *args],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    return procs.start_launch([str(f), *args])
 
 
-def wait_line(proc: subprocess.Popen[str], needle: str, timeout_s: float = 10.0) -> list[str]:
-    assert proc.stdout is not None
+def wait_line(procs: ProcessGroup, proc: Managed, needle: str,
+              timeout_s: float = 10.0) -> list[str]:
+    """The runner's output lines up to the first with ``needle``; fails if it ends first."""
+    procs.wait_for(lambda: needle in proc.output() or not proc.alive(), timeout_s,
+                   f'{needle!r} from the launch runner')
     lines: list[str] = []
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        line = proc.stdout.readline()
-        if not line:
-            break
+    for line in proc.output().splitlines(keepends=True):
         lines.append(line)
         if needle in line:
             return lines
-    proc.kill()
     raise AssertionError(f'no {needle!r} in {lines}')
 
 
@@ -51,68 +61,58 @@ launch:
 """
 
 
-def test_sigterm_stops_everything(tmp_path: Path) -> None:
-    proc = run_file(tmp_path, SLEEPERS, 'msg:=hello')
-    try:
-        lines = wait_line(proc, '[a] hello')
-        pids = [int(line.split(' pid ')[1].split(':')[0]) for line in lines
-                if line.startswith('[launch] started')]
-        assert len(pids) == 2
-        proc.send_signal(signal.SIGTERM)
-        assert proc.wait(10) == 0
-        for pid in pids:
-            with pytest.raises(ProcessLookupError):
-                os.kill(pid, 0)
-    finally:
-        proc.kill()
+def test_sigterm_stops_everything(procs: ProcessGroup, tmp_path: Path) -> None:
+    proc = run_file(procs, tmp_path, SLEEPERS, 'msg:=hello')
+    lines = wait_line(procs, proc, '[a] hello')
+    pids = [int(line.split(' pid ')[1].split(':')[0]) for line in lines
+            if line.startswith('[launch] started')]
+    assert len(pids) == 2
+    assert procs.stop(proc, signal.SIGTERM, timeout_s=10.0) == 0
+    for pid in pids:
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)
 
 
-def test_dying_process_fails_the_launch(tmp_path: Path) -> None:
+def test_dying_process_fails_the_launch(procs: ProcessGroup, tmp_path: Path) -> None:
     text = SLEEPERS + f'- executable:\n    cmd: {PY} -c "import sys; sys.exit(3)"\n    name: bad\n'
-    proc = run_file(tmp_path, text)
-    try:
-        out, _ = proc.communicate(timeout=15)
-    finally:
-        proc.kill()
+    proc = run_file(procs, tmp_path, text)
+    procs.wait_exit(proc, 15.0)
+    out = proc.output()
     assert proc.returncode == 1, out
     assert 'process bad' in out and 'died: exit status 3' in out
     assert 'required process bad died' in out
 
 
-def test_clean_exit_ends_the_launch_with_zero(tmp_path: Path) -> None:
+def test_clean_exit_ends_the_launch_with_zero(procs: ProcessGroup, tmp_path: Path) -> None:
     text = SLEEPERS + f'- executable:\n    cmd: {PY} -c "print(1)"\n    name: player\n'
-    proc = run_file(tmp_path, text)
-    try:
-        out, _ = proc.communicate(timeout=15)
-    finally:
-        proc.kill()
+    proc = run_file(procs, tmp_path, text)
+    procs.wait_exit(proc, 15.0)
+    out = proc.output()
     assert proc.returncode == 0, out
     assert 'process player' in out and 'finished: exit status 0' in out
 
 
-def test_on_exit_continue_keeps_others(tmp_path: Path) -> None:
+def test_on_exit_continue_keeps_others(procs: ProcessGroup, tmp_path: Path) -> None:
     text = SLEEPERS + f'- executable:\n    cmd: {PY} -c "import sys; sys.exit(3)"\n    name: bad\n'
-    proc = run_file(tmp_path, text, '--on-exit', 'continue')
-    try:
-        wait_line(proc, 'died: exit status 3')
-        time.sleep(0.3)
-        assert proc.poll() is None
-        proc.send_signal(signal.SIGINT)
-        assert proc.wait(10) == 0
-    finally:
-        proc.kill()
+    proc = run_file(procs, tmp_path, text, '--on-exit', 'continue')
+    wait_line(procs, proc, 'died: exit status 3')
+    time.sleep(0.3)
+    assert proc.alive()
+    assert procs.stop(proc, signal.SIGINT, timeout_s=10.0) == 0
 
 
-def test_errors_exit_2_with_message(tmp_path: Path) -> None:
-    proc = run_file(tmp_path, 'launch:\n- include: {file: x}\n')
-    out, _ = proc.communicate(timeout=15)
+def test_errors_exit_2_with_message(procs: ProcessGroup, tmp_path: Path) -> None:
+    proc = run_file(procs, tmp_path, 'launch:\n- include: {file: x}\n')
+    procs.wait_exit(proc, 15.0)
+    out = proc.output()
     assert proc.returncode == 2
     assert '`include` is not supported' in out
 
 
-def test_print_mode(tmp_path: Path) -> None:
-    proc = run_file(tmp_path, SLEEPERS, '--print')
-    out, _ = proc.communicate(timeout=15)
+def test_print_mode(procs: ProcessGroup, tmp_path: Path) -> None:
+    proc = run_file(procs, tmp_path, SLEEPERS, '--print')
+    procs.wait_exit(proc, 15.0)
+    out = proc.output()
     assert proc.returncode == 0
     assert out.splitlines()[0].startswith(f'a: {PY} -c')
 

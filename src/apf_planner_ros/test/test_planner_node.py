@@ -8,18 +8,18 @@ from __future__ import annotations
 
 import itertools
 import math
-import os
 import signal
-import subprocess
 import sys
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import pytest
 import rclpy
 from apf_common.geometry import Pose2D
+from apf_common.processes import Managed, ProcessGroup
 from apf_planner_ros.planner.controller import PlannerState
 from apf_planner_ros.planner_node import PlannerNode
 from diagnostic_msgs.msg import DiagnosticArray
@@ -370,42 +370,50 @@ def test_markers_and_diagnostics(graph: Any) -> None:
     assert float(values['tick_ms_p50']) >= 0.0
 
 
-def test_sigterm_sends_zero_command(tmp_path: Any) -> None:
+@pytest.fixture
+def procs(tmp_path: Path) -> Iterator[ProcessGroup]:
+    """The harness for planner_node processes, their output in ``tmp_path``; stops them after."""
+    with ProcessGroup(log_dir=tmp_path) as group:
+        yield group
+
+
+def _planner_proc(procs: ProcessGroup, *ros_args: str) -> Managed:
+    return procs.start([sys.executable, '-m', 'apf_planner_ros.planner_node', '--ros-args',
+                        *ros_args], 'planner_node')
+
+
+def test_sigterm_sends_zero_command(procs: ProcessGroup) -> None:
     """main(): SIGTERM while moving → a zero command in `finally`, exit status 0."""
     rclpy.init()
     rig = Rig()
     ex = SingleThreadedExecutor()
     ex.add_node(rig)
     # look_before_move off: the rig's robot stands still (see the graph fixture).
-    proc = subprocess.Popen([sys.executable, '-m', 'apf_planner_ros.planner_node', '--ros-args',
-                             '-p', 'look_before_move:=false'],
-                            env=dict(os.environ), stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT)
+    proc = _planner_proc(procs, '-p', 'look_before_move:=false')
     try:
         end = time.monotonic() + 20.0
         while time.monotonic() < end and not (rig.cmds and rig.cmds[-1][1].linear.x > 0.05):
             ex.spin_once(timeout_sec=0.02)
         assert rig.cmds and rig.cmds[-1][1].linear.x > 0.05, 'planner never drove'
         # Inputs stay fresh, so only the zero in main()'s `finally` can stop the robot.
-        proc.send_signal(signal.SIGTERM)
+        # This process keeps spinning while the node shuts down, to receive that zero.
+        proc.signal(signal.SIGTERM)
         end = time.monotonic() + 10.0
-        while time.monotonic() < end and proc.poll() is None:
+        while time.monotonic() < end and proc.alive():
             ex.spin_once(timeout_sec=0.02)
         for _ in range(20):
             ex.spin_once(timeout_sec=0.02)
-        assert proc.returncode == 0, proc.stdout.read().decode() if proc.stdout else ''
+        assert proc.returncode == 0, proc.output()
         last = rig.cmds[-1][1]
         assert last.linear.x == last.linear.y == last.angular.z == 0.0
     finally:
-        if proc.poll() is None:
-            proc.kill()
-        proc.wait()
+        procs.stop_all()
         ex.shutdown()
         rig.destroy_node()
         rclpy.try_shutdown()
 
 
-def test_sigterm_exits_with_sim_time_after_the_clock_stopped() -> None:
+def test_sigterm_exits_with_sim_time_after_the_clock_stopped(procs: ProcessGroup) -> None:
     """use_sim_time and /clock stopped (bag replay ended): SIGTERM still ends the node promptly.
 
     No ROS timer fires without /clock, so shutdown must not wait for one.
@@ -415,10 +423,7 @@ def test_sigterm_exits_with_sim_time_after_the_clock_stopped() -> None:
     clock_pub = node.create_publisher(Clock, 'clock', 10)
     ex = SingleThreadedExecutor()
     ex.add_node(node)
-    proc = subprocess.Popen([sys.executable, '-m', 'apf_planner_ros.planner_node', '--ros-args',
-                             '-p', 'use_sim_time:=true'],
-                            env=dict(os.environ), stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT)
+    proc = _planner_proc(procs, '-p', 'use_sim_time:=true')
     try:
         end = time.monotonic() + 20.0
         while time.monotonic() < end and node.count_publishers('cmd_vel') == 0:
@@ -433,16 +438,13 @@ def test_sigterm_exits_with_sim_time_after_the_clock_stopped() -> None:
             clock_pub.publish(msg)
             ex.spin_once(timeout_sec=0.05)
         ex.spin_once(timeout_sec=0.3)
-        proc.send_signal(signal.SIGTERM)
-        try:
-            rc = proc.wait(timeout=5.0)
-        except subprocess.TimeoutExpired:
-            pytest.fail('planner_node ignored SIGTERM with use_sim_time and a stopped /clock')
-        assert rc == 0, proc.stdout.read().decode() if proc.stdout else ''
+        rc = procs.stop(proc, signal.SIGTERM, timeout_s=5.0)  # SIGKILL after 5 s
+        if rc == -signal.SIGKILL:
+            pytest.fail('planner_node ignored SIGTERM with use_sim_time and a stopped /clock\n'
+                        + proc.output())
+        assert rc == 0, proc.output()
     finally:
-        if proc.poll() is None:
-            proc.kill()
-        proc.wait()
+        procs.stop_all()
         ex.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
@@ -558,51 +560,39 @@ def test_many_blobs_beside_the_path_keep_the_status_flowing(graph: Any) -> None:
     assert moving >= 0.8, {m.detail for _, m in rig.statuses[start:]}
 
 
-def _planner_proc(*ros_args: str) -> subprocess.Popen[bytes]:
-    return subprocess.Popen([sys.executable, '-m', 'apf_planner_ros.planner_node', '--ros-args',
-                             *ros_args], env=dict(os.environ), stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT)
-
-
 @pytest.mark.parametrize(('args', 'expect'), [
     (('-p', 'max_sped_mps:=0.1'), 'max_sped_mps (did you mean max_speed_mps?)'),
     (('-p', 'method:=sun', '-p', 'beta:=0.5'), 'alpha == beta'),
     (('-p', 'max_speed_mps:=1e300'), 'max_speed_mps'),
     (('-p', 'rate_hz:=fast'), 'rate_hz'),
 ])
-def test_invalid_startup_parameters_exit_2_with_one_line(args: tuple[str, ...],
+def test_invalid_startup_parameters_exit_2_with_one_line(procs: ProcessGroup,
+                                                          args: tuple[str, ...],
                                                           expect: str) -> None:
-    proc = _planner_proc(*args)
-    try:
-        out, _ = proc.communicate(timeout=30.0)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    text = out.decode(errors='replace')
+    proc = _planner_proc(procs, *args)
+    procs.wait_exit(proc, 30.0)
+    text = proc.output()
     assert proc.returncode == 2, text
     assert expect in text and 'Traceback' not in text, text
 
 
-def test_integer_rate_on_the_command_line_starts() -> None:
+def test_integer_rate_on_the_command_line_starts(procs: ProcessGroup) -> None:
     """`-p rate_hz:=20` (an integer) is accepted; SIGTERM then exits 0."""
     rclpy.init()
     node = Node('planner_test_int_rate')
     ex = SingleThreadedExecutor()
     ex.add_node(node)
-    proc = _planner_proc('-p', 'rate_hz:=20', '-p', 'input_timeout_s:=1')
+    proc = _planner_proc(procs, '-p', 'rate_hz:=20', '-p', 'input_timeout_s:=1')
     try:
         end = time.monotonic() + 20.0
         while time.monotonic() < end and node.count_publishers('cmd_vel') == 0 and \
-                proc.poll() is None:
+                proc.alive():
             ex.spin_once(timeout_sec=0.05)
         assert node.count_publishers('cmd_vel') > 0, \
-            proc.stdout.read().decode() if proc.poll() is not None and proc.stdout else 'no node'
-        proc.send_signal(signal.SIGTERM)
-        assert proc.wait(timeout=10.0) == 0
+            proc.output() if not proc.alive() else 'no node'
+        assert procs.stop(proc, signal.SIGTERM, timeout_s=10.0) == 0, proc.output()
     finally:
-        if proc.poll() is None:
-            proc.kill()
-        proc.wait()
+        procs.stop_all()
         ex.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()

@@ -13,7 +13,6 @@ import math
 import os
 import random
 import shutil
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -21,6 +20,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 from apf_common.geometry import Pose2D
+from apf_common.processes import ProcessGroup
 from apf_common.world import World
 
 from apf_common import cli
@@ -279,11 +279,10 @@ def bench_nodes(rates: list[float], seconds: float) -> list[tuple[float, float, 
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     rows = []
     for fps in rates:
-        procs = [subprocess.Popen([*_exe('fake_camera_node'), '--ros-args', '-p', f'fps:={fps}'],
-                                  env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                                  start_new_session=True),
-                 subprocess.Popen([*_exe('detector_node')], env=env, stdout=subprocess.DEVNULL,
-                                  stderr=subprocess.DEVNULL, start_new_session=True)]
+        group = ProcessGroup(env)  # no log dir: the nodes' output is discarded
+        group.start([*_exe('fake_camera_node'), '--ros-args', '-p', f'fps:={fps}'],
+                    'fake_camera_node')
+        group.start(_exe('detector_node'), 'detector_node')
         ctx = Context()
         rclpy.init(context=ctx, domain_id=domain)
         node = rclpy.create_node('vision_bench', context=ctx)
@@ -300,7 +299,10 @@ def bench_nodes(rates: list[float], seconds: float) -> list[tuple[float, float, 
             for st in msg.status:
                 if st.hardware_id in diag:
                     for kv in st.values:
-                        diag[st.hardware_id].setdefault(kv.key, []).append(float(kv.value))
+                        try:  # some values are text ('640x480 fx=554.3'): not measured
+                            diag[st.hardware_id].setdefault(kv.key, []).append(float(kv.value))
+                        except ValueError:
+                            pass
 
         node.create_subscription(Detections, 'apf/detections', on_det, 10)
         node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
@@ -329,13 +331,7 @@ def bench_nodes(rates: list[float], seconds: float) -> list[tuple[float, float, 
             node.destroy_node()
             ex.shutdown()
             rclpy.shutdown(context=ctx)
-            for p in procs:
-                p.terminate()
-            for p in procs:
-                try:
-                    p.wait(5)
-                except subprocess.TimeoutExpired:
-                    p.kill()
+            group.stop_all()  # SIGTERM, SIGKILL after the harness's bound
     return rows
 
 

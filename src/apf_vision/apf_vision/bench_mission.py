@@ -17,15 +17,14 @@ from __future__ import annotations
 import os
 import random
 import shutil
-import signal
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from apf_common.processes import ProcessGroup
 from apf_common.world import find_world, load_world
 
 from apf_common import cli
@@ -52,24 +51,6 @@ def _cpu_ticks(pid: int) -> int | None:
     return int(fields[11]) + int(fields[12])  # utime, stime (fields 14 and 15 of stat)
 
 
-def _session_pids(sid: int) -> dict[str, int]:
-    """Node name -> pid of the processes in session ``sid`` (the launch runner's)."""
-    found: dict[str, int] = {}
-    for entry in Path('/proc').iterdir():
-        if not entry.name.isdigit():
-            continue
-        try:
-            if os.getsid(int(entry.name)) != sid:
-                continue
-            cmd = (entry / 'cmdline').read_bytes().replace(b'\0', b' ').decode(errors='replace')
-        except (OSError, ProcessLookupError):
-            continue
-        for name in NODES:
-            if f'/{name} ' in cmd or cmd.endswith(f'/{name}') or f'/{name} --' in cmd:
-                found.setdefault(name, int(entry.name))
-    return found
-
-
 def _world_path(world: str) -> str:
     return str(find_world(world))
 
@@ -89,14 +70,11 @@ def run_mission(world: str, windows: int, window_s: float, warmup_s: float,
     from apf_msgs.msg import Detections  # noqa: PLC0415
 
     domain = int(os.environ.get('APF_BENCH_DOMAIN_ID', random.randint(150, 199)))
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-               PYTHONUNBUFFERED='1')
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     tmp = Path(tempfile.mkdtemp(prefix='apf-vision-bench-'))
-    log = (tmp / 'launch.log').open('wb')
-    launch = subprocess.Popen([sys.executable, '-m', 'apf_bringup.launch', 'sim',
-                               f'world:={_world_path(world)}', f'mcu_link:={tmp / "mcu"}'],
-                              env=env, stdout=log, stderr=subprocess.STDOUT,
-                              start_new_session=True)
+    group = ProcessGroup(env, tmp)  # the launch runner's output in tmp/launch.log
+    launch = group.start_launch(['sim', f'world:={_world_path(world)}',
+                                 f'mcu_link:={tmp / "mcu"}'])
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain)
     node = rclpy.create_node('vision_mission_bench', context=ctx)
@@ -131,26 +109,25 @@ def run_mission(world: str, windows: int, window_s: float, warmup_s: float,
         deadline = time.monotonic() + 60.0
         while not got_first[0] and time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.05)
-            if launch.poll() is not None:
-                raise RuntimeError(f'launch ended: {(tmp / "launch.log").read_text()[-2000:]}')
+            if not launch.alive():
+                raise RuntimeError(f'launch ended: {launch.output()[-2000:]}')
         if not got_first[0]:
             raise RuntimeError('no detections within 60 s')
         node.destroy_subscription(first_sub)
         t_end = time.monotonic() + warmup_s
         while time.monotonic() < t_end:
             ex.spin_once(timeout_sec=0.05)
-        pids = _session_pids(launch.pid)
+        pids = {n: p for n, p in ProcessGroup.launched_pids(launch).items() if n in NODES}
         measuring[0] = True
         spies = []
         if profile_dir is not None:
             profile_dir.mkdir(parents=True, exist_ok=True)
             for n in ('fake_camera_node', 'detector_node'):
                 if n in pids:
-                    spies.append(subprocess.Popen(
+                    spies.append(group.start(
                         ['py-spy', 'record', '-p', str(pids[n]), '-d',
                          str(int(windows * window_s)), '-r', '200', '-f', 'raw', '--nonblocking',
-                         '-o', str(profile_dir / f'{n}.txt')],
-                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+                         '-o', str(profile_dir / f'{n}.txt')], f'py-spy-{n}'))
         tick = os.sysconf('SC_CLK_TCK')
         for _ in range(windows):
             before = {n: _cpu_ticks(p) for n, p in pids.items()}
@@ -163,21 +140,14 @@ def run_mission(world: str, windows: int, window_s: float, warmup_s: float,
                 if a is not None and b is not None:
                     out.cpu.setdefault(n, []).append(100.0 * (b - a) / tick / dt)
         for spy in spies:
-            spy.wait(30)
+            group.wait_exit(spy, 30.0)
         return out
     finally:
         ex.remove_node(node)
         node.destroy_node()
         ex.shutdown()
         rclpy.shutdown(context=ctx)
-        if launch.poll() is None:
-            os.killpg(launch.pid, signal.SIGTERM)
-            try:
-                launch.wait(15)
-            except subprocess.TimeoutExpired:
-                os.killpg(launch.pid, signal.SIGKILL)
-                launch.wait()
-        log.close()
+        group.stop_all(timeout_s=15.0)  # SIGTERM to each process group, SIGKILL after 15 s
 
 
 def _pct(xs: list[float], q: float) -> float:

@@ -1,8 +1,10 @@
 """The stack's one process harness: start nodes or a launch file, wait, stop in bounded time.
 
-Used by the launch runner (:mod:`apf_bringup.launch`), the integration tests (``test/procs.py``),
-``make demo`` (``tools/demo.py``) and ``make bench`` (``tools/bench_e2e.py``,
-``tools/bench_cpu.py``)::
+Used by the launch runner (:mod:`apf_bringup.launch`), the integration tests (``test/procs.py``)
+and the package tests that start nodes, ``make demo`` (``tools/demo.py``), ``make bench``
+(``tools/bench_e2e.py``, ``tools/bench_cpu.py``) and the packages' own benchmarks
+(``apf_base_driver.bench``/``bench_cpu``, ``apf_vision.bench``/``bench_mission``). It lives in
+apf_common, the package every other one depends on, so none of them starts processes its own way::
 
     with ProcessGroup(env, log_dir) as group:
         launch = group.start_launch(['sim', 'world:=/w.yaml', 'method:=robust'])
@@ -43,7 +45,10 @@ def unique_name(name: str, taken: Collection[str]) -> str:
 
 
 class WaitTimeoutError(AssertionError):
-    """A condition did not hold in time (an ``AssertionError``, so a test reports it plainly)."""
+    """A condition did not hold in time, or a process it needed exited first.
+
+    An ``AssertionError``, so a test reports it plainly.
+    """
 
 
 class Managed:
@@ -77,6 +82,25 @@ class Managed:
         if self.log_path is not None and self.log_path.is_file():
             return self.log_path.read_text(errors='replace')
         return ''.join(self.lines)
+
+    def lines_since(self, cursor: int = 0) -> tuple[list[str], int]:
+        """The complete lines printed after ``cursor`` (without newlines) and the next cursor.
+
+        ``cursor`` is 0 (the start) or what the previous call returned. Only the new part is
+        read, so a caller can follow a chatty process cheaply; a line still being written comes
+        with a later call.
+        """
+        if self.log_path is None:
+            n = len(self.lines)
+            return [line.rstrip('\n') for line in self.lines[cursor:n]], n
+        try:
+            with self.log_path.open('rb') as f:
+                f.seek(cursor)
+                data = f.read()
+        except FileNotFoundError:
+            return [], cursor
+        end = data.rfind(b'\n') + 1
+        return data[:end].decode(errors='replace').split('\n')[:-1], cursor + end
 
     def signal(self, sig: int) -> None:
         """Send ``sig`` to the process (to its whole group when it has its own)."""
@@ -184,20 +208,53 @@ class ProcessGroup:
 
     # --- waiting -----------------------------------------------------------------------------
     def wait_for(self, condition: Callable[[], bool], timeout_s: float, what: str,
-                 poll_s: float = 0.02) -> None:
+                 poll_s: float = 0.02, *, needs: Sequence[Managed] = ()) -> None:
         """Poll ``condition`` until it holds.
 
+        ``needs``: processes the condition depends on; when one of them has exited (and the
+        condition still does not hold) the wait ends at once instead of at the timeout.
+
         Raises:
-            WaitTimeoutError: it did not hold within ``timeout_s`` (the message has the logs).
+            WaitTimeoutError: it did not hold within ``timeout_s``, or a process of ``needs``
+                exited first (the message has the logs).
         """
         deadline = time.monotonic() + timeout_s
         while True:
             if condition():
                 return
+            gone = [p for p in needs if not p.alive()]
+            if gone:
+                if condition():  # it may have done its part just before exiting
+                    return
+                raise WaitTimeoutError(f'{gone[0].name} exited (rc={gone[0].returncode}) while '
+                                       f'waiting for {what}\n{self.dump()}')
             if time.monotonic() >= deadline:
                 raise WaitTimeoutError(f'timed out after {timeout_s} s waiting for {what}\n'
                                   f'{self.dump()}')
             time.sleep(poll_s)
+
+    def wait_for_line(self, proc: Managed, match: Callable[[str], bool], timeout_s: float,
+                      what: str, poll_s: float = 0.02) -> str:
+        """Wait until ``proc`` prints a complete line for which ``match`` holds; return it.
+
+        For a process that announces itself (a port, a path, "ready"): the first such line,
+        without its newline.
+
+        Raises:
+            WaitTimeoutError: no such line within ``timeout_s``, or ``proc`` exited first (the
+                message has the logs).
+        """
+        found: list[str] = []
+        cursor = 0
+
+        def printed() -> bool:
+            nonlocal cursor
+            lines, cursor = proc.lines_since(cursor)
+            found.extend(line for line in lines if match(line))
+            return bool(found)
+
+        self.wait_for(printed, timeout_s, what, poll_s, needs=[proc])
+        return found[0]
 
     def wait_exit(self, proc: Managed, timeout_s: float) -> int:
         """Wait until ``proc`` exits; return its status.

@@ -1,0 +1,86 @@
+"""The process harness: following output, waiting for a line, giving up when a process exits."""
+from __future__ import annotations
+
+import io
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from apf_common.processes import ProcessGroup, WaitTimeoutError
+
+
+def py(code: str) -> list[str]:
+    return [sys.executable, '-c', code]
+
+
+def test_lines_since_reads_only_new_complete_lines(tmp_path: Path) -> None:
+    with ProcessGroup(log_dir=tmp_path) as group:
+        proc = group.start(py('import sys, time\n'
+                              'print("one"); print("two"); sys.stdout.write("thr")\n'
+                              'sys.stdout.flush(); time.sleep(0.5); print("ee")'), 'talker')
+        group.wait_for(lambda: 'thr' in proc.output(), 20.0, 'the partial line')
+        lines, cursor = proc.lines_since()
+        assert lines == ['one', 'two']  # "thr" is not complete yet
+        group.wait_exit(proc, 20.0)
+        rest, end = proc.lines_since(cursor)
+        assert rest == ['three']
+        assert proc.lines_since(end) == ([], end)
+        assert proc.lines_since()[0] == ['one', 'two', 'three']
+
+
+def test_lines_since_without_a_log_file() -> None:
+    with ProcessGroup(relay=io.StringIO()) as group:
+        proc = group.start(py('print("a"); print("b")'), 'talker')
+        group.wait_exit(proc, 20.0)
+        assert proc.relay is not None
+        proc.relay.join(5.0)
+        lines, cursor = proc.lines_since()
+        assert lines == ['a', 'b']
+        assert proc.lines_since(cursor) == ([], cursor)
+
+
+def test_wait_for_line_returns_the_first_matching_line(tmp_path: Path) -> None:
+    with ProcessGroup(log_dir=tmp_path) as group:
+        proc = group.start(py('import time\nprint("starting"); time.sleep(0.3)\n'
+                              'print("port /dev/pts/9"); print("port /dev/pts/10")\n'
+                              'time.sleep(30)'), 'server')
+        line = group.wait_for_line(proc, lambda s: s.startswith('port '), 20.0, 'the port')
+        assert line == 'port /dev/pts/9'
+
+
+def test_wait_for_line_gives_up_at_once_when_the_process_exits(tmp_path: Path) -> None:
+    with ProcessGroup(log_dir=tmp_path) as group:
+        proc = group.start(py('import sys\nprint("no port here"); sys.exit(3)'), 'server')
+        t0 = time.monotonic()
+        with pytest.raises(WaitTimeoutError, match=r'server exited \(rc=3\) while waiting for '
+                                                   r'the port[\s\S]*no port here'):
+            group.wait_for_line(proc, lambda s: s.startswith('port '), 60.0, 'the port')
+        assert time.monotonic() - t0 < 30.0
+
+
+def test_wait_for_line_accepts_a_line_printed_just_before_exit(tmp_path: Path) -> None:
+    with ProcessGroup(log_dir=tmp_path) as group:
+        proc = group.start(py('print("port 5")'), 'server')
+        group.wait_exit(proc, 20.0)
+        assert group.wait_for_line(proc, lambda s: s.startswith('port'), 5.0, 'p') == 'port 5'
+
+
+def test_wait_for_line_times_out_with_the_logs(tmp_path: Path) -> None:
+    with ProcessGroup(log_dir=tmp_path) as group:
+        proc = group.start(py('import time\nprint("still booting", flush=True)\n'
+                              'time.sleep(30)'), 'server')
+        group.wait_for(lambda: 'booting' in proc.output(), 20.0, 'the first line')
+        with pytest.raises(WaitTimeoutError, match=r'timed out after 0.3 s waiting for the port'
+                                                   r'[\s\S]*still booting'):
+            group.wait_for_line(proc, lambda s: s.startswith('port '), 0.3, 'the port')
+
+
+def test_wait_for_needs_ends_the_wait_when_a_needed_process_exits(tmp_path: Path) -> None:
+    with ProcessGroup(log_dir=tmp_path) as group:
+        dies = group.start(py('raise SystemExit(2)'), 'dies')
+        t0 = time.monotonic()
+        with pytest.raises(WaitTimeoutError, match=r'dies exited \(rc=2\)'):
+            group.wait_for(lambda: False, 60.0, 'never', needs=[dies])
+        assert time.monotonic() - t0 < 30.0
+        group.wait_for(lambda: True, 1.0, 'at once', needs=[dies])  # holds: no error
