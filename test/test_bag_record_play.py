@@ -9,7 +9,6 @@
 from __future__ import annotations
 
 import json
-import os
 import random
 import signal
 import subprocess
@@ -113,7 +112,7 @@ def test_signal_mid_stream_leaves_a_complete_bag(procs, tmp_path: Path, signum: 
                  '--period', '0.01'], 'talker')
     procs.wait_for(lambda: len(jsonl(talk_log)) >= 100, 40, '1 s of the 100 Hz stream')
     t_signal_ns = time.monotonic_ns()
-    os.killpg(rec.pid, signum)
+    procs.managed(rec).signal(signum)
     try:
         assert rec.wait(15) == 0, procs.dump()
     except subprocess.TimeoutExpired:

@@ -38,6 +38,11 @@ from apf_bag.typedefs import TypeRegistry
 from mcap.reader import make_reader
 from rosbags.rosbag2 import Reader
 
+# The replayed commands are compared with the recorded ones in real time (0.15 s tube): CPU load
+# from another file beside it shifts them (91 % within tolerance instead of 100 % with a launched
+# mission and a browser test beside it), so tools/run_integration.py runs it alone.
+APF_RUN_ALONE = True
+
 REPO = Path(__file__).resolve().parents[1]
 SAMPLE = REPO / 'src' / 'apf_bag' / 'test' / 'data' / 'sample_run'
 INSTALL = REPO / 'install'

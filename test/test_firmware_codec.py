@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from apf_common.processes import ProcessGroup
 from procs import missing
 
 from apf_base_driver import protocol as p
@@ -27,18 +28,17 @@ VECTORS = json.loads(
     (REPO / 'src' / 'apf_base_driver' / 'test' / 'vectors' / 'protocol_vectors.json').read_text())
 
 
-class CodecCli:
-    """The compiled codec_cli, one line in, one line out."""
+REPLY_S = 30.0  # bound for codec_cli (built with the sanitizers) to answer one request [s]
 
-    def __init__(self, exe: Path) -> None:
-        self.proc = subprocess.Popen([str(exe)], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                     text=True)
+
+class CodecCli:
+    """The compiled codec_cli, one line in, one line out (a harness coprocess)."""
+
+    def __init__(self, group: ProcessGroup, exe: Path) -> None:
+        self.proc = group.start_coprocess([exe], 'codec_cli')
 
     def ask(self, line: str) -> str:
-        assert self.proc.stdin is not None and self.proc.stdout is not None
-        self.proc.stdin.write(line + '\n')
-        self.proc.stdin.flush()
-        return self.proc.stdout.readline().strip()
+        return self.proc.request(line, REPLY_S).strip()
 
     def encode(self, msg: p.Message, seq: int) -> bytes:
         out = self.ask(f'encode {int(msg.TYPE)} {seq} ' + ' '.join(map(str, flatten(msg))))
@@ -72,9 +72,7 @@ class CodecCli:
         return parsed, crc, timeouts
 
     def close(self) -> None:
-        assert self.proc.stdin is not None
-        self.proc.stdin.close()
-        self.proc.wait(5)
+        assert self.proc.close(5.0) == 0, self.proc.output()
 
 
 def flatten(msg: p.Message) -> list[int]:
@@ -99,9 +97,10 @@ def cli(tmp_path_factory: pytest.TempPathFactory) -> Iterator[CodecCli]:
                     '-fsanitize=address,undefined', '-fno-sanitize-recover=all', '-o', str(exe),
                     str(FIRMWARE / 'test' / 'codec_cli.c'), str(FIRMWARE / 'protocol.c')],
                    check=True)
-    c = CodecCli(exe)
-    yield c
-    c.close()
+    with ProcessGroup(log_dir=exe.parent) as group:  # its stderr (sanitizers): codec_cli.log
+        c = CodecCli(group, exe)
+        yield c
+        c.close()
 
 
 def test_crc_check_value(cli: CodecCli) -> None:

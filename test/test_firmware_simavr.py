@@ -12,7 +12,6 @@ gcc-avr/simavr cannot be installed.
 from __future__ import annotations
 
 import itertools
-import os
 import signal
 import subprocess
 import sys
@@ -325,7 +324,7 @@ def run_driver_node_against(mcu: SimMcu, link: Path, procs: ProcessGroup) -> Non
         m = moving['motors'][i]
         assert m['rising'] > 0 and (m['position'] > 0) == (r > 0), (i, r, m)
     # driver_node dies without a word: the firmware's watchdog must stop the motors
-    os.killpg(driver.pid, signal.SIGKILL)
+    procs.managed(driver).signal(signal.SIGKILL)
     driver.wait(10)
 
     def at_rest() -> bool:

@@ -45,18 +45,9 @@ cat "$robot_log"
 echo "== integration tests (separate processes over DDS on loopback)"
 # One pytest process per file: in-process rclpy state (contexts, executors) never leaks from one
 # file's tests into another's, and a crash is pinned to its file. Every file runs; any failure fails.
+# APF_TEST_JOBS (default 2) files at a time, each in its own ROS domain (tools/run_integration.py).
 # The set-up installs every tool these tests need (gcc, simavr, chromium): here a missing one
 # fails its test instead of skipping it (test/procs.py: missing()).
 export APF_REQUIRE_ALL_TESTS=${APF_REQUIRE_ALL_TESTS:-1}
-failed=()
-for f in test/test_*.py; do
-  echo "-- $f"
-  t0=$SECONDS
-  python -m pytest "$f" -q -p no:cacheprovider --durations=5 || failed+=("$f")
-  echo "-- $f: $((SECONDS - t0)) s"
-done
-if [ ${#failed[@]} -gt 0 ]; then
-  echo "== FAILED integration test files: ${failed[*]}" >&2
-  exit 1
-fi
+python tools/run_integration.py
 echo "== all tests passed"

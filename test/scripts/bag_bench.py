@@ -6,18 +6,20 @@ For each image size: a publisher sends bgr8 images (reliable, depth 100) at ``--
 ``--seconds``; the recorder (mcap) records them. Reported: messages recorded / sent, the
 recorder's CPU time per second of recording (user+system from /proc), and the bag size. Then the
 bag is played back as fast as possible (``--rate 0``) to a subscriber, which reports how many
-arrived and the wall time. Runs on a private ROS domain.
+arrived and the wall time. Runs on a private ROS domain; the recorder and the listener run under
+the stack's harness (:mod:`apf_common.processes`).
 """
 from __future__ import annotations
 
 import argparse
 import os
-import signal
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+from apf_common.processes import ProcessGroup
 
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / 'tools'))
@@ -64,9 +66,24 @@ print(got[0], last[0] - first[0], flush=True)
 '''
 
 
+RECORDER_STOP_S = 30.0  # bound for the recorder to close its bag after SIGTERM [s]
+LISTENER_UP_S = 60.0  # bound for the listener to subscribe [s]
+LISTENER_DONE_S = 90.0  # bound for the listener to report after the play [s]
+
+
 def cpu_s(pid: int) -> float:
     fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def is_count(line: str) -> bool:
+    """The listener's last line: messages received and the span they arrived in [s]."""
+    words = line.split()
+    try:
+        int(words[0]), float(words[1])
+    except (ValueError, IndexError):
+        return False
+    return len(words) == 2
 
 
 def main() -> int:
@@ -79,34 +96,31 @@ def main() -> int:
     env = dict(os.environ, ROS_DOMAIN_ID=str(res.domain_id),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
     rows = []
-    with tempfile.TemporaryDirectory() as tmp:
+    with tempfile.TemporaryDirectory() as tmp, ProcessGroup(env, Path(tmp) / 'logs') as group:
         for size in ns.sizes:
             w, h = (int(x) for x in size.split('x'))
             bag = Path(tmp) / f'bench_{size}'
-            rec = subprocess.Popen([sys.executable, '-m', 'apf_bag', 'record', '-o',
-                                    str(bag), '/camera/image_raw'], env=env,
-                                   stderr=subprocess.PIPE, text=True)
+            rec = group.start([sys.executable, '-m', 'apf_bag', 'record', '-o', bag,
+                               '/camera/image_raw'], f'record_{size}')
             talker = subprocess.run([sys.executable, '-c', TALKER, str(w), str(h), str(ns.rate),
                                      str(ns.seconds)], env=env, capture_output=True, text=True,
                                     check=True)
             sent = int(talker.stdout.split()[0])
             cpu = cpu_s(rec.pid)
-            rec.send_signal(signal.SIGTERM)
-            _, err = rec.communicate(timeout=30)
-            line = next(x for x in err.splitlines() if x.startswith('recorded '))
+            if group.stop(rec, timeout_s=RECORDER_STOP_S) != 0:
+                raise SystemExit(f'bag_bench: the recorder failed\n{group.dump()}')
+            line = next(x for x in rec.lines_since()[0] if x.startswith('recorded '))
             recorded = int(line.split()[1])
             size_mb = sum(f.stat().st_size for f in bag.iterdir()) / 1e6
-            lis = subprocess.Popen([sys.executable, '-c', LISTENER, str(recorded)], env=env,
-                                   stdout=subprocess.PIPE, text=True)
-            assert lis.stdout is not None
-            lis.stdout.readline()
+            lis = group.start([sys.executable, '-c', LISTENER, str(recorded)], f'listen_{size}')
+            group.wait_for_line(lis, lambda s: s == 'ready', LISTENER_UP_S, 'the listener')
             t0 = time.monotonic()
             subprocess.run([sys.executable, '-m', 'apf_bag', 'play', str(bag),
                             '--rate', '0', '--wait-for-subscribers', '30', '--delay', '0.3'],
                            env=env, check=True, capture_output=True)
             play_s = time.monotonic() - t0 - 0.3
-            out, _ = lis.communicate(timeout=90)
-            got, span = out.split()[:2]
+            group.wait_exit(lis, LISTENER_DONE_S)
+            got, span = group.wait_for_line(lis, is_count, 5.0, 'the count').split()
             rows.append((size, ns.rate, sent, recorded, cpu / ns.seconds, size_mb,
                          int(got), float(span), play_s))
     res.release()

@@ -7,7 +7,8 @@ the demo's topics, without ``/camera/image_raw`` unless ``--images``), on a priv
 The recorder's CPU time is read from ``/proc/PID/stat`` (utime + stime) at the moment it has
 subscribed to every topic and when the mission ends; the table gives CPU seconds per wall second
 of that window as a percentage of one core, the messages it recorded per second, and the same
-share over the recorder's whole life up to the end of the mission (start-up included).
+share over the recorder's whole life up to the end of the mission (start-up included). The
+processes run under the stack's harness (:mod:`apf_common.processes`).
 """
 from __future__ import annotations
 
@@ -16,11 +17,12 @@ import os
 import re
 import shutil
 import signal
-import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+from apf_common.processes import ProcessGroup, WaitTimeoutError
 
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / 'tools'))
@@ -29,20 +31,7 @@ import demo  # noqa: E402
 import ros_domain  # noqa: E402
 
 TICK = os.sysconf('SC_CLK_TCK')
-
-
-def stop(proc: subprocess.Popen[bytes], sig: int = signal.SIGTERM, timeout_s: float = 8.0) -> None:
-    """Signal ``proc``'s process group (it was started in its own session); SIGKILL if it stays."""
-    if proc.poll() is not None:
-        return
-    try:
-        os.killpg(proc.pid, sig)
-        proc.wait(timeout_s)
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait()
-    except ProcessLookupError:
-        pass
+STOP_S = 8.0  # bound between the stop signal and SIGKILL [s]
 
 
 def cpu_s(pid: int) -> float:
@@ -59,49 +48,37 @@ def run_once(world: Path, images: bool, timeout_s: float,
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain.domain_id), PYTHONUNBUFFERED='1')
     tmp = Path(tempfile.mkdtemp(prefix='apf-bagcpu-'))
     topics = [t for t in demo.RECORDED if images or t != '/camera/image_raw']
-    procs: list[subprocess.Popen[bytes]] = []
-
-    def start(cmd: list[str], log: str) -> subprocess.Popen[bytes]:
-        with (tmp / log).open('wb') as f:
-            p = subprocess.Popen(cmd, env=env, stdout=f, stderr=subprocess.STDOUT,
-                                 start_new_session=True)
-        procs.append(p)
-        return p
-
+    group = ProcessGroup(env, tmp)  # logs: record.log, launch.log, monitor.log
     try:
         t_start = time.monotonic()
         prof = ['-m', 'cProfile', '-o', str(profile)] if profile else []
-        rec = start([sys.executable, *prof, '-m', 'apf_bag', 'record', '-o', str(tmp / 'bag'), '-s',
-                     'mcap', '-t', *topics], 'record.log')
-        launch = start([sys.executable, '-m', 'apf_bringup.launch', 'sim', f'world:={world}',
-                        'method:=robust', f'mcu_link:={tmp / "mcu"}'], 'launch.log')
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline:
-            log = (tmp / 'record.log').read_text(errors='replace')
-            if sum(f'recording {t} ' in log for t in topics) == len(topics):
-                break
-            if launch.poll() is not None:
-                raise SystemExit('bag_cpu: the launch ended early:\n'
-                                 + (tmp / 'launch.log').read_text(errors='replace')[-2000:])
-            time.sleep(0.05)
-        else:
-            raise SystemExit('bag_cpu: the recorder did not subscribe to every topic:\n'
-                             + (tmp / 'record.log').read_text(errors='replace')[-2000:])
+        rec = group.start([sys.executable, *prof, '-m', 'apf_bag', 'record', '-o', tmp / 'bag',
+                           '-s', 'mcap', '-t', *topics], 'record')
+        launch = group.start_launch(['sim', f'world:={world}', 'method:=robust',
+                                     f'mcu_link:={tmp / "mcu"}'], 'launch')
+
+        def subscribed() -> bool:
+            log = rec.output()
+            return sum(f'recording {t} ' in log for t in topics) == len(topics)
+        try:
+            group.wait_for(subscribed, 60, 'the recorder to subscribe to every topic',
+                           poll_s=0.05, needs=[launch, rec])
+        except WaitTimeoutError as e:
+            raise SystemExit(f'bag_cpu: {e}') from None
         monitor_exe = REPO / 'install' / 'apf_bringup' / 'lib' / 'apf_bringup' / 'mission_monitor'
         t0, c0 = time.monotonic(), cpu_s(rec.pid)
-        monitor = start([str(monitor_exe), '--ros-args', '-p', f'world_file:={world}',
-                         '-p', f'output_dir:={tmp}', '-p', f'timeout_s:={timeout_s}'],
-                        'monitor.log')
-        monitor.wait(timeout_s + 30)
+        monitor = group.start([monitor_exe, '--ros-args', '-p', f'world_file:={world}',
+                               '-p', f'output_dir:={tmp}', '-p', f'timeout_s:={timeout_s}'],
+                              'monitor')
+        group.wait_exit(monitor, timeout_s + 30)
         t1, c1 = time.monotonic(), cpu_s(rec.pid)
         load = os.getloadavg()[0]
         life = t1 - t_start
-        stop(rec, signal.SIGINT)
-        m = re.search(r'recorded (\d+) messages', (tmp / 'record.log').read_text(errors='replace'))
+        group.stop(rec, signal.SIGINT, STOP_S)
+        m = re.search(r'recorded (\d+) messages', rec.output())
         return t1 - t0, c1 - c0, int(m.group(1)) if m else -1, load, life, c1
     finally:
-        for p in reversed(procs):
-            stop(p)
+        group.stop_all(timeout_s=STOP_S)
         domain.release()
         shutil.rmtree(tmp, ignore_errors=True)
 

@@ -7,19 +7,20 @@ from the pose on /odom; detector_node and planner_node (method ``--method``) run
 defaults; bag_kinematic_base.py integrates /cmd_vel into /odom. The recorder writes
 /camera/image_raw, /camera/camera_info, /odom (the replay inputs) and /apf/detections, /cmd_vel,
 /apf/status (the outputs the regression test compares) into a zstd-compressed MCAP bag, for
-``--duration`` seconds after the first detection, or until the planner reports REACHED.
+``--duration`` seconds after the first detection, or until the planner reports REACHED. The
+processes run under the stack's harness (:mod:`apf_common.processes`), logging to ``--logs``.
 """
 from __future__ import annotations
 
 import argparse
 import json
 import os
-import signal
-import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+from apf_common.processes import ProcessGroup
 
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / 'tools'))
@@ -30,6 +31,7 @@ INSTALL = REPO / 'install'
 TOPICS = ['/camera/image_raw', '/camera/camera_info', '/odom', '/apf/detections', '/cmd_vel',
           '/apf/status']
 CAMERA = {'width': 320, 'height': 240, 'fps': 10.0}
+STOP_S = 10.0  # bound between SIGTERM and SIGKILL [s]
 
 
 def node_cmd(pkg: str, exe: str, params: dict[str, object]) -> list[str]:
@@ -52,29 +54,16 @@ def main() -> int:
     reservation = ros_domain.reserve()
     env = dict(os.environ, ROS_DOMAIN_ID=str(reservation.domain_id),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
-    logs = ns.logs
-    logs.mkdir(parents=True, exist_ok=True)
-    procs: dict[str, subprocess.Popen[bytes]] = {}
+    group = ProcessGroup(env, ns.logs)  # <logs>/<name>.log
 
-    def start(name: str, cmd: list[str]) -> subprocess.Popen[bytes]:
-        with (logs / f'{name}.log').open('wb') as out:
-            procs[name] = subprocess.Popen(cmd, env=env, stdout=out, stderr=subprocess.STDOUT,
-                                           start_new_session=True)
-        return procs[name]
+    def start(name: str, cmd: list[str]) -> None:
+        group.start(cmd, name)
 
     def log(name: str) -> str:
-        return (logs / f'{name}.log').read_text(errors='replace')
+        return group.get(name).output()
 
     def stop(name: str) -> int:
-        p = procs[name]
-        if p.poll() is None:
-            os.killpg(p.pid, signal.SIGTERM)
-            try:
-                p.wait(10)
-            except subprocess.TimeoutExpired:
-                os.killpg(p.pid, signal.SIGKILL)
-                p.wait()
-        return p.returncode
+        return group.stop(group.get(name), timeout_s=STOP_S)
 
     try:
         start('recorder', [sys.executable, '-m', 'apf_bag', 'record', '-o',
@@ -99,8 +88,7 @@ def main() -> int:
             time.sleep(1.0)
         rc = stop('recorder')
     finally:
-        for name in reversed(list(procs)):
-            stop(name)
+        group.stop_all(timeout_s=STOP_S)
         reservation.release()
     (ns.out / 'README.md').write_text(
         '# Sample run (made by test/scripts/bag_make_sample.py)\n\n'

@@ -29,6 +29,7 @@ from apf_base_driver.link import SerialLink, SimLink
 from apf_common import cli
 
 MOCK_UP_S = 30.0  # bound for mock_mcu to print its pty path [s]
+CODEC_REPLY_S = 30.0  # bound for the C codec_cli to answer one request [s]
 
 
 def _pct(xs: list[float], q: float) -> float:
@@ -267,22 +268,19 @@ def c_decoder_agreement(n: int, seed: int = 18) -> tuple[int, int, str]:
     fw = Path(__file__).resolve().parents[1] / 'firmware'
     if cc is None or not (fw / 'protocol.c').exists():
         return 0, 0, 'skipped: no C compiler or firmware source'
-    with tempfile.TemporaryDirectory() as tmp:
+    with tempfile.TemporaryDirectory() as tmp, ProcessGroup() as group:
         exe = Path(tmp) / 'codec_cli'
         subprocess.run([cc, '-std=c99', '-O2', '-o', str(exe), str(fw / 'test' / 'codec_cli.c'),
                         str(fw / 'protocol.c')], check=True)
-        proc = subprocess.Popen([str(exe)], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                text=True)
-        assert proc.stdin is not None and proc.stdout is not None
+        codec = group.start_coprocess([exe], 'codec_cli')
         rng = random.Random(seed)
         bad = 0
         for _ in range(n):
             chunks, _ = fuzz.random_chunks(rng)
             ms = [(round(t * 1000), data) for t, data in chunks]
             end = ms[-1][0] + 1000
-            proc.stdin.write(f'timed {end} ' + ' '.join(f'{t} {d.hex()}' for t, d in ms) + '\n')
-            proc.stdin.flush()
-            c_out = proc.stdout.readline().strip()
+            c_out = codec.request(f'timed {end} ' + ' '.join(f'{t} {d.hex()}' for t, d in ms),
+                                  CODEC_REPLY_S).strip()
             dec = p.Decoder(p.MCU_INTERBYTE_TIMEOUT_S)
             frames: list[p.Frame] = []
             for t, data in ms:
@@ -293,8 +291,7 @@ def c_decoder_agreement(n: int, seed: int = 18) -> tuple[int, int, str]:
                 f' {v}' for v in _flat(f.msg)) + ' |' for f in frames)
             py += f'end {dec.crc_errors} {dec.timeouts}'
             bad += py != c_out
-        proc.stdin.close()
-        proc.wait(5)
+        codec.close(5.0)
     return n, bad, ''
 
 

@@ -4,7 +4,8 @@ Used by the launch runner (:mod:`apf_bringup.launch`), the integration tests (``
 and the package tests that start nodes, ``make demo`` (``tools/demo.py``), ``make bench``
 (``tools/bench_e2e.py``, ``tools/bench_cpu.py``) and the packages' own benchmarks
 (``apf_base_driver.bench``/``bench_cpu``, ``apf_vision.bench``/``bench_mission``). It lives in
-apf_common, the package every other one depends on, so none of them starts processes its own way::
+apf_common, the package every other one depends on, so none of them starts processes its own way
+(``src/apf_common/test/test_one_process_harness.py`` keeps it so)::
 
     with ProcessGroup(env, log_dir) as group:
         launch = group.start_launch(['sim', 'world:=/w.yaml', 'method:=robust'])
@@ -15,11 +16,20 @@ apf_common, the package every other one depends on, so none of them starts proce
 Every process gets its output in ``log_dir/<name>.log`` (or, with ``relay``, each line prefixed
 ``[name]`` on a shared stream, as ``ros2 launch`` prints). Waits are on conditions with a time
 bound; a timeout raises :class:`WaitTimeoutError` carrying the tail of every log. No rclpy.
+
+A program driven request/reply over its stdin/stdout (a *coprocess*: the firmware's C codec in
+the tests and the driver's benchmark) is a :class:`Coprocess`, started and stopped the same way::
+
+    with ProcessGroup(log_dir=tmp) as group:
+        codec = group.start_coprocess([exe], 'codec_cli')
+        crc = codec.request('crc 313233343536373839', timeout_s=30.0)  # one line each way
 """
 from __future__ import annotations
 
 import os
+import queue
 import re
+import select
 import signal
 import subprocess
 import sys
@@ -28,9 +38,10 @@ import time
 from collections.abc import Callable, Collection, Mapping, Sequence
 from pathlib import Path
 from types import TracebackType
-from typing import IO
+from typing import IO, NoReturn
 
 STOP_TIMEOUT_S = 5.0  # default bound between SIGTERM and SIGKILL [s]
+REPLY_TIMEOUT_S = 30.0  # default bound for a coprocess to take a request and answer it [s]
 _STARTED = re.compile(r'^\[launch\] started (\S+) pid (\d+):', re.M)
 
 
@@ -114,6 +125,141 @@ class Managed:
         except ProcessLookupError:
             pass
 
+    def _release(self) -> None:
+        """After the process exited: let its output thread finish (bounded)."""
+        if self.relay is not None:
+            self.relay.join(1.0)
+
+
+class Coprocess(Managed):
+    """A process driven request/reply: one line to its stdin, one line back from its stdout.
+
+    Started by :meth:`ProcessGroup.start_coprocess`; the group stops it like every other process,
+    or :meth:`close` ends its input first. Its stderr is its :meth:`output` (the log file, the
+    relay; kept in memory when the group has no log directory), and comes with every error.
+    """
+
+    def __init__(self, name: str, popen: subprocess.Popen[bytes], log_path: Path | None,
+                 own_group: bool) -> None:
+        super().__init__(name, popen, log_path, own_group)
+        assert popen.stdin is not None
+        os.set_blocking(popen.stdin.fileno(), False)  # a request is written under its bound
+        self._replies: queue.Queue[str | None] = queue.Queue()  # None: its stdout closed
+        self._out_of_step: str | None = None  # why the replies no longer match the requests
+        self._reader = threading.Thread(target=self._read_replies, daemon=True)
+        self._reader.start()
+
+    def _read_replies(self) -> None:
+        stream = self.popen.stdout
+        assert stream is not None
+        try:
+            for raw in iter(stream.readline, b''):
+                self._replies.put(raw.decode(errors='replace').rstrip('\n'))
+        finally:
+            stream.close()
+            self._replies.put(None)
+
+    def request(self, line: str, timeout_s: float = REPLY_TIMEOUT_S) -> str:
+        """Send ``line`` (a newline is added); return the line it prints in reply (no newline).
+
+        ``timeout_s`` bounds writing the request and waiting for the reply together.
+
+        Raises:
+            ValueError: ``line`` has a newline in it (it would be two requests).
+            WaitTimeoutError: no reply within ``timeout_s``, or the process exited (or closed
+                its stdout) first; the message has its exit status and stderr. The replies are
+                then out of step with the requests, so every later request raises at once.
+        """
+        if '\n' in line:
+            raise ValueError(f'a request is one line: {line[:80]!r}')
+        if self._out_of_step is not None:
+            raise WaitTimeoutError(f'{self.name} is out of step since: {self._out_of_step}\n'
+                                   f'{self._stderr()}')
+        what = f'the reply of {self.name} to {_abridged(line)}'
+        deadline = time.monotonic() + timeout_s
+        if not self._write((line + '\n').encode(), deadline):
+            if self.popen.poll() is None:
+                self._out_of_step = (f'timed out after {timeout_s} s: {self.name} did not read '
+                                     f'{_abridged(line)}')
+                raise WaitTimeoutError(f'{self._out_of_step}\n{self._stderr()}')
+            self._gone(what)
+        try:
+            reply = self._replies.get(timeout=max(0.0, deadline - time.monotonic()))
+        except queue.Empty:
+            self._out_of_step = f'timed out after {timeout_s} s waiting for {what}'
+            raise WaitTimeoutError(f'{self._out_of_step}\n{self._stderr()}') from None
+        if reply is None:
+            self._gone(what)
+        return reply
+
+    def close(self, timeout_s: float = STOP_TIMEOUT_S) -> int:
+        """End its input (EOF) and wait until it exits; return its status.
+
+        Raises:
+            WaitTimeoutError: still running after ``timeout_s`` (the group stops it).
+        """
+        self._close_input()
+        try:
+            code = self.popen.wait(timeout_s)
+        except subprocess.TimeoutExpired:
+            raise WaitTimeoutError(f'{self.name} still running {timeout_s} s after the end of '
+                                   f'its input\n{self._stderr()}') from None
+        self._release()
+        return code
+
+    def _write(self, data: bytes, deadline: float) -> bool:
+        """Write all of ``data`` by ``deadline``; False if it cannot (gone, or not reading)."""
+        stdin = self.popen.stdin
+        if stdin is None or stdin.closed:
+            return False
+        fd = stdin.fileno()
+        view = memoryview(data)
+        while view:
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                return False
+            _, writable, _ = select.select([], [fd], [], min(remaining, 0.5))
+            if not writable:
+                continue
+            try:
+                view = view[os.write(fd, view):]
+            except BlockingIOError:
+                continue
+            except (BrokenPipeError, ConnectionResetError):
+                return False
+        return True
+
+    def _gone(self, what: str) -> NoReturn:
+        self._close_input()
+        try:
+            code: int | None = self.popen.wait(1.0)
+        except subprocess.TimeoutExpired:
+            code = None
+        if self.relay is not None:
+            self.relay.join(1.0)  # the rest of its stderr
+        state = 'closed its stdout' if code is None else f'exited (rc={code})'
+        self._out_of_step = f'{self.name} {state} while waiting for {what}'
+        raise WaitTimeoutError(f'{self._out_of_step}\n{self._stderr()}')
+
+    def _stderr(self, tail_chars: int = 4000) -> str:
+        return f'--- {self.name} stderr (pid {self.pid}) ---\n{self.output()[-tail_chars:]}'
+
+    def _close_input(self) -> None:
+        if self.popen.stdin is not None and not self.popen.stdin.closed:
+            try:
+                self.popen.stdin.close()
+            except OSError:
+                pass
+
+    def _release(self) -> None:
+        self._close_input()
+        self._reader.join(1.0)
+        super()._release()
+
+
+def _abridged(text: str, limit: int = 120) -> str:
+    return repr(text if len(text) <= limit else text[:limit] + '...')
+
 
 class ProcessGroup:
     """Processes started together and stopped together.
@@ -152,10 +298,7 @@ class ProcessGroup:
         Raises:
             OSError: the executable cannot be started (missing, not executable).
         """
-        name = unique_name(name, {p.name for p in self.procs})
-        full_env = dict(self.env, PYTHONUNBUFFERED='1', **(env or {}))
-        argv = [str(a) for a in cmd]
-        log_path = self.log_dir / f'{name}.log' if self.log_dir is not None else None
+        name, argv, full_env, log_path = self._prepare(cmd, name, env)
         if self.relay is None:
             out: IO[bytes] | int = log_path.open('wb') if log_path else subprocess.DEVNULL
             try:
@@ -176,6 +319,39 @@ class ProcessGroup:
         self.procs.append(proc)
         return proc
 
+    def start_coprocess(self, cmd: Sequence[str | os.PathLike[str]], name: str, *,
+                        env: Mapping[str, str] | None = None,
+                        cwd: str | os.PathLike[str] | None = None) -> Coprocess:
+        """Start ``cmd`` to be driven with :meth:`Coprocess.request` over its stdin/stdout.
+
+        Its stderr goes to ``<log_dir>/<name>.log`` and/or the relay (in memory without a log
+        directory).
+
+        Raises:
+            OSError: the executable cannot be started (missing, not executable).
+        """
+        name, argv, full_env, log_path = self._prepare(cmd, name, env)
+        if log_path is not None:
+            log_path.write_bytes(b'')
+        popen = subprocess.Popen(argv, env=full_env, cwd=cwd, stdin=subprocess.PIPE,
+                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, bufsize=0,
+                                 start_new_session=self.own_groups)
+        proc = Coprocess(name, popen, log_path, self.own_groups)
+        proc.relay = threading.Thread(target=self._relay, args=(proc, popen.stderr, True),
+                                      daemon=True)
+        proc.relay.start()
+        self.procs.append(proc)
+        return proc
+
+    def _prepare(self, cmd: Sequence[str | os.PathLike[str]], name: str,
+                 env: Mapping[str, str] | None,
+                 ) -> tuple[str, list[str], dict[str, str], Path | None]:
+        """A name not taken in the group, the argv, the environment and the log file."""
+        name = unique_name(name, {p.name for p in self.procs})
+        full_env = dict(self.env, PYTHONUNBUFFERED='1', **(env or {}))
+        log_path = self.log_dir / f'{name}.log' if self.log_dir is not None else None
+        return name, [str(a) for a in cmd], full_env, log_path
+
     def start_launch(self, words: Sequence[str], name: str = 'launch', *,
                      env: Mapping[str, str] | None = None) -> Managed:
         """Start the launch runner: ``python -m apf_bringup.launch WORDS...``."""
@@ -188,8 +364,13 @@ class ProcessGroup:
                 self.relay.write(f'[{name}] {text}\n')
                 self.relay.flush()
 
-    def _relay(self, proc: Managed) -> None:
-        stream = proc.popen.stdout
+    def _relay(self, proc: Managed, stream: IO[bytes] | None = None, keep: bool = False,
+               ) -> None:
+        """Copy ``stream`` (default: its stdout) line by line to its log and the relay.
+
+        Without a log file the lines are kept in memory if ``keep`` or :attr:`keep_output`.
+        """
+        stream = proc.popen.stdout if stream is None else stream
         assert stream is not None
         log = proc.log_path.open('a', errors='replace') if proc.log_path else None
         try:
@@ -198,7 +379,7 @@ class ProcessGroup:
                 if log is not None:
                     log.write(line + '\n')
                     log.flush()
-                elif self.keep_output:
+                elif keep or self.keep_output:
                     proc.lines.append(line + '\n')
                 self.say(proc.name, line)
         finally:
@@ -302,8 +483,7 @@ class ProcessGroup:
                 p.signal(signal.SIGKILL)
                 codes[p.name] = p.popen.wait()
         for p in procs:
-            if p.relay is not None:
-                p.relay.join(1.0)
+            p._release()
         return codes
 
     def stop_all(self, sig: int = signal.SIGTERM, timeout_s: float = STOP_TIMEOUT_S,

@@ -84,3 +84,81 @@ def test_wait_for_needs_ends_the_wait_when_a_needed_process_exits(tmp_path: Path
             group.wait_for(lambda: False, 60.0, 'never', needs=[dies])
         assert time.monotonic() - t0 < 30.0
         group.wait_for(lambda: True, 1.0, 'at once', needs=[dies])  # holds: no error
+
+
+# --- coprocesses: one line in, one line out ---------------------------------------------------
+UPPER = ('import sys\n'
+         'print("upper up", file=sys.stderr)\n'
+         'for line in sys.stdin:\n'
+         '    line = line.rstrip("\\n")\n'
+         '    if line == "die":\n'
+         '        print("dying on request", file=sys.stderr); sys.exit(3)\n'
+         '    if line == "mute":\n'
+         '        continue\n'
+         '    print(line.upper())\n'
+         'print("upper saw the end of its input", file=sys.stderr)')
+
+
+def test_coprocess_answers_one_line_per_request(tmp_path: Path) -> None:
+    with ProcessGroup(log_dir=tmp_path) as group:
+        upper = group.start_coprocess(py(UPPER), 'upper')
+        assert upper.request('abc') == 'ABC'
+        assert upper.request('') == ''
+        assert upper.request('x' * 200_000) == 'X' * 200_000  # more than a pipe holds
+        assert [upper.request(f'n{i}') for i in range(50)] == [f'N{i}' for i in range(50)]
+        assert upper.close(20.0) == 0
+        # its stderr is its log; its stdout is the replies only
+        group.wait_for(lambda: 'end of its input' in upper.output(), 20.0, 'the last line')
+        assert (tmp_path / 'upper.log').read_text().splitlines() == [
+            'upper up', 'upper saw the end of its input']
+        with pytest.raises(ValueError, match='one line'):
+            upper.request('two\nlines')
+
+
+def test_coprocess_exit_raises_at_once_with_its_stderr() -> None:
+    with ProcessGroup() as group:  # no log directory: its stderr is kept in memory
+        upper = group.start_coprocess(py(UPPER), 'upper')
+        assert upper.request('ok') == 'OK'
+        t0 = time.monotonic()
+        with pytest.raises(WaitTimeoutError, match=r"upper exited \(rc=3\) while waiting for the "
+                                                   r"reply of upper to 'die'[\s\S]*dying on "
+                                                   r"request"):
+            upper.request('die', timeout_s=60.0)
+        assert time.monotonic() - t0 < 30.0
+        with pytest.raises(WaitTimeoutError, match=r'out of step since: upper exited'):
+            upper.request('again', timeout_s=60.0)
+        assert not upper.alive()
+
+
+def test_coprocess_that_does_not_answer_times_out(tmp_path: Path) -> None:
+    with ProcessGroup(log_dir=tmp_path) as group:
+        upper = group.start_coprocess(py(UPPER), 'upper')
+        group.wait_for(lambda: 'upper up' in upper.output(), 20.0, 'its first line')
+        with pytest.raises(WaitTimeoutError, match=r"timed out after 0.3 s waiting for the reply "
+                                                   r"of upper to 'mute'[\s\S]*upper up"):
+            upper.request('mute', timeout_s=0.3)
+        # a late reply would now answer the wrong request: every later one fails
+        with pytest.raises(WaitTimeoutError, match='out of step'):
+            upper.request('abc')
+        assert upper.alive()
+    assert not upper.alive()  # the group stopped it
+
+
+def test_coprocess_that_does_not_read_times_out_writing(tmp_path: Path) -> None:
+    with ProcessGroup(log_dir=tmp_path) as group:
+        sleeper = group.start_coprocess(py('import time\ntime.sleep(60)'), 'sleeper')
+        t0 = time.monotonic()
+        with pytest.raises(WaitTimeoutError, match=r'timed out after 0.5 s: sleeper did not '
+                                                   r'read'):
+            sleeper.request('x' * 4_000_000, timeout_s=0.5)
+        assert time.monotonic() - t0 < 30.0
+        with pytest.raises(WaitTimeoutError, match=r'still running 0.2 s after the end of its '
+                                                   r'input'):
+            sleeper.close(0.2)
+        codes = group.stop_all()
+    assert codes['sleeper'] < 0 and not sleeper.alive()
+
+
+def test_coprocess_missing_executable_raises_oserror(tmp_path: Path) -> None:
+    with ProcessGroup(log_dir=tmp_path) as group, pytest.raises(OSError):
+        group.start_coprocess([tmp_path / 'no_such_program'], 'missing')

@@ -3,12 +3,12 @@
 Used by the simulator test (``test/test_firmware_simavr.py``) and the benchmark
 (``bench_firmware.py``). Times that matter are the firmware's own (``STATUS.uptime_ms``) or the
 simulator's CPU cycles (the stats file), never the host's wall clock, so the checks hold on a
-loaded machine where the simulation runs slower than real time.
+loaded machine where the simulation runs slower than real time. The runner is a process of the
+stack's harness (:mod:`apf_common.processes`); its output goes to ``<stats file>.simavr.log``.
 """
 from __future__ import annotations
 
 import json
-import os
 import re
 import select
 import signal
@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 import serial
+from apf_common.processes import ProcessGroup, WaitTimeoutError
 
 from apf_base_driver import protocol as p
 
@@ -26,6 +27,9 @@ FIRMWARE_DIR = Path(__file__).resolve().parents[1]
 REPO = FIRMWARE_DIR.parents[2]
 BUILD = FIRMWARE_DIR / 'build'
 RUNNER = BUILD / 'sim' / 'apf_simavr'
+PTY_UP_S = 10.0  # bound for the runner to print its pty [s]
+STOP_S = 5.0  # bound between SIGTERM and SIGKILL [s]
+_PTY = re.compile(r'^PTY (\S+)$')
 
 
 class SimError(RuntimeError):
@@ -49,15 +53,14 @@ class SimMcu:
     def __init__(self, elf: Path, stats_path: Path, *, board: str = 'uno',
                  runner: Path = RUNNER, link: Path | None = None, connect: bool = True) -> None:
         self.stats_path = stats_path
-        args = [str(runner), '-b', board, '-s', str(stats_path)]
+        args: list[str | Path] = [runner, '-b', board, '-s', stats_path]
         if link is not None:
-            args += ['-l', str(link)]
-        self.proc = subprocess.Popen([*args, str(elf)], stdout=subprocess.PIPE,
-                                     stderr=subprocess.STDOUT)
-        self.log = ''
+            args += ['-l', link]
         self.port: serial.Serial | None = None
+        self.group = ProcessGroup(log_dir=stats_path.parent)
+        self.proc = self.group.start([*args, elf], f'{stats_path.stem}.simavr')
         try:
-            self.port_name = self._wait_for_pty(10.0)
+            self.port_name = self._wait_for_pty(PTY_UP_S)
             if connect:
                 self.connect()
         except BaseException:
@@ -74,22 +77,20 @@ class SimMcu:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
+    @property
+    def log(self) -> str:
+        """What the runner printed so far."""
+        return self.proc.output()
+
     def _wait_for_pty(self, timeout_s: float) -> str:
-        assert self.proc.stdout is not None
-        fd = self.proc.stdout.fileno()
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            ready, _, _ = select.select([fd], [], [], 0.1)
-            if ready:
-                chunk = os.read(fd, 4096).decode(errors='replace')
-                if not chunk:
-                    break
-                self.log += chunk
-                m = re.search(r'^PTY (\S+)$', self.log, re.MULTILINE)
-                if m:
-                    return m.group(1)
-        self.proc.kill()
-        raise SimError(f'apf_simavr did not open its pty:\n{self.log}')
+        try:
+            line = self.group.wait_for_line(self.proc, lambda s: bool(_PTY.match(s)), timeout_s,
+                                            'its pty')
+        except WaitTimeoutError as e:
+            raise SimError(f'apf_simavr did not open its pty: {e}') from None
+        m = _PTY.match(line)
+        assert m is not None
+        return m.group(1)
 
     def connect(self) -> None:
         """Open the pty (when another program, e.g. driver_node, is done with it)."""
@@ -174,8 +175,8 @@ class SimMcu:
         ``sig=signal.SIGUSR2`` also restarts the step-period minimum/maximum.
         """
         before = self.stats_path.stat().st_mtime_ns if self.stats_path.exists() else 0
-        if self.proc.poll() is None:
-            os.kill(self.proc.pid, sig)
+        if self.proc.alive():
+            self.proc.signal(sig)
             deadline = time.monotonic() + 5.0
             while time.monotonic() < deadline:
                 if self.stats_path.exists() and self.stats_path.stat().st_mtime_ns != before:
@@ -189,16 +190,7 @@ class SimMcu:
         if self.port is not None:
             self.port.close()
             self.port = None
-        if self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                self.proc.wait(5.0)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
-        if self.proc.stdout is not None and not self.proc.stdout.closed:
-            self.log += self.proc.stdout.read().decode(errors='replace')
-            self.proc.stdout.close()
+        self.group.stop_all(timeout_s=STOP_S)
         if not self.stats_path.exists():
             return {}
         data: dict[str, Any] = json.loads(self.stats_path.read_text())
