@@ -44,6 +44,7 @@ from dataclasses import dataclass, field, replace
 from apf_base_driver import kinematics as kin
 from apf_base_driver import protocol as p
 from apf_base_driver.link import ByteLink, LinkError
+from apf_base_driver.mcu_clock import McuClock
 from apf_base_driver.status_check import GateLimits, StatusGate, Verdict
 
 
@@ -106,6 +107,7 @@ class McuReport:
 
     t_s: float  # host receive time [s]
     status: p.Status
+    measured_s: float = math.nan  # when the MCU measured it, host clock (McuClock) [s]
 
 
 @dataclass
@@ -136,6 +138,7 @@ class DriverCore:
         self.params = params or DriverParams()
         self.phase = Phase.DISCONNECTED
         self.odometry = kin.Odometry(kinematics)
+        self.clock = McuClock()  # STATUS uptime → host time of the measurement
         self.stats = _Stats()
         self.events: list[Event] = []
         self.last_report: McuReport | None = None
@@ -533,10 +536,13 @@ class DriverCore:
             if self.odometry.has_reference:
                 self._event('warn', f'odometry baseline: {self.status_gate.last_reason}')
             self.odometry.reset_counters()
-        self.odometry.update(st.position, now_s)
+            self.clock.reset()
+        # Stamped when measured, not when this tick read it (0-20 ms later, more under load).
+        measured = self.clock.stamp(st.uptime_ms, now_s)
+        self.odometry.update(st.position, measured)
         self.odometry.twist = kin.step_rates_to_twist(self.kin, st.rate)
         self._reconcile(st.status_flags, now_s)
-        report = McuReport(now_s, st)
+        report = McuReport(now_s, st, measured)
         self.last_report = report
         return report
 

@@ -25,6 +25,7 @@ from apf_common.node import CallbackGuard, ParamBinding, StartupError, main_for
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
+from rclpy.duration import Duration
 from rclpy.lifecycle import LifecycleState, TransitionCallbackReturn
 from rclpy.lifecycle import Node as LifecycleNode
 from rclpy.service import Service
@@ -272,8 +273,12 @@ class DriverNode(LifecycleNode):
             self._log_events()
         stamp = None
         if reports:
-            stamp = self.get_clock().now().to_msg()
-            self._publish_odom(stamp)
+            ros_now = self.get_clock().now()
+            stamp = ros_now.to_msg()
+            # odom is stamped when the MCU measured it (McuClock), not when this tick read it.
+            age_ns = int(max(0.0, now - reports[-1].measured_s) * 1e9) \
+                if math.isfinite(reports[-1].measured_s) else 0
+            self._publish_odom((ros_now - Duration(nanoseconds=age_ns)).to_msg())
         # base/state is for people and tests: only when someone listens.
         if self._pub_state.get_subscription_count():
             self._publish_state(stamp or self.get_clock().now().to_msg())

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import enum
 import math
+import re
 from collections import deque
 from dataclasses import asdict, dataclass, field
 from typing import Any
@@ -93,6 +94,10 @@ AT_REST_MPS = 0.02
 _VELOCITY_SPAN_S = 0.1
 # Object paths in track.json: one point per this much world time [s].
 _OBJECT_SAMPLE_S = 0.1
+# The planner's status details kept for track.json: a new entry when the state or the detail's
+# words change (its numbers, such as "turned 40° of 360°", do not count), at most this many.
+MAX_STATUS_CHANGES = 1000
+_NUMBER = re.compile(r'[-+]?\d+(\.\d+)?')
 
 
 @dataclass
@@ -152,6 +157,9 @@ class MissionTracker:
         self.planner_detail = ''
         self.method = ''
         self.states_seen: list[str] = []
+        # (t, state, detail) at each change of state or of the detail's words (track.json).
+        self.status_changes: list[tuple[float, str, str]] = []
+        self._status_key = ('', '')
         self.t_start_s: float | None = None
         self.t_end_s: float | None = None
         self.pose = world.start
@@ -242,6 +250,10 @@ class MissionTracker:
         self.planner_state, self.planner_detail, self.method = name, detail, method
         if not self.states_seen or self.states_seen[-1] != name:
             self.states_seen.append(name)
+        key = (name, _NUMBER.sub('#', detail))
+        if key != self._status_key and len(self.status_changes) < MAX_STATUS_CHANGES:
+            self._status_key = key
+            self.status_changes.append((round(t_s, 3), name, detail))
         if name == 'MOVING' and self.t_start_s is None:
             self.t_start_s = t_s
         c, s = math.cos(self.world.start.yaw), math.sin(self.world.start.yaw)

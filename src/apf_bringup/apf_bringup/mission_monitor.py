@@ -167,6 +167,8 @@ class MissionMonitor(Node):
         if self.output_dir is not None:
             track = {'path': [asdict(s) for s in self.tracker.path],
                      'forces': [asdict(s) for s in self.tracker.forces],
+                     'status': [{'t_s': t, 'state': st, 'detail': d}
+                                for t, st, d in self.tracker.status_changes],
                      'objects': self.tracker.objects}
             try:
                 self.output_dir.mkdir(parents=True, exist_ok=True)

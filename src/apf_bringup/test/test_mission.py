@@ -14,6 +14,8 @@ from apf_bringup.mission import (
 )
 from apf_common.world import Pose2D, load_world, parse_world
 
+from apf_bringup import mission
+
 WORLDS = Path(__file__).resolve().parents[2] / 'apf_common' / 'worlds'
 FP = Footprint(0.32, 0.36)
 
@@ -90,6 +92,26 @@ def test_forces_are_rotated_into_the_world() -> None:
     t = world([0.5, 1.0, math.pi / 2], [])
     t.on_status(0.0, 1, 'robust', '', ((1.0, 0.0), (0.0, 0.0), (1.0, 0.0)))
     assert t.forces[0].total == pytest.approx((0.0, 1.0))
+
+
+def test_status_changes_keep_each_new_state_or_wording_not_each_number() -> None:
+    """track.json's status history: the details that explain a run, bounded."""
+    t = world([0.5, 1.0, 0.0], [])
+    z = ((0.0, 0.0), (0.0, 0.0), (0.0, 0.0))
+    for i, (state, detail) in enumerate([
+            (1, 'looking before moving: unobserved floor at bearing 38° (odom)'),
+            (1, 'looking before moving: unobserved floor at bearing 41° (odom)'),  # numbers only
+            (1, 'moving'), (1, 'moving'),
+            (7, 'searching for the target: turned 0° of 360°'),
+            (7, 'searching for the target: turned 90.5° of 360°'),
+            (1, 'moving')]):
+        t.on_status(float(i), state, 'robust', detail, z)
+    assert [(round(ts), d) for ts, _, d in t.status_changes] == [
+        (0, 'looking before moving: unobserved floor at bearing 38° (odom)'), (2, 'moving'),
+        (4, 'searching for the target: turned 0° of 360°'), (6, 'moving')]
+    for i in range(3000):   # a detail that changes every message: bounded
+        t.on_status(10.0 + i, 1, 'robust', f'step {"ab"[i % 2]}', z)
+    assert len(t.status_changes) == mission.MAX_STATUS_CHANGES
 
 
 def test_timeout() -> None:

@@ -1,9 +1,13 @@
 """fake_camera_node: renders what the camera sees of a world file, from the robot's pose on /odom.
 
-At ``fps`` it takes a frame: the stamp is the capture time (the node's clock when the frame is
-taken), the robot is drawn at its odometry pose at that time (interpolated between /odom samples,
-extrapolated at most ``odom_extrapolation_max_s`` past the newest; the start pose before any
-/odom), and moving objects of the world file at their position at that time. World pose = start ∘
+At ``fps`` it takes a frame: the stamp is the instant the frame shows, the robot is drawn at its
+odometry pose at that instant and moving objects of the world file at their position then. The
+instant is the capture time (the node's clock), unless /odom is late: the pose is extrapolated
+at most ``odom_extrapolation_max_s`` (30 ms) past the newest /odom, so on a loaded computer the
+frame shows, and is stamped, newest + that bound (:func:`capture_time`; never a pose guessed
+further ahead under a fresh stamp, which made static obstacles seem to move while the robot
+turned). After ``odom_stale_s`` without /odom the base stands (its watchdog stopped it) and
+frames show the capture time again; before any /odom, the start pose. World pose = start ∘
 odom (docs/CONTRACTS.md). World time 0 is ``world_start_s``, or the stamp of the first /odom
 (until then the world stands still).
 
@@ -13,6 +17,7 @@ subscribes to is neither rendered nor sent. The image is rendered into the messa
 """
 from __future__ import annotations
 
+import math
 import time
 from typing import Any
 
@@ -22,6 +27,7 @@ from apf_common.node import CallbackGuard, ParamBinding, main_for
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
+from rclpy.time import Time
 from sensor_msgs.msg import CameraInfo, Image
 
 from apf_vision import qos
@@ -31,6 +37,22 @@ from apf_vision.node_params import FakeCameraParams
 from apf_vision.pose_history import PoseHistory
 from apf_vision.render import Renderer
 from apf_vision.ros_convert import ImageMsgBuffer, camera_info_msg, pose_from_odom
+
+
+def capture_time(now_s: float, newest_odom_s: float | None, max_extrapolation_s: float,
+                 stale_s: float) -> float:
+    """The instant a frame shows [s]: now, unless /odom is late, then newest + the bound.
+
+    The simulated camera knows the robot only from /odom, so a frame cannot honestly show a
+    later instant than the newest pose plus a short extrapolation. When /odom has not come for
+    ``stale_s`` the base is standing (its watchdog stopped it) and the frame shows now again.
+    """
+    if newest_odom_s is None:
+        return now_s
+    late = now_s - newest_odom_s
+    if max_extrapolation_s < late <= stale_s:
+        return newest_odom_s + max_extrapolation_s
+    return now_s
 
 
 def _stamp_s(stamp: Any) -> float:
@@ -64,6 +86,8 @@ class FakeCameraNode(Node):
         self._render_s = 0.0
         self._last_world_t = 0.0
         self._last_odom_age_s = float('nan')
+        self._last_capture_s = -math.inf
+        self._waiting_odom = 0   # ticks skipped: /odom late, the instant already taken
         self._last_diag = (time.monotonic(), 0)
         intr = self._renderer.model.intrinsics
         origin = 'the first /odom' if self._world_start_s is None else f'{self._world_start_s} s'
@@ -113,10 +137,16 @@ class FakeCameraNode(Node):
         if not (want_image or want_info):
             self._idle_ticks += 1
             return
-        now = self.get_clock().now()  # the capture time: the frame shows the world now
-        stamp = now.to_msg()
+        now = self.get_clock().now()
+        t_s = capture_time(now.nanoseconds * 1e-9, self._history.newest_t,
+                           self._binding.values.odom_extrapolation_max_s,
+                           self._binding.values.odom_stale_s)
+        if t_s <= self._last_capture_s:   # /odom late: this instant was taken already
+            self._waiting_odom += 1
+            return
+        self._last_capture_s = t_s
+        stamp = Time(nanoseconds=round(t_s * 1e9), clock_type=now.clock_type).to_msg()
         if want_image:
-            t_s = now.nanoseconds * 1e-9
             odom = self._history.at(t_s)
             pose = self._start if odom is None else self._start.compose(odom)
             newest = self._history.newest_t
@@ -148,6 +178,7 @@ class FakeCameraNode(Node):
             'frames': self._frames, 'rate_hz': f'{rate:.1f}',
             'render_ms_mean': f'{1e3 * self._render_s / max(1, self._frames):.2f}',
             'idle_ticks': self._idle_ticks, 'odom_rejected': self._bad_odom,
+            'frames_waiting_for_odom': self._waiting_odom,
             'odom_age_ms': f'{1e3 * self._last_odom_age_s:.1f}',
             'world_start_s': 'first /odom (not yet)' if self._world_start_s is None
             else f'{self._world_start_s:.3f}',

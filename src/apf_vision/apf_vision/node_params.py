@@ -144,9 +144,14 @@ class FakeCameraParams(MountingParams):
     world_start_s: float = _p(0.0, 'ROS time [s] at which world time is 0 (moving objects of '
                               'the world file start then); 0 = the stamp of the first /odom '
                               'received. Give the mission monitor the same value.', 0.0, 1e11)
-    odom_extrapolation_max_s: float = _p(0.5, 'A frame is rendered from the odometry pose at '
+    odom_extrapolation_max_s: float = _p(0.03, 'A frame is rendered from the odometry pose at '
                                          'its stamp, extrapolated at most this far beyond the '
-                                         'newest /odom [s].', 0.0, 5.0)
+                                         'newest /odom; when /odom is later than that (a loaded '
+                                         'computer), the frame is taken at newest + this, and '
+                                         'stamped so [s].', 0.0, 5.0)
+    odom_stale_s: float = _p(0.5, 'No /odom for this long: the base is taken as standing at '
+                             'its last pose (its watchdog has stopped it) and frames are taken '
+                             'at their capture time again [s].', 0.0, 60.0)
     frame_id: str = _p('camera_optical', 'frame_id of the images.', read_only=True)
     num_threads: int = _p(1, 'OpenCV threads (1 leaves the other cores to the stack).', 1, 16)
 
@@ -172,6 +177,9 @@ class FakeCameraParams(MountingParams):
                 build()
             except ValueError as err:  # WorldError, CameraModelError, RenderOptions' checks
                 errs.append(str(err))
+        if self.odom_stale_s < self.odom_extrapolation_max_s:
+            errs.append(f'odom_stale_s ({self.odom_stale_s}) must be >= '
+                        f'odom_extrapolation_max_s ({self.odom_extrapolation_max_s})')
         return errs
 
 

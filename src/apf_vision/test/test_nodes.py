@@ -1,6 +1,7 @@
 """Node tests: the three nodes in a real rclpy graph inside this process."""
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from collections.abc import Callable, Iterator
@@ -13,7 +14,7 @@ import rclpy
 from apf_common.world import Pose2D, load_world
 from apf_vision.camera_node import CameraNode
 from apf_vision.detector_node import DetectorNode
-from apf_vision.fake_camera_node import FakeCameraNode
+from apf_vision.fake_camera_node import FakeCameraNode, capture_time
 from apf_vision.render import Renderer
 from apf_vision.ros_convert import camera_info_msg, image_msg
 from apf_vision.scenes import default_camera, polar, scene
@@ -77,10 +78,11 @@ def graph() -> Iterator[Graph]:
         g.close()
 
 
-def odom(x: float, y: float, yaw: float, stamp_s: int) -> Odometry:
+def odom(x: float, y: float, yaw: float, stamp_s: float) -> Odometry:
     m = Odometry()
     m.header.frame_id = 'odom'
-    m.header.stamp.sec = stamp_s
+    ns = round(stamp_s * 1e9)
+    m.header.stamp.sec, m.header.stamp.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
     m.pose.pose.position.x, m.pose.pose.position.y = x, y
     m.pose.pose.orientation.z, m.pose.pose.orientation.w = math.sin(yaw / 2), math.cos(yaw / 2)
     return m
@@ -119,6 +121,46 @@ def test_fake_camera_renders_start_pose_before_odom_then_follows_odom(graph: Gra
     stamp = images[-1].header.stamp.sec + images[-1].header.stamp.nanosec * 1e-9
     assert abs(stamp - now) < 1.0  # the capture time, not the odometry's
     assert infos[-1].header.stamp.sec > 1234
+
+
+def test_capture_time_never_past_the_newest_odom_plus_the_bound() -> None:
+    """The instant a frame shows: now; newest /odom + bound while /odom is late; now when stale."""
+    assert capture_time(10.0, None, 0.03, 0.5) == 10.0             # no /odom yet
+    assert capture_time(10.0, 9.99, 0.03, 0.5) == 10.0             # fresh: capture now
+    assert capture_time(10.0, 9.8, 0.03, 0.5) == pytest.approx(9.83)   # late: newest + 30 ms
+    assert capture_time(10.0, 9.4, 0.03, 0.5) == 10.0              # stale: the base stands
+    assert capture_time(10.0, 10.2, 0.03, 0.5) == 10.0             # odom ahead of the clock
+
+
+def test_fake_camera_with_late_odom_stamps_the_instant_it_shows(graph: Graph) -> None:
+    """/odom always 0.2 s old: frames are taken (and stamped) at the newest stamp + 30 ms."""
+    graph.add(FakeCameraNode(context=graph.context, parameter_overrides=[
+        Parameter('world_file', value=str(WORLDS / 'default.yaml')),
+        Parameter('fps', value=30.0)]))
+    images = graph.collect(Image, 'camera/image_raw', qos_profile_sensor_data)
+    diags = graph.collect(DiagnosticArray, '/diagnostics', 10)
+    pub = graph.probe.create_publisher(Odometry, 'odom', 10)
+    graph.spin_until(lambda: pub.get_subscription_count() > 0 and images, 5.0, 'the camera')
+    sent: list[float] = []
+
+    def late_odom() -> None:
+        sent.append(graph.probe.get_clock().now().nanoseconds * 1e-9 - 0.2)
+        pub.publish(odom(0.4, 0.1, 0.3, stamp_s=sent[-1]))
+
+    graph.probe.create_timer(0.02, late_odom)
+
+    def stamp(m: Image) -> float:
+        return m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+
+    def taken_late() -> list[float]:
+        return [stamp(m) for m in images if any(abs(stamp(m) - (t + 0.03)) < 1e-4 for t in sent)]
+
+    graph.spin_until(lambda: len(taken_late()) >= 5, 10.0, 'frames at an odom stamp + 30 ms')
+    stamps = [stamp(m) for m in images]
+    assert all(b > a for a, b in itertools.pairwise(stamps))   # never back, never twice
+    graph.spin_until(lambda: any(
+        int(dict((kv.key, kv.value) for kv in st.values).get('frames_waiting_for_odom', '0')) > 0
+        for d in diags for st in d.status), 5.0, 'ticks skipped while /odom catches up')
 
 
 def test_fake_camera_rejects_bad_world_file_param(graph: Graph, tmp_path: Path) -> None:
