@@ -240,6 +240,37 @@ def test_first_move_outside_the_view_is_a_look_not_a_translation() -> None:
     assert d.detail.startswith('looking') or d.command == ZERO or abs(d.command.wz) > 0.0
 
 
+def test_yielding_to_a_mover_out_of_view_turns_to_look_at_it() -> None:
+    """No free path while a track moves: wait; once the mover is out of view, look at it.
+
+    A mover held where it was last seen never clears the way by waiting (launched fig10 on a
+    loaded machine yielded for 29 s to a static obstacle seen moving, out of view).
+    """
+    ctl = _ctl(look_before_move=False, search_enabled=False)
+    ring = [Detection(ObjectKind.OBSTACLE, 1.5 + 0.32 * math.cos(a), 0.32 * math.sin(a), 0.06,
+                      0.9) for a in np.linspace(-0.6, 0.6, 5)]      # a wall of posts before it
+    ring += [Detection(ObjectKind.OBSTACLE, 1.5 + 0.32 * math.cos(a), 0.32 * math.sin(a), 0.06,
+                       0.9) for a in np.linspace(0.9, 2 * math.pi - 0.9, 8)]
+    target = Detection(ObjectKind.TARGET, 1.5, 0.0, 0.05, 0.9)
+    t, details = 0.0, []
+    for _ in range(160):            # 8 s; the mover walks left out of the ±30° view in ~3 s
+        y = 0.05 + 0.15 * t
+        mover = [Detection(ObjectKind.OBSTACLE, 1.0, y, 0.06, 0.9)] if \
+            math.atan2(y, 1.16 - 0.16) < math.radians(24) else []
+        _feed(ctl, t, 0.0, [target, *ring, *mover])
+        d = ctl.tick(t)
+        details.append((round(t, 2), d.state, d.detail, d.command))
+        t += 0.05
+    yielding = [x for x in details if x[2].startswith('yielding')]
+    assert yielding, details[-5:]
+    assert all(x[1] == PlannerState.MOVING for x in yielding)
+    looks = [x for x in yielding if 'looking at moving track' in x[2]]
+    assert looks, yielding[-3:]
+    assert looks[0][0] >= 2.0                     # after YIELD_LOOK_S of waiting
+    assert all(c.vx == c.vy == 0.0 and c.wz > 0.0 for *_, c in looks[3:])   # turns left to it
+    assert not any(x[1] == PlannerState.TRAPPED for x in details)
+
+
 # ---------------------------------------------------------------------- closed loop
 @pytest.mark.parametrize('drive', ['holonomic', 'differential'])
 def test_wall_hugging_path_stays_inside_only_with_the_boundary(drive: str) -> None:

@@ -44,6 +44,7 @@ from apf_planner_ros.planner.search import (
     LookAhead,
     LookResult,
     Search,
+    look_twist,
 )
 from apf_planner_ros.planner.seen_space import SeenSpace, ViewWedge
 from apf_planner_ros.planner.world_model import (
@@ -134,6 +135,7 @@ class Controller:
         self.look = LookAhead()
         self._lost_at_s: float | None = None  # target ignored until seen after this time
         self._looking: NavOutput | None = None  # navigator output held while looking
+        self._yield_since: float | None = None  # yielding to moving obstacles since [s]
         self._scene_ids: frozenset[int] = frozenset()  # track ids of the last tick
         self._scene_new_s = -math.inf  # when a track last appeared [s]
         # obstacle track id → (x, y, radius, in view) at the last tick
@@ -339,9 +341,14 @@ class Controller:
             self._looking = None
             return look
         self._looking = out
-        step = p.max_angular_accel_radps2 * dt
-        wz = self._last_cmd.wz + max(-step, min(step, look.command.wz - self._last_cmd.wz))
-        return LookResult(Twist2D(0.0, 0.0, wz), looking=True, detail=look.detail)
+        return LookResult(self._turn_limited(look.command.wz, dt), looking=True,
+                          detail=look.detail)
+
+    def _turn_limited(self, wz: float, dt: float) -> Twist2D:
+        """Turn in place at ``wz``, reached from the last command within the yaw acceleration."""
+        step = self.params.max_angular_accel_radps2 * dt
+        last = self._last_cmd.wz
+        return Twist2D(0.0, 0.0, last + max(-step, min(step, wz - last)))
 
     def _note_tracks(self, now_s: float, target: TrackedObject) -> None:
         """Issue 12: note new tracks (SETTLE_S) and un-observe where one was forgotten.
@@ -363,6 +370,8 @@ class Controller:
 
     # A navigator verdict "no way" within this long of a new track is not latched [s].
     SETTLE_S = 1.0
+    # Yielding this long with a moving track out of view: turn to look at it [s].
+    YIELD_LOOK_S = 2.0
 
     def _inside_boundary(self, goal: np.ndarray) -> np.ndarray:
         """A navigation goal the robot can reach inside the boundary (issue 12).
@@ -553,9 +562,20 @@ class Controller:
                 self.world.moving_count():
             # Blocked while obstacles move: wait for the way to clear, do not latch TRAPPED.
             self._navigator.reset()
-            return Decision(PlannerState.MOVING, ZERO, True, f'yielding: no free path while '
-                            f'obstacles move ({out.state.value})', out.forces, direction, pose,
+            if self._yield_since is None:
+                self._yield_since = now_s
+            detail = f'yielding: no free path while obstacles move ({out.state.value})'
+            cmd = ZERO
+            unseen = [o for o in self.world.obstacles() if o.moving and not o.in_view]
+            if unseen and now_s - self._yield_since > self.YIELD_LOOK_S:
+                # A mover out of view is held where it was last seen: waiting will not clear
+                # the way, looking will (it is seen gone, moved on, or standing still).
+                o = min(unseen, key=lambda o: math.hypot(o.x_m - pose.x, o.y_m - pose.y))
+                cmd = self._turn_limited(look_twist(pose, (o.x_m, o.y_m), p).wz, dt)
+                detail = f'{detail}; looking at moving track {o.track_id} out of view'
+            return Decision(PlannerState.MOVING, cmd, True, detail, out.forces, direction, pose,
                             target, dist, len(self.world))
+        self._yield_since = None
         if out.state in (NavState.LOCAL_MINIMUM, NavState.OSCILLATION):
             detail = f'{out.state.value}: {out.detail}'
             if now_s - self._scene_new_s < self.SETTLE_S:
