@@ -26,6 +26,7 @@ WRAP_MS = 1 << 32
 MAX_SKEW = 0.02          # |clock rate − 1| believed at most (resonators: 0.5 %) [1]
 MIN_FIT_SPAN_S = 0.5     # below this span of samples the rate is taken as 1 [s]
 MAX_JUMP_S = 1.0         # an offset change larger than this starts again [s]
+REFIT_EVERY = 25         # samples between two fits (0.5 s at 50 Hz; between, O(1) per sample)
 
 
 class McuClock:
@@ -42,6 +43,9 @@ class McuClock:
         self._last_ms: int | None = None
         self._wraps = 0
         self._last_stamp = -np.inf
+        self._slope = 0.0                   # fitted d(offset)/d(MCU time) [1]
+        self._env: float | None = None      # lower envelope of offset − slope·u [s]
+        self._since_fit = 0
         self.restarts = 0                   # counter went back: estimates dropped
         self.jumps = 0                      # offset jumped by > MAX_JUMP_S: estimates dropped
 
@@ -51,6 +55,8 @@ class McuClock:
         self._o.clear()
         self._last_ms = None
         self._wraps = 0
+        self._env = None
+        self._slope = 0.0
 
     def stamp(self, uptime_ms: int, read_s: float) -> float:
         """When the STATUS with ``uptime_ms`` was measured, in the clock of ``read_s`` [s]."""
@@ -74,18 +80,25 @@ class McuClock:
         while self._u and u - self._u[0] > self.window_s:
             self._u.popleft()
             self._o.popleft()
-        stamp = u + self._offset_at(u)
+        self._since_fit += 1
+        if self._env is None or self._since_fit >= REFIT_EVERY:
+            self._fit()
+        else:   # between fits: the same rate, the envelope lowered by the new sample
+            self._env = min(self._env, o - self._slope * u)
+        stamp = u + self._env + self._slope * u
         stamp = min(read_s, max(stamp, self._last_stamp))
         self._last_stamp = stamp
         return stamp
 
-    def _offset_at(self, u: float) -> float:
-        """The lower envelope's offset at MCU time ``u`` [s]."""
-        if len(self._u) < 3 or self._u[-1] - self._u[0] < MIN_FIT_SPAN_S:
-            return min(self._o)
-        us = np.fromiter(self._u, float, len(self._u)) - u
+    def _fit(self) -> None:
+        """Rate (least squares, clamped) and lower envelope over the window's samples."""
+        self._since_fit = 0
+        us = np.fromiter(self._u, float, len(self._u))
         os_ = np.fromiter(self._o, float, len(self._o))
-        du = us - us.mean()
-        slope = float(du @ (os_ - os_.mean()) / (du @ du))   # least squares
-        slope = max(-MAX_SKEW, min(MAX_SKEW, slope))
-        return float(np.min(os_ - slope * us))
+        slope = 0.0
+        if len(us) >= 3 and us[-1] - us[0] >= MIN_FIT_SPAN_S:
+            du = us - us.mean()
+            slope = float(du @ (os_ - os_.mean()) / (du @ du))
+            slope = max(-MAX_SKEW, min(MAX_SKEW, slope))
+        self._slope = slope
+        self._env = float(np.min(os_ - slope * us))
