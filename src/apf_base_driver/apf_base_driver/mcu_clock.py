@@ -85,6 +85,7 @@ class McuClock:
             self._fit()
         else:   # between fits: the same rate, the envelope lowered by the new sample
             self._env = min(self._env, o - self._slope * u)
+        assert self._env is not None
         stamp = u + self._env + self._slope * u
         stamp = min(read_s, max(stamp, self._last_stamp))
         self._last_stamp = stamp
