@@ -75,8 +75,9 @@ def test_live_page_in_chromium_during_a_mission(procs, tmp_path: Path, browser: 
     page.on('pageerror', lambda e: errors.append(str(e)))
     procs.wait_for(lambda: port_open(page_port), 20.0, 'the page server to listen')
     page.goto(f'http://127.0.0.1:{page_port}/')
-    v = _wait(page, lambda v: v['connected'] and v['state'] == 'MOVING', 40.0,
-              'the page to show MOVING')
+    # MOVING (from /apf/status) can arrive before the first pose is drawn: wait for both.
+    v = _wait(page, lambda v: v['connected'] and v['state'] == 'MOVING' and
+              v['robotPx'] is not None, 40.0, 'the page to show MOVING and draw the robot')
     start_px = v['robotPx']
     assert _robot_pixel_is_drawn(page)
     frames0 = v['frames']
