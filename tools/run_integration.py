@@ -89,8 +89,9 @@ def run(files: list[Path], jobs: int, durations_file: Path, pytest_args: list[st
             for f, p in done:
                 running.remove((f, p))
                 wall = time.monotonic() - started[f.name]
-                durations[f.name] = round(wall, 1)
                 rc = p.returncode
+                if rc == 0:   # a file that failed early says nothing about how long it takes
+                    durations[f.name] = round(wall, 1)
                 status = 'passed' if rc == 0 else f'FAILED (exit {rc})'
                 print(f'-- {f.relative_to(REPO) if f.is_relative_to(REPO) else f}: {status}, '
                       f'{wall:.0f} s', flush=True)
