@@ -4,6 +4,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import run_integration as ri
@@ -33,8 +34,9 @@ def make(tmp: Path, name: str, *, sleep: float = 0.4, alone: bool = False,
     return f
 
 
-def run(tmp: Path, files: list[Path], jobs: int = 2) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, str(RUNNER), '--jobs', str(jobs),
+def run(tmp: Path, files: list[Path], jobs: int = 2, *extra: str,
+        ) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, str(RUNNER), '--jobs', str(jobs), *extra,
                            '--durations-file', str(tmp / 'durations.json'),
                            '--keep-dir', str(tmp / 'keep'), *map(str, files)],
                           check=False, capture_output=True, text=True, timeout=120,
@@ -74,6 +76,16 @@ def test_a_failing_file_fails_the_run_and_the_others_still_run(tmp_path: Path) -
     assert set(intervals(tmp_path)) == {'bad', 'good1', 'good2'}
     assert 'FAILED integration test files' in r.stderr and 'test_bad.py' in r.stderr
     assert 'test_bad.py: FAILED' in r.stdout
+
+
+def test_a_hung_file_is_stopped_and_fails_and_the_others_still_run(tmp_path: Path) -> None:
+    files = [make(tmp_path, 'hung', sleep=600.0), make(tmp_path, 'fine')]
+    t0 = time.monotonic()
+    r = run(tmp_path, files, 2, '--file-timeout-s', '3')
+    assert time.monotonic() - t0 < 60.0
+    assert r.returncode == 1
+    assert 'test_hung.py: FAILED (stopped after 3 s)' in r.stdout, r.stdout
+    assert set(intervals(tmp_path)) == {'fine'}
 
 
 def test_order_alone_first_then_longest_first_unknown_first() -> None:

@@ -11,8 +11,10 @@ the longest), so the lanes end together. A file that says ``APF_RUN_ALONE = True
 level (a measurement that other load would change, e.g. a bag replayed in real time against
 recorded commands) runs with no other file beside it, before the others.
 Each file's output is printed whole when it ends, with its status and wall time; the exit status
-is 1 if any file failed. Processes are started and stopped by the stack's harness
-(:mod:`apf_common.processes`): a signal to this runner stops every pytest still running.
+is 1 if any file failed. A file still running after ``--file-timeout-s`` (30 min) is stopped
+and fails, so a hung test cannot hang ``make test``. Processes are started and stopped by the
+stack's harness (:mod:`apf_common.processes`): a signal to this runner stops every pytest still
+running.
 """
 from __future__ import annotations
 
@@ -58,7 +60,7 @@ def load_durations(path: Path) -> dict[str, float]:
 
 
 def run(files: list[Path], jobs: int, durations_file: Path, pytest_args: list[str],
-        keep_dir: Path) -> int:
+        keep_dir: Path, *, file_timeout_s: float = 1800.0) -> int:
     """Run every file; print each one's output when it ends; 0 when all passed, else 1."""
     keep_dir.mkdir(parents=True, exist_ok=True)
     durations = load_durations(REPO / 'test' / 'durations.json')
@@ -66,6 +68,7 @@ def run(files: list[Path], jobs: int, durations_file: Path, pytest_args: list[st
     queue = order(files, durations)
     failed: list[str] = []
     started: dict[str, float] = {}
+    timed_out: set[str] = set()
     t_all = time.monotonic()
     with tempfile.TemporaryDirectory(prefix='apf-integration-') as tmp, \
             ProcessGroup(log_dir=Path(tmp)) as group:
@@ -82,17 +85,21 @@ def run(files: list[Path], jobs: int, durations_file: Path, pytest_args: list[st
                 proc = group.start(cmd, f.stem, cwd=REPO)
                 started[f.name] = time.monotonic()
                 running.append((f, proc))
-            done = [(f, p) for f, p in running if not p.alive()]
-            if not done:
-                time.sleep(0.2)
-                continue
-            for f, p in done:
+            group.wait_any_exit([p for _, p in running], poll_s=0.2, timeout_s=5.0)
+            for f, p in running:
+                if p.alive() and time.monotonic() - started[f.name] > file_timeout_s:
+                    # a hung file must not hang make test: stopped, reported, failed
+                    group.stop(p)
+                    timed_out.add(f.name)
+            for f, p in [(f, p) for f, p in running if not p.alive()]:
                 running.remove((f, p))
                 wall = time.monotonic() - started[f.name]
                 rc = p.returncode
                 if rc == 0:   # a file that failed early says nothing about how long it takes
                     durations[f.name] = round(wall, 1)
-                status = 'passed' if rc == 0 else f'FAILED (exit {rc})'
+                status = 'passed' if rc == 0 else \
+                    f'FAILED (stopped after {file_timeout_s:.0f} s)' if f.name in timed_out \
+                    else f'FAILED (exit {rc})'
                 print(f'-- {f.relative_to(REPO) if f.is_relative_to(REPO) else f}: {status}, '
                       f'{wall:.0f} s', flush=True)
                 print(p.output(), end='', flush=True)
@@ -127,6 +134,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument('--keep-dir', type=Path, default=REPO / 'log' / 'integration',
                    help="where each file's temporary files and process logs are kept "
                         '(<dir>/<file>/, replaced by its next run)')
+    p.add_argument('--file-timeout-s', type=cli.float_in(1.0, 86400.0), default=1800.0,
+                   help='a file still running after this is stopped and fails [s]')
     p.add_argument('--pytest-arg', action='append', default=[], metavar='ARG',
                    help='one more argument for every pytest (repeatable)')
     a = p.parse_args(argv)
@@ -134,7 +143,8 @@ def main(argv: list[str] | None = None) -> int:
     for f in files:
         if not f.is_file():
             p.error(f'no such test file: {f}')
-    return run(files, a.jobs, a.durations_file, a.pytest_arg, a.keep_dir)
+    return run(files, a.jobs, a.durations_file, a.pytest_arg, a.keep_dir,
+               file_timeout_s=a.file_timeout_s)
 
 
 if __name__ == '__main__':

@@ -26,10 +26,9 @@ robot_pid=$!
 trap 'kill -- -"$robot_pid" 2>/dev/null || true' EXIT  # a failed step stops it too
 
 echo "== colcon test (unit and node tests of every package)"
-# Three packages at a time on two cores: the driver's pty tests mostly wait on the modelled UART.
 t_unit=$SECONDS
 rm -rf build/*/pytest.xml build/*/test_results
-colcon --log-base log test --base-paths src --return-code-on-test-failure --parallel-workers 3 \
+colcon --log-base log test --base-paths src --return-code-on-test-failure \
   --event-handlers console_direct+ --pytest-args -q -p no:cacheprovider
 colcon test-result --test-result-base build --verbose
 python tools/check_test_counts.py build src

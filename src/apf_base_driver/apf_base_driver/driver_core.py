@@ -107,7 +107,7 @@ class McuReport:
 
     t_s: float  # host receive time [s]
     status: p.Status
-    measured_s: float = math.nan  # when the MCU measured it, host clock (McuClock) [s]
+    measured_s: float  # when the MCU measured it, host clock (McuClock) [s]
 
 
 @dataclass

@@ -276,8 +276,7 @@ class DriverNode(LifecycleNode):
             ros_now = self.get_clock().now()
             stamp = ros_now.to_msg()
             # odom is stamped when the MCU measured it (McuClock), not when this tick read it.
-            age_ns = int(max(0.0, now - reports[-1].measured_s) * 1e9) \
-                if math.isfinite(reports[-1].measured_s) else 0
+            age_ns = int(max(0.0, now - reports[-1].measured_s) * 1e9)
             self._publish_odom((ros_now - Duration(nanoseconds=age_ns)).to_msg())
         # base/state is for people and tests: only when someone listens.
         if self._pub_state.get_subscription_count():

@@ -5,6 +5,7 @@ import itertools
 import math
 from dataclasses import replace
 
+import numpy as np
 import pytest
 from apf_base_driver.driver_core import DriverCore, DriverParams, Phase, check_params
 from apf_base_driver.link import ByteLink, LinkError, SimLink
@@ -172,6 +173,26 @@ def test_odometry_follows_a_square_within_1_percent() -> None:
     odo = rig.core.odometry.pose
     assert math.hypot(odo.x - truth.x, odo.y - truth.y) < 0.01 * path
     assert abs(math.remainder(odo.yaw - truth.yaw, 2 * math.pi)) < 0.01
+
+
+def test_odometry_is_stamped_when_the_mcu_measured_it_not_when_a_late_tick_read_it() -> None:
+    """Ticks 0-30 ms late (a loaded host): report times jitter, measurement times do not."""
+    rig = Rig()
+    rng = np.random.default_rng(1)
+    reports = []
+    period = 1.0 / rig.core.params.send_rate_hz
+    for _ in range(600):                       # 12 s of irregular ticks
+        reports += rig.core.tick(rig.clock.t)
+        rig.clock.t += period * 0.5 + float(rng.uniform(0.0, 0.03))
+        rig.sim.advance(rig.clock.t)
+    late = [r for r in reports if r.t_s > 108.0]          # after McuClock's 5 s window
+    assert len(late) > 100
+    truth = np.array([100.0 + r.status.uptime_ms * 1e-3 for r in late])   # the sim's clock
+    read = np.array([r.t_s for r in late]) - truth
+    measured = np.array([r.measured_s for r in late]) - truth
+    assert read.std() > 4e-3                   # what stamping at the read would carry
+    assert measured.std() < 1.5e-3 and np.all(measured <= read + 1e-12)
+    assert np.all(np.diff([r.measured_s for r in late]) >= 0.0)
 
 
 def test_estop_and_clear_estop() -> None:

@@ -26,6 +26,7 @@ the tests and the driver's benchmark) is a :class:`Coprocess`, started and stopp
 """
 from __future__ import annotations
 
+import math
 import os
 import queue
 import re
@@ -449,18 +450,27 @@ class ProcessGroup:
             raise WaitTimeoutError(f'{proc.name} still running after {timeout_s} s\n'
                               f'{self.dump()}') from None
 
-    def wait_any_exit(self, poll_s: float = 0.05, stop: threading.Event | None = None,
-                      ) -> Managed | None:
-        """Block until one process exits (returned) or ``stop`` is set (None)."""
-        while stop is None or not stop.is_set():
-            for p in self.procs:
+    def wait_any_exit(self, procs: Sequence[Managed] | None = None, poll_s: float = 0.05,
+                      timeout_s: float | None = None) -> Managed | None:
+        """Block until one of ``procs`` (default: every process of the group) has exited.
+
+        Returns the first of them (in their order) that has, at once if one already has; None
+        when ``timeout_s`` passes first.
+
+        Raises:
+            ValueError: nothing to wait for (no processes).
+        """
+        watched = self.procs if procs is None else procs
+        if not watched:
+            raise ValueError('wait_any_exit: no processes to wait for')
+        deadline = math.inf if timeout_s is None else time.monotonic() + timeout_s
+        while True:
+            for p in watched:
                 if p.popen.poll() is not None:
                     return p
-            if stop is not None:
-                stop.wait(poll_s)
-            else:
-                time.sleep(poll_s)
-        return None
+            if time.monotonic() >= deadline:
+                return None
+            time.sleep(poll_s)
 
     # --- stopping ----------------------------------------------------------------------------
     def stop(self, proc: Managed, sig: int = signal.SIGTERM,

@@ -162,3 +162,15 @@ def test_coprocess_that_does_not_read_times_out_writing(tmp_path: Path) -> None:
 def test_coprocess_missing_executable_raises_oserror(tmp_path: Path) -> None:
     with ProcessGroup(log_dir=tmp_path) as group, pytest.raises(OSError):
         group.start_coprocess([tmp_path / 'no_such_program'], 'missing')
+
+
+def test_wait_any_exit_returns_the_first_of_the_given_processes_to_end(tmp_path: Path) -> None:
+    with ProcessGroup(log_dir=tmp_path) as group:
+        slow = group.start(py('import time\ntime.sleep(60)'), 'slow')
+        quick = group.start(py('import time\ntime.sleep(0.3)'), 'quick')
+        t0 = time.monotonic()
+        assert group.wait_any_exit([slow, quick]) is quick
+        assert time.monotonic() - t0 < 30.0 and slow.alive()
+        assert group.wait_any_exit() is quick          # already ended: at once
+        with pytest.raises(ValueError, match='no processes'):
+            group.wait_any_exit([])
