@@ -87,7 +87,14 @@ class SimStack:
         self.procs.harness.wait_exit(self.procs.managed(mon), timeout_s + 25.0)
         summary = self.out_dir / 'summary.json'
         assert summary.is_file(), f'no summary (monitor rc {mon.returncode})\n{self.procs.dump()}'
-        return dict(json.loads(summary.read_text()))
+        out = dict(json.loads(summary.read_text()))
+        if out.get('outcome') != 'REACHED':  # the planner's story, for the failure report
+            track = self.out_dir / 'track.json'
+            history = json.loads(track.read_text()).get('status', []) if track.is_file() else []
+            print(f'{self.world}: {out.get("outcome")}; planner status history:')
+            for s in history:
+                print(f'  {s["t_s"]:8.3f} {s["state"]}: {s["detail"]}')
+        return out
 
     def kill(self, name: str, sig: int = signal.SIGKILL) -> float:
         """Send ``sig`` to one process of the launch; return the wall time just before it."""

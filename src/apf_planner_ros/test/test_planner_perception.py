@@ -1,12 +1,15 @@
 """Issue 12, pure: observed-floor memory, boundary, search, look before moving."""
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 from apf_common.geometry import Pose2D
 from apf_common.world import load_world, worlds_dir
+from apf_planner_ros.core.api import NavState
+from apf_planner_ros.core.navigator import make_navigator
 from apf_planner_ros.planner.boundary import Boundary, BoundaryError
 from apf_planner_ros.planner.command import ZERO
 from apf_planner_ros.planner.controller import Controller, PlannerState
@@ -19,7 +22,7 @@ from apf_planner_ros.planner.perception_worlds import (
 )
 from apf_planner_ros.planner.search import Search
 from apf_planner_ros.planner.seen_space import SeenSpace, ViewWedge
-from apf_planner_ros.planner.world_model import Detection, ObjectKind
+from apf_planner_ros.planner.world_model import Detection, ObjectKind, TrackedObject
 
 WEDGE = ViewWedge(camera_x_m=0.16, half_fov_rad=0.475, min_range_m=0.43, max_range_m=2.4)
 ORIGIN = Pose2D(0.0, 0.0, 0.0)
@@ -269,6 +272,76 @@ def test_yielding_to_a_mover_out_of_view_turns_to_look_at_it() -> None:
     assert looks[0][0] >= 2.0                     # after YIELD_LOOK_S of waiting
     assert all(c.vx == c.vy == 0.0 and c.wz > 0.0 for *_, c in looks[3:])   # turns left to it
     assert not any(x[1] == PlannerState.TRAPPED for x in details)
+
+
+class _AlwaysBlocked:
+    """A navigator that finds no way (the real one's forces, its verdict LOCAL_MINIMUM)."""
+
+    def __init__(self, method: str, params: object, step_hint: float, stop_distance: float
+                 ) -> None:
+        self.real = make_navigator(method, params, step_hint=step_hint,  # type: ignore[arg-type]
+                                   stop_distance=stop_distance)
+
+    def reset(self) -> None:
+        self.real.reset()
+
+    def step(self, position: np.ndarray, goal: np.ndarray, obstacles: np.ndarray) -> object:
+        out = self.real.step(position, goal, obstacles)
+        return dataclasses.replace(out, state=NavState.LOCAL_MINIMUM, direction=np.zeros(2),
+                                   detail='no collision-free path')
+
+
+@pytest.mark.parametrize('guess', [True, False])
+def test_blocked_by_a_guess_looks_before_it_latches_trapped(guess: bool) -> None:
+    """No way, nothing moving: a circle that is a guess (grown by caution out of view) is looked at.
+
+    The launched head_on defect: the stopped obstacle, unseen while the robot looked aside, grew
+    by caution and closed the way; the planner latched TRAPPED on it. Now the robot turns to
+    look (the guess becomes a measurement) and latches only when the way is still shut with
+    nothing left to look at, or after GUESS_LOOK_MAX_S.
+    """
+    ctl = Controller(PlannerParams.from_mapping({'rate_hz': 20.0, 'look_before_move': False,
+                                                 'search_enabled': False}),
+                     navigator_factory=_AlwaysBlocked)  # type: ignore[arg-type]
+    left = TrackedObject(7, 0.2, 0.8, 0.31, 0.0, 5, in_view=False)   # 76° left, out of view
+    ctl.world.guessed = lambda: [left] if guess else []  # type: ignore[method-assign]
+    target = Detection(ObjectKind.TARGET, 1.5, 0.0, 0.05, 0.9)
+    t, out = 0.0, []
+    while t < ctl.GUESS_LOOK_MAX_S + 3.0:
+        _feed(ctl, t, 0.0, [target])
+        d = ctl.tick(t)
+        out.append((t, d))
+        t += 0.05
+    settled = [(t, d) for t, d in out if t > ctl.SETTLE_S + 0.1]
+    trapped = [t for t, d in settled if d.state == PlannerState.TRAPPED]
+    if not guess:
+        assert trapped and trapped[0] < ctl.SETTLE_S + 0.2
+        return
+    looking = [(t, d) for t, d in settled if d.state == PlannerState.MOVING]
+    assert looking and all('looking at unseen (caution) track 7' in d.detail
+                           for _, d in looking), looking[-1]
+    assert all(d.command.vx == d.command.vy == 0.0 for _, d in looking)
+    assert all(d.command.wz > 0.0 for _, d in looking[2:])     # turns left, towards it
+    assert trapped and trapped[0] > ctl.GUESS_LOOK_MAX_S        # the verdict, in the end
+
+
+def test_guessed_tracks_are_the_unseen_grown_and_movers() -> None:
+    """``WorldModel.guessed``: out of view and moving, or grown by caution; never one in view."""
+    ctl = _ctl(look_before_move=False)
+    wm = ctl.world
+    for k in range(40):              # a walker confirms caution; a post ahead stays in view
+        t = k / 15.0
+        wm.add_odometry(t, Pose2D(0.0, 0.0, 0.0))
+        wm.add_detections(t, [Detection(ObjectKind.OBSTACLE, 1.2, -0.4 + 0.2 * t, 0.05),
+                              Detection(ObjectKind.OBSTACLE, 1.5, 0.0, 0.06)])
+        wm.update(t, Pose2D(0.0, 0.0, 0.0))
+    assert wm.guessed() == []        # both in view
+    for k in range(40, 80):          # turned round: both out of view
+        t = k / 15.0
+        wm.add_odometry(t, Pose2D(0.0, 0.0, math.pi))
+        wm.update(t, Pose2D(0.0, 0.0, math.pi))
+    ids = {o.track_id for o in wm.guessed()}
+    assert len(ids) == 2, wm.obstacles()
 
 
 # ---------------------------------------------------------------------- closed loop

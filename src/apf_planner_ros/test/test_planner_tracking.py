@@ -288,3 +288,40 @@ def test_caution_needs_an_object_that_travels(travels: bool) -> None:
         assert b[2] > 0.2, arr           # A went 2 m: B may have moved while unseen
     else:
         assert b[2] == pytest.approx(0.05), arr
+
+
+def test_caution_never_grows_a_track_into_the_robot() -> None:
+    """Caution grows an unseen static track, but not into the robot's own circle.
+
+    The launched head_on defect: the oncoming obstacle stopped 0.53 m ahead, the robot turned
+    away to look, the track grew by caution_max_m into the robot's circle, and the navigator
+    backed the robot away from a guess until it was pinned against the wall. A near track now
+    stops growing safety_margin_m + 1 cm from the robot's circle; a far one grows in full.
+    """
+    p = PlannerParams()
+    wm = WorldModel(p)
+    pose = Pose2D(0.0, 0.0, 0.0)
+    wm.add_odometry(0.0, pose)
+    # A walker (confirms caution), a static track 0.53 m ahead and one 1.5 m ahead.
+    wm.add_detections(0.0, [Detection(ObjectKind.OBSTACLE, 0.53, 0.0, 0.06),
+                            Detection(ObjectKind.OBSTACLE, 1.5, 0.5, 0.06)])
+    for k in range(1, 60):
+        t = k / 15.0
+        wm.add_odometry(t, pose)
+        wm.add_detections(t, [Detection(ObjectKind.OBSTACLE, 0.53, 0.0, 0.06),
+                              Detection(ObjectKind.OBSTACLE, 1.5, 0.5, 0.06),
+                              Detection(ObjectKind.OBSTACLE, 1.2, -0.5 + 0.2 * t, 0.05)])
+        wm.update(t, pose)
+    away = Pose2D(0.0, 0.0, math.pi)   # turned round: nothing in view from here on
+    for k in range(60, 120):
+        t = k / 15.0
+        wm.add_odometry(t, away)
+        wm.update(t, away)
+        arr = wm.obstacle_array()
+        near = arr[int(np.argmin(np.hypot(arr[:, 0] - 0.53, arr[:, 1])))]
+        gap = math.hypot(near[0], near[1]) - near[2] - p.robot_radius_m
+        assert gap >= p.safety_margin_m + 0.01 - 1e-9 or near[2] == pytest.approx(0.06), near
+    far = arr[int(np.argmin(np.hypot(arr[:, 0] - 1.5, arr[:, 1] - 0.5)))]
+    assert far[2] == pytest.approx(0.06 + p.caution_max_m), arr    # grown in full
+    assert near[2] > 0.06 + 0.1, near                                # grown, up to the robot
+    assert gap == pytest.approx(p.safety_margin_m + 0.01), near

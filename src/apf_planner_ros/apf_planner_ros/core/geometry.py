@@ -136,25 +136,57 @@ def shortest_path(start: Vec2, goal: Vec2, obstacles: ObstacleArray, inflate: fl
     goal = np.asarray(goal, dtype=np.float64)
     centres = obstacles[:, :2]
     radii = obstacles[:, 2] + inflate
-    for point in (start, goal):
-        if len(centres) and np.any(np.hypot(*(point - centres).T) < radii - 1e-12):
-            return None
+    if not endpoints_free(start, goal, centres, radii):
+        return None
+    for escape in (False, True):   # escape nodes only when the plain graph has no path
+        points = graph_points(start, goal, centres, radii, sides, escape=escape)
+        blocked = _pairwise_blocked(points, centres, radii)
+        if not blocked[0, 1]:
+            return ShortestPath(float(np.hypot(*(goal - start))), goal[None, :].copy())
+        weights = np.hypot(points[None, :, 0] - points[:, None, 0],
+                           points[None, :, 1] - points[:, None, 1])
+        weights[blocked] = np.inf
+        path = _dijkstra(points, weights)
+        if path is not None:
+            return path
+    return None
+
+
+def endpoints_free(start: Vec2, goal: Vec2, centres: np.ndarray, radii: np.ndarray) -> bool:
+    """Neither point is inside a circle (radii already inflated; touching is allowed)."""
+    return not any(len(centres) and np.any(np.hypot(*(point - centres).T) < radii - 1e-12)
+                   for point in (start, goal))
+
+
+# Escape rings: distances from start and goal, in units of the inflation (see graph_points).
+_ESCAPE_RINGS = (0.1, 0.3, 1.0)
+
+
+def graph_points(start: Vec2, goal: Vec2, centres: np.ndarray, radii: np.ndarray, sides: int,
+                 *, escape: bool = False) -> np.ndarray:
+    """Visibility-graph nodes: start, goal, then every free vertex of the circumscribed polygons.
+
+    With ``escape``, also free points on rings around start and goal (``sides`` directions at
+    0.1, 0.3 and 1 × the smallest inflated radius). A start squeezed
+    into the wedge between two touching-close circles — a robot beside a wall (a huge circle)
+    next to an obstacle — sees no polygon vertex: every straight line to one enters a circle by
+    a hair, although the way out along the wall is free. A ring point along that way is seen
+    from the start and sees the vertices beyond.
+    """
     angles = np.arange(sides) * (2.0 * math.pi / sides)
     ring = np.stack([np.cos(angles), np.sin(angles)], axis=1)
-    vertices = (centres[:, None, :] + (radii / math.cos(math.pi / sides))[:, None, None]
-                * ring[None, :, :]).reshape(-1, 2)
-    if len(vertices):
+    nodes = [(centres[:, None, :] + (radii / math.cos(math.pi / sides))[:, None, None]
+              * ring[None, :, :]).reshape(-1, 2)]
+    if escape and len(radii):
+        unit = float(np.min(radii))
+        nodes += [point[None, :] + (f * unit) * ring for point in (start, goal)
+                  for f in _ESCAPE_RINGS]
+    vertices = np.vstack(nodes)
+    if len(vertices) and len(centres):
         gaps = np.hypot(vertices[:, None, 0] - centres[None, :, 0],
                         vertices[:, None, 1] - centres[None, :, 1]) - radii[None, :]
         vertices = vertices[np.all(gaps > -1e-9, axis=1)]
-    points = np.vstack([start[None, :], goal[None, :], vertices])
-    blocked = _pairwise_blocked(points, centres, radii)
-    if not blocked[0, 1]:
-        return ShortestPath(float(np.hypot(*(goal - start))), goal[None, :].copy())
-    weights = np.hypot(points[None, :, 0] - points[:, None, 0],
-                       points[None, :, 1] - points[:, None, 1])
-    weights[blocked] = np.inf
-    return _dijkstra(points, weights)
+    return np.vstack([start[None, :], goal[None, :], vertices])
 
 
 def _dijkstra(points: np.ndarray, weights: np.ndarray) -> ShortestPath | None:

@@ -475,8 +475,10 @@ class RobustNavigator:
             self._path = []                      # line to the goal and try again next step
             return True
         if search.path is None:
+            why = _why_no_path(search.start, search.goal, self._plan_view,
+                               self.params.robot_radius)
             self._terminal = (NavState.LOCAL_MINIMUM,
-                              f'{self._search_reason}; no collision-free path to goal')
+                              f'{self._search_reason}; no collision-free path to goal ({why})')
             return False
         path = list(search.path.waypoints)
         margin = self._search_margins[search.level]
@@ -522,11 +524,26 @@ class RobustNavigator:
         self._plan_obstacles = obs.copy()
         self._plan_goal = g.copy()
         if path is None:
-            self._terminal = (NavState.LOCAL_MINIMUM, f'{reason}; no collision-free path to goal')
+            why = _why_no_path(p, g, obs, rr)
+            self._terminal = (NavState.LOCAL_MINIMUM,
+                              f'{reason}; no collision-free path to goal ({why})')
             return False
         self._path = list(path.waypoints)
         self._plan_margin = margin
         return True
+
+
+def _why_no_path(p: Vec2, g: Vec2, obs: ObstacleArray, robot_radius: float) -> str:
+    """Why a plan failed, for the state detail: the start or goal without room, or enclosed."""
+    for name, point in (('the robot', p), ('the goal', g)):
+        if obs.shape[0]:
+            gaps = np.hypot(*(point - obs[:, :2]).T) - obs[:, 2] - robot_radius
+            k = int(np.argmin(gaps))
+            if gaps[k] <= 0.0:
+                x, y, r = obs[k]
+                return (f'{name} at ({point[0]:.3f}, {point[1]:.3f}) has {gaps[k]:.3f} m to the '
+                        f'obstacle at ({x:.3f}, {y:.3f}) r {r:.3f}')
+    return f'the goal at ({g[0]:.3f}, {g[1]:.3f}) is enclosed'
 
 
 def make_navigator(method: Method | str, params: ApfParams, step_hint: float | None = None,

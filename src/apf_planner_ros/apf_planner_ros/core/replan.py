@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .api import ObstacleArray, Vec2
-from .geometry import ShortestPath
+from .geometry import ShortestPath, endpoints_free, graph_points
 
 
 @dataclass(frozen=True)
@@ -176,19 +176,11 @@ class _AStar:
         radii = obstacles[:, 2] + inflate
         self.centres, self.radii = centres, radii
         self.tol = 1e-9 * (1.0 + float(np.max(radii))) if len(radii) else 0.0
-        for point in (start, goal):
-            if len(centres) and np.any(np.hypot(*(point - centres).T) < radii - 1e-12):
-                self.done = True       # start or goal inside a circle: no path at this margin
-                return
-        angles = np.arange(sides) * (2.0 * math.pi / sides)
-        ring = np.stack([np.cos(angles), np.sin(angles)], axis=1)
-        vertices = (centres[:, None, :] + (radii / math.cos(math.pi / sides))[:, None, None]
-                    * ring[None, :, :]).reshape(-1, 2)
-        if len(vertices):
-            gaps = np.hypot(vertices[:, None, 0] - centres[None, :, 0],
-                            vertices[:, None, 1] - centres[None, :, 1]) - radii[None, :]
-            vertices = vertices[np.all(gaps > -1e-9, axis=1)]
-        self.points = np.vstack([start[None, :], goal[None, :], vertices])
+        if not endpoints_free(start, goal, centres, radii):
+            self.done = True           # start or goal inside a circle: no path at this margin
+            return
+        # Lazy A* tests only the edges it expands: the escape nodes (graph_points) cost little.
+        self.points = graph_points(start, goal, centres, radii, sides, escape=True)
         if not _blocked_from(self.points[0], self.points[1:2], centres, radii, self.tol)[0]:
             self.done = True
             self.path = ShortestPath(float(math.hypot(*(goal - start))), goal[None, :].copy())

@@ -372,6 +372,8 @@ class Controller:
     SETTLE_S = 1.0
     # Yielding this long with a moving track out of view: turn to look at it [s].
     YIELD_LOOK_S = 2.0
+    # Blocked by guessed circles only (no mover) for longer than this: TRAPPED after all [s].
+    GUESS_LOOK_MAX_S = 10.0
 
     def _inside_boundary(self, goal: np.ndarray) -> np.ndarray:
         """A navigation goal the robot can reach inside the boundary (issue 12).
@@ -558,23 +560,34 @@ class Controller:
         if not (np.all(np.isfinite(direction)) and np.all(np.isfinite(out.forces.total))):
             self.report_fault(now_s, f'non-finite force from the core: {out.forces}')
             return self._stop(PlannerState.FAULT, self._fault_detail, **info)
-        if out.state in (NavState.LOCAL_MINIMUM, NavState.OSCILLATION) and \
-                self.world.moving_count():
-            # Blocked while obstacles move: wait for the way to clear, do not latch TRAPPED.
+        guessed = self.world.guessed() if out.state in (
+            NavState.LOCAL_MINIMUM, NavState.OSCILLATION) else []
+        if out.state in (NavState.LOCAL_MINIMUM, NavState.OSCILLATION) and (
+                self.world.moving_count() or guessed):
+            # Blocked while obstacles move, or by circles out of view that are guesses: wait
+            # for the way to clear, or look; do not latch TRAPPED on what has not been seen.
             self._navigator.reset()
             if self._yield_since is None:
                 self._yield_since = now_s
-            detail = f'yielding: no free path while obstacles move ({out.state.value})'
-            cmd = ZERO
-            unseen = [o for o in self.world.obstacles() if o.moving and not o.in_view]
-            if unseen and now_s - self._yield_since > self.YIELD_LOOK_S:
-                # A mover out of view is held where it was last seen: waiting will not clear
-                # the way, looking will (it is seen gone, moved on, or standing still).
-                o = min(unseen, key=lambda o: math.hypot(o.x_m - pose.x, o.y_m - pose.y))
-                cmd = self._turn_limited(look_twist(pose, (o.x_m, o.y_m), p).wz, dt)
-                detail = f'{detail}; looking at moving track {o.track_id} out of view'
-            return Decision(PlannerState.MOVING, cmd, True, detail, out.forces, direction, pose,
-                            target, dist, len(self.world))
+            waited = now_s - self._yield_since
+            moving = self.world.moving_count()
+            # A mover out of view is held where it was last seen: waiting will not clear the
+            # way, looking will (it is seen gone, moved on, or standing still). A static track
+            # grown by caution does not change by waiting at all: look at once, for at most
+            # GUESS_LOOK_MAX_S (then, nothing moving, the verdict stands).
+            look_at = [o for o in guessed if waited > self.YIELD_LOOK_S] if moving else \
+                [o for o in guessed if waited <= self.GUESS_LOOK_MAX_S]
+            if moving or look_at:
+                detail = f'yielding: no free path while obstacles move ({out.state.value})' \
+                    if moving else f'blocked by a guess: no free path ({out.state.value})'
+                cmd = ZERO
+                if look_at:
+                    o = min(look_at, key=lambda o: math.hypot(o.x_m - pose.x, o.y_m - pose.y))
+                    cmd = self._turn_limited(look_twist(pose, (o.x_m, o.y_m), p).wz, dt)
+                    kind = 'moving' if o.moving else 'unseen (caution)'
+                    detail = f'{detail}; looking at {kind} track {o.track_id} out of view'
+                return Decision(PlannerState.MOVING, cmd, True, detail, out.forces, direction,
+                                pose, target, dist, len(self.world))
         self._yield_since = None
         if out.state in (NavState.LOCAL_MINIMUM, NavState.OSCILLATION):
             detail = f'{out.state.value}: {out.detail}'

@@ -351,6 +351,7 @@ class WorldModel:
         self._array_dirty = False
         self._now = -math.inf  # time of the last update() [s]
         self._moving_seen_s = -math.inf  # last update() with a moving track [s]
+        self._robot_xy: tuple[float, float] | None = None  # pose at the last update() [m]
         self.stats = WorldStats()
 
     def set_params(self, params: PlannerParams) -> None:
@@ -546,9 +547,10 @@ class WorldModel:
     def update(self, now_s: float, pose: Pose2D) -> None:
         """Predict to ``now_s``; mark which tracks the camera should see from ``pose``; forget."""
         p = self.params
-        if now_s != self._now:
+        if now_s != self._now or self._robot_xy != (pose.x, pose.y):
             self._array_dirty = True
         self._now = now_s
+        self._robot_xy = (pose.x, pose.y)
         # Caution (static tracks out of sight may have moved) only once motion is confirmed: a
         # track moving for caution_confirm_s, not one noisy fit (a false alarm would shrink
         # every gap for caution_s and can block a static scene). And it must have gone
@@ -615,6 +617,9 @@ class WorldModel:
         if self._array_dirty or len(self._obstacle_array) != len(self._obstacles):
             caution = self._now - self._moving_seen_s <= self.params.caution_s
             states = [t.state_at(self._now, self.params, caution) for t in self._obstacles]
+            if caution and self._robot_xy is not None:
+                states = [self._not_into_robot(t, s) for t, s in zip(self._obstacles, states,
+                                                                     strict=True)]
             self._obstacle_array = np.array([(s[0], s[1], s[4]) for s in states],
                                             dtype=np.float64).reshape(-1, 3)
             self._velocity_array = np.array([(s[2], s[3]) for s in states],
@@ -623,6 +628,27 @@ class WorldModel:
                 [(1.0, t.kf.vx, t.kf.vy) if t.motion.moving else (0.0, 0.0, 0.0)
                  for t in self._obstacles], dtype=np.float64).reshape(-1, 3)
             self._array_dirty = False
+
+    # Caution growth stops this much beyond the safety margin from the robot's circle [m].
+    _CAUTION_ROOM_M = 0.01
+
+    def _not_into_robot(self, track: _Track, state: tuple[float, float, float, float, float]
+                        ) -> tuple[float, float, float, float, float]:
+        """A caution-grown circle cut back so that it does not reach the robot.
+
+        Caution is a guess (an unseen object may have moved), the robot's own footprint is not:
+        grown into it, the circle would make the navigator back away from what it has not seen
+        (and pin it against a wall), and the safety filter stop it for good. The growth stops
+        ``safety_margin_m + _CAUTION_ROOM_M`` from the robot's circle (never below the track's
+        own radius); the robot, looking, sees where the object is.
+        """
+        x, y, vx, vy, radius = state
+        if track.motion.moving or radius <= track.radius or self._robot_xy is None:
+            return state  # a moving track's circle is its motion, not a guess
+        p = self.params
+        gap = math.hypot(x - self._robot_xy[0], y - self._robot_xy[1]) - p.robot_radius_m \
+            - p.safety_margin_m - self._CAUTION_ROOM_M
+        return x, y, vx, vy, max(track.radius, min(radius, gap))
 
     def obstacle_array(self) -> npt.NDArray[np.float64]:
         """Obstacles as the core wants them, at the current time: (N, 3) x, y, radius [m]."""
@@ -643,6 +669,17 @@ class WorldModel:
         """
         self._refresh()
         return self._motion_array
+
+    def guessed(self) -> list[TrackedObject]:
+        """Out-of-view tracks whose circle is a guess: a mover, or a static one grown by caution.
+
+        Looking at them is what settles where they are (seen again: the circle shrinks to the
+        measurement, or the track is dropped as gone).
+        """
+        self._refresh()
+        return [t.frozen(self._now, self.params) for t, row in zip(
+            self._obstacles, self._obstacle_array, strict=True)
+            if not t.in_view and (t.motion.moving or row[2] > t.radius + 1e-9)]
 
     def moving_count(self) -> int:
         """How many obstacle tracks count as moving."""
