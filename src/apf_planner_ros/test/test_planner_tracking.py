@@ -325,3 +325,34 @@ def test_caution_never_grows_a_track_into_the_robot() -> None:
     assert far[2] == pytest.approx(0.06 + p.caution_max_m), arr    # grown in full
     assert near[2] > 0.06 + 0.1, near                                # grown, up to the robot
     assert gap == pytest.approx(p.safety_margin_m + 0.01), near
+
+
+def test_a_static_track_is_not_extrapolated_into_its_neighbour() -> None:
+    """Association expects a static track where it stands, not along its filter's noise velocity.
+
+    The defect (closed-loop perception scene 21, differential): two static tracks, unseen for
+    10 s; the filter of A carried a residual velocity of (0.065, -0.03) m/s from its noisy
+    fits, so its predicted position had moved 0.2 m towards B. B came into view and its
+    detection went to A, frame after frame: A slid 0.3 m onto B, and A's obstacle, beside the
+    robot, was no longer tracked.
+    """
+    p = PlannerParams()
+    wm = WorldModel(p)
+    pose = Pose2D(0.0, 0.0, 0.0)
+    for k in range(10):
+        t = k / 15.0
+        wm.add_odometry(t, pose)
+        wm.add_detections(t, [Detection(ObjectKind.OBSTACLE, 1.06, -0.39, 0.06),
+                              Detection(ObjectKind.OBSTACLE, 1.37, -0.29, 0.06)])
+        wm.update(t, pose)
+    a, b = sorted(wm._obstacles, key=lambda tr: tr.kf.x)
+    assert not a.motion.moving and not b.motion.moving
+    a.kf.vx, a.kf.vy = 0.065, -0.029     # what the noisy fits left in A's filter
+    b.kf.vx, b.kf.vy = -0.04, 0.041
+    hits_a, hits_b = a.hits, b.hits
+    t = 11.0
+    wm.add_odometry(t, pose)
+    wm.add_detections(t, [Detection(ObjectKind.OBSTACLE, 1.358, -0.304, 0.06)])  # B again
+    wm.update(t, pose)
+    assert (a.hits, b.hits) == (hits_a, hits_b + 1)
+    assert math.hypot(a.kf.x - 1.06, a.kf.y + 0.39) < 0.01    # A stays on its own obstacle

@@ -231,6 +231,20 @@ class _Track:
         self.last_seen, self.hits, self.in_view = t, 1, True
         self.view_since = t  # when it last came into view
 
+    def association_point(self, t: float, p: PlannerParams) -> tuple[float, float, float]:
+        """Where a detection at ``t`` of this object is expected, and the variance [m, m²].
+
+        A moving track: its filter extrapolated (association looks further ahead than the
+        outputs, ``_ASSOCIATION_COAST``). A static one: the filter's position and its variance,
+        not extrapolated along the filter's velocity: a static track's filter velocity is
+        noise (a few cm/s), and carried over seconds unseen it moved the expectation 0.2 m —
+        into the next obstacle's detections, which then dragged the track off its own object
+        (closed loop: the robot left beside an untracked obstacle, stuck looking at its floor).
+        """
+        if self.motion.moving:
+            return self.kf.predicted(t, _ASSOCIATION_COAST * p.track_coast_s)
+        return self.kf.x, self.kf.y, self.kf.ppp
+
     def set_in_view(self, vis: bool, now: float) -> None:
         if vis and not self.in_view:
             self.view_since = now
@@ -460,8 +474,7 @@ class WorldModel:
             # Association predicts further than the outputs (which hold a track after
             # track_coast_s): an object hidden behind another while their paths cross is found
             # again where its velocity took it, not handed the other's detection.
-            pred = np.array([tr.kf.predicted(t, _ASSOCIATION_COAST * p.track_coast_s)
-                             for tr in tracks])
+            pred = np.array([tr.association_point(t, p) for tr in tracks])
             last = np.array([(tr.kf.x, tr.kf.y, tr.last_seen) for tr in tracks])
             dist = np.hypot(xy[:, None, 0] - pred[None, :, 0], xy[:, None, 1] - pred[None, :, 1])
             var_pred = pred[:, 2] + p.track_position_sigma_m ** 2
@@ -507,7 +520,7 @@ class WorldModel:
         known = [tr for tr in self._obstacles if tr.measured]
         if not known or all(d.fit not in (Fit.EDGES, Fit.BASE_POINT) for d in dets):
             return dets
-        pred = [tr.kf.predicted(t, _ASSOCIATION_COAST * p.track_coast_s) for tr in known]
+        pred = [tr.association_point(t, p) for tr in known]
         out = list(dets)
         for i, d in enumerate(dets):
             if d.fit not in (Fit.EDGES, Fit.BASE_POINT):
@@ -529,7 +542,7 @@ class WorldModel:
             det = det.with_radius(tr.radius, p.camera_x_m)  # a prior radius: use the known one
         wx, wy = pose.to_world(det.x_m, det.y_m)
         if tr is not None:
-            px, py, ppp = tr.kf.predicted(t, _ASSOCIATION_COAST * p.track_coast_s)
+            px, py, ppp = tr.association_point(t, p)
             gate = min(max(3.03 * math.sqrt(ppp + p.track_position_sigma_m ** 2),
                            p.association_gate_m), 3.0 * p.association_gate_m)
             jump = math.hypot(wx - tr.kf.x, wy - tr.kf.y)
