@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from apf_common.geometry import Pose2D
+from apf_common.geometry import Pose2D, Twist2D
 from apf_common.world import load_world, worlds_dir
 from apf_planner_ros.core.api import NavState
 from apf_planner_ros.core.navigator import make_navigator
@@ -20,7 +20,7 @@ from apf_planner_ros.planner.perception_worlds import (
     random_perception_world,
     run_scene,
 )
-from apf_planner_ros.planner.search import Search
+from apf_planner_ros.planner.search import LookAhead, Search
 from apf_planner_ros.planner.seen_space import SeenSpace, ViewWedge
 from apf_planner_ros.planner.world_model import Detection, ObjectKind, TrackedObject
 
@@ -215,6 +215,35 @@ def test_search_off_waits_in_idle_and_a_lost_target_is_searched_for() -> None:
         d = legacy.tick(t)
         t += 0.05
     assert d.state == PlannerState.TARGET_LOST
+
+
+@pytest.mark.parametrize('drive', ['holonomic', 'differential'])
+def test_blind_zone_floor_ahead_backs_up_over_observed_floor(drive: str) -> None:
+    """Unobserved floor the stopping distance needs, inside the lens's blind zone: back away.
+
+    The defect (closed-loop scenes, 3 of 100 without a boundary, one launched wall_hug): a cell
+    beside an obstacle, in its shadow from every earlier viewpoint, came within 0.6 m; turning
+    cannot show it (nearer than the camera's range), so the robot faced the travel for 12 s and
+    latched TRAPPED. Now it steps back over observed floor until the cell is in range.
+    """
+    p = PlannerParams.from_mapping({'drive_mode': drive})
+    s = _space(start_free=3.0)                 # everything around observed ...
+    s.forget_disk(0.40, -0.12, 0.03)           # ... but one cell ahead-right, 0.42 m away
+    look = LookAhead()
+    r = look.filter(1.0, Twist2D(0.2, 0.0, 0.0), ORIGIN, s, p, direction=(1.0, 0.0))
+    assert r.looking and r.backing, r
+    assert 'blind zone' in r.detail
+    assert r.command.vx < 0.0 and r.command.wz == 0.0            # away from it
+    if drive == 'differential':
+        assert r.command.vy == 0.0                               # straight back only
+    else:
+        assert r.command.vy > 0.0                                # and away to the left
+    # No observed floor behind: it does not back up blind (it faces the travel, as before).
+    s2 = _space(start_free=0.3)
+    s2.mark_frame(0.5, ORIGIN, WEDGE, [])
+    s2.forget_disk(0.40, -0.12, 0.03)
+    r2 = LookAhead().filter(1.0, Twist2D(0.2, 0.0, 0.0), ORIGIN, s2, p, direction=(1.0, 0.0))
+    assert not r2.backing and r2.command.vx == r2.command.vy == 0.0, r2
 
 
 def test_search_turns_towards_where_the_target_was() -> None:

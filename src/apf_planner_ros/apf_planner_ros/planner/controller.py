@@ -341,6 +341,12 @@ class Controller:
             self._looking = None
             return look
         self._looking = out
+        if look.backing:  # a slow step back over observed floor: shaped and filtered as any
+            back = limit_twist(look.command, self._last_cmd, dt, p)
+            back = safety_filter(back, pose, tracked, p, previous=self._last_cmd,
+                                 velocity_odom=self._measured_velocity(), walls=self._walls,
+                                 velocities=self.world.obstacle_velocities()).command
+            return LookResult(back, looking=True, detail=look.detail, backing=True)
         return LookResult(self._turn_limited(look.command.wz, dt), looking=True,
                           detail=look.detail)
 

@@ -130,12 +130,15 @@ class LookResult:
         looking: the robot stands and turns to observe the floor ahead.
         stuck: it has looked for ``LookAhead.TIMEOUT_S`` without the floor becoming observed.
         detail: why (empty when the command passed unchanged).
+        backing: ``command`` translates away from floor in the lens's blind zone, over observed
+            floor (the caller still shapes it and passes it through the safety filter).
     """
 
     command: Twist2D
     looking: bool = False
     stuck: bool = False
     detail: str = ''
+    backing: bool = False   # the command backs away (translation) to bring floor into view
 
 
 class LookAhead:
@@ -152,9 +155,15 @@ class LookAhead:
     """
 
     TIMEOUT_S = 12.0
+    # Backing away from blind-zone floor: at most this far per look [m], checked this far ahead
+    # on observed floor at each step [m].
+    BACK_MAX_M = 0.5
+    BACK_STEP_M = 0.15
+    BACK_SPEED_MPS = 0.1
 
     def __init__(self) -> None:
         self._since: float | None = None
+        self._since_xy: tuple[float, float] | None = None  # where the look began (odom)
         self._goal: tuple[float, float] | None = None  # floor being looked at (odom)
         self._facing_since: float | None = None
         # Floor faced and not observed: x, y, robot x, y when it gave up, until [s].
@@ -163,6 +172,7 @@ class LookAhead:
     def reset(self) -> None:
         """Forget a look in progress."""
         self._since = None
+        self._since_xy = None
         self._goal = None
         self._facing_since = None
 
@@ -201,14 +211,16 @@ class LookAhead:
         here = (pose.x, pose.y)
         rr = p.robot_radius_m
         scale: float | None = 1.0
+        blocking = np.zeros((0, 2))
         if speed >= 1e-3:
             scale = None
             mx, my = vx / speed, vy / speed
             for k in (1.0, 0.5, 0.25):
                 reach = stopping_distance_m(k * speed, p)
                 end = (pose.x + mx * reach, pose.y + my * reach)
-                if not len(seen.swept_unknown(now_s, here, end, rr, objects=objects,
-                                              walls=walls)):
+                blocking = seen.swept_unknown(now_s, here, end, rr, objects=objects,
+                                              walls=walls)
+                if not len(blocking):
                     scale = k
                     break
         where = self._continue_look(now_s, pose, seen, p)
@@ -230,7 +242,11 @@ class LookAhead:
             return LookResult(Twist2D(cmd.vx * scale, cmd.vy * scale, cmd.wz),
                               detail=f'slowed to {scale:.2f}: unobserved floor ahead')
         if self._since is None:
-            self._since = now_s
+            self._since, self._since_xy = now_s, here
+        if where is None and scale is None:
+            back = self._back_away(now_s, pose, seen, p, blocking, objects=objects, walls=walls)
+            if back is not None:
+                return back
         if where is None:  # nothing the camera could observe by turning: face the travel
             where = (pose.x + ux, pose.y + uy)
         stuck = now_s - self._since > self.TIMEOUT_S
@@ -238,6 +254,49 @@ class LookAhead:
         return LookResult(look_twist(pose, where, p), looking=True, stuck=stuck,
                           detail=f'looking before moving: unobserved floor at bearing '
                                  f'{bearing:.0f}° (odom)')
+
+    def _back_away(self, now_s: float, pose: Pose2D, seen: SeenSpace, p: PlannerParams,
+                   blocking: npt.NDArray[np.float64], *,
+                   objects: npt.NDArray[np.float64] | None,
+                   walls: npt.NDArray[np.float64] | None) -> LookResult | None:
+        """Back away from unobserved floor in the lens's blind zone, over observed floor.
+
+        The floor the next stopping distance needs is unobserved and turning cannot show it: it
+        lies closer than the camera's nearest range (floor beside an obstacle, in its shadow
+        from every earlier viewpoint, and now within ~0.6 m). Standing still, the robot would
+        look for ``TIMEOUT_S`` and latch TRAPPED; stepping back brings it into range, and the
+        look turns to it. At most :data:`BACK_MAX_M` per look, only over observed floor; None
+        when that is not possible (the caller then faces the travel, as before).
+        """
+        if not len(blocking) or self._since_xy is None:
+            return None
+        here = np.array([pose.x, pose.y])
+        lo, _ = observable_range_m(p)
+        dist = np.hypot(*(blocking - here).T)
+        if not np.all(dist < lo):
+            return None   # some of it is observable: the look turns to it
+        if math.dist(self._since_xy, (pose.x, pose.y)) >= self.BACK_MAX_M:
+            return None
+        away = here - blocking[int(np.argmin(dist))]
+        heading = np.array([math.cos(pose.yaw), math.sin(pose.yaw)])
+        if p.drive_mode == 'differential':  # straight back (or on) along its heading only
+            away = -heading if float(away @ heading) <= 0.0 else heading
+        n = float(np.hypot(*away))
+        if n < 1e-9:
+            return None
+        away /= n
+        end = (pose.x + away[0] * self.BACK_STEP_M, pose.y + away[1] * self.BACK_STEP_M)
+        if len(seen.swept_unknown(now_s, (pose.x, pose.y), end, p.robot_radius_m,
+                                  objects=objects, walls=walls)):
+            return None
+        v = min(self.BACK_SPEED_MPS, p.max_speed_mps)
+        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+        bx, by = c * away[0] + s * away[1], -s * away[0] + c * away[1]
+        cell = blocking[int(np.argmin(dist))]
+        bearing = math.degrees(math.atan2(cell[1] - pose.y, cell[0] - pose.x))
+        return LookResult(Twist2D(v * bx, v * by, 0.0), looking=True, backing=True,
+                          detail=f'backing up: unobserved floor at bearing {bearing:.0f}° '
+                                 f'(odom) in the camera\'s blind zone')
 
     def _continue_look(self, now_s: float, pose: Pose2D, seen: SeenSpace,
                        p: PlannerParams) -> tuple[float, float] | None:
