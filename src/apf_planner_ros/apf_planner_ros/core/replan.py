@@ -169,7 +169,7 @@ class _AStar:
     """One margin level: lazy A* from node 0 (start) to node 1 (goal)."""
 
     def __init__(self, start: Vec2, goal: Vec2, obstacles: ObstacleArray, inflate: float,
-                 sides: int) -> None:
+                 sides: int, *, escape: bool = False) -> None:
         self.done = False
         self.path: ShortestPath | None = None
         centres = obstacles[:, :2]
@@ -179,8 +179,7 @@ class _AStar:
         if not endpoints_free(start, goal, centres, radii):
             self.done = True           # start or goal inside a circle: no path at this margin
             return
-        # Lazy A* tests only the edges it expands: the escape nodes (graph_points) cost little.
-        self.points = graph_points(start, goal, centres, radii, sides, escape=True)
+        self.points = graph_points(start, goal, centres, radii, sides, escape=escape)
         if not _blocked_from(self.points[0], self.points[1:2], centres, radii, self.tol)[0]:
             self.done = True
             self.path = ShortestPath(float(math.hypot(*(goal - start))), goal[None, :].copy())
@@ -246,6 +245,7 @@ class PlanSearch:
         self._budget = budget
         self.expansions = 0
         self.level = 0                 # index into inflations of the current / final search
+        self._escape = False           # this level's second try: with escape rings
         self.path: ShortestPath | None = None
         self.exhausted = False         # gave up after max_expansions: no verdict
         self.done = not self._inflations
@@ -256,17 +256,25 @@ class PlanSearch:
             self._settle()
 
     def _settle(self) -> None:
-        """Move on to the next margin while the current one is finished without a path."""
+        """Move on while the current search is finished without a path.
+
+        Each margin is tried as ``shortest_path`` does: the plain graph, then with escape rings
+        (``geometry.graph_points``), so both planners find the same path.
+        """
         while self._search is not None and self._search.done:
             if self._search.path is not None:
                 self.path, self.done = self._search.path, True
                 return
-            self.level += 1
+            if not self._escape:
+                self._escape = True
+            else:
+                self.level, self._escape = self.level + 1, False
             if self.level >= len(self._inflations):
                 self.done, self._search = True, None
                 return
             self._search = _AStar(self.start, self.goal, self.obstacles,
-                                  self._inflations[self.level], self._budget.sides)
+                                  self._inflations[self.level], self._budget.sides,
+                                  escape=self._escape)
 
     def advance_step(self) -> bool:
         """One navigator step's share of the work (the budget's expansions and tests)."""
