@@ -59,6 +59,12 @@ class Boundary:
             raise BoundaryError('boundary: the polygon must be convex with distinct corners '
                                 '(a keep-out area inside it is not supported)')
         object.__setattr__(self, 'vertices', v)
+        # The walls are asked for on every planner tick (safety filter, look-ahead, goal): once.
+        e = np.roll(v, -1, axis=0) - v
+        n = np.column_stack([-e[:, 1], e[:, 0]]) / np.hypot(e[:, 0], e[:, 1])[:, None]
+        walls = np.column_stack([n, np.einsum('ij,ij->i', n, v)])
+        walls.flags.writeable = False
+        object.__setattr__(self, '_walls', walls)
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -94,17 +100,16 @@ class Boundary:
 
     # ------------------------------------------------------------------ geometry
     def walls(self) -> npt.NDArray[np.float64]:
-        """(K, 3) rows ``(nx, ny, d)``: inward unit normal; ``n·p − d`` = distance inside [m]."""
-        v = self.vertices
-        e = np.roll(v, -1, axis=0) - v
-        n = np.column_stack([-e[:, 1], e[:, 0]]) / np.hypot(e[:, 0], e[:, 1])[:, None]
-        d = np.einsum('ij,ij->i', n, v)
-        return np.column_stack([n, d])
+        """(K, 3) rows ``(nx, ny, d)``: inward unit normal; ``n·p − d`` = distance inside [m].
+
+        Read-only (computed once); copy it to change it.
+        """
+        return self._walls  # type: ignore[attr-defined]
 
     def distance(self, x: float, y: float) -> float:
         """Signed distance from a point to the nearest edge line (> 0 inside) [m]."""
-        w = self.walls()
-        return float(np.min(w[:, 0] * x + w[:, 1] * y - w[:, 2]))
+        w = self._walls  # type: ignore[attr-defined]
+        return float(min(nx * x + ny * y - d for nx, ny, d in w.tolist()))
 
     def inner(self, margin_m: float) -> npt.NDArray[np.float64]:
         """The walls moved inwards by ``margin_m`` (same row format as :meth:`walls`)."""
