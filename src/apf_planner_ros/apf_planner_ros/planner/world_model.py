@@ -235,15 +235,18 @@ class _Track:
         """Where a detection at ``t`` of this object is expected, and the variance [m, m²].
 
         A moving track: its filter extrapolated (association looks further ahead than the
-        outputs, ``_ASSOCIATION_COAST``). A static one: the filter's position and its variance,
-        not extrapolated along the filter's velocity: a static track's filter velocity is
+        outputs, ``_ASSOCIATION_COAST``). A static one: the filter's position, not extrapolated
+        along the filter's velocity (with the variance of the extrapolation): its velocity is
         noise (a few cm/s), and carried over seconds unseen it moved the expectation 0.2 m —
         into the next obstacle's detections, which then dragged the track off its own object
         (closed loop: the robot left beside an untracked obstacle, stuck looking at its floor).
         """
+        x, y, var = self.kf.predicted(t, _ASSOCIATION_COAST * p.track_coast_s)
         if self.motion.moving:
-            return self.kf.predicted(t, _ASSOCIATION_COAST * p.track_coast_s)
-        return self.kf.x, self.kf.y, self.kf.ppp
+            return x, y, var
+        # The variance still grows unseen (the gate widens: seen again from elsewhere, an
+        # object's fit may lie farther off); only the position stays.
+        return self.kf.x, self.kf.y, var
 
     def set_in_view(self, vis: bool, now: float) -> None:
         if vis and not self.in_view:
