@@ -158,7 +158,7 @@ def endpoints_free(start: Vec2, goal: Vec2, centres: np.ndarray, radii: np.ndarr
                    for point in (start, goal))
 
 
-# Escape rings: distances from start and goal, in units of the inflation (see graph_points).
+# Escape rings: distances from start and goal, in units of the smallest inflated radius.
 _ESCAPE_RINGS = (0.1, 0.3, 1.0)
 
 
