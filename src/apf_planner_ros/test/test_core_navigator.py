@@ -168,3 +168,56 @@ def test_robust_goal_inside_an_obstacle_stops_at_once() -> None:
     moving = nav.step(np.array([0.0, 0.0]), np.array([30.0, 0.0]), np.zeros((0, 3)))
     assert moving.state is NavState.MOVING
     np.testing.assert_allclose(moving.direction, [1.0, 0.0])
+
+
+@pytest.mark.parametrize('keep', [True, False])
+def test_robust_keeps_its_side_while_estimates_jitter(keep: bool, monkeypatch) -> None:
+    """A scene-change re-plan does not swap between two ways of nearly the same length.
+
+    An obstacle on the start-goal line, its estimate jittering by up to 1 unit (of a 3-unit
+    radius) every step: each side in turn is the shorter by a hair. The navigator used to
+    take whichever was shorter at each re-plan, turning the robot from one side to the
+    other (launched fig10 looped at its start, missions 5-10 s longer). It keeps the route it
+    follows while that one stays free and within ROUTE_KEEP of the shortest; a side that
+    gets blocked is still left (below).
+    """
+    if not keep:
+        monkeypatch.setattr(type(make_navigator('robust', PAPER, step_hint=0.5)),
+                            'ROUTE_KEEP', -1.0)
+    rng = np.random.default_rng(5)
+    nav = make_navigator('robust', PAPER, step_hint=0.5)
+    p, g = np.array([0.0, 0.0]), np.array([60.0, 0.0])
+    sides = []
+    for _ in range(60):
+        obs = np.array([[30.0, rng.uniform(-1.0, 1.0), 3.0 + rng.uniform(-0.3, 0.3)]])
+        out = nav.step(p, g, obs)
+        assert out.state in (NavState.MOVING, NavState.RECOVERING), out.detail
+        p = p + 0.5 * out.direction
+        if abs(p[1]) > 0.2:
+            sides.append(np.sign(p[1]))
+    swaps = int(np.sum(np.diff(sides) != 0))
+    if keep:
+        assert swaps == 0, sides
+    else:
+        assert swaps > 0   # the defect this guards against (without the keep)
+
+
+def test_robust_leaves_a_kept_side_that_gets_blocked() -> None:
+    """The kept route is only a preference: blocked ahead, the new plan is taken."""
+    nav = make_navigator('robust', PAPER, step_hint=0.5)
+    p, g = np.array([0.0, 0.0]), np.array([60.0, 0.0])
+    obs = np.array([[30.0, 0.0, 3.0]])
+    for _ in range(10):
+        out = nav.step(p, g, obs)
+        p = p + 0.5 * out.direction
+    side = np.sign(p[1])
+    assert side != 0
+    # A wall of circles appears on that side, from the obstacle outwards.
+    wall = np.array([[30.0, side * (3.0 + 4.0 * k), 2.5] for k in range(1, 8)])
+    passed = None
+    for _ in range(200):
+        out = nav.step(p, g, np.vstack([obs, wall]))
+        p = p + 0.5 * out.direction
+        if passed is None and p[0] >= 30.0:
+            passed = p.copy()
+    assert passed is not None and np.sign(passed[1]) == -side, passed

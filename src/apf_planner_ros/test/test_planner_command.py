@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from apf_common.geometry import Pose2D, wrap_angle
 from apf_planner_ros.planner.command import (
+    RETREAT_RAD,
     ZERO,
     Twist2D,
     desired_twist,
@@ -54,6 +55,9 @@ def test_view_heading_keeps_travel_in_view_and_target_when_possible(travel: floa
     h = view_heading(travel, target, P)
     assert h is not None
     half = 0.5 * P.camera_fov_rad
+    if abs(wrap_angle(target - travel)) > RETREAT_RAD:   # backing away: keeps facing the target
+        assert h == target
+        return
     assert abs(wrap_angle(travel - h)) <= P.travel_view_offset_rad + 1e-9
     if abs(wrap_angle(target - travel)) <= half - 0.1 + P.travel_view_offset_rad:
         assert abs(wrap_angle(target - h)) < half
@@ -177,3 +181,19 @@ def test_camera_mounting_default_matches_apf_vision() -> None:
         for key, node in (yaml.safe_load(f.read_text()) or {}).items():
             if isinstance(node, dict) and key.endswith('planner_node'):
                 assert node.get('ros__parameters', {}).get('react_to_detections', True), f
+
+
+def test_backing_away_from_the_target_keeps_facing_it() -> None:
+    """A holonomic robot whose travel points away from the target does not turn round.
+
+    The launched sun trap: at the equilibrium the travel reverses every few steps; turning the
+    camera to each reversed travel spun the robot off the axis, to a side set by the sign of a
+    ±0 force component, and Sun escaped its trap sideways in some runs.
+    """
+    pose = Pose2D(0.0, 0.0, 0.0)
+    for back in (np.array([-1.0, 0.0]), np.array([-1.0, -0.0]), np.array([-1.0, 1e-12])):
+        t = desired_twist(back, pose, (2.0, 0.0), 5.0, P)
+        assert t.wz == 0.0 and t.vx < 0.0 and t.vy == pytest.approx(0.0)
+    # Sideways (90° off the target) is not a retreat: the camera turns towards the travel.
+    side = desired_twist(np.array([0.0, 1.0]), pose, (2.0, 0.0), 5.0, P)
+    assert side.wz > 0.0

@@ -11,7 +11,7 @@ from apf_common.world import load_world, worlds_dir
 from apf_planner_ros.core.api import NavState
 from apf_planner_ros.core.navigator import make_navigator
 from apf_planner_ros.planner.boundary import Boundary, BoundaryError
-from apf_planner_ros.planner.command import ZERO
+from apf_planner_ros.planner.command import ZERO, limit_twist
 from apf_planner_ros.planner.controller import Controller, PlannerState
 from apf_planner_ros.planner.params import ParamError, PlannerParams
 from apf_planner_ros.planner.perception_worlds import (
@@ -244,6 +244,38 @@ def test_blind_zone_floor_ahead_backs_up_over_observed_floor(drive: str) -> None
     s2.forget_disk(0.40, -0.12, 0.03)
     r2 = LookAhead().filter(1.0, Twist2D(0.2, 0.0, 0.0), ORIGIN, s2, p, direction=(1.0, 0.0))
     assert not r2.backing and r2.command.vx == r2.command.vy == 0.0, r2
+
+
+@pytest.mark.parametrize('drive', ['holonomic', 'differential'])
+def test_a_backing_step_once_begun_is_carried_through(drive: str) -> None:
+    """Backing away from blind-zone floor goes on until the floor is in range, then it is seen.
+
+    Closed-loop perception scene 86: decided afresh each tick, one tick of backing (a few
+    millimetres) made a slowed creep forward towards the same floor admissible on the next,
+    which undid it; the robot stood there for 40 s. Ticks of 50 ms, the command integrated,
+    a camera frame each tick: the cell gets observed (on the old code it never did).
+    """
+    p = PlannerParams.from_mapping({'drive_mode': drive})
+    s = _space(start_free=3.0)
+    cell = (0.40, -0.12)
+    s.forget_disk(*cell, 0.03)                 # one cell ahead-right, 0.42 m away
+    look = LookAhead()
+    pose, last = ORIGIN, Twist2D(0.2, 0.0, 0.0)
+    for k in range(120):
+        t = 1.0 + 0.05 * k
+        if not len(s.swept_unknown(t, cell, cell, -s.object_radius_m)):
+            break                               # observed
+        r = look.filter(t, Twist2D(0.2, 0.0, 0.0), pose, s, p, direction=(1.0, 0.0))
+        # The base follows within its acceleration limits (as the controller shapes it).
+        last = limit_twist(r.command, last, 0.05, p)
+        c, sn = math.cos(pose.yaw), math.sin(pose.yaw)
+        vx, vy = c * last.vx - sn * last.vy, sn * last.vx + c * last.vy
+        pose = Pose2D(pose.x + 0.05 * vx, pose.y + 0.05 * vy, pose.yaw + 0.05 * last.wz)
+        s.mark_body(t, pose, p.robot_radius_m)
+        s.mark_frame(t, pose, WEDGE, [])
+    else:
+        raise AssertionError(f'the cell was never observed; robot at {pose}')
+    assert math.hypot(pose.x, pose.y) <= LookAhead.BACK_MAX_M + 0.05
 
 
 def test_search_turns_towards_where_the_target_was() -> None:

@@ -356,3 +356,128 @@ def test_a_static_track_is_not_extrapolated_into_its_neighbour() -> None:
     wm.update(t, pose)
     assert (a.hits, b.hits) == (hits_a, hits_b + 1)
     assert math.hypot(a.kf.x - 1.06, a.kf.y + 0.39) < 0.01    # A stays on its own obstacle
+
+
+def _seen(wm: WorldModel, t: float, pose: Pose2D, world: list[tuple[float, float, float]],
+          rng: np.random.Generator | None = None, *, noise: float = 0.0) -> None:
+    """One frame at ``t`` from ``pose`` of the objects ``world`` (odom x, y, radius)."""
+    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+    dets = []
+    for x, y, r in world:
+        dx, dy = x - pose.x, y - pose.y
+        ex, ey = (rng.normal(0.0, noise, 2) if rng is not None else (0.0, 0.0))
+        dets.append(Detection(ObjectKind.OBSTACLE, c * dx + s * dy + ex, -s * dx + c * dy + ey, r))
+    wm.add_odometry(t, pose)
+    wm.add_detections(t, dets)
+    wm.update(t, pose)
+
+
+@pytest.mark.parametrize('seed', range(12))
+def test_a_track_out_of_view_does_not_take_an_untracked_neighbours_detection(seed: int) -> None:
+    """A static track whose object is out of view is not handed a new neighbour's detection.
+
+    The launched fig10 defect, in every run: at the start-up look-around, obstacle A (seen,
+    then out of view as the robot turned) took the first detection of its neighbour B, 0.3 m
+    off, at the edge of the view. The track's gate had grown unseen (its filter's velocity
+    variance), the 0.3 m jump in 0.9 s read as 0.5 m/s, and the "mover" was held for
+    memory_s, blocking the way ("yielding: no free path while obstacles move", 27 s). Random
+    geometry: A seen for 0.3-1 s, out of view for 0.3-3 s, then B (beyond A's static gate, up
+    to 0.45 m from it) comes into view and is seen for 1.5 s with 1 cm noise.
+    """
+    rng = np.random.default_rng(seed)
+    p = PlannerParams()
+    wm = WorldModel(p)
+    bearing = rng.uniform(-0.4, 0.4)
+    rng_a = rng.uniform(1.0, 2.0)
+    ra, rb = rng.uniform(0.03, 0.08), rng.uniform(0.03, 0.06)
+    a = (rng_a * math.cos(bearing), rng_a * math.sin(bearing), ra)
+    # Centres beyond A's static gate (association_gate_m + its radius), up to 0.45 m apart.
+    gap = p.association_gate_m + ra + rng.uniform(0.02, 0.45 - p.association_gate_m - ra)
+    side = rng.choice([-1.0, 1.0])                  # B on the side the robot turns to
+    b = (a[0] + gap * math.cos(bearing + side * math.pi / 2),
+         a[1] + gap * math.sin(bearing + side * math.pi / 2), rb)
+    pose = Pose2D(0.0, 0.0, 0.0)
+    t = 0.0
+    for _ in range(int(rng.uniform(0.3, 1.0) * 15)):
+        _seen(wm, t, pose, [a], rng, noise=0.01)
+        t += 1.0 / 15
+    (track_a,) = wm.obstacles()
+    t += rng.uniform(0.3, 3.0)                      # turned: A out of view, nothing seen
+    turned = Pose2D(0.0, 0.0, math.atan2(b[1], b[0]) + side * 0.45)
+    for _ in range(int(1.5 * 15)):
+        _seen(wm, t, turned, [b], rng, noise=0.01)
+        t += 1.0 / 15
+        assert wm.moving_count() == 0, wm.obstacles()
+    tracks = {o.track_id: o for o in wm.obstacles()}
+    assert track_a.track_id in tracks, tracks
+    still_a = tracks.pop(track_a.track_id)
+    assert math.hypot(still_a.x_m - a[0], still_a.y_m - a[1]) < 0.03, (still_a, a)
+    (new_b,) = tracks.values()
+    assert math.hypot(new_b.x_m - b[0], new_b.y_m - b[1]) < 0.03, (new_b, b)
+
+
+def test_a_held_mover_seen_gone_is_dropped_though_its_circle_is_wide() -> None:
+    """A mover held out of view is seen gone when the robot faces it, beside a nearer object.
+
+    The held circle grows by where the mover may have gone (up to 0.3 m wide); judged by
+    that circle, any nearer object within half its angular size "hid" its centre, so it was
+    never in view, never seen gone, and held for memory_s while the robot yielded to it.
+    Hiding is judged by the objects' own sizes.
+    """
+    p = PlannerParams()
+    wm = WorldModel(p)
+    pose = Pose2D(0.0, 0.0, 0.0)
+    t = 0.0
+    for _ in range(20):                  # a walker at 0.5 m/s across the view, 1.6 m ahead
+        _seen(wm, t, pose, [(1.6, -0.3 + 0.5 * t, 0.05), (0.9, 0.2, 0.05)])
+        t += 1.0 / 15
+    assert wm.moving_count() == 1
+    mover = next(o for o in wm.obstacles() if o.moving)
+    t += 2.0                              # it left the view (turned away meanwhile)
+    away = Pose2D(0.0, 0.0, math.pi)
+    wm.add_odometry(t, away)
+    wm.update(t, away)
+    held = next(o for o in wm.obstacles() if o.track_id == mover.track_id)
+    assert held.radius_m > 0.2           # its circle: a guess of where it went
+    # Face the held centre; the static neighbour is nearer and 8° off that line.
+    yaw = math.atan2(held.y_m, held.x_m)
+    facing = Pose2D(0.0, 0.0, yaw)
+    ang = math.atan2(0.2, 0.9)
+    assert abs(ang - yaw) < math.asin(0.05 / 0.92) + 0.5 * math.asin(held.radius_m / 1.6)
+    for _ in range(int(2 * p.obstacle_forget_s * 15)):
+        _seen(wm, t, facing, [(0.9, 0.2, 0.05)])
+        t += 1.0 / 15
+    ids = [o.track_id for o in wm.obstacles()]
+    assert mover.track_id not in ids, wm.obstacles()       # looked at, not there: dropped
+    assert len(ids) == 1
+
+
+@pytest.mark.parametrize('moving', [False, True])
+def test_an_obstacle_beside_the_robot_is_not_forgotten_by_time(moving: bool) -> None:
+    """memory_s forgets a track out of view, but not a static one closer than the camera sees.
+
+    The launched fig10 collision (CI): the robot yielded 27 s beside obstacle 1, out of the
+    camera's reach (nearer than camera_x_m + camera_min_range_m); memory_s forgot it, and
+    the robot drove into it at 0.17 m/s. A static track there is kept (no turn could show it
+    gone); a far one is forgotten, and so is a mover there (its circle is a guess).
+    """
+    p = PlannerParams(memory_s=2.0)
+    wm = WorldModel(p)
+    start = Pose2D(0.0, 0.0, 0.0)
+    t = 0.0
+    for _ in range(20):
+        y = -0.3 + 0.3 * t if moving else 0.0
+        _seen(wm, t, start, [(1.0, y, 0.05), (2.0, 1.0, 0.05)])
+        t += 1.0 / 15
+    assert wm.moving_count() == (1 if moving else 0)
+    ids = {round(o.x_m): o.track_id for o in wm.obstacles()}
+    near_id = min(wm.obstacles(), key=lambda o: o.x_m).track_id
+    # The robot now stands beside the near one, 0.3 m off its centre, facing away from it.
+    beside = Pose2D(1.0, -0.3 + (0.3 * t if moving else 0.0) - 0.3, -math.pi / 2)
+    for _ in range(int(2.5 * p.memory_s * 15)):
+        wm.add_odometry(t, beside)
+        wm.update(t, beside)
+        t += 1.0 / 15
+    kept = [o.track_id for o in wm.obstacles()]
+    assert ids[2] not in kept                      # far and unseen for memory_s: forgotten
+    assert (near_id in kept) == (not moving), wm.obstacles()

@@ -38,6 +38,7 @@ The cost of a step is bounded whatever the number of obstacles.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 from collections import deque
 
@@ -45,7 +46,7 @@ import numpy as np
 
 from .api import ApfParams, Forces, Method, NavOutput, NavState, ObstacleArray, Vec2
 from .forces import as_obstacles, compute_forces
-from .geometry import Circles, segment_min_clearance, shortest_path
+from .geometry import Circles, ShortestPath, segment_min_clearance, shortest_path
 from .replan import PlanBudget, PlanSearch, blocking, select_for_plan
 
 _ZERO = np.zeros(2)
@@ -528,9 +529,68 @@ class RobustNavigator:
             self._terminal = (NavState.LOCAL_MINIMUM,
                               f'{reason}; no collision-free path to goal ({why})')
             return False
-        self._path = list(path.waypoints)
+        kept = self._route_kept(p, g, obs, path) if reason == 'new plan' else None
+        self._path = kept or list(path.waypoints)
         self._plan_margin = margin
         return True
+
+    # A re-plan for a changed scene keeps the route it follows while that one is still free
+    # and at most this much longer than the new shortest (fraction of the new length), ...
+    ROUTE_KEEP = 0.15
+    # ... the goal moved at most this many margins (a target estimate refined; 0.1 m on the
+    # robot, margin 0.08 m) ...
+    ROUTE_KEEP_GOAL = 1.25
+    # ... and it is free for the segments that begin within this many rho0 (1 m on the
+    # robot), ...
+    ROUTE_KEEP_AHEAD = 1.25
+    # ... free meaning: no closer than the robot's radius less this many margins (2 cm on the
+    # robot). Plans from a squeezed start touch their circles (fig10: margin 3 mm beside the
+    # wall); refined estimates then overlap them by millimetres. The route is a guide: the
+    # clearance projection and the planner's safety filter keep the robot out of every circle.
+    ROUTE_KEEP_SLACK = 0.25
+
+    def _route_kept(self, p: Vec2, g: Vec2, obs: ObstacleArray,
+                    path: ShortestPath) -> list[Vec2] | None:
+        """The current route, if a scene-change re-plan should not switch to ``path``.
+
+        Two ways round an obstacle of nearly the same length swap places with every small
+        change of the estimates (a radius refined, a track added far off, the target's
+        estimate moving a few cm): the robot turned to one, then the other, and back
+        (launched fig10: loops at the start). The route followed (its end moved to the new
+        goal) is kept while its next ``ROUTE_KEEP_AHEAD`` × rho0 stay free
+        (``ROUTE_KEEP_SLACK``; farther on, a re-plan on the way decides) and it is at most
+        ``ROUTE_KEEP`` longer than the new one. Only against a new plan that leaves on the
+        other side of the line to the goal (its first waypoint), and only for a changed
+        scene: not after a stuck detection or a wedge (those need another way), nor for a
+        goal that moved farther than ``ROUTE_KEEP_GOAL`` margins.
+        """
+        old = self._path
+        if not old or \
+                math.hypot(old[-1][0] - g[0], old[-1][1] - g[1]) > \
+                self.ROUTE_KEEP_GOAL * self.margin:
+            return None
+        route = [*(np.asarray(w, dtype=np.float64) for w in old[:-1]), g.copy()]
+        def side(w: Vec2) -> float:   # > 0: left of the line from p to g
+            return float((g[0] - p[0]) * (w[1] - p[1]) - (g[1] - p[1]) * (w[0] - p[0]))
+
+        if side(path.waypoints[0]) * side(route[0]) >= 0.0:
+            return None   # the new plan leaves on the same side: it is the fresher one
+        points = [p, *route]
+        legs = list(itertools.pairwise(points))
+        length = sum(float(math.hypot(*(b - a))) for a, b in legs)
+        if length > (1.0 + self.ROUTE_KEEP) * path.length:
+            return None
+        if obs.shape[0]:
+            centres = obs[:, :2]
+            radii = obs[:, 2] + self.params.robot_radius - self.ROUTE_KEEP_SLACK * self.margin
+            ahead = 0.0
+            for a, b in legs:
+                if ahead >= self.ROUTE_KEEP_AHEAD * self.params.rho0:
+                    break
+                if segment_min_clearance(a, b, centres, radii) < 0.0:
+                    return None
+                ahead += float(math.hypot(*(b - a)))
+        return route
 
 
 def _why_no_path(p: Vec2, g: Vec2, obs: ObstacleArray, robot_radius: float) -> str:

@@ -30,6 +30,8 @@ ZERO = Twist2D()
 DIFF_MAX_HEADING_ERROR_RAD = math.pi / 4
 # Keep what must be in view this far inside the edge of the camera's view [rad].
 VIEW_MARGIN_RAD = 0.08
+# Travel more than this far from the bearing of the target counts as backing away from it [rad].
+RETREAT_RAD = math.radians(150.0)
 
 
 def _clamp(v: float, lim: float) -> float:
@@ -106,6 +108,13 @@ def view_heading(travel: float | None, target: float | None, params: PlannerPara
         return travel
     half = max(0.0, 0.5 * params.camera_fov_rad - VIEW_MARGIN_RAD)
     diff = wrap_angle(target - travel)
+    if abs(diff) > RETREAT_RAD:
+        # Backing away from the target (a repulsion stronger than the attraction, a back-out):
+        # keep facing it. Turning round to face such a travel spins the robot at every reversal
+        # of an oscillation, and the side it turns to is the sign of a force component that is
+        # ±0 on a symmetric line (the launched sun trap then escaped sideways now and then).
+        # The floor behind is still checked by look-before-move.
+        return target
     turn = min(max(0.0, abs(diff) - half), params.travel_view_offset_rad)
     return wrap_angle(travel + math.copysign(turn, diff))
 

@@ -168,6 +168,10 @@ class LookAhead:
         self._facing_since: float | None = None
         # Floor faced and not observed: x, y, robot x, y when it gave up, until [s].
         self._given_up: list[tuple[float, float, float, float, float]] = []
+        # Backing away in progress: where it began, the direction (odom unit vector), the
+        # blind-zone cell it backs away from (odom).
+        self._backing: tuple[tuple[float, float], tuple[float, float],
+                             tuple[float, float]] | None = None
 
     def reset(self) -> None:
         """Forget a look in progress."""
@@ -175,6 +179,7 @@ class LookAhead:
         self._since_xy = None
         self._goal = None
         self._facing_since = None
+        self._backing = None
 
     def filter(self, now_s: float, cmd: Twist2D, pose: Pose2D, seen: SeenSpace,
                params: PlannerParams, *, objects: npt.NDArray[np.float64] | None = None,
@@ -209,6 +214,10 @@ class LookAhead:
             self.reset()
             return LookResult(cmd)
         here = (pose.x, pose.y)
+        if self._backing is not None:
+            backing = self._keep_backing(now_s, pose, seen, p, objects=objects, walls=walls)
+            if backing is not None:
+                return backing
         rr = p.robot_radius_m
         scale: float | None = 1.0
         blocking = np.zeros((0, 2))
@@ -285,18 +294,63 @@ class LookAhead:
         if n < 1e-9:
             return None
         away /= n
-        end = (pose.x + away[0] * self.BACK_STEP_M, pose.y + away[1] * self.BACK_STEP_M)
-        if len(seen.swept_unknown(now_s, (pose.x, pose.y), end, p.robot_radius_m,
-                                  objects=objects, walls=walls)):
+        if not self._behind_free(now_s, pose, (float(away[0]), float(away[1])), seen, p,
+                                 objects=objects, walls=walls):
             return None
+        cell = blocking[int(np.argmin(dist))]
+        self._backing = ((pose.x, pose.y), (float(away[0]), float(away[1])),
+                         (float(cell[0]), float(cell[1])))
+        return self._backing_command(pose, p)
+
+    def _backing_command(self, pose: Pose2D, p: PlannerParams) -> LookResult:
+        """The command of the backing in progress (``_backing``)."""
+        assert self._backing is not None
+        _, (ax, ay), cell = self._backing
         v = min(self.BACK_SPEED_MPS, p.max_speed_mps)
         c, s = math.cos(pose.yaw), math.sin(pose.yaw)
-        bx, by = c * away[0] + s * away[1], -s * away[0] + c * away[1]
-        cell = blocking[int(np.argmin(dist))]
+        bx, by = c * ax + s * ay, -s * ax + c * ay
         bearing = math.degrees(math.atan2(cell[1] - pose.y, cell[0] - pose.x))
         return LookResult(Twist2D(v * bx, v * by, 0.0), looking=True, backing=True,
                           detail=f'backing up: unobserved floor at bearing {bearing:.0f}° '
                                  f'(odom) in the camera\'s blind zone')
+
+    def _keep_backing(self, now_s: float, pose: Pose2D, seen: SeenSpace, p: PlannerParams, *,
+                      objects: npt.NDArray[np.float64] | None,
+                      walls: npt.NDArray[np.float64] | None) -> LookResult | None:
+        """Go on backing away once begun, until the floor is in range (None: it is over).
+
+        Decided afresh every tick, one tick of backing was undone by the next tick's creep
+        forward (slowed, towards the same blind-zone floor), and the robot stood there for
+        the rest of its mission (closed loop, perception scene 86). The backing ends when the
+        floor has come into the camera's range (the look then turns to it), after
+        ``BACK_MAX_M``, or when the floor behind is no longer observed free.
+        """
+        assert self._backing is not None
+        start, (ax, ay), cell = self._backing
+        lo, _ = observable_range_m(p)
+        done = math.dist(cell, (pose.x, pose.y)) >= lo or \
+            math.dist(start, (pose.x, pose.y)) >= self.BACK_MAX_M
+        if done or not self._behind_free(now_s, pose, (ax, ay), seen, p, objects=objects,
+                                         walls=walls):
+            self._backing = None
+            return None
+        return self._backing_command(pose, p)
+
+    def _behind_free(self, now_s: float, pose: Pose2D, away: tuple[float, float],
+                     seen: SeenSpace, p: PlannerParams, *,
+                     objects: npt.NDArray[np.float64] | None,
+                     walls: npt.NDArray[np.float64] | None) -> bool:
+        """Whether the floor the next ``BACK_STEP_M`` along ``away`` (odom) comes to is observed.
+
+        Cells the robot moves away from (behind it, on the side of the floor it backs away
+        from) do not count: the sweep's reach around its start included the very cell it
+        backs away from once the robot stood within 0.37 m of it.
+        """
+        here = np.array([pose.x, pose.y])
+        end = (pose.x + away[0] * self.BACK_STEP_M, pose.y + away[1] * self.BACK_STEP_M)
+        cells = seen.swept_unknown(now_s, (pose.x, pose.y), end, p.robot_radius_m,
+                                   objects=objects, walls=walls)
+        return not len(cells) or not bool(np.any((cells - here) @ np.array(away) > 0.0))
 
     def _continue_look(self, now_s: float, pose: Pose2D, seen: SeenSpace,
                        p: PlannerParams) -> tuple[float, float] | None:

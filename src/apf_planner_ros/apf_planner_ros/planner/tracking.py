@@ -144,6 +144,16 @@ class MotionWindow:
         if cut:
             del self._t[:cut], self._x[:cut], self._y[:cut]
 
+    def last(self) -> tuple[float, float, float] | None:
+        """The newest recorded position as (t, x, y), or None when empty."""
+        return (self._t[-1], self._x[-1], self._y[-1]) if self._t else None
+
+    def restart(self) -> None:
+        """Drop the recorded positions (the motion evidence starts again; ``moving`` stays)."""
+        self._t.clear()
+        self._x.clear()
+        self._y.clear()
+
     def velocity(self, sigma_m: float) -> tuple[float, float, float]:
         """Fitted velocity (vx, vy) [m/s] and its standard deviation per axis [m/s].
 

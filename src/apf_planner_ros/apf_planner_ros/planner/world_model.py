@@ -260,8 +260,20 @@ class _Track:
     def update(self, xy: tuple[float, float], *, r: float, radius: float, t: float,
                p: PlannerParams, w: float, update_radius: bool, merged: bool = False) -> None:
         x, y = xy
-        kf = self.kf
         was_moving = self.motion.moving
+        last = self.motion.last()
+        if not was_moving and last is not None and \
+                math.hypot(x - last[1], y - last[2]) > p.association_gate_m:
+            # A static track's detection this far from its last one is not motion evidence:
+            # the jump is a swap (the detection of an untracked neighbour, taken by a track
+            # whose own object is out of view — launched fig10: 0.3 m in 0.9 s read as
+            # 0.5 m/s, and the "mover" was held for memory_s) or a viewpoint's fit bias. The
+            # track continues from here: its motion test and velocity start again, so motion
+            # is what it is then seen doing in view.
+            self.motion.restart()
+            self.kf = CvTrack(x, y, t, r, _prior_speed_sigma(p))
+            self.first_xy = xy
+        kf = self.kf
         kf.predict(t, _q(p))
         kf.update(x, y, r, p.track_max_speed_mps)
         self.motion.add(t, x, y)
@@ -486,6 +498,17 @@ class WorldModel:
             since = np.maximum(t - last[:, 2], 0.0)
             jump = np.hypot(xy[:, None, 0] - last[None, :, 0], xy[:, None, 1] - last[None, :, 1])
             consistent = jump <= p.association_gate_m + p.track_max_speed_mps * since[None, :]
+            # A static track takes only detections near where it stands: its gate's growth
+            # unseen (the filter's velocity variance) is for an object that starts to move,
+            # and one that does is seen moving in view (a new track; the old is dropped when
+            # its place is seen empty). Grown gates let a track whose object is out of view
+            # take an untracked neighbour's detection 0.3 m away (launched fig10, every run:
+            # refits of one object ≤ 0.13 m apart, swaps ≥ 0.29 m), and the swap read as
+            # motion. Allowed: association_gate_m plus the track's radius (a partly seen
+            # cylinder's fit moves with its size).
+            static = np.array([not tr.motion.moving for tr in tracks])
+            near = dist <= p.association_gate_m + np.array([tr.radius for tr in tracks])[None, :]
+            consistent &= near | ~static[None, :]
             pairs = associate(dist, (dist <= gate_m[None, :]) & consistent)
         done = set()
         for i, j in pairs:
@@ -584,7 +607,7 @@ class WorldModel:
         for tr, vis in zip(tracks[:len(self._obstacles)], visible, strict=False):
             tr.set_in_view(bool(vis), now_s)
             if tr.unseen_in_view_s(now_s) > p.obstacle_forget_s or \
-                    now_s - tr.last_seen > p.memory_s:
+                    (now_s - tr.last_seen > p.memory_s and not self._in_blind_zone(tr, pose)):
                 self._array_dirty = True
                 continue
             keep.append(tr)
@@ -594,14 +617,34 @@ class WorldModel:
             if now_s - self._target.last_seen > p.memory_s:
                 self._target = None
 
+    # Beyond the camera's nearest range by this much before a static track may be forgotten [m].
+    _BLIND_MARGIN_M = 0.05
+
+    def _in_blind_zone(self, track: _Track, pose: Pose2D) -> bool:
+        """A static track whose near side no turn of the camera can show (``memory_s`` waits).
+
+        Forgetting an object only time has passed over is safe where the robot can look
+        before it drives there (its floor is un-observed again); beside the robot, closer than
+        the camera's nearest range (``camera_x_m + camera_min_range_m``), it cannot: forgotten
+        there, the obstacle the robot stands next to was gone from the safety filter, and
+        the robot drove into it (launched fig10, CI). A moving track is a guess, not kept.
+        """
+        if track.motion.moving:
+            return False
+        p = self.params
+        reach = p.camera_x_m + p.camera_min_range_m + self._BLIND_MARGIN_M
+        return math.hypot(track.sx - pose.x, track.sy - pose.y) - track.radius < reach
+
     def _visible(self, pose: Pose2D, tracks: Sequence[_Track]) -> npt.NDArray[np.bool_]:
         """Which tracks the camera would report: inside the (slightly shrunk) view, not hidden."""
         p = self.params
         c, s = math.cos(pose.yaw), math.sin(pose.yaw)
         cam_x, cam_y = pose.x + c * p.camera_x_m, pose.y + s * p.camera_x_m
-        states = [t.state_at(self._now, p) for t in tracks]
-        xy = np.array([s[:2] for s in states])
-        rad = np.array([s[4] for s in states])
+        xy = np.array([t.state_at(self._now, p)[:2] for t in tracks])
+        # The objects' own radii, not their circles: a held mover's circle (grown by where it
+        # may have gone) is a guess, and as wide as it gets, any nearer object "hid" its centre
+        # — never in view, it could not be seen gone, and was held for memory_s.
+        rad = np.array([t.radius for t in tracks])
         dx, dy = xy[:, 0] - cam_x, xy[:, 1] - cam_y
         fwd, left = c * dx + s * dy, -s * dx + c * dy
         rng = np.hypot(fwd, left)
