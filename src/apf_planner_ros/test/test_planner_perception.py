@@ -238,6 +238,11 @@ def test_blind_zone_floor_ahead_backs_up_over_observed_floor(drive: str) -> None
         assert r.command.vy == 0.0                               # straight back only
     else:
         assert r.command.vy > 0.0                                # and away to the left
+    # Not while objects move: floor observed earlier may have been entered since (launched
+    # head_on, three missions at once: backed into the obstacle that had stopped behind it).
+    r3 = LookAhead().filter(1.0, Twist2D(0.2, 0.0, 0.0), ORIGIN, s, p, direction=(1.0, 0.0),
+                            may_back=False)
+    assert not r3.backing and r3.command.vx == r3.command.vy == 0.0, r3
     # No observed floor behind: it does not back up blind (it faces the travel, as before).
     s2 = _space(start_free=0.3)
     s2.mark_frame(0.5, ORIGIN, WEDGE, [])

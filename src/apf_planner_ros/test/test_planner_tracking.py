@@ -481,3 +481,23 @@ def test_an_obstacle_beside_the_robot_is_not_forgotten_by_time(moving: bool) -> 
     kept = [o.track_id for o in wm.obstacles()]
     assert ids[2] not in kept                      # far and unseen for memory_s: forgotten
     assert (near_id in kept) == (not moving), wm.obstacles()
+
+
+def test_objects_move_while_a_track_moves_and_for_caution_s_after() -> None:
+    """objects_move(): a moving track now, or one confirmed moving within caution_s."""
+    p = PlannerParams(caution_s=5.0)
+    wm = WorldModel(p)
+    pose = Pose2D(0.0, 0.0, 0.0)
+    t = 0.0
+    for _ in range(30):                  # static: nothing moves
+        _seen(wm, t, pose, [(1.5, 0.0, 0.05)])
+        t += 1.0 / 15
+    assert not wm.objects_move()
+    for _ in range(40):                  # a walker crosses 0.4 m/s (confirms motion)
+        _seen(wm, t, pose, [(1.5, 0.0, 0.05), (1.2, -0.8 + 0.4 * (t - 2.0), 0.05)])
+        t += 1.0 / 15
+    assert wm.objects_move()
+    for _ in range(int(7.0 * 15)):       # it is gone; after caution_s nothing moves again
+        _seen(wm, t, pose, [(1.5, 0.0, 0.05)])
+        t += 1.0 / 15
+    assert wm.moving_count() == 0 and not wm.objects_move()

@@ -332,7 +332,8 @@ class Controller:
         objects = np.vstack([tracked, [[target.x_m, target.y_m, target.radius_m]]])
         look = self.look.filter(now_s, cmd, pose, self.seen, p, objects=objects,
                                 direction=(float(direction[0]), float(direction[1])),
-                                walls=self.boundary.walls() if self.boundary is not None else None)
+                                walls=self.boundary.walls() if self.boundary is not None else None,
+                                may_back=not self.world.objects_move())
         if look.stuck:
             self._looking = None
             self.look.reset()

@@ -184,7 +184,8 @@ class LookAhead:
     def filter(self, now_s: float, cmd: Twist2D, pose: Pose2D, seen: SeenSpace,
                params: PlannerParams, *, objects: npt.NDArray[np.float64] | None = None,
                direction: tuple[float, float] | None = None,
-               walls: npt.NDArray[np.float64] | None = None) -> LookResult:
+               walls: npt.NDArray[np.float64] | None = None,
+               may_back: bool = True) -> LookResult:
         """The command, limited to observed floor.
 
         Args:
@@ -198,6 +199,10 @@ class LookAhead:
                 preview looks along it even while the command does not translate yet (a
                 differential base turning towards it).
             walls: the boundary's walls (``Boundary.walls()``): no obstacle beyond them.
+            may_back: whether floor observed earlier is still free to back onto, out of the
+                camera's view (not while objects move: launched ``head_on``, three missions
+                at once, backed at 0.1 m/s into the obstacle that had come to a stop behind
+                it on floor observed free before it arrived).
         """
         p = params
         c, s = math.cos(pose.yaw), math.sin(pose.yaw)
@@ -214,6 +219,8 @@ class LookAhead:
             self.reset()
             return LookResult(cmd)
         here = (pose.x, pose.y)
+        if self._backing is not None and not may_back:
+            self._backing = None
         if self._backing is not None:
             backing = self._keep_backing(now_s, pose, seen, p, objects=objects, walls=walls)
             if backing is not None:
@@ -252,7 +259,7 @@ class LookAhead:
                               detail=f'slowed to {scale:.2f}: unobserved floor ahead')
         if self._since is None:
             self._since, self._since_xy = now_s, here
-        if where is None and scale is None:
+        if where is None and scale is None and may_back:
             back = self._back_away(now_s, pose, seen, p, blocking, objects=objects, walls=walls)
             if back is not None:
                 return back

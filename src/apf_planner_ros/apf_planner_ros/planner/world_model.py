@@ -740,6 +740,14 @@ class WorldModel:
             self._obstacles, self._obstacle_array, strict=True)
             if not t.in_view and (t.motion.moving or row[2] > t.radius + 1e-9)]
 
+    def objects_move(self) -> bool:
+        """Whether a track moves, or one was confirmed moving within ``caution_s``.
+
+        Then floor observed free some time ago may have been entered since (the robot must
+        not back onto it out of the camera's view).
+        """
+        return self.moving_count() > 0 or self._now - self._moving_seen_s <= self.params.caution_s
+
     def moving_count(self) -> int:
         """How many obstacle tracks count as moving."""
         return sum(t.motion.moving for t in self._obstacles)
