@@ -130,14 +130,20 @@ def test_commanded_rates_make_the_expected_steps_and_pulses(mcu: SimMcu) -> None
     pins_b = mcu.stats()
     assert b.rate == target
     tick = F_CPU // 40_000  # [cycles] step timer period
+    # An edge may wait for one other interrupt or atomic block to end: the UART ISRs are 35-39
+    # instructions (about 70 cycles with entry and exit), the rate update's atomic block copies
+    # four 32-bit increments, and the step ISR's own path varies with which motors step. When
+    # this was 64 cycles a make test measured a period 90 cycles short of its tick (a host byte
+    # arrived just as the step interrupt fired): 160 cycles, 10 us.
+    latency = 160
     for i, r in enumerate(target):
         # pulse timing on the pin: every period is F/r rounded to the 25 us tick grid (plus the
-        # few cycles other interrupts may delay the step interrupt)
+        # latency other interrupts may add to the step interrupt)
         m = pins_b['motors'][i]
         ideal = F_CPU / abs(r)
         assert m['periods'] > 0.3 * abs(r), m
-        assert ideal - tick - 64 <= m['min_period_cycles'] <= ideal, (i, m)
-        assert ideal <= m['max_period_cycles'] <= ideal + tick + 64, (i, m)
+        assert ideal - tick - latency <= m['min_period_cycles'] <= ideal, (i, m)
+        assert ideal <= m['max_period_cycles'] <= ideal + tick + latency, (i, m)
     dt_s = (b.uptime_ms - a.uptime_ms) / 1000.0
     for i, r in enumerate(target):
         # STATUS counters: exactly rate * time, to a step and the 1 ms clock resolution
