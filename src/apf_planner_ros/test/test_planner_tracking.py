@@ -483,6 +483,39 @@ def test_an_obstacle_beside_the_robot_is_not_forgotten_by_time(moving: bool) -> 
     assert (near_id in kept) == (not moving), wm.obstacles()
 
 
+@pytest.mark.parametrize('seed', range(8))
+def test_only_obstacles_no_turn_can_show_are_kept_past_memory_s(seed: int) -> None:
+    """The class of the case above: anywhere round a static obstacle, facing any way.
+
+    Within the camera's blind reach of it (nearer than camera_x_m + camera_min_range_m, plus
+    a margin, to its near side) no turn can show it gone: kept. Farther (facing it, the camera
+    would see it) it is forgotten after memory_s, as before.
+    """
+    rng = np.random.default_rng(seed)
+    p = PlannerParams(memory_s=2.0)
+    reach = p.camera_x_m + p.camera_min_range_m
+    for _ in range(6):
+        wm = WorldModel(p)
+        ob = (rng.uniform(0.8, 2.0), rng.uniform(-0.5, 0.5), rng.uniform(0.03, 0.1))
+        t = 0.0
+        for _ in range(15):
+            _seen(wm, t, Pose2D(0.0, 0.0, math.atan2(ob[1], ob[0])), [ob])
+            t += 1.0 / 15
+        kept_expected = bool(rng.integers(2))
+        gap = rng.uniform(p.robot_radius_m + 0.02, reach - 0.01) if kept_expected else \
+            rng.uniform(reach + 0.1, reach + 0.6)          # centre-to-near-side distance
+        bearing = rng.uniform(-math.pi, math.pi)
+        pose = Pose2D(ob[0] + (gap + ob[2]) * math.cos(bearing),
+                      ob[1] + (gap + ob[2]) * math.sin(bearing), rng.uniform(-math.pi, math.pi))
+        # Out of view there (or nearer than the camera's range): nothing is detected.
+        for _ in range(int(2.5 * p.memory_s * 15)):
+            wm.add_odometry(t, pose)
+            wm.add_detections(t, [])
+            wm.update(t, pose)
+            t += 1.0 / 15
+        assert (len(wm) == 1) == kept_expected, (ob, pose, gap)
+
+
 def test_objects_move_while_a_track_moves_and_for_caution_s_after() -> None:
     """objects_move(): a moving track now, or one confirmed moving within caution_s."""
     p = PlannerParams(caution_s=5.0)

@@ -293,7 +293,8 @@ class LookAhead:
             return None   # some of it is observable: the look turns to it
         if math.dist(self._since_xy, (pose.x, pose.y)) >= self.BACK_MAX_M:
             return None
-        away = here - blocking[int(np.argmin(dist))]
+        cell = blocking[int(np.argmin(dist))]
+        away = here - cell
         heading = np.array([math.cos(pose.yaw), math.sin(pose.yaw)])
         if p.drive_mode == 'differential':  # straight back (or on) along its heading only
             away = -heading if float(away @ heading) <= 0.0 else heading
@@ -304,7 +305,6 @@ class LookAhead:
         if not self._behind_free(now_s, pose, (float(away[0]), float(away[1])), seen, p,
                                  objects=objects, walls=walls):
             return None
-        cell = blocking[int(np.argmin(dist))]
         self._backing = ((pose.x, pose.y), (float(away[0]), float(away[1])),
                          (float(cell[0]), float(cell[1])))
         return self._backing_command(pose, p)

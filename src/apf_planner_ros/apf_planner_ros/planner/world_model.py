@@ -244,8 +244,8 @@ class _Track:
         x, y, var = self.kf.predicted(t, _ASSOCIATION_COAST * p.track_coast_s)
         if self.motion.moving:
             return x, y, var
-        # The variance still grows unseen (the gate widens: seen again from elsewhere, an
-        # object's fit may lie farther off); only the position stays.
+        # The variance still grows unseen (seen again from elsewhere, an object's fit may lie
+        # farther off), but the gate it widens is capped for a static track (_fuse_obstacles).
         return self.kf.x, self.kf.y, var
 
     def set_in_view(self, vis: bool, now: float) -> None:
@@ -264,12 +264,12 @@ class _Track:
         last = self.motion.last()
         if not was_moving and last is not None and \
                 math.hypot(x - last[1], y - last[2]) > p.association_gate_m:
-            # A static track's detection this far from its last one is not motion evidence:
-            # the jump is a swap (the detection of an untracked neighbour, taken by a track
-            # whose own object is out of view — launched fig10: 0.3 m in 0.9 s read as
-            # 0.5 m/s, and the "mover" was held for memory_s) or a viewpoint's fit bias. The
-            # track continues from here: its motion test and velocity start again, so motion
-            # is what it is then seen doing in view.
+            # A static track's detection this far from its last one (within its gate, which
+            # allows its radius more) is not motion evidence: a viewpoint's fit bias, or a
+            # close neighbour's detection. Read as motion, a 0.3 m swap in 0.9 s was 0.5 m/s
+            # and the "mover" was held for memory_s (launched fig10). The track continues
+            # from here: its motion test and velocity start again, so motion is what it is
+            # then seen doing in view.
             self.motion.restart()
             self.kf = CvTrack(x, y, t, r, _prior_speed_sigma(p))
             self.first_xy = xy
@@ -493,22 +493,22 @@ class WorldModel:
             last = np.array([(tr.kf.x, tr.kf.y, tr.last_seen) for tr in tracks])
             dist = np.hypot(xy[:, None, 0] - pred[None, :, 0], xy[:, None, 1] - pred[None, :, 1])
             var_pred = pred[:, 2] + p.track_position_sigma_m ** 2
-            gate_m = np.clip(3.03 * np.sqrt(var_pred), p.association_gate_m,
-                             3.0 * p.association_gate_m)
+            # The gate widens with the prediction's deviation, up to 3 × association_gate_m for
+            # a moving track. A static track's only up to association_gate_m plus its radius
+            # (a partly seen cylinder's fit moves with its size; at most as wide): its
+            # deviation grows unseen with the filter's velocity variance, which is for an
+            # object that starts to move, and one that does is seen moving in view (a new
+            # track; the old one is dropped when its place is seen empty). Wider, a track
+            # whose object was out of view took an untracked neighbour's detection 0.3 m away
+            # (launched fig10, every run: refits of one object ≤ 0.13 m apart, swaps
+            # ≥ 0.29 m), and the swap read as motion.
+            widest = np.array([3.0 * p.association_gate_m if tr.motion.moving
+                               else min(3.0, 1.0 + tr.radius / p.association_gate_m)
+                               * p.association_gate_m for tr in tracks])
+            gate_m = np.clip(3.03 * np.sqrt(var_pred), p.association_gate_m, widest)
             since = np.maximum(t - last[:, 2], 0.0)
             jump = np.hypot(xy[:, None, 0] - last[None, :, 0], xy[:, None, 1] - last[None, :, 1])
             consistent = jump <= p.association_gate_m + p.track_max_speed_mps * since[None, :]
-            # A static track takes only detections near where it stands: its gate's growth
-            # unseen (the filter's velocity variance) is for an object that starts to move,
-            # and one that does is seen moving in view (a new track; the old is dropped when
-            # its place is seen empty). Grown gates let a track whose object is out of view
-            # take an untracked neighbour's detection 0.3 m away (launched fig10, every run:
-            # refits of one object ≤ 0.13 m apart, swaps ≥ 0.29 m), and the swap read as
-            # motion. Allowed: association_gate_m plus the track's radius (a partly seen
-            # cylinder's fit moves with its size).
-            static = np.array([not tr.motion.moving for tr in tracks])
-            near = dist <= p.association_gate_m + np.array([tr.radius for tr in tracks])[None, :]
-            consistent &= near | ~static[None, :]
             pairs = associate(dist, (dist <= gate_m[None, :]) & consistent)
         done = set()
         for i, j in pairs:
@@ -674,7 +674,7 @@ class WorldModel:
 
     def _refresh(self) -> None:
         if self._array_dirty or len(self._obstacle_array) != len(self._obstacles):
-            caution = self._now - self._moving_seen_s <= self.params.caution_s
+            caution = self._caution()
             states = [t.state_at(self._now, self.params, caution) for t in self._obstacles]
             if caution and self._robot_xy is not None:
                 states = [self._not_into_robot(t, s) for t, s in zip(self._obstacles, states,
@@ -746,7 +746,11 @@ class WorldModel:
         Then floor observed free some time ago may have been entered since (the robot must
         not back onto it out of the camera's view).
         """
-        return self.moving_count() > 0 or self._now - self._moving_seen_s <= self.params.caution_s
+        return self.moving_count() > 0 or self._caution()
+
+    def _caution(self) -> bool:
+        """A track was confirmed moving within ``caution_s`` (unseen static tracks may grow)."""
+        return self._now - self._moving_seen_s <= self.params.caution_s
 
     def moving_count(self) -> int:
         """How many obstacle tracks count as moving."""
