@@ -22,12 +22,13 @@ import time
 from typing import Any
 
 from apf_common.node import CallbackGuard, ParamBinding, StartupError, main_for
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
-from rclpy.duration import Duration
 from rclpy.lifecycle import LifecycleState, TransitionCallbackReturn
 from rclpy.lifecycle import Node as LifecycleNode
+from rclpy.serialization import deserialize_message
 from rclpy.service import Service
 from rclpy.subscription import Subscription
 from std_srvs.srv import Trigger
@@ -39,6 +40,7 @@ from apf_base_driver.link import ByteLink, SerialLink, SimLink
 from apf_base_driver.mcu_sim import McuConfig, McuSim
 from apf_base_driver.params import DriverTable
 from apf_base_driver.protocol import StatusFlag
+from apf_common import cdr
 from apf_msgs.msg import StepperState
 
 
@@ -59,6 +61,7 @@ class DriverNode(LifecycleNode):
         self._flush_timer: Any = None  # one-shot: sends a command held back by the gap
         self._entities: list[Any] = []
         self._last_diag = 0.0
+        self._state_due = -math.inf  # next base/state [s, monotonic]
         self._warned_at: dict[str, float] = {}
         self._configure_error = ''
         self._fault_t = -math.inf  # last callback fault [s, monotonic]
@@ -69,15 +72,13 @@ class DriverNode(LifecycleNode):
     def _derive(self, table: DriverTable) -> None:
         """Per-message constants computed once per parameter change, not once per message.
 
-        One Odometry message is kept and refilled: its frames and covariances are set here, the
-        50 Hz publish only writes stamp, pose and twist.
+        The Odometry is a serialized template (``apf_common.cdr``): its frames and covariances
+        are written here, the 50 Hz publish only packs stamp, pose and twist into it.
         """
-        msg = Odometry()
-        msg.header.frame_id = table.odom_frame_id
-        msg.child_frame_id = table.base_frame_id
-        msg.pose.covariance = _covariance(table.pose_covariance_diagonal)
-        msg.twist.covariance = _covariance(table.twist_covariance_diagonal)
-        self._odom_msg = msg
+        self._odom_cdr = cdr.OdometryTemplate(
+            table.odom_frame_id, table.base_frame_id,
+            _covariance(table.pose_covariance_diagonal),
+            _covariance(table.twist_covariance_diagonal))
 
     def startup(self) -> None:
         """With ``autostart``: configure, then activate (called by ``run_nodes``).
@@ -130,8 +131,8 @@ class DriverNode(LifecycleNode):
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.state())
         self._entities = [
             self._pub_odom, self._pub_state, self._pub_diag,
-            self.create_subscription(Twist, 'cmd_vel', g('cmd_vel', self._on_cmd_vel),
-                                     qos.cmd_vel()),
+            self.create_subscription(Twist, 'cmd_vel', g('cmd_vel', self._on_cmd_vel_raw),
+                                     qos.cmd_vel(), raw=True),
             self.create_service(Trigger, '~/estop', g('estop', self._on_estop)),
             self.create_service(Trigger, '~/clear_estop', g('clear_estop', self._on_clear_estop)),
         ]
@@ -229,12 +230,23 @@ class DriverNode(LifecycleNode):
 
     # --- callbacks ---------------------------------------------------------------------------
 
+    def _on_cmd_vel_raw(self, buf: bytes) -> None:
+        """``cmd_vel`` as serialized CDR: vx, vy and wz read from the buffer (apf_common.cdr)."""
+        v = cdr.twist_values(buf)
+        if v is None:   # not plain little-endian CDR: the ordinary conversion
+            self._on_cmd_vel(deserialize_message(buf, Twist))
+        else:
+            self._command(v[0], v[1], v[5])
+
     def _on_cmd_vel(self, msg: Twist) -> None:
+        self._command(msg.linear.x, msg.linear.y, msg.angular.z)
+
+    def _command(self, vx: float, vy: float, wz: float) -> None:
         core = self.core
         if core is None:
             return
         now = time.monotonic()
-        core.set_command(kin.Twist2D(msg.linear.x, msg.linear.y, msg.angular.z), now)
+        core.set_command(kin.Twist2D(vx, vy, wz), now)
         # The one exception to "callbacks only store the input": a command that changes the
         # rates is written now instead of waiting up to 1/send_rate_hz (10 ms on average at
         # 50 Hz) for the timer. It stays cheap and bounded: one kinematics call (~30 us), one
@@ -271,19 +283,22 @@ class DriverNode(LifecycleNode):
         self._arm_flush(now)
         if core.events:
             self._log_events()
-        stamp = None
+        now_ns = self.get_clock().now().nanoseconds
         if reports:
-            ros_now = self.get_clock().now()
-            stamp = ros_now.to_msg()
             # odom is stamped when the MCU measured it (McuClock), not when this tick read it.
             age_ns = int(max(0.0, now - reports[-1].measured_s) * 1e9)
-            self._publish_odom((ros_now - Duration(nanoseconds=age_ns)).to_msg())
-        # base/state is for people and tests: only when someone listens.
-        if self._pub_state.get_subscription_count():
-            self._publish_state(stamp or self.get_clock().now().to_msg())
+            self._publish_odom(now_ns - age_ns)
+        # base/state is for people and tests: at state_rate_hz, and only when someone listens.
+        period = 1.0 / self.params.values.state_rate_hz
+        if now >= self._state_due or self._state_due - now > period:
+            self._state_due = self._state_due + period \
+                if now - period <= self._state_due <= now else now + period
+            if self._pub_state.get_subscription_count():
+                self._publish_state(now_ns)
         if now - self._last_diag >= 1.0:
             self._last_diag = now
-            self._publish_diagnostics(stamp or self.get_clock().now().to_msg(), now)
+            sec, nanosec = divmod(now_ns, 1_000_000_000)
+            self._publish_diagnostics(Time(sec=sec, nanosec=nanosec), now)
 
     def _log_events(self) -> None:
         if self.core is None:
@@ -305,37 +320,31 @@ class DriverNode(LifecycleNode):
 
     # --- outputs -----------------------------------------------------------------------------
 
-    def _publish_odom(self, stamp: Any) -> None:
+    def _publish_odom(self, stamp_ns: int) -> None:
         assert self.core is not None
         pose, tw = self.core.odometry.pose, self.core.odometry.twist
-        msg = self._odom_msg  # frames and covariances already set (_derive)
-        msg.header.stamp = stamp
-        p, q = msg.pose.pose.position, msg.pose.pose.orientation
-        p.x, p.y = pose.x, pose.y
-        q.z, q.w = math.sin(pose.yaw / 2.0), math.cos(pose.yaw / 2.0)
-        v, w = msg.twist.twist.linear, msg.twist.twist.angular
-        v.x, v.y, w.z = tw.vx, tw.vy, tw.wz
-        self._pub_odom.publish(msg)
+        sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+        half = pose.yaw / 2.0
+        self._pub_odom.publish(self._odom_cdr.pack(
+            sec, nanosec, (pose.x, pose.y, 0.0, 0.0, 0.0, math.sin(half), math.cos(half)),
+            (tw.vx, tw.vy, 0.0, 0.0, 0.0, tw.wz)))
 
-    def _publish_state(self, stamp: Any) -> None:
+    def _publish_state(self, stamp_ns: int) -> None:
         core = self.core
         assert core is not None
-        msg = StepperState()
-        msg.header.stamp = stamp
-        msg.header.frame_id = self.params.values.base_frame_id
         rep = core.last_report
         flags = rep.status.status_flags if rep is not None else StatusFlag(0)
-        if rep is not None:
-            msg.position_steps = list(rep.status.position)
-            msg.rate_steps_per_s = [float(r) for r in rep.status.rate]
-            msg.enabled = StatusFlag.ENABLED in flags and core.link_up
-            msg.watchdog_tripped = StatusFlag.WATCHDOG_TRIPPED in flags
-        msg.commanded_steps_per_s = [float(r) for r in core.commanded]
-        msg.link_up = core.link_up
-        msg.estop = core.estop_latched or StatusFlag.ESTOP in flags
-        msg.crc_errors = core.crc_errors
-        msg.reconnects = core.stats.reconnects
-        self._pub_state.publish(msg)
+        sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+        self._pub_state.publish(cdr.stepper_state_cdr(
+            sec, nanosec, self.params.values.base_frame_id,
+            position_steps=rep.status.position if rep is not None else (0, 0, 0, 0),
+            rate_steps_per_s=rep.status.rate if rep is not None else (0.0,) * 4,
+            commanded_steps_per_s=core.commanded,
+            link_up=core.link_up,
+            enabled=rep is not None and StatusFlag.ENABLED in flags and core.link_up,
+            estop=core.estop_latched or StatusFlag.ESTOP in flags,
+            watchdog_tripped=rep is not None and StatusFlag.WATCHDOG_TRIPPED in flags,
+            crc_errors=core.crc_errors, reconnects=core.stats.reconnects))
 
     def _publish_diagnostics(self, stamp: Any, now: float) -> None:
         core = self.core

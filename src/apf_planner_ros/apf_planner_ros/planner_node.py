@@ -36,6 +36,7 @@ from rclpy.serialization import deserialize_message
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
+from apf_common import cdr
 from apf_msgs.msg import DetectedObject, Detections, PlannerStatus
 from apf_planner_ros.planner.cdr import MarkerSpec, marker_array_cdr, odometry_pose
 from apf_planner_ros.planner.controller import Controller, Decision, PlannerState
@@ -132,10 +133,8 @@ class PlannerNode(Node):
         self._rates_at = (time.monotonic(), 0, 0)
         self._markers_due_s = -math.inf          # next /apf/markers publication [s, node clock]
         self._last_det_tick_s = -math.inf        # last tick run by a detections message [s]
-        # Outgoing messages built once and refilled (publish copies them synchronously): a
-        # fresh Twist / PlannerStatus per tick was Python object churn on the node's CPU.
-        self._cmd_msg = Twist()
-        self._status_msg = PlannerStatus()
+        # Outgoing cmd_vel and status are written as serialized CDR (apf_common.cdr): building
+        # and converting message objects cost more CPU here than the tick's work.
 
         self._cmd_pub = self.create_publisher(Twist, 'cmd_vel', _reliable(QOS_CMD))
         self._status_pub = self.create_publisher(PlannerStatus, 'apf/status',
@@ -145,7 +144,8 @@ class PlannerNode(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
                                                _reliable(QOS_DIAGNOSTICS))
         self.create_subscription(Detections, 'apf/detections',
-                                 g('detections', self._on_detections), _reliable(QOS_DETECTIONS))
+                                 g('detections', self._on_detections_raw),
+                                 _reliable(QOS_DETECTIONS), raw=True)
         # Odometry (50 Hz) as serialized CDR: the stamp and pose are read from the buffer
         # (planner.cdr) instead of rclpy building a dozen message objects per message.
         self.create_subscription(Odometry, 'odom', g('odom', self._on_odom_raw),
@@ -218,23 +218,38 @@ class PlannerNode(Node):
                                       throttle_duration_sec=1.0)
             self._tick_now()
 
+    def _on_detections_raw(self, buf: bytes) -> None:
+        """Detections as serialized CDR, read without message objects (``apf_common.cdr``)."""
+        f = cdr.detections_fields(buf)
+        if f is None:   # not plain little-endian CDR: the ordinary conversion
+            self._on_detections(deserialize_message(buf, Detections))
+            return
+        self._detections(f.frame_id, float(f.sec) + 1e-9 * float(f.nanosec),
+                         [(o.kind, o.x, o.y, o.radius, o.confidence, o.truncated, o.fit)
+                          for o in f.objects])
+
     def _on_detections(self, msg: Detections) -> None:
+        self._detections(msg.header.frame_id, _stamp_s(msg.header.stamp),
+                         [(o.kind, o.position.x, o.position.y, o.radius, o.confidence,
+                           o.truncated, o.fit) for o in msg.objects])
+
+    def _detections(self, frame_id: str, stamp_s: float,
+                    objects: list[tuple[int, float, float, float, float, bool, int]]) -> None:
         t_in = time.perf_counter()
         self._counts['detections'] += 1
-        if msg.header.frame_id != self._params.base_frame:
+        if frame_id != self._params.base_frame:
             self._counts['rejected'] += 1
             self.get_logger().warning(
-                f"detections in frame '{msg.header.frame_id}' ignored: expected "
+                f"detections in frame '{frame_id}' ignored: expected "
                 f"'{self._params.base_frame}' (no tf2 here; the detector publishes base_link)",
                 throttle_duration_sec=2.0)
             return
-        dets = [Detection(ObjectKind.TARGET if o.kind == DetectedObject.TARGET
+        dets = [Detection(ObjectKind.TARGET if kind == DetectedObject.TARGET
                           else ObjectKind.OBSTACLE,
-                          float(o.position.x), float(o.position.y), float(o.radius),
-                          float(o.confidence), bool(o.truncated),
-                          Fit(o.fit) if o.fit in _FITS else Fit.FULL)
-                for o in msg.objects]
-        report = self._controller.on_detections(self._now_s(), _stamp_s(msg.header.stamp), dets)
+                          float(x), float(y), float(radius), float(confidence), bool(truncated),
+                          Fit(fit) if fit in _FITS else Fit.FULL)
+                for kind, x, y, radius, confidence, truncated, fit in objects]
+        report = self._controller.on_detections(self._now_s(), stamp_s, dets)
         if report.rejected:
             self._counts['rejected'] += len(report.rejected)
             self.get_logger().warning('; '.join(report.rejected), throttle_duration_sec=1.0)
@@ -285,9 +300,9 @@ class PlannerNode(Node):
         self._tick_ms.append(1e3 * (time.perf_counter() - t0))
         self._counts['ticks'] += 1
         if d.publish:
-            c, t = d.command, self._cmd_msg
-            t.linear.x, t.linear.y, t.angular.z = float(c.vx), float(c.vy), float(c.wz)
-            self._cmd_pub.publish(t)
+            c = d.command
+            self._cmd_pub.publish(cdr.twist_cdr((float(c.vx), float(c.vy), 0.0,
+                                                 0.0, 0.0, float(c.wz))))
             self._counts['commands'] += 1
         prev = self._last
         if prev is None or prev.state != d.state:
@@ -322,19 +337,17 @@ class PlannerNode(Node):
     def _publish_status(self, d: Decision, now_ns: int) -> None:
         if self._status_pub.get_subscription_count() == 0:
             return
-        m = self._status_msg   # refilled: every field is set here
-        m.header.stamp.sec, m.header.stamp.nanosec = divmod(now_ns, 1_000_000_000)
-        m.header.frame_id = self._params.odom_frame
-        m.state = int(d.state)
-        m.method = self._params.method
-        for vec, f in ((m.attractive, None if d.forces is None else d.forces.attractive),
-                       (m.repulsive, None if d.forces is None else d.forces.repulsive),
-                       (m.total, None if d.forces is None else d.forces.total)):
-            vec.x, vec.y = (0.0, 0.0) if f is None else (float(f[0]), float(f[1]))
-        m.distance_to_goal = float(d.distance_to_goal_m)
-        m.obstacles_tracked = int(d.obstacles_tracked)
-        m.detail = d.detail
-        self._status_pub.publish(m)
+        f = d.forces
+        forces = (0.0,) * 9 if f is None else (
+            float(f.attractive[0]), float(f.attractive[1]), 0.0,
+            float(f.repulsive[0]), float(f.repulsive[1]), 0.0,
+            float(f.total[0]), float(f.total[1]), 0.0)
+        sec, nanosec = divmod(now_ns, 1_000_000_000)
+        self._status_pub.publish(cdr.planner_status_cdr(
+            sec, nanosec, self._params.odom_frame, state=int(d.state),
+            method=self._params.method, forces=forces,
+            distance_to_goal=float(d.distance_to_goal_m),
+            obstacles_tracked=int(d.obstacles_tracked), detail=d.detail))
 
     def _publish_markers(self, d: Decision, now_ns: int) -> None:
         """All markers in one MarkerArray, written as CDR bytes (``planner.cdr``).

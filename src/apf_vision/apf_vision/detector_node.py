@@ -19,12 +19,15 @@ from typing import Any
 
 import cv2
 from apf_common.node import CallbackGuard, ParamBinding, main_for
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import CameraInfo, Image
 
+from apf_common import cdr
 from apf_msgs.msg import Detections
-from apf_vision import qos
+from apf_vision import image_codec, qos
 from apf_vision.alloc import keep_large_buffers
 from apf_vision.camera_model import (
     CameraModel,
@@ -39,7 +42,7 @@ from apf_vision.image_codec import ImageFormatError
 from apf_vision.node_params import DetectorNodeParams
 from apf_vision.ros_convert import (
     camera_info_key,
-    detections_msg,
+    detections_cdr,
     image_from_msg,
     image_msg,
     intrinsics_from_msg,
@@ -68,10 +71,16 @@ class DetectorNode(Node):
         self._pub = self.create_publisher(Detections, 'apf/detections', qos.DETECTIONS)
         self._pub_debug = self.create_publisher(Image, 'apf/debug_image', qos.SENSOR)
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', qos.DIAGNOSTICS)
+        # Both as serialized CDR (apf_common.cdr): the pixels are read as a view of the
+        # buffer, and a camera_info the same as the last one (all but its stamp) is not
+        # converted at all.
         self.create_subscription(Image, 'camera/image_raw',
-                                 self._guard.wrap('image', self._on_image), qos.SENSOR_LATEST)
+                                 self._guard.wrap('image', self._on_image_raw),
+                                 qos.SENSOR_LATEST, raw=True)
         self.create_subscription(CameraInfo, 'camera/camera_info',
-                                 self._guard.wrap('camera_info', self._on_info), qos.SENSOR)
+                                 self._guard.wrap('camera_info', self._on_info_raw), qos.SENSOR,
+                                 raw=True)
+        self._info_raw: bytes = b''
         self.create_timer(1.0, self._guard.wrap('diagnostics', self._diagnose))
         self._frames = 0
         self._rejected = 0
@@ -103,6 +112,13 @@ class DetectorNode(Node):
             self._last_log[kind] = now
             self.get_logger().warning(text)
 
+    def _on_info_raw(self, buf: bytes) -> None:
+        body = buf[12:] if buf[:2] == cdr.CDR_LE else buf   # all but the encapsulation + stamp
+        if body == self._info_raw:
+            return
+        self._info_raw = body
+        self._on_info(deserialize_message(buf, CameraInfo))
+
     def _on_info(self, msg: CameraInfo) -> None:
         key = camera_info_key(msg)
         if key == self._info_key:
@@ -125,6 +141,20 @@ class DetectorNode(Node):
         self._rejected += 1
         self._problem('image', f'image rejected: {text}')
 
+    def _on_image_raw(self, buf: bytes) -> None:
+        t0 = time.perf_counter()
+        try:
+            f = cdr.image_fields(buf)
+        except cdr.CdrError as err:
+            self._reject(f'not a serialized sensor_msgs/Image: {err}')
+            return
+        try:
+            bgr = image_codec.decode(f.encoding, f.width, f.height, f.step, f.data)
+        except ImageFormatError as err:
+            self._reject(str(err))
+            return
+        self._detect(t0, bgr, f.frame_id, f.sec, f.nanosec)
+
     def _on_image(self, msg: Image) -> None:
         t0 = time.perf_counter()
         try:
@@ -132,6 +162,9 @@ class DetectorNode(Node):
         except ImageFormatError as err:
             self._reject(str(err))
             return
+        self._detect(t0, bgr, msg.header.frame_id, msg.header.stamp.sec, msg.header.stamp.nanosec)
+
+    def _detect(self, t0: float, bgr: Any, frame_id: str, sec: int, nanosec: int) -> None:
         if self._intrinsics is None:
             self._reject(self._info_problem or 'no camera_info yet (topic camera/camera_info or '
                          'camera_info_url): image dropped')
@@ -149,10 +182,9 @@ class DetectorNode(Node):
             self._clipped_frames += 1
             self._problem('clipped', f'{frame.clipped} blobs beyond max_objects '
                           f'({p.max_objects}) left out (the largest are kept)')
-        stamp = msg.header.stamp
-        self._pub.publish(detections_msg(frame.detections, p.base_frame_id, stamp))
+        self._pub.publish(detections_cdr(frame.detections, p.base_frame_id, sec, nanosec))
         now_ns = self.get_clock().now().nanoseconds
-        self._latency.add(1e-6 * (now_ns - (stamp.sec * 1_000_000_000 + stamp.nanosec)))
+        self._latency.add(1e-6 * (now_ns - (sec * 1_000_000_000 + nanosec)))
         busy = time.perf_counter() - t0
         self._callback.add(1e3 * busy)
         self._frames += 1
@@ -161,8 +193,8 @@ class DetectorNode(Node):
             mono = time.monotonic()
             if mono - self._last_debug >= 1.0 / p.debug_image_max_rate_hz:
                 self._last_debug = mono
-                self._pub_debug.publish(image_msg(draw_debug(bgr, frame), msg.header.frame_id,
-                                                  stamp))
+                self._pub_debug.publish(image_msg(draw_debug(bgr, frame), frame_id,
+                                                  Time(sec=sec, nanosec=nanosec)))
 
     # -- diagnostics -----------------------------------------------------------------------
     def _diagnose(self) -> None:

@@ -16,7 +16,8 @@ from builtin_interfaces.msg import Time
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import CameraInfo, Image
 
-from apf_msgs.msg import DetectedObject, Detections
+from apf_common import cdr
+from apf_msgs.msg import DetectedObject
 from apf_vision import image_codec
 from apf_vision.camera_model import Intrinsics
 from apf_vision.detector import Detection, Fit
@@ -97,29 +98,19 @@ _FIT = {Fit.FULL: DetectedObject.FIT_FULL, Fit.ONE_SIDE: DetectedObject.FIT_ONE_
         Fit.EDGES: DetectedObject.FIT_EDGES, Fit.RADIUS_PRIOR: DetectedObject.FIT_BASE_POINT}
 
 
-def detections_msg(dets: tuple[Detection, ...], frame_id: str, stamp: Time) -> Detections:
-    """Core detections → apf_msgs/Detections; a detection that is not valid is never included.
+def detections_cdr(dets: tuple[Detection, ...], frame_id: str, sec: int, nanosec: int) -> bytes:
+    """Core detections → a serialized apf_msgs/Detections; an invalid detection is left out.
 
     (The detector drops them already; this is the last line before the wire: a NaN, infinite or
-    non-positive radius or position must never be published.)
+    non-positive radius or position must never be published.) Written as CDR bytes
+    (:mod:`apf_common.cdr`), which ``Publisher.publish`` sends as they are.
     """
-    out = Detections()
-    out.header.stamp = stamp
-    out.header.frame_id = frame_id
-    for d in dets:
-        if not d.is_valid():
-            continue
-        o = DetectedObject()
-        o.kind = DetectedObject.TARGET if d.colour == 0 else DetectedObject.OBSTACLE
-        o.position.x, o.position.y, o.position.z = d.x_m, d.y_m, 0.0
-        o.radius = d.radius_m
-        o.confidence = d.confidence
-        o.pixel.x, o.pixel.y, o.pixel.z = d.u_px, d.v_px, 0.0
-        o.area_px = float(d.area_px)
-        o.truncated = d.truncated
-        o.fit = _FIT[d.fit]
-        out.objects.append(o)
-    return out
+    return cdr.detections_cdr(sec, nanosec, frame_id, [
+        cdr.DetectedObjectFields(
+            DetectedObject.TARGET if d.colour == 0 else DetectedObject.OBSTACLE,
+            d.x_m, d.y_m, 0.0, d.radius_m, d.confidence, (d.u_px, d.v_px, 0.0),
+            float(d.area_px), bool(d.truncated), _FIT[d.fit])
+        for d in dets if d.is_valid()])
 
 
 def pose_from_odom(msg: Odometry) -> Pose2D:

@@ -23,12 +23,14 @@ from apf_vision.detector import Detection, Detector, DetectorParams, Fit, ImageE
 from apf_vision.image_codec import ImageFormatError, decode
 from apf_vision.node_params import CameraNodeParams, DetectorNodeParams, FakeCameraParams
 from apf_vision.render import Renderer
-from apf_vision.ros_convert import detections_msg
+from apf_vision.ros_convert import detections_cdr
 from apf_vision.scenes import default_camera, polar, scene
 from apf_vision.segmentation import Colour, SegmentationParams, find_blobs, segment
-from builtin_interfaces.msg import Time
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from rclpy.serialization import deserialize_message
+
+from apf_msgs.msg import Detections
 
 MODEL = default_camera()
 floats = st.floats(allow_nan=True, allow_infinity=True, width=64)
@@ -231,8 +233,8 @@ def test_invalid_detections_are_never_published(bad: dict[str, float]) -> None:
     good = dict(colour=Colour.GREEN, x_m=1.0, y_m=0.0, radius_m=0.05, confidence=0.9, u_px=1.0,
                 v_px=1.0, area_px=100, truncated=False, fit=Fit.FULL)
     dets = (Detection(**good), Detection(**(good | bad)))  # type: ignore[arg-type]
-    msg = detections_msg(dets, 'base_link', Time())
-    assert len(msg.objects) == 1 and msg.objects[0].radius == 0.05
+    msg = deserialize_message(detections_cdr(dets, 'base_link', 0, 0), Detections)
+    assert len(msg.objects) == 1 and msg.objects[0].radius == np.float32(0.05)
 
 
 # -- moving world ------------------------------------------------------------------------------
