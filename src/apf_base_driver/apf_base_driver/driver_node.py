@@ -379,6 +379,7 @@ class DriverNode(LifecycleNode):
             'cmd_age_s': f'{core.command_age_s(now):.3f}',
             'ack_rtt_p50_ms (tick-quantised)': f'{statistics.median(rtt) * 1e3:.1f}' if rtt
             else 'n/a',
+            **self.guard.cpu_report(),   # work (callbacks) vs the process's CPU
         }
         st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         msg = DiagnosticArray()

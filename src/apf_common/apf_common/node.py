@@ -185,11 +185,19 @@ class CallbackGuard:
         self._last_log: dict[str, float] = {}
         self.counts: dict[str, int] = {}
         self.last_error: str = ''
+        # Work accounting (issue 16): calls and thread CPU time per callback name, so a node's
+        # CPU splits into its callbacks' work and the rest (executor, DDS threads, wakes).
+        self.cpu_ns: dict[str, list[int]] = {}
+        self._cpu_mark = (time.monotonic_ns(), time.process_time_ns(), dict[str, int]())
 
     def wrap(self, name: str, fn: F) -> F:
         """``fn`` that logs, counts and sends the safe output instead of raising."""
+        acc = self.cpu_ns.setdefault(name, [0, 0])   # [calls, thread CPU ns]
+        clock = time.thread_time_ns
+
         @functools.wraps(fn)
         def guarded(*args: Any, **kwargs: Any) -> Any:
+            t0 = clock()
             try:
                 return fn(*args, **kwargs)
             except (KeyboardInterrupt, ExternalShutdownException, SystemExit):
@@ -197,7 +205,39 @@ class CallbackGuard:
             except Exception as exc:
                 self.record(name, exc)
                 return None
+            finally:
+                acc[0] += 1
+                acc[1] += clock() - t0
         return guarded  # type: ignore[return-value]
+
+    def cpu_report(self) -> dict[str, str]:
+        """CPU of one core [%] since the last report: the process, and each callback's work.
+
+        Keys: ``cpu_process_pct`` (all threads of the process: in a container, all its nodes),
+        ``cpu_callbacks_pct`` (this node's callbacks), and ``cpu_<name>`` = ``"<pct> % (<calls
+        per s>/s, <us per call> us)"`` for each callback. The process minus the callbacks is the
+        overhead around the work: the executor, message transport, DDS threads, timer wakes.
+        """
+        wall, proc, before = self._cpu_mark
+        now_wall, now_proc = time.monotonic_ns(), time.process_time_ns()
+        dt = max(1, now_wall - wall)
+        out = {'cpu_process_pct': f'{100.0 * (now_proc - proc) / dt:.2f}'}
+        total = 0
+        rows = {}
+        for name, (calls, ns) in self.cpu_ns.items():
+            d_calls = calls - before.get(name + '#', 0)
+            d_ns = ns - before.get(name, 0)
+            total += d_ns
+            if d_calls:
+                rows[f'cpu_{name}'] = (f'{100.0 * d_ns / dt:.2f} % ({1e9 * d_calls / dt:.1f}/s, '
+                                       f'{d_ns / d_calls / 1e3:.0f} us)')
+        out['cpu_callbacks_pct'] = f'{100.0 * total / dt:.2f}'
+        out.update(rows)
+        mark: dict[str, int] = {}
+        for name, (calls, ns) in self.cpu_ns.items():
+            mark[name], mark[name + '#'] = ns, calls
+        self._cpu_mark = (now_wall, now_proc, mark)
+        return out
 
     def record(self, name: str, exc: BaseException) -> None:
         """Count, log (rate-limited) and answer with the safe output."""

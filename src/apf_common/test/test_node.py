@@ -122,6 +122,33 @@ def test_guard_catches_counts_and_sends_safe_output(ros: None) -> None:
         node.destroy_node()
 
 
+def test_guard_accounts_the_cpu_of_each_callback(ros: None) -> None:
+    """cpu_report: calls, thread CPU per callback since the last report, and the process's."""
+    node = _node()
+    try:
+        guard = CallbackGuard(node)
+
+        def busy(n: int) -> int:
+            return sum(i * i for i in range(n))
+
+        heavy, light = guard.wrap('heavy', busy), guard.wrap('light', busy)
+        guard.cpu_report()                               # the mark: from here
+        for _ in range(5):
+            heavy(200_000)
+            light(1_000)
+        rep = guard.cpu_report()
+        pct = {k: float(v.split()[0]) for k, v in rep.items() if k.startswith('cpu_')}
+        assert pct['cpu_heavy'] > 20 * pct['cpu_light'] > 0.0, rep
+        assert pct['cpu_callbacks_pct'] == pytest.approx(pct['cpu_heavy'] + pct['cpu_light'],
+                                                         abs=0.02)
+        assert pct['cpu_process_pct'] >= 0.9 * pct['cpu_callbacks_pct'], rep
+        assert '/s, ' in rep['cpu_heavy'] and rep['cpu_heavy'].endswith(' us)'), rep
+        again = guard.cpu_report()                       # nothing ran since: no callback rows
+        assert 'cpu_heavy' not in again and float(again['cpu_callbacks_pct']) == 0.0
+    finally:
+        node.destroy_node()
+
+
 def test_run_nodes_exit_code_on_bad_parameters(tmp_path: object) -> None:
     script = textwrap.dedent('''
         import sys

@@ -494,6 +494,7 @@ class PlannerNode(Node):
             'commands_published': str(self._counts['commands']),
             'callback_errors': str(self._guard.total),
             'last_callback_error': self._guard.last_error or 'none',
+            **self._guard.cpu_report(),   # work (callbacks) vs the process's CPU
             # Issue 12: search, observed floor, boundary.
             'search_turned_deg': f'{math.degrees(self._controller.search.turned_rad):.0f}',
             'seen_floor_fraction': f'{self._controller.seen.known_fraction(self._now_s()):.3f}',

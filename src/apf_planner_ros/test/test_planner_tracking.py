@@ -534,3 +534,69 @@ def test_objects_move_while_a_track_moves_and_for_caution_s_after() -> None:
         _seen(wm, t, pose, [(1.5, 0.0, 0.05)])
         t += 1.0 / 15
     assert wm.moving_count() == 0 and not wm.objects_move()
+
+
+@pytest.mark.parametrize('seed', range(8))
+def test_a_target_whose_fit_drifted_as_it_left_the_view_is_held_where_it_was(seed: int) -> None:
+    """A static target's fit that drifts with the view is not extrapolated once out of sight.
+
+    The launched fig9 defect: partly seen at the image edge while the robot turned, the target's
+    fits slid 5-10 cm in about a second (a bias that changes with the view, not noise), which
+    the speed test calls moving; out of view at that moment, the track was extrapolated along
+    the drift (centre + v·Δ/2, radius + |v|·Δ/2, up to track_coast_s), and the robot arrived at
+    a guess 0.12 m off and 0.08 m too wide, 0.59 m from the real centre. Random drift speeds and
+    directions; the target then leaves the view (the robot turns away) for 3 s.
+    """
+    rng = np.random.default_rng(seed)
+    p = PlannerParams()
+    wm = WorldModel(p)
+    pose = Pose2D(0.0, 0.0, 0.0)
+    x0, y0 = 1.5 + rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3)
+    speed, heading = rng.uniform(0.08, 0.15), rng.uniform(-math.pi, math.pi)
+    t = 0.0
+    for _ in range(20):                       # seen still
+        wm.add_odometry(t, pose)
+        wm.add_detections(t, [Detection(ObjectKind.TARGET, x0, y0, 0.10)])
+        wm.update(t, pose)
+        t += 1.0 / 15
+    t_drift = t
+    for _ in range(14):                       # the fit slides for ~0.9 s (< caution_confirm_m)
+        d = speed * (t - t_drift)
+        x, y = x0 + d * math.cos(heading), y0 + d * math.sin(heading)
+        wm.add_odometry(t, pose)
+        wm.add_detections(t, [Detection(ObjectKind.TARGET, x, y, 0.10)])
+        wm.update(t, pose)
+        t += 1.0 / 15
+    seen = wm.target
+    assert seen is not None
+    moved = math.hypot(seen.x_m - x, seen.y_m - y)   # the last estimate, while still in view
+    away = Pose2D(0.0, 0.0, math.pi)                 # turned away: the target is out of view
+    for _ in range(45):
+        wm.add_odometry(t, away)
+        wm.update(t, away)
+        t += 1.0 / 15
+        tg = wm.target
+        assert tg is not None and not tg.in_view
+        assert tg.radius_m == pytest.approx(0.10, abs=0.01), tg
+        assert math.hypot(tg.x_m - x, tg.y_m - y) <= moved + 0.03, (tg, x, y)
+
+
+def test_a_target_confirmed_moving_is_still_followed_out_of_sight() -> None:
+    """A target carried away (0.25 m/s for 2 s: it travelled) is still extrapolated unseen."""
+    wm = WorldModel(PlannerParams())
+    pose = Pose2D(0.0, 0.0, 0.0)
+    t = 0.0
+    for _ in range(30):
+        wm.add_odometry(t, pose)
+        wm.add_detections(t, [Detection(ObjectKind.TARGET, 1.5, -0.5 + 0.25 * t, 0.10)])
+        wm.update(t, pose)
+        t += 1.0 / 15
+    last_y = -0.5 + 0.25 * (t - 1.0 / 15)
+    away = Pose2D(0.0, 0.0, math.pi)
+    for _ in range(8):                        # half a second out of sight
+        wm.add_odometry(t, away)
+        wm.update(t, away)
+        t += 1.0 / 15
+    tg = wm.target
+    assert tg is not None and tg.moving
+    assert tg.y_m > last_y + 0.03 and tg.radius_m > 0.12, tg   # ahead of the last sighting

@@ -223,6 +223,7 @@ class DetectorNode(Node):
             'stamp_to_publish_ms_p50': f'{lat.p50:.2f}',
             'stamp_to_publish_ms_p99': f'{lat.p99:.2f}',
             'clipped_frames': self._clipped_frames, 'callback_errors': errors,
+            **self._guard.cpu_report(),   # work (callbacks) vs the process's CPU
             'camera_model': 'none' if self._intrinsics is None else
             f'{self._intrinsics.width}x{self._intrinsics.height} fx={self._intrinsics.k[0]:.1f}'}))
 

@@ -294,8 +294,8 @@ class _Track:
         self.last_seen = max(self.last_seen, t)
         self.hits += 1
 
-    def state_at(self, now: float, p: PlannerParams, caution: bool = False
-                 ) -> tuple[float, float, float, float, float]:
+    def state_at(self, now: float, p: PlannerParams, caution: bool = False,
+                 hold_unconfirmed: bool = False) -> tuple[float, float, float, float, float]:
         """Position [m], velocity [m/s] and radius [m] at ``now``.
 
         A static track: its smoothed position and radius. A moving one is somewhere between
@@ -304,8 +304,19 @@ class _Track:
         ``r + |v|·Δ/2``, ``Δ`` the time since the estimate, at most ``track_coast_s``. Beyond
         that its velocity is no longer trusted (reported 0; the circle stays until the camera
         sees that it is gone, or ``memory_s``).
+
+        ``hold_unconfirmed`` (the target): a track moving by the speed test but not confirmed
+        (:meth:`confirmed_moving`) and unseen for more than :data:`_HOLD_UNSEEN_S` is reported
+        static. A static object whose fit drifts with the view (partly seen at the image edge
+        while the robot turns) passes the speed test for a moment; out of view at that moment,
+        its extrapolation ran away with the bias: launched fig9, the target 0.12 m off and 0.08
+        m wider, and the robot "arrived" 0.59 m from its centre. For an obstacle the circle
+        over the segment still covers where it was, so it keeps the wider circle (safe side).
         """
         kf = self.kf
+        if hold_unconfirmed and self.motion.moving and now - self.last_seen > _HOLD_UNSEEN_S \
+                and not self.confirmed_moving(now, p):
+            return self.sx, self.sy, 0.0, 0.0, self.radius
         if not self.motion.moving:
             unseen = now - self.last_seen - p.caution_after_s
             if caution and unseen > 0.0:
@@ -333,12 +344,17 @@ class _Track:
             math.hypot(self.kf.x - self.first_xy[0], self.kf.y - self.first_xy[1]) >= \
             p.caution_confirm_m
 
-    def frozen(self, now: float, p: PlannerParams) -> TrackedObject:
-        x, y, vx, vy, radius = self.state_at(now, p)
+    def frozen(self, now: float, p: PlannerParams, hold_unconfirmed: bool = False
+               ) -> TrackedObject:
+        x, y, vx, vy, radius = self.state_at(now, p, hold_unconfirmed=hold_unconfirmed)
         return TrackedObject(self.track_id, x, y, radius, self.last_seen, self.hits,
                              self.in_view, self.unseen_in_view_s(now), vx, vy,
                              self.motion.moving, self.merged)
 
+
+# An unconfirmed mover unseen this long is held where it was (the target; _Track.state_at) [s]:
+# three frames at 15 fps, so a followed target is still extrapolated between its frames.
+_HOLD_UNSEEN_S = 0.2
 
 # Association extrapolates a track this many track_coast_s past its last detection.
 _ASSOCIATION_COAST = 4.0
@@ -666,7 +682,9 @@ class WorldModel:
     @property
     def target(self) -> TrackedObject | None:
         """The fused target at the current time, or None if none is known."""
-        return self._target.frozen(self._now, self.params) if self._target is not None else None
+        if self._target is None:
+            return None
+        return self._target.frozen(self._now, self.params, hold_unconfirmed=True)
 
     def obstacles(self) -> list[TrackedObject]:
         """Snapshots of the tracked obstacles at the current time."""
