@@ -11,6 +11,12 @@ frames show the capture time again; before any /odom, the start pose. World pose
 odom (docs/CONTRACTS.md). World time 0 is ``world_start_s``, or the stamp of the first /odom
 (until then the world stands still).
 
+Rendered ahead (``render_ahead_max_s``): a tick renders the instant about one render time
+later, waits for that instant if it finished early, and publishes then, so a frame is never
+delivered before the instant its stamp says it shows, and the render time is not added to the
+latency a real camera's exposure would not have (an ideal camera: exposure at the stamp,
+delivery at once; a real camera adds its own readout and transfer).
+
 Publishes camera/image_raw (bgr8) and camera/camera_info (sensor-data QoS): a frame nobody
 subscribes to is neither rendered nor sent. The image is rendered into the message's own buffer
 (no per-frame copies in Python).
@@ -84,6 +90,8 @@ class FakeCameraNode(Node):
         self._idle_ticks = 0
         self._bad_odom = 0
         self._render_s = 0.0
+        self._render_recent_s = 0.0   # recent worst render time [s] (render_ahead_max_s)
+        self._early_s = 0.0           # time frames waited for their stamp [s]
         self._last_world_t = 0.0
         self._last_odom_age_s = float('nan')
         self._last_capture_s = -math.inf
@@ -138,9 +146,12 @@ class FakeCameraNode(Node):
             self._idle_ticks += 1
             return
         now = self.get_clock().now()
-        t_s = capture_time(now.nanoseconds * 1e-9, self._history.newest_t,
-                           self._binding.values.odom_extrapolation_max_s,
-                           self._binding.values.odom_stale_s)
+        p = self._binding.values
+        # Render ahead: the frame shows the instant one (recent, worst) render time from now,
+        # so it is ready when that instant comes; never published before it (below).
+        ahead = min(p.render_ahead_max_s, 1.25 * self._render_recent_s) if want_image else 0.0
+        t_s = capture_time(now.nanoseconds * 1e-9 + ahead, self._history.newest_t,
+                           p.odom_extrapolation_max_s, p.odom_stale_s)
         if t_s <= self._last_capture_s:   # /odom late: this instant was taken already
             self._waiting_odom += 1
             return
@@ -154,7 +165,14 @@ class FakeCameraNode(Node):
             self._last_world_t = self.world_time(t_s)
             t0 = time.perf_counter()
             self._renderer.render(pose, self._last_world_t, out=self._buffer.pixels)
-            self._render_s += time.perf_counter() - t0
+            took = time.perf_counter() - t0
+            self._render_s += took
+            # The worst of the last few render times (decays 5 % per frame): the lead.
+            self._render_recent_s = max(took, 0.95 * self._render_recent_s)
+            early = t_s - self.get_clock().now().nanoseconds * 1e-9
+            if early > 0.0:        # a frame is never delivered before the instant it shows
+                self._early_s += early
+                time.sleep(early)
             self._pub_image.publish(self._buffer.message(stamp))
             self._frames += 1
         else:
@@ -177,6 +195,7 @@ class FakeCameraNode(Node):
         self._pub_diag.publish(status_array(self, 'render', level, msg, {
             'frames': self._frames, 'rate_hz': f'{rate:.1f}',
             'render_ms_mean': f'{1e3 * self._render_s / max(1, self._frames):.2f}',
+            'waited_for_stamp_ms_mean': f'{1e3 * self._early_s / max(1, self._frames):.2f}',
             'idle_ticks': self._idle_ticks, 'odom_rejected': self._bad_odom,
             'frames_waiting_for_odom': self._waiting_odom,
             'odom_age_ms': f'{1e3 * self._last_odom_age_s:.1f}',

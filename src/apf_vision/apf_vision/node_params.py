@@ -149,6 +149,13 @@ class FakeCameraParams(MountingParams):
                                          'newest /odom; when /odom is later than that (a loaded '
                                          'computer), the frame is taken at newest + this, and '
                                          'stamped so [s].', 0.0, 5.0)
+    render_ahead_max_s: float = _p(0.01, 'A frame is rendered ahead for an instant that '
+                                   'far ahead at most: its stamp is the instant it shows, '
+                                   'about one render time after the tick, and it is published '
+                                   'no earlier than its stamp (an ideal camera: exposure at the '
+                                   'stamp, delivered then); 0 = render the tick instant and '
+                                   'publish when done (the render time counts as latency) [s].',
+                                   0.0, 0.1)
     odom_stale_s: float = _p(0.5, 'No /odom for this long: the base is taken as standing at '
                              'its last pose (its watchdog has stopped it) and frames are taken '
                              'at their capture time again [s].', 0.0, 60.0)
