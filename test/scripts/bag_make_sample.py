@@ -30,7 +30,10 @@ import ros_domain  # noqa: E402
 INSTALL = REPO / 'install'
 TOPICS = ['/camera/image_raw', '/camera/camera_info', '/odom', '/apf/detections', '/cmd_vel',
           '/apf/status']
-CAMERA = {'width': 320, 'height': 240, 'fps': 10.0}
+# Frames stamped when their render starts (render_ahead_max_s 0): the replay runs on a 100 Hz
+# /clock, and frames published at their stamp (rendered ahead) arrived 'at' a clock tick before
+# it, which made replayed commands differ from the recorded ones (84-89 % within tolerance).
+CAMERA = {'width': 320, 'height': 240, 'fps': 10.0, 'render_ahead_max_s': 0.0}
 STOP_S = 10.0  # bound between SIGTERM and SIGKILL [s]
 
 
