@@ -285,8 +285,7 @@ class Controller:
                          out.detail, out.extra)
 
     def _navigation_goal(self, pose: Pose2D, target: TrackedObject,
-                         obstacles: np.ndarray, static: np.ndarray | None = None
-                         ) -> np.ndarray:
+                         obstacles: np.ndarray) -> np.ndarray:
         """Point the navigator drives to: the target's centre, or a reachable stand-off point.
 
         With ``stop_at_target_surface`` the robot stops before the target, so its centre never
@@ -310,13 +309,8 @@ class Controller:
         ring = p.robot_radius_m + target.radius_m + 0.5 * p.goal_tolerance_m
         # robust: the whole ring must be free; the others: the centre itself.
         need = room_needed + ring + self._GOAL_ROOM_M if p.method == 'robust' else room_needed
-        # Whether the ring is crowded is judged by what stands (``static``: the obstacles that
-        # do not move, and the walls): a mover passing near the target is the navigator's and
-        # the guard's business, and choosing sides by it cost the random moving scenes 6 % of
-        # their arrivals (bench_moving, 100 scenes). The ring point must be free of all.
-        crowd = obstacles if static is None else static
-        if not p.stop_at_target_surface or obstacles.shape[0] == 0 or crowd.shape[0] == 0 or \
-                self._free(centre, crowd) > need:
+        if not p.stop_at_target_surface or obstacles.shape[0] == 0 or \
+                self._free(centre, obstacles) > need:
             self._standoff = None      # the whole ring is free: any approach ends on it
             return centre
         if self._standoff is not None and \
@@ -569,11 +563,7 @@ class Controller:
         # The boundary's walls are obstacles for the navigator and the goal (issue 12).
         obstacles = np.vstack([tracked, self._wall_circles]) if len(self._wall_circles) \
             else tracked
-        standing = tracked[~self.world.motion_estimates()[:, 0].astype(bool)] \
-            if len(tracked) else tracked
-        static = np.vstack([standing, self._wall_circles]) if len(self._wall_circles) \
-            else standing
-        nav_goal = self._inside_boundary(self._navigation_goal(pose, target, obstacles, static))
+        nav_goal = self._inside_boundary(self._navigation_goal(pose, target, obstacles))
         # Issue 17: the navigator avoids where moving obstacles are going (prediction_horizon_s),
         # the guard where they come nearest within the stopping horizon.
         here = np.array([pose.x, pose.y])
