@@ -18,7 +18,6 @@ from apf_planner_ros.planner.params import PlannerParams
 from apf_planner_ros.planner.sim_loop import LoopResult, run_closed_loop
 from apf_planner_ros.planner.view_sim import ViewModel
 from apf_planner_ros.planner.world_gen import ARENA, random_arena_world, scaled_paper_worlds
-from apf_planner_ros.planner.world_model import TrackedObject
 
 WORLDS = scaled_paper_worlds()
 CLUTTER = World(ARENA, Pose2D(0.3, 1.0, 0.0), Cylinder(2.7, 1.0, 0.05),
@@ -125,38 +124,3 @@ def test_random_arena_scenes(drive_mode: str) -> None:
             assert r.state == PlannerState.REACHED, (k, r.state, r.detail)
     assert reached >= 23
     assert unseen_hits <= 2
-
-
-@pytest.mark.parametrize('seed', range(10))
-def test_robust_aims_at_a_free_point_of_the_ring_when_an_obstacle_crowds_the_target(
-        seed: int) -> None:
-    """An obstacle inside the stand-off ring: robust aims at the free ring point nearest the robot.
-
-    The launched fig9 defect: the obstacle 0.38 m from the target left the robot's circle room at
-    the target's centre, so the centre was the goal, and the plan to it went round the crowded
-    side (a 4 cm corridor between obstacle and wall) where the robot turned back. Random
-    crowding obstacles; the paper's force-field methods keep the centre (their field is defined
-    by it).
-    """
-    rng = np.random.default_rng(seed)
-    p = PlannerParams()
-    ctl = Controller(p)
-
-    target = TrackedObject(0, 2.0, 1.0, 0.10, 0.0, 5, True)
-    ring = p.robot_radius_m + target.radius_m + 0.5 * p.goal_tolerance_m
-    room = p.safety_margin_m + 2 * Controller._GOAL_ROOM_M
-    bearing = rng.uniform(-math.pi, math.pi)
-    r_obs = rng.uniform(0.03, 0.1)
-    # The robot's circle fits at the centre, but the obstacle reaches into the ring.
-    d = r_obs + p.robot_radius_m + rng.uniform(room, ring * 0.8)
-    obs = np.array([[2.0 + d * math.cos(bearing), 1.0 + d * math.sin(bearing), r_obs]])
-    pose = Pose2D(0.0, 0.0, 0.0)
-    goal = ctl._navigation_goal(pose, target, obs)
-    assert math.dist(goal, (2.0, 1.0)) == pytest.approx(ring, abs=1e-9), goal
-    gap = math.dist(goal, obs[0, :2]) - r_obs - p.robot_radius_m
-    assert gap > room, (goal, gap)
-    sun = Controller(dataclasses.replace(p, method='sun'))
-    assert tuple(sun._navigation_goal(pose, target, obs)) == (2.0, 1.0)
-    far = obs.copy()
-    far[0, :2] = (2.0 + 3.0 * math.cos(bearing), 1.0 + 3.0 * math.sin(bearing))
-    assert tuple(ctl._navigation_goal(pose, target, far)) == (2.0, 1.0)   # ring free: centre

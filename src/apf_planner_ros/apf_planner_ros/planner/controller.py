@@ -129,8 +129,7 @@ class Controller:
         self._had_target = False
         self._reached_goal: tuple[float, float] | None = None
         self._trapped: tuple[tuple[float, float], str] | None = None
-        # The stand-off side kept: its angle round the target [rad] and where the target was.
-        self._standoff: tuple[float, tuple[float, float]] | None = None
+        self._standoff: tuple[tuple[float, float], np.ndarray] | None = None
         # Issue 12: search, observed floor, boundary.
         self.search = Search()
         self.look = LookAhead()
@@ -289,39 +288,25 @@ class Controller:
         """Point the navigator drives to: the target's centre, or a reachable stand-off point.
 
         With ``stop_at_target_surface`` the robot stops before the target, so its centre never
-        needs to be at the target's centre. When an obstacle (or a wall) comes within the
-        stand-off ring (robot radius + target radius + half the tolerance, inside the arrival
-        distance), the goal becomes the point of that ring that is free and nearest to the
-        robot. That side is kept (the point moves with the target's estimate) while it stays
-        free, so the navigator's plan stays valid. The centre was the goal while the robot's
-        circle fitted there: in launched fig9 (an obstacle 0.38 m from the target, the wall
-        0.42 m) the plan to the centre went round the blocked side, through a 4 cm corridor
-        between the obstacle and the wall, and the robot turned back there in 10 of 16 runs
-        (26-31 s instead of 19 s). The paper's
-        force-field methods (everything but ``robust``, which plans) keep the centre unless
-        the robot's circle does not fit there: their field, and its local minima, is defined
-        by the goal (the paper's Fig. 9 puts it behind the obstacle on purpose).
+        needs to be at the target's centre. When that centre is unreachable (an obstacle closer
+        to the target than the robot's radius: the robot circle there would overlap it), the goal
+        becomes the point of the stand-off ring (robot radius + target radius + half the
+        tolerance, inside the arrival distance) that is free and nearest to the robot. Kept while
+        it stays free and the target stays put, so the navigator's plan stays valid.
         """
         p = self.params
         # The safety filter keeps safety_margin_m: a goal closer than that is unreachable.
         room_needed = p.safety_margin_m + self._GOAL_ROOM_M
         centre = np.array([target.x_m, target.y_m])
-        ring = p.robot_radius_m + target.radius_m + 0.5 * p.goal_tolerance_m
-        # robust: the whole ring must be free; the others: the centre itself.
-        need = room_needed + ring + self._GOAL_ROOM_M if p.method == 'robust' else room_needed
         if not p.stop_at_target_surface or obstacles.shape[0] == 0 or \
-                self._free(centre, obstacles) > need:
-            self._standoff = None      # the whole ring is free: any approach ends on it
+                self._free(centre, obstacles) > room_needed:
+            self._standoff = None
             return centre
-        if self._standoff is not None and \
-                math.dist(self._standoff[1], (target.x_m, target.y_m)) <= self._STANDOFF_KEEP_M:
-            # The side chosen is kept, moving with the target's estimate, while it stays free:
-            # choosing afresh whenever the estimate moved 2 cm let the goal wander along the
-            # ring as the robot drove (a replayed fig4 bag then drove differently).
-            a = self._standoff[0]
-            kept = centre + ring * np.array([math.cos(a), math.sin(a)])
-            if self._free(kept, obstacles) > room_needed:
-                return kept
+        cached = self._standoff
+        if cached is not None and math.dist(cached[0], (target.x_m, target.y_m)) < 0.02 and \
+                self._free(cached[1], obstacles) > room_needed:
+            return cached[1]
+        ring = p.robot_radius_m + target.radius_m + 0.5 * p.goal_tolerance_m
         angles = np.linspace(-math.pi, math.pi, 72, endpoint=False)
         pts = centre + ring * np.column_stack([np.cos(angles), np.sin(angles)])
         diff = pts[:, None, :] - obstacles[None, :, :2]
@@ -331,12 +316,9 @@ class Controller:
         if not ok.any():
             return centre  # nothing free around the target: the navigator reports TRAPPED
         dist = np.hypot(pts[:, 0] - pose.x, pts[:, 1] - pose.y)
-        k = int(np.argmin(np.where(ok, dist, np.inf)))
-        self._standoff = (float(angles[k]), (target.x_m, target.y_m))
-        return pts[k]
-
-    # A target estimate this far from where the stand-off side was chosen: choose again [m].
-    _STANDOFF_KEEP_M = 0.1
+        best = pts[int(np.argmin(np.where(ok, dist, np.inf)))]
+        self._standoff = ((target.x_m, target.y_m), best)
+        return best
 
     def _look_ahead(self, now_s: float, dt: float, cmd: Twist2D, pose: Pose2D, *,
                     tracked: np.ndarray, target: TrackedObject, direction: np.ndarray,
