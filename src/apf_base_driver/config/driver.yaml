@@ -29,7 +29,7 @@
     wheel_order: [front_left, front_right, rear_left, rear_right]
     invert: [false, true, false, true]
     send_rate_hz: 50.0
-    state_rate_hz: 10.0            # base/state (people, tests); odom stays at the STATUS rate
+    state_rate_hz: 50.0            # base/state (people, tests, the live view); 10 saves CPU
     cmd_timeout_s: 0.5
     odom_frame_id: odom
     base_frame_id: base_link
