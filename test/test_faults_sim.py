@@ -16,6 +16,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from sim_stack import SimStack, wheels_at_rest
 
+from apf_base_driver.protocol import BAUD
 from apf_msgs.msg import PlannerStatus
 
 
@@ -86,8 +87,8 @@ def test_driver_killed_mcu_stops_within_0_3_s(procs, tmp_path: Path, sig: int) -
     assert t_stop is not None
     print(f'driver {signal.Signals(sig).name} -> MCU stops: {t_stop - t_kill:.3f} s')
     # The watchdog runs 0.3 s from the last frame the MCU *received*; a SET_RATES the driver wrote
-    # just before dying is still on the wire for up to its 22 bytes at 115200 baud (1.9 ms).
-    in_flight_s = 22 * 10 / 115200
+    # just before dying is still on the wire for up to its 22 bytes (0.44 ms at 500000 baud).
+    in_flight_s = 22 * 10 / BAUD
     assert t_stop - t_kill <= 0.3 + in_flight_s, f'mock MCU stopped {t_stop - t_kill:.3f} s after'
     procs.wait_for(lambda: wheels_at_rest(stack.mcu_states()[-1]), 3.0, 'wheels at rest')
 

@@ -194,7 +194,7 @@ def main() -> int:
                          'goal p99 ≤ 20 ms at 1000'))
     m = re.search(r'SET_RATES → ACK round trip.*?\n\n\|.*?\n\|.*?\n\| ([\d.]+) \| ([\d.]+) \|',
                   driver, re.S)
-    rows.append(('command round trip SET_RATES → ACK (pty, 115200 baud modelled)',
+    rows.append(('command round trip SET_RATES → ACK (pty, 500000 baud modelled)',
                  f'{m.group(1)} ms p50' if m else 'n/a',
                  f'p99 {m.group(2)} ms' if m else driver[-200:]))
     rows += e2e_rows(e2e)

@@ -15,7 +15,7 @@ machine's wall clock.
    until the SET_RATES frames the mock MCU receives are constant, then moves the target to
    ``(1.5, -0.1)`` m. One trial's latency: the mock's receive time of the first SET_RATES whose
    rates differ from the settled ones, minus the stamp of the first moved detection (DDS, the
-   planner's tick, the driver, pyserial, the pty and the modelled 115200-baud wire time).
+   planner's tick, the driver, pyserial, the pty and the modelled wire time at the protocol's 500000 baud).
 3. **frame stamp → serial frame** (the whole chain): as 2., but the target moves in the camera's
    world (the fake camera's ``world_file`` parameter switches between two worlds); the start is
    the stamp of the first detection that shows the moved target = the stamp of its image.
@@ -24,7 +24,7 @@ Stage breakdowns (``--stages``): a run with an image probe (this process also su
 ``/camera/image_raw``: image stamp → image received here, i.e. render + transport of the 0.9 MB
 image), the nodes' own means from ``/diagnostics`` (``render_ms_mean`` of the fake camera,
 ``ms_per_frame`` of the detector), and for 2. and 3. the split at the first changed ``cmd_vel``
-received here (planner hop; then driver hop = its callback, pyserial, pty, 1.9 ms of wire).
+received here (planner hop; then driver hop = its callback, pyserial, pty, 0.44 ms of wire).
 """
 from __future__ import annotations
 

@@ -325,7 +325,7 @@ def print_fuzz(n: int) -> None:
 def main(argv: list[str] | None = None) -> None:
     """Run the benchmark and print the tables."""
     ap = cli.Parser(prog='python -m apf_base_driver.bench', description=__doc__)
-    ap.add_argument('--baud', type=cli.int_in(300, 4_000_000), default=115200)
+    ap.add_argument('--baud', type=cli.int_in(300, 4_000_000), default=p.BAUD)
     ap.add_argument('--latency-ms', type=cli.float_in(0.0, 1000.0), default=0.0,
                     help='extra one-way USB latency')
     ap.add_argument('-n', type=cli.int_in(1, 100_000), default=300, help='round trips to time')

@@ -6,13 +6,15 @@ with the current monotonic time; everything else (reconnect backoff, the HELLO t
 
 Command latency: a fresh command that changes the step rates is written at once by
 :meth:`DriverCore.send_command` (the node calls it from its ``cmd_vel`` callback), so it does not
-wait for the next tick; the tick's SET_RATES remains the heartbeat (and the only sender while
-commands are absent or steady). Immediate sends keep ``min_send_interval_s`` from the previous
+wait for the next tick; the tick sends the heartbeat (and is the only sender while commands are
+absent or steady): steady rates the MCU has ACKed are repeated every ``heartbeat_s`` (0.1 s, a
+third of the firmware's 300 ms watchdog), unACKed ones after two ticks, changed ones (the
+``cmd_vel`` timeout's zero) at once. Immediate sends keep ``min_send_interval_s`` from the previous
 immediate send: a command that arrives inside that gap is *pending* and goes out when the gap ends
 (:meth:`DriverCore.pending_delay_s`, :meth:`DriverCore.flush`); a heartbeat within the gap after
 any SET_RATES is skipped (it would repeat it). So at most ``1/min_send_interval_s +
-send_rate_hz`` SET_RATES per second reach the line (250/s = 5500 B/s, 48 % of 115200 baud, with the
-defaults) however fast ``cmd_vel`` is published, and no backlog builds up on the wire. Safety
+send_rate_hz`` SET_RATES per second reach the line (250/s = 5500 B/s, 11 % of 500000 baud, with the
+defaults; 10/s at rest, one per changed command while driving) however fast ``cmd_vel`` is published, and no backlog builds up on the wire. Safety
 frames (zero + ESTOP on a fault, shutdown or the ESTOP service) ignore the gap.
 
 Phases::
@@ -61,10 +63,14 @@ class Phase(enum.Enum):
 class DriverParams:
     """Host-side timing and limits."""
 
-    send_rate_hz: float = 50.0  # SET_RATES heartbeat rate [Hz]
+    send_rate_hz: float = 50.0  # the loop: read, watchdogs, heartbeat due? [Hz]
+    # Steady rates the MCU has ACKed are repeated after this long without a SET_RATES [s]; an
+    # unACKed one after two loop periods. Changed rates go out at once. At most a third of the
+    # MCU's watchdog (HELLO watchdog_ms) is used, so two lost heartbeats do not stop the robot.
+    heartbeat_s: float = 0.1
     # Minimum gap between two immediate (command-driven) SET_RATES [s]. With the 50 Hz heartbeat
-    # at most 250 frames/s x 22 B = 5500 B/s, 48 % of the 11520 B/s of 115200 baud 8N1 (back:
-    # ACKs 2000 B/s + STATUS 2300 B/s = 37 %); the line's own limit is 524 SET_RATES/s.
+    # at most 250 frames/s x 22 B = 5500 B/s, 11 % of the 50000 B/s of 500000 baud 8N1 (back:
+    # ACKs 2000 B/s + STATUS 2300 B/s = 9 %); the line's own limit is 2272 SET_RATES/s.
     min_send_interval_s: float = 0.005
     cmd_timeout_s: float = 0.5  # no /cmd_vel for this long → zero
     hello_timeout_s: float = 0.5  # wait for HELLO_REPLY [s]
@@ -167,6 +173,7 @@ class DriverCore:
         self._sent: dict[int, float] = {}  # SET_RATES seq → send time, for the ACK round trip
         self._timed_out = False
         self._last_rates_t = -math.inf  # when the last SET_RATES was written [s]
+        self._rates_seq = -1  # SEQ of the last SET_RATES written (in _sent until ACKed)
         self._last_immediate_t = -math.inf  # when send_command last wrote one [s]
         self._pending = False  # a command changed the rates inside min_send_interval_s
 
@@ -407,6 +414,7 @@ class DriverCore:
         self._seq = (self._seq + 1) & 0xFF
         if isinstance(msg, p.SetRates):
             self._sent[seq] = now_s
+            self._rates_seq = seq
         try:
             self._link.write(p.encode(msg, seq))
         except LinkError as exc:
@@ -427,7 +435,18 @@ class DriverCore:
             # gap ends.
             self._pending = cmd.rates != self.commanded
             return
+        if cmd.rates == self.commanded and now_s - self._last_rates_t < self._repeat_after_s():
+            return  # steady: the MCU has these rates and hears from us in time
         self._write_rates(cmd, now_s)
+
+    def _repeat_after_s(self) -> float:
+        """How long steady rates may go unrepeated [s] (1 µs of float slack)."""
+        if self._rates_seq in self._sent:   # not ACKed yet: lost, or the ACK is on its way
+            return 2.0 / self.params.send_rate_hz - 1e-6
+        limit = self.params.heartbeat_s
+        if self.hello is not None and self.hello.watchdog_ms > 0:
+            limit = min(limit, self.hello.watchdog_ms / 3000.0)
+        return limit - 1e-6
 
     def _in_gap(self, now_s: float, since_s: float) -> bool:
         """Less than ``min_send_interval_s`` after ``since_s`` (1 µs of float slack)."""

@@ -13,6 +13,7 @@ from typing import Protocol
 import serial
 
 from apf_base_driver.mcu_sim import McuSim
+from apf_base_driver.protocol import BAUD
 
 
 class LinkError(OSError):
@@ -46,7 +47,7 @@ class SerialLink:
         LinkError: the port cannot be opened (does not exist yet, busy, no permission).
     """
 
-    def __init__(self, port: str, baud: int = 115200) -> None:
+    def __init__(self, port: str, baud: int = BAUD) -> None:
         self.port = port
         try:
             self._ser: serial.Serial | None = serial.Serial(

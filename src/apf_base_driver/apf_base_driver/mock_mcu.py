@@ -8,7 +8,7 @@ serial code path runs. stdout: the first line is the slave path; then one JSON s
 The UART is modelled: a chunk of bytes is handed to the simulator (or to the pty) only when its last
 byte would have finished on the wire at ``--baud`` (10 bit times per byte, 8N1), and each direction
 queues behind the previous chunk, so round trips and the sustainable command rate are those of a
-real 115200-baud link. ``--latency-ms`` adds a fixed one-way delay on top (USB-serial adapters
+real link at that speed (default: the protocol's 500000 baud). ``--latency-ms`` adds a fixed one-way delay on top (USB-serial adapters
 buffer for 1-16 ms).
 
 Fault injection: ``--corrupt-rate`` flips one random bit in each byte with that probability (both
@@ -37,6 +37,7 @@ from typing import Any, TextIO
 
 from apf_base_driver.config import kinematics_from_params, load_ros_params
 from apf_base_driver.mcu_sim import McuConfig, McuSim, SetRatesEvent
+from apf_base_driver.protocol import BAUD
 from apf_common import cli
 
 
@@ -44,7 +45,7 @@ from apf_common import cli
 class WireModel:
     """Timing and faults of the simulated UART."""
 
-    baud: int = 115200
+    baud: int = BAUD
     latency_s: float = 0.0  # extra one-way delay [s]
     corrupt_rate: float = 0.0  # probability per byte of one flipped bit
     drop_rate: float = 0.0  # probability per chunk of losing it
@@ -267,7 +268,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     ap = cli.Parser(prog='mock_mcu', description=__doc__.split('\n\n')[0],
                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     ap.add_argument('--link', type=cli.nonempty, help='make a symlink at this path to the pty')
-    ap.add_argument('--baud', type=cli.int_in(300, 4_000_000), default=115200,
+    ap.add_argument('--baud', type=cli.int_in(300, 4_000_000), default=BAUD,
                     help='modelled UART speed [bit/s]')
     ap.add_argument('--corrupt-rate', type=cli.float_in(0.0, 1.0), default=0.0,
                     help='probability per byte of one flipped bit (both directions)')

@@ -15,6 +15,7 @@ from typing import Any, ClassVar
 from apf_common.params import ParamTable, param
 
 from apf_base_driver import kinematics as kin
+from apf_base_driver import protocol as p
 from apf_base_driver.driver_core import DriverParams, check_params
 
 _KIN_FIELDS = tuple(f.name for f in dataclasses.fields(kin.KinematicsParams))
@@ -29,7 +30,8 @@ class DriverTable(ParamTable):
 
     port: str = param('/dev/apf_base', 'serial device (udev symlink), a pty path printed by '
                       'mock_mcu, or "mock" for the in-process simulator', read_only=True)
-    baud: int = param(115200, 'UART speed [bit/s]', 1200, 4_000_000, read_only=True)
+    baud: int = param(p.BAUD, "UART speed [bit/s] (the firmware's UART_BAUD)", 1200, 4_000_000,
+                      read_only=True)
     autostart: bool = param(True, 'configure and activate at start-up', read_only=True)
     drive: str = param(kin.DriveType.MECANUM.value, '"mecanum" (holonomic) or "differential" '
                        '(skid-steer, vy ignored)', choices=tuple(t.value for t in kin.DriveType))
@@ -50,8 +52,11 @@ class DriverTable(ParamTable):
                                          choices=kin.WHEEL_NAMES, length=4)
     invert: tuple[bool, ...] = param((False, True, False, True), 'per channel: true if the motor '
                                      'turns backwards for a forward wheel', length=4)
-    send_rate_hz: float = param(50.0, 'SET_RATES heartbeat rate [Hz]; a changed cmd_vel is sent '
-                                'at once', 5.0, 200.0)
+    send_rate_hz: float = param(50.0, 'the loop [Hz]: read STATUS, publish odom, watchdogs, '
+                                'heartbeat; a changed cmd_vel is sent at once', 5.0, 200.0)
+    heartbeat_s: float = param(0.1, 'steady rates the MCU has ACKed are repeated after this long '
+                               '[s] (at most a third of its watchdog is used; unACKed ones after '
+                               'two loop periods)', 0.005, 1.0)
     min_send_interval_s: float = param(0.005, 'minimum gap between two command-driven SET_RATES '
                                        '[s] (>= one frame on the wire, <= 1/send_rate_hz): '
                                        'bounds the line load when cmd_vel floods', 0.001, 0.2)

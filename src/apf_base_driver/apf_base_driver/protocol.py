@@ -17,6 +17,10 @@ from dataclasses import dataclass, fields
 from typing import Any, ClassVar
 
 START = 0xA5
+# The line: 8N1 at this speed (PROTOCOL.md; firmware config.h UART_BAUD) [bit/s]. 500000 is
+# exact from 16 and 8 MHz AVR clocks (115200 is +2.1 % off at 16 MHz) and puts a 22-byte
+# SET_RATES on the wire in 0.44 ms instead of 1.91 ms.
+BAUD = 500_000
 MAX_PAYLOAD = 64
 PROTOCOL_VERSION = 2
 WHEEL_COUNT = 4
@@ -24,7 +28,7 @@ HEADER_SIZE = 4  # START, LEN, SEQ, TYPE
 CRC_SIZE = 2
 OVERHEAD = HEADER_SIZE + CRC_SIZE  # frame size = LEN + OVERHEAD [bytes]
 # A frame whose next byte does not come for this long is dropped by the microcontroller (its
-# start byte is skipped and the bytes behind it are scanned again) [s]. 115 byte times at 115200
+# start byte is skipped and the bytes behind it are scanned again) [s]. 500 byte times at 500000
 # baud: far above any gap inside one frame written at once, far below the 300 ms watchdog.
 MCU_INTERBYTE_TIMEOUT_S = 0.010
 # The host reads in ticks and through USB-serial adapters that hold bytes up to 16 ms, so it

@@ -15,7 +15,7 @@
 /**/driver_node:
   ros__parameters:
     port: /dev/apf_base            # udev symlink (README); "mock" = in-process simulator
-    baud: 115200
+    baud: 500000
     drive: mecanum                 # or "differential" (skid-steer, vy ignored)
     wheel_radius_m: 0.040
     wheel_separation_x_m: 0.24

@@ -54,7 +54,7 @@ $(foreach b,$(BOARDS),$(eval $(call board_rules,$(b))))
 
 # simavr runner: the firmware's UART on a pseudo-terminal, pin and interrupt statistics.
 sim: $(BUILD)/sim/apf_simavr
-$(BUILD)/sim/apf_simavr: sim/apf_simavr.c Makefile
+$(BUILD)/sim/apf_simavr: sim/apf_simavr.c config.h Makefile
 	@mkdir -p $(@D)
 	$(HOSTCC) -std=gnu11 -O2 -Wall -Wextra -Wno-unused-parameter -o $@ $< \
 	  $$(pkg-config --cflags simavr 2>/dev/null || echo -I/usr/include/simavr) \

@@ -10,7 +10,7 @@
 #endif
 
 #ifndef UART_BAUD
-#define UART_BAUD 115200UL /* [bit/s], PROTOCOL.md: 8N1 */
+#define UART_BAUD 500000UL /* [bit/s], PROTOCOL.md: 8N1; exact at 16 and 8 MHz */
 #endif
 
 /* Step-pulse timer (Timer1, CTC): one tick is one chance per motor to make a step edge. */

@@ -29,7 +29,8 @@ static volatile uint8_t tx_tail; /* written by the ISR */
 
 void uart_init(void)
 {
-    /* Double speed: 16 MHz / (8 * (16 + 1)) = 117647 bit/s for 115200 (+2.1 %, as Arduino). */
+    /* Double speed: 16 MHz / (8 * (3 + 1)) = 500000 bit/s exactly (115200 would be 117647,
+     * +2.1 %). The rounding formula serves any UART_BAUD. */
     const uint16_t ubrr = (uint16_t)((F_CPU + 4UL * UART_BAUD) / (8UL * UART_BAUD) - 1UL);
     UBRR0H = (uint8_t)(ubrr >> 8);
     UBRR0L = (uint8_t)ubrr;

@@ -274,21 +274,86 @@ def test_changed_command_is_written_at_once_not_on_the_next_tick() -> None:
     assert len(rig.set_rates) == n
 
 
-def test_steady_commands_only_heartbeat_at_send_rate() -> None:
-    rig = Rig()
-    cmd = kin.Twist2D(0.2, 0, 0.1)
-    rig.run(1.0, cmd)
+def _steady_second(rig: Rig, cmd: kin.Twist2D) -> list[tuple[float, tuple[int, ...]]]:
+    """1 s of ticks at 50 Hz with the same command at 200 Hz; the SET_RATES written."""
     t0, n0 = rig.clock.t, len(rig.set_rates)
-    for _ in range(50):                   # 1 s: ticks at 50 Hz, the same command at 200 Hz
+    for _ in range(50):
         for _ in range(4):
             rig.clock.t += 0.005
             rig.core.set_command(cmd, rig.clock.t)
             assert not rig.core.send_command(rig.clock.t)
         rig.core.tick(rig.clock.t)
         rig.sim.advance(rig.clock.t)
-    sent = rig.set_rates[n0:]
-    assert len(sent) == 50 and all(r == _rates(cmd) for _, r in sent)
     assert rig.clock.t - t0 == pytest.approx(1.0)
+    return rig.set_rates[n0:]
+
+
+@pytest.mark.parametrize('heartbeat_s', [0.02, 0.05, 0.08, 0.1])
+def test_steady_acked_commands_only_heartbeat_every_heartbeat_s(heartbeat_s: float) -> None:
+    rig = Rig(params=DriverParams(heartbeat_s=heartbeat_s))
+    cmd = kin.Twist2D(0.2, 0, 0.1)
+    rig.run(1.0, cmd)
+    sent = _steady_second(rig, cmd)
+    assert all(r == _rates(cmd) for _, r in sent)
+    gaps = np.diff([t for t, _ in sent])
+    # On 20 ms ticks: the first tick at least heartbeat_s after the last frame.
+    want = math.ceil(heartbeat_s / 0.02 - 1e-6) * 0.02
+    assert gaps == pytest.approx(np.full(len(gaps), want)), gaps
+    assert len(sent) == pytest.approx(1.0 / want, abs=1)
+    assert rig.sim.snapshot().target == _rates(cmd)
+
+
+def test_heartbeat_is_at_most_a_third_of_the_mcu_watchdog() -> None:
+    """A firmware with a short watchdog (HELLO) is fed often enough whatever heartbeat_s says."""
+    for watchdog_ms, period in ((300, 0.1), (150, 0.06), (90, 0.04)):
+        rig = Rig(McuConfig(watchdog_ms=watchdog_ms), DriverParams(heartbeat_s=1.0))
+        cmd = kin.Twist2D(0.1, 0, 0)
+        rig.run(1.0, cmd)
+        sent = _steady_second(rig, cmd)
+        assert np.diff([t for t, _ in sent]) == pytest.approx(period), watchdog_ms
+        assert not rig.sim.snapshot().watchdog_tripped and rig.sim.snapshot().target == _rates(cmd)
+
+
+class DroppingLink(RecordingLink):
+    """Loses the next ``drop`` SET_RATES frames on the way to the MCU (recorded as written)."""
+
+    drop = 0
+
+    def write(self, data: bytes) -> None:
+        frames = p.Decoder().feed(data)
+        if DroppingLink.drop and any(isinstance(f.msg, p.SetRates) for f in frames):
+            DroppingLink.drop -= 1
+            for frame in self._dec.feed(data):
+                self._sent.append((self._clock_now(), tuple(frame.msg.rate)))
+            return
+        super().write(data)
+
+
+def test_a_lost_set_rates_is_sent_again_two_ticks_later_not_a_heartbeat_later() -> None:
+    rig = Rig()
+    rig.open = lambda: _dropping(rig)  # type: ignore[method-assign]
+    rig.core = DriverCore(rig.open, KIN, None)
+    rig.run(1.0, kin.Twist2D(0.1, 0, 0))
+    for drops in (1, 2, 3):
+        new = kin.Twist2D(0.05 * drops, 0.05, 0)
+        DroppingLink.drop = drops
+        rig.clock.t += 0.006
+        rig.core.set_command(new, rig.clock.t)
+        assert rig.core.send_command(rig.clock.t)
+        t_cmd = rig.clock.t
+        while rig.sim.snapshot().target != _rates(new):
+            rig.run(0.02, new)
+            assert rig.clock.t - t_cmd < 0.05 * drops + 0.03, 'the lost command was not resent'
+        assert DroppingLink.drop == 0
+        # Once ACKed the heartbeat is back at heartbeat_s.
+        sent = _steady_second(rig, new)
+        assert len(sent) == pytest.approx(10, abs=1)
+
+
+def _dropping(rig: Rig) -> ByteLink:
+    rig.opens += 1
+    rig.link = DroppingLink(rig.sim, rig.clock, rig.set_rates)
+    return rig.link
 
 
 def test_command_flood_keeps_the_minimum_gap_and_the_last_command_still_goes_out() -> None:

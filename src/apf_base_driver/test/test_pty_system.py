@@ -25,6 +25,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from apf_base_driver import kinematics as kin
 from apf_base_driver.config import kinematics_from_params, load_ros_params
+from apf_base_driver.driver_core import DriverParams
 from apf_msgs.msg import StepperState
 
 PKG = Path(__file__).resolve().parents[1]
@@ -317,9 +318,10 @@ def test_one_percent_corrupted_bytes_for_60s(rig: Rig) -> None:
     applied = [tuple(f['rates']) for f in frames if f['applied']]
     # No corrupted command was ever applied: every applied frame is one the driver sent.
     assert set(applied) <= allowed, set(applied) - allowed
-    # Motion continued: most frames got through, the wheels moved in both phases, link held.
-    assert len(applied) > 0.6 * 50 * 60
-    assert mock.state['crc_errors'] > 100  # the noise was real
+    # Motion continued: most frames got through (steady rates: a heartbeat every heartbeat_s,
+    # a lost one again after two ticks), the wheels moved in both phases, the link held.
+    assert len(applied) > 0.6 * 60 / DriverParams().heartbeat_s
+    assert mock.state['crc_errors'] > 30  # the noise was real (~20 % of the host's frames)
     assert all(x != y for x, y in zip(pos0, pos_mid, strict=True))
     assert all(x != y for x, y in zip(pos_mid, mock.state['position'], strict=True))
     assert g.states[-1].link_up and g.states[-1].reconnects == 0

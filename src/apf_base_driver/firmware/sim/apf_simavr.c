@@ -42,8 +42,10 @@
 #include "sim_irq.h"
 #include "sim_time.h"
 
+#include "../config.h" /* UART_BAUD: the firmware's line speed */
+
 #define NMOTORS 4
-#define BAUD 115200u
+#define BAUD ((unsigned)UART_BAUD)
 
 struct pin {
     char port;
