@@ -13,10 +13,10 @@ from pathlib import Path
 
 import pytest
 import rclpy
+from apf_base_driver.protocol import BAUD
 from rclpy.executors import SingleThreadedExecutor
 from sim_stack import SimStack, wheels_at_rest
 
-from apf_base_driver.protocol import BAUD
 from apf_msgs.msg import PlannerStatus
 
 

@@ -15,7 +15,8 @@ machine's wall clock.
    until the SET_RATES frames the mock MCU receives are constant, then moves the target to
    ``(1.5, -0.1)`` m. One trial's latency: the mock's receive time of the first SET_RATES whose
    rates differ from the settled ones, minus the stamp of the first moved detection (DDS, the
-   planner's tick, the driver, pyserial, the pty and the modelled wire time at the protocol's 500000 baud).
+   planner's tick, the driver, pyserial, the pty and the modelled wire time at the protocol's
+   500000 baud).
 3. **frame stamp → serial frame** (the whole chain): as 2., but the target moves in the camera's
    world (the fake camera's ``world_file`` parameter switches between two worlds); the start is
    the stamp of the first detection that shows the moved target = the stamp of its image.

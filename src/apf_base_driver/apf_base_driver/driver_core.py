@@ -7,15 +7,16 @@ with the current monotonic time; everything else (reconnect backoff, the HELLO t
 Command latency: a fresh command that changes the step rates is written at once by
 :meth:`DriverCore.send_command` (the node calls it from its ``cmd_vel`` callback), so it does not
 wait for the next tick; the tick sends the heartbeat (and is the only sender while commands are
-absent or steady): steady rates the MCU has ACKed are repeated every ``heartbeat_s`` (0.1 s, a
-third of the firmware's 300 ms watchdog), unACKed ones after two ticks, changed ones (the
-``cmd_vel`` timeout's zero) at once. Immediate sends keep ``min_send_interval_s`` from the previous
-immediate send: a command that arrives inside that gap is *pending* and goes out when the gap ends
-(:meth:`DriverCore.pending_delay_s`, :meth:`DriverCore.flush`); a heartbeat within the gap after
-any SET_RATES is skipped (it would repeat it). So at most ``1/min_send_interval_s +
-send_rate_hz`` SET_RATES per second reach the line (250/s = 5500 B/s, 11 % of 500000 baud, with the
-defaults; 10/s at rest, one per changed command while driving) however fast ``cmd_vel`` is published, and no backlog builds up on the wire. Safety
-frames (zero + ESTOP on a fault, shutdown or the ESTOP service) ignore the gap.
+absent or steady): steady rates the MCU has ACKed are repeated every ``heartbeat_s`` (0.1 s, a third
+of the firmware's 300 ms watchdog), unACKed ones after two ticks, changed ones (the ``cmd_vel``
+timeout's zero) at once. Immediate sends keep ``min_send_interval_s`` from the previous immediate
+send: a command that arrives inside that gap is *pending* and goes out when the gap ends
+(:meth:`DriverCore.pending_delay_s`, :meth:`DriverCore.flush`); a heartbeat within the gap after any
+SET_RATES is skipped (it would repeat it). So at most ``1/min_send_interval_s + send_rate_hz``
+SET_RATES per second reach the line (250/s = 5500 B/s, 11 % of 500000 baud, with the defaults; 10/s
+at rest, one per changed command while driving) however fast ``cmd_vel`` is published, and no
+backlog builds up on the wire. Safety frames (zero + ESTOP on a fault, shutdown or the ESTOP
+service) ignore the gap.
 
 Phases::
 

@@ -17,6 +17,7 @@ from typing import Any
 
 import pytest
 import rclpy
+from apf_base_driver.driver_core import DriverParams
 from apf_common.processes import Managed, ProcessGroup
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
@@ -25,7 +26,6 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from apf_base_driver import kinematics as kin
 from apf_base_driver.config import kinematics_from_params, load_ros_params
-from apf_base_driver.driver_core import DriverParams
 from apf_msgs.msg import StepperState
 
 PKG = Path(__file__).resolve().parents[1]
