@@ -52,11 +52,30 @@ def test_pose_history_limits() -> None:
         h.add(i * 0.05, Pose2D(i * 0.01, 0.0, 0.0))
     newest = 99 * 0.05
     assert h.at(newest - 1.5, 0.1) is None  # older than the horizon
-    assert h.at(newest + 0.05, 0.1) == Pose2D(0.99, 0.0, 0.0)  # short extrapolation: newest
+    # A short extrapolation continues the newest motion (0.01 m per 0.05 s).
+    assert h.at(newest + 0.05, 0.1) == Pose2D(pytest.approx(1.0), 0.0, 0.0)
     assert h.at(newest + 0.5, 0.1) is None  # too far in the future
     assert len(h) < 40  # old poses are dropped
     h.add(1.0, Pose2D(5.0, 5.0, 0.0))  # time went backwards (bag restart): history restarts
     assert len(h) == 1
+
+
+@pytest.mark.parametrize('period_s', [0.02, 0.04])
+def test_a_frame_between_two_odometry_messages_is_placed_where_the_robot_was(
+        period_s: float) -> None:
+    """Turning at 1 rad/s while driving: a stamp after the newest pose extrapolates its motion."""
+    h = PoseHistory(2.0)
+    for i in range(20):
+        t = i * period_s
+        h.add(t, Pose2D(0.2 * t, 0.0, math.pi - 0.5 + 1.0 * t))   # crosses +-pi on the way
+    newest = 19 * period_s
+    for dt in (0.25 * period_s, 0.5 * period_s, period_s):
+        p = h.at(newest + dt, 0.15)
+        assert p is not None
+        assert p.x == pytest.approx(0.2 * (newest + dt))
+        assert abs(wrap_angle(p.yaw - (math.pi - 0.5 + newest + dt))) < 1e-9
+    h.add(newest + 0.5, Pose2D(9.0, 9.0, 0.0))   # after a gap: the newest pose as it is
+    assert h.at(newest + 0.55, 0.15) == Pose2D(9.0, 9.0, 0.0)
 
 
 def test_late_detection_placed_with_pose_at_its_stamp() -> None:

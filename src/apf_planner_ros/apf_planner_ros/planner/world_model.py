@@ -70,16 +70,33 @@ class PoseHistory:
         """Newest (stamp, pose), or None before the first odometry."""
         return (self._t[-1], self._poses[-1]) if self._t else None
 
+    # Extrapolation uses the motion between the two newest poses only if they are this close [s]
+    # (after a gap in odometry the newest pose is kept as it is).
+    EXTRAPOLATE_MAX_GAP_S = 0.1
+
     def at(self, t_s: float, max_extrapolation_s: float) -> Pose2D | None:
         """Pose at ``t_s``, or None if it is outside the history.
 
-        Interpolated between the neighbouring poses; the newest pose up to
-        ``max_extrapolation_s`` after it; None when too old or too far in the future.
+        Interpolated between the neighbouring poses; up to ``max_extrapolation_s`` after the
+        newest pose, extrapolated at the motion between the two newest (a frame taken between
+        two odometry messages is placed where the robot was then, not where it was at the last
+        one: a robot turning at 1 rad/s turns 0.02 rad in one 50 Hz period); None when too old
+        or too far in the future.
         """
         if not self._t:
             return None
         if t_s >= self._t[-1]:
-            return self._poses[-1] if t_s - self._t[-1] <= max_extrapolation_s else None
+            dt = t_s - self._t[-1]
+            if dt > max_extrapolation_s:
+                return None
+            newest = self._poses[-1]
+            if len(self._t) < 2 or dt == 0.0 or \
+                    self._t[-1] - self._t[-2] > self.EXTRAPOLATE_MAX_GAP_S:
+                return newest
+            prev = self._poses[-2]
+            u = dt / (self._t[-1] - self._t[-2])
+            return Pose2D(newest.x + u * (newest.x - prev.x), newest.y + u * (newest.y - prev.y),
+                          wrap_angle(newest.yaw + u * wrap_angle(newest.yaw - prev.yaw)))
         if t_s < self._t[0] or t_s < self._t[-1] - self.horizon_s:
             return None
         i = bisect.bisect_right(self._t, t_s)
