@@ -9,6 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import Image
 
 from apf_common import cdr
 from apf_msgs.msg import DetectedObject, Detections, PlannerStatus, StepperState
@@ -16,7 +17,10 @@ from apf_msgs.msg import DetectedObject, Detections, PlannerStatus, StepperState
 _F64 = st.floats(allow_nan=True, allow_infinity=True, width=64)
 _F32 = st.floats(allow_nan=False, allow_infinity=True, width=32)
 _NAMES = st.text(alphabet='abcdefghijklmnopqrstuvwxyz_/0123456789', max_size=23)
-_TEXT = st.text(st.characters(blacklist_characters='\x00'), max_size=40)  # lengths in bytes
+# Lengths in bytes vary; no NUL, no lone surrogates (not encodable as UTF-8, which ROS strings
+# are: rclpy itself refuses them).
+_TEXT = st.text(st.characters(blacklist_characters='\x00', blacklist_categories=('Cs',)),
+                max_size=40)
 _SEC = st.integers(-2**31, 2**31 - 1)
 _NSEC = st.integers(0, 999_999_999)
 _U32 = st.integers(0, 2**32 - 1)
@@ -191,3 +195,72 @@ def test_detections_both_ways(frame: str, sec: int, nanosec: int,
             (o.kind, o.position.x, o.position.y, o.position.z, o.truncated, o.fit)
         assert got.pixel == (o.pixel.x, o.pixel.y, o.pixel.z)
         assert (got.radius, got.confidence, got.area_px) == (o.radius, o.confidence, o.area_px)
+
+
+def _image_be(*, sec: int, nanosec: int, frame_id: str, height: int, width: int,
+              encoding: str, is_bigendian: int, step: int, data: bytes) -> bytes:
+    """A sensor_msgs/Image in big-endian CDR, written here field by field (rclpy writes LE)."""
+    out = bytearray(b'\x00\x00\x00\x00')   # CDR_BE encapsulation
+
+    def align4() -> None:
+        out.extend(b'\x00' * (-(len(out) - 4) % 4))
+
+    def u32(v: int) -> None:
+        align4()
+        out.extend((v & 0xFFFFFFFF).to_bytes(4, 'big'))
+
+    def string(s: str) -> None:
+        b = s.encode() + b'\x00'
+        u32(len(b))
+        out.extend(b)
+    u32(sec)
+    u32(nanosec)
+    string(frame_id)
+    u32(height)
+    u32(width)
+    string(encoding)
+    out.append(is_bigendian)
+    u32(step)
+    u32(len(data))
+    out.extend(data)
+    return bytes(out)
+
+
+_IMAGE = dict(sec=_SEC, nanosec=_NSEC, frame_id=_TEXT, height=st.integers(0, 64),
+              width=st.integers(0, 64), encoding=_NAMES, is_bigendian=st.integers(0, 1),
+              step=_U32, data=st.binary(max_size=300))
+
+
+@settings(max_examples=300, deadline=None)
+@given(**_IMAGE)
+def test_image_fields_reads_what_rclpy_writes_and_big_endian_alike(
+        *, sec: int, nanosec: int, frame_id: str, height: int, width: int, encoding: str,
+        is_bigendian: int, step: int, data: bytes) -> None:
+    """Every field at every string length (so every alignment), the pixels as a view."""
+    msg = Image()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+    msg.header.frame_id, msg.encoding = frame_id, encoding
+    msg.height, msg.width, msg.is_bigendian, msg.step = height, width, is_bigendian, step
+    msg.data = data
+    fields = dict(sec=sec, nanosec=nanosec, frame_id=frame_id, height=height, width=width,
+                  encoding=encoding, is_bigendian=is_bigendian, step=step, data=data)
+    want = tuple(fields.values())
+    for buf in (serialize_message(msg), _image_be(**fields)):
+        f = cdr.image_fields(buf)
+        assert isinstance(f.data, memoryview)
+        assert (*f[:8], bytes(f.data)) == want
+        for cut in sorted({len(buf) - 1, len(buf) // 2, 3}):   # truncated: refused, not garbage
+            if cut < len(buf) - len(data) or data:
+                with pytest.raises(cdr.CdrError):
+                    cdr.image_fields(buf[:cut])
+
+
+def test_reader_reads_big_endian_only_where_allowed() -> None:
+    be = _image_be(sec=7, nanosec=8, frame_id='cam', height=2, width=3, encoding='bgr8',
+                   is_bigendian=0, step=9, data=b'\x01' * 18)
+    with pytest.raises(cdr.CdrError):
+        cdr.Reader(be)                         # little endian only by default
+    r = cdr.Reader(be, big_endian_ok=True)
+    assert (r.u32(), r.u32(), r.string()) == (7, 8, 'cam')
+    with pytest.raises(cdr.CdrError):
+        r.unpack(cdr.struct.Struct('<d'))      # unpack stays little endian: refused
