@@ -94,6 +94,10 @@ AT_REST_MPS = 0.02
 _VELOCITY_SPAN_S = 0.1
 # Object paths in track.json: one point per this much world time [s].
 _OBJECT_SAMPLE_S = 0.1
+# Between two odometry samples the clearance is also judged at poses interpolated every this
+# long [s]: the minimum does not depend on the odometry rate (25 or 50 Hz), and a contact in
+# the middle of an interval is not missed.
+JUDGE_STEP_S = 0.01
 # The planner's status details kept for track.json: a new entry when the state or the detail's
 # words change (its numbers, such as "turned 40° of 360°", do not count), at most this many.
 MAX_STATUS_CHANGES = 1000
@@ -190,9 +194,10 @@ class MissionTracker:
                 world_time_s: float = 0.0) -> None:
         """Odometry (odom frame) at time ``t_s`` [s], world time ``world_time_s`` [s]."""
         pose = self.world.start.compose(Pose2D(x, y, yaw))
-        if self.path:
-            last = self.path[-1]
+        last = self.path[-1] if self.path else None
+        if last is not None:
             self.path_length_m += math.hypot(pose.x - last.x, pose.y - last.y)
+            self._judge_between(last, t_s, pose, world_time_s)
         sample = Sample(t_s, pose.x, pose.y, pose.yaw, round(world_time_s, 4))
         self.path.append(sample)
         self._recent.append(sample)
@@ -210,6 +215,29 @@ class MissionTracker:
                 self._finish(Outcome.COLLISION, t_s)
             elif not self.inside_arena(pose):
                 self._finish(Outcome.LEFT_ARENA, t_s)
+
+    def _judge_between(self, last: Sample, t_s: float, pose: Pose2D,
+                       world_time_s: float) -> None:
+        """Clearance at poses interpolated between ``last`` and this sample (``JUDGE_STEP_S``).
+
+        The robot moves little in one odometry period (1 cm at 0.25 m/s and 25 Hz), so a
+        straight line between the two poses is where it was; the world is taken at the
+        interpolated world time. A gap longer than 1 s (odometry lost) is not filled in.
+        """
+        dt = t_s - last.t_s
+        if not 0.0 < dt <= 1.0 or self.world.obstacles == ():
+            return
+        n = math.ceil(dt / JUDGE_STEP_S)
+        dyaw = math.atan2(math.sin(pose.yaw - last.yaw), math.cos(pose.yaw - last.yaw))
+        for k in range(1, n):
+            u = k / n
+            p = Pose2D(last.x + u * (pose.x - last.x), last.y + u * (pose.y - last.y),
+                       last.yaw + u * dyaw)
+            wt = last.world_t + u * (world_time_s - last.world_t)
+            clearance = self.clearance(p, wt)
+            self.min_clearance_m = min(self.min_clearance_m, clearance)
+            if clearance <= 0.0 and self.contact is None:
+                self.contact = self._contact(last.t_s + u * dt, wt, p)
 
     def _contact(self, t_s: float, world_time_s: float, pose: Pose2D) -> Contact:
         """Who moved towards whom at the first touch."""

@@ -171,9 +171,9 @@ def test_moving_world_clearance_at_world_time_and_struck_at_rest() -> None:
             break
     c = t.contact
     assert c is not None and t.outcome is Outcome.COLLISION
-    # Touches the footprint's front (x = 0.5 + 0.16) when its centre is at 0.71: t = 6.45 s;
-    # sampled every 0.1 s, the first sample after it.
-    assert c.world_time_s == pytest.approx(6.5)
+    # Touches the footprint's front (x = 0.5 + 0.16) when its centre is at 0.71: t = 6.45 s,
+    # found between the 0.1 s samples (judged every JUDGE_STEP_S).
+    assert c.world_time_s == pytest.approx(6.45, abs=mission.JUDGE_STEP_S)
     assert not c.caused_by_robot and c.robot_speed_mps == 0.0
     assert c.obstacle_approach_mps == pytest.approx(0.2, abs=1e-3)
     s = t.summary()
@@ -191,3 +191,25 @@ def test_moving_world_robot_driving_into_it_caused() -> None:
     assert c is not None and c.caused_by_robot
     assert c.robot_speed_mps == pytest.approx(0.2, abs=0.01)
     assert c.robot_approach_mps == pytest.approx(0.2, abs=0.01)
+
+
+@pytest.mark.parametrize('rate_hz', [10.0, 25.0, 50.0])
+def test_clearance_does_not_depend_on_the_odometry_rate(rate_hz: float) -> None:
+    """Turning in place at 1 rad/s, a corner sweeps past an obstacle 2 mm beyond its reach.
+
+    The closest instant falls midway between two odometry samples. Judged at the samples
+    only, the minimum came out 0.27 mm too large at 25 Hz and 1.7 mm at 10 Hz; judged between
+    them too (``JUDGE_STEP_S``) it is the same at every rate.
+    """
+    fp_corner = math.atan2(FP.width_m / 2.0, FP.length_m / 2.0)
+    reach = math.hypot(FP.length_m / 2.0, FP.width_m / 2.0)
+    period = 1.0 / rate_hz
+    t_star = 1.0 + 0.5 * period            # when the corner points at the obstacle
+    d = reach + 0.05 + 0.002
+    a = fp_corner + t_star
+    t = world([1.0, 1.0, 0.0], [[1.0 + d * math.cos(a), 1.0 + d * math.sin(a), 0.05]])
+    for k in range(int(2.0 / period) + 1):
+        tk = k * period
+        t.on_odom(tk, 0.0, 0.0, 1.0 * tk)
+    assert t.min_clearance_m == pytest.approx(0.002, abs=5e-5)
+    assert t.outcome is Outcome.RUNNING

@@ -78,6 +78,56 @@ def test_a_frame_between_two_odometry_messages_is_placed_where_the_robot_was(
     assert h.at(newest + 0.55, 0.15) == Pose2D(9.0, 9.0, 0.0)
 
 
+@pytest.mark.parametrize('period_s', [0.02, 0.04])
+@pytest.mark.parametrize('phase', [0.1, 0.5, 0.9])
+def test_a_tick_between_two_odometry_messages_decides_for_where_the_robot_is(
+        period_s: float, phase: float) -> None:
+    """The tick's pose is the robot's at the tick, not at the newest odometry stamp.
+
+    Driving at 0.25 m/s while turning at 1 rad/s: a tick ``phase`` of an odometry period after
+    the newest message; with the newest pose it was up to 1 cm and 0.04 rad behind (25 Hz).
+    Odometry stamped ahead of the tick's clock, or older than ``max_pose_extrapolation_s``, is
+    taken as it is.
+    """
+    from apf_planner_ros.planner.controller import Controller
+
+    def truth(t: float) -> Pose2D:
+        return Pose2D(0.25 * t, 0.0, wrap_angle(1.0 * t))
+
+    ctl = Controller(PlannerParams())
+    t = 0.0
+    for k in range(40):
+        t = 10.0 + k * period_s
+        ctl.on_odometry(t, t, truth(t))
+        ctl.on_detections(t, t, [Detection(ObjectKind.TARGET, 1.5, 0.0, 0.05)])
+    now = t + phase * period_s
+    d = ctl.tick(now)
+    assert d.pose is not None
+    want = truth(now)
+    assert (d.pose.x, d.pose.y) == pytest.approx((want.x, want.y), abs=1e-6)
+    assert abs(wrap_angle(d.pose.yaw - want.yaw)) < 1e-6
+    # Odometry stamped after the tick's time (another clock): the newest pose as it is.
+    ctl.on_odometry(now, now + 0.01, truth(now + 0.01))
+    d = ctl.tick(now + 0.005)
+    assert d.pose is not None and d.pose == truth(now + 0.01)
+
+
+def test_a_tick_long_after_the_newest_odometry_takes_the_newest_pose() -> None:
+    """Beyond ``max_pose_extrapolation_s`` the motion is not extrapolated."""
+    from apf_planner_ros.planner.controller import Controller
+
+    p = PlannerParams(max_pose_extrapolation_s=0.05)
+    ctl = Controller(p)
+    t = 0.0
+    for k in range(20):
+        t = 10.0 + 0.02 * k
+        ctl.on_odometry(t, t, Pose2D(0.25 * t, 0.0, 0.0))
+        ctl.on_detections(t, t, [Detection(ObjectKind.TARGET, 1.5, 0.0, 0.05)])
+    ctl.on_detections(t + 0.1, t + 0.1, [Detection(ObjectKind.TARGET, 1.5, 0.0, 0.05)])
+    d = ctl.tick(t + 0.1)
+    assert d.pose == Pose2D(0.25 * t, 0.0, 0.0)
+
+
 def test_late_detection_placed_with_pose_at_its_stamp() -> None:
     """The robot drives on +x at 0.5 m/s; a frame taken at t=1.0 arrives after t=1.2."""
     wm = WorldModel(PlannerParams())

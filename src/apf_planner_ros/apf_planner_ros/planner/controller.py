@@ -427,9 +427,7 @@ class Controller:
         stopped = self._check_inputs(now_s)
         if stopped is not None:
             return stopped
-        latest = self.world.poses.latest()
-        assert latest is not None  # odometry was received
-        world_t, pose = latest
+        world_t, pose = self._pose_now(now_s)
         self.world.update(world_t, pose)
         self.seen.mark_body(now_s, pose, self.params.robot_radius_m)
         target = self._known_target(pose)
@@ -437,6 +435,25 @@ class Controller:
             return self._search_for_target(now_s, dt, pose)
         self.search.reset()
         return self._drive(now_s, dt, pose, target)
+
+    def _pose_now(self, now_s: float) -> tuple[float, Pose2D]:
+        """The time the tick decides for and the robot's pose then (odom).
+
+        The pose at the tick's own time, extrapolated from the two newest odometry poses, when
+        the newest is older than ``now_s`` by at most ``max_pose_extrapolation_s``: the decision
+        is for where the robot is, not where it was when the newest odometry was measured
+        (0-40 ms earlier at 25 Hz odometry plus its transport, 1 cm at 0.25 m/s, 0.04 rad at
+        1 rad/s). Otherwise (odometry stamped ahead of this clock, or older than that) the
+        newest pose at its own stamp, as before.
+        """
+        latest = self.world.poses.latest()
+        assert latest is not None  # odometry was received
+        world_t, pose = latest
+        if 0.0 < now_s - world_t <= self.params.max_pose_extrapolation_s:
+            ahead = self.world.poses.at(now_s, self.params.max_pose_extrapolation_s)
+            if ahead is not None:
+                return now_s, ahead
+        return world_t, pose
 
     def _check_inputs(self, now_s: float) -> Decision | None:
         """A stop for a fault, a pause or missing/stale inputs; None when all is well."""
