@@ -7,16 +7,16 @@ with the current monotonic time; everything else (reconnect backoff, the HELLO t
 Command latency: a fresh command that changes the step rates is written at once by
 :meth:`DriverCore.send_command` (the node calls it from its ``cmd_vel`` callback), so it does not
 wait for the next tick; the tick sends the heartbeat (and is the only sender while commands are
-absent or steady): steady rates the MCU has ACKed are repeated every ``heartbeat_s`` (0.1 s, a third
-of the firmware's 300 ms watchdog), unACKed ones after two ticks, changed ones (the ``cmd_vel``
-timeout's zero) at once. Immediate sends keep ``min_send_interval_s`` from the previous immediate
-send: a command that arrives inside that gap is *pending* and goes out when the gap ends
-(:meth:`DriverCore.pending_delay_s`, :meth:`DriverCore.flush`); a heartbeat within the gap after any
-SET_RATES is skipped (it would repeat it). So at most ``1/min_send_interval_s + send_rate_hz``
-SET_RATES per second reach the line (250/s = 5500 B/s, 11 % of 500000 baud, with the defaults; 10/s
-at rest, one per changed command while driving) however fast ``cmd_vel`` is published, and no
-backlog builds up on the wire. Safety frames (zero + ESTOP on a fault, shutdown or the ESTOP
-service) ignore the gap.
+absent or steady): steady rates the MCU has ACKed are repeated every ``heartbeat_s`` (0.1 s, a
+third of the firmware's 300 ms watchdog), unACKed ones after two ticks, changed ones (the
+``cmd_vel`` timeout's zero) at once. Immediate sends keep ``min_send_interval_s`` from the previous
+immediate send: a command that arrives inside that gap is *pending* and goes out when the gap ends
+(:meth:`DriverCore.pending_delay_s`, :meth:`DriverCore.flush`); a heartbeat within the gap after
+any SET_RATES is skipped (it would repeat it). So at most ``1/min_send_interval_s +
+send_rate_hz`` SET_RATES per second reach the line (225/s = 5000 B/s, 10 % of 500000 baud, with
+the defaults; 10/s at rest, one per changed command while driving) however fast ``cmd_vel`` is
+published, and no backlog builds up on the wire. Safety frames (zero + ESTOP on a fault,
+shutdown or the ESTOP service) ignore the gap.
 
 Phases::
 
@@ -64,13 +64,13 @@ class Phase(enum.Enum):
 class DriverParams:
     """Host-side timing and limits."""
 
-    send_rate_hz: float = 50.0  # the loop: read, watchdogs, heartbeat due? [Hz]
+    send_rate_hz: float = 25.0  # the loop: read STATUS (50/s: two a loop), watchdogs [Hz]
     # Steady rates the MCU has ACKed are repeated after this long without a SET_RATES [s]; an
     # unACKed one after two loop periods. Changed rates go out at once. At most a third of the
     # MCU's watchdog (HELLO watchdog_ms) is used, so two lost heartbeats do not stop the robot.
     heartbeat_s: float = 0.1
-    # Minimum gap between two immediate (command-driven) SET_RATES [s]. With the 50 Hz heartbeat
-    # at most 250 frames/s x 22 B = 5500 B/s, 11 % of the 50000 B/s of 500000 baud 8N1 (back:
+    # Minimum gap between two immediate (command-driven) SET_RATES [s]. With the 25 Hz loop
+    # at most 225 frames/s x 22 B = 5000 B/s, 10 % of the 50000 B/s of 500000 baud 8N1 (back:
     # ACKs 2000 B/s + STATUS 2300 B/s = 9 %); the line's own limit is 2272 SET_RATES/s.
     min_send_interval_s: float = 0.005
     cmd_timeout_s: float = 0.5  # no /cmd_vel for this long → zero

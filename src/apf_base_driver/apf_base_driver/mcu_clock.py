@@ -1,10 +1,10 @@
 """When the microcontroller measured a STATUS, in host time, from its ``uptime_ms`` counter.
 
-The host reads the serial line in ticks (``send_rate_hz``), so a STATUS is seen 0–20 ms (more on
-a loaded computer) after the MCU sampled its step counters, and stamping odometry with the read
-time puts that jitter into every pose: a robot turning at 1 rad/s then seems 1–2 cm off at 1 m,
-so a static obstacle placed with that pose seems to move. ROS stamps a measurement with when it
-was taken (REP-103's acquisition time, as camera and IMU drivers do).
+The host reads the serial line in ticks (``send_rate_hz``), so a STATUS is seen 0–40 ms (at 25 Hz;
+more on a loaded computer) after the MCU sampled its step counters, and stamping odometry with the
+read time puts that jitter into every pose: a robot turning at 1 rad/s then seems 1–2 cm off at 1 m,
+so a static obstacle placed with that pose seems to move. ROS stamps a measurement with when it was
+taken (REP-103's acquisition time, as camera and IMU drivers do).
 
 :class:`McuClock` maps the MCU's clock to the host's from the pairs (uptime, read time): every
 read comes *after* the measurement, so ``read − uptime`` is the clock offset plus a delay that

@@ -8,8 +8,8 @@ serial code path runs. stdout: the first line is the slave path; then one JSON s
 The UART is modelled: a chunk of bytes is handed to the simulator (or to the pty) only when its last
 byte would have finished on the wire at ``--baud`` (10 bit times per byte, 8N1), and each direction
 queues behind the previous chunk, so round trips and the sustainable command rate are those of a
-real link at that speed (default: the protocol's 500000 baud). ``--latency-ms`` adds a fixed one-way
-delay on top (USB-serial adapters buffer for 1-16 ms).
+real link at that speed (default: the protocol's 500000 baud). ``--latency-ms`` adds a fixed
+one-way delay on top (USB-serial adapters buffer for 1-16 ms).
 
 Fault injection: ``--corrupt-rate`` flips one random bit in each byte with that probability (both
 directions); ``--drop-rate`` loses each chunk (usually one frame) with that probability (both

@@ -52,15 +52,16 @@ class DriverTable(ParamTable):
                                          choices=kin.WHEEL_NAMES, length=4)
     invert: tuple[bool, ...] = param((False, True, False, True), 'per channel: true if the motor '
                                      'turns backwards for a forward wheel', length=4)
-    send_rate_hz: float = param(50.0, 'the loop [Hz]: read STATUS, publish odom, watchdogs, '
-                                'heartbeat; a changed cmd_vel is sent at once', 5.0, 200.0)
+    send_rate_hz: float = param(25.0, 'the loop [Hz]: read STATUS, publish odom (newest '
+                                'STATUS), watchdogs, heartbeat; a changed cmd_vel is sent at '
+                                'once', 5.0, 200.0)
     heartbeat_s: float = param(0.1, 'steady rates the MCU has ACKed are repeated after this long '
                                '[s] (at most a third of its watchdog is used; unACKed ones after '
                                'two loop periods)', 0.005, 1.0)
     min_send_interval_s: float = param(0.005, 'minimum gap between two command-driven SET_RATES '
                                        '[s] (>= one frame on the wire, <= 1/send_rate_hz): '
                                        'bounds the line load when cmd_vel floods', 0.001, 0.2)
-    state_rate_hz: float = param(50.0, 'rate of base/state (for people and tests; published '
+    state_rate_hz: float = param(25.0, 'rate of base/state (for people and tests; published '
                                  'only while subscribed) [Hz]', 0.1, 200.0)
     cmd_timeout_s: float = param(0.5, 'no cmd_vel for this long → zero rates [s]', 0.05, 10.0)
     status_timeout_s: float = param(0.25, 'no STATUS for this long → link lost, reconnect [s]',

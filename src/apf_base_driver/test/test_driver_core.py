@@ -332,7 +332,7 @@ class DroppingLink(RecordingLink):
 def test_a_lost_set_rates_is_sent_again_two_ticks_later_not_a_heartbeat_later() -> None:
     rig = Rig()
     rig.open = lambda: _dropping(rig)  # type: ignore[method-assign]
-    rig.core = DriverCore(rig.open, KIN, None)
+    rig.core = DriverCore(rig.open, KIN, DriverParams(send_rate_hz=50.0))  # 2 ticks < heartbeat
     rig.run(1.0, kin.Twist2D(0.1, 0, 0))
     for drops in (1, 2, 3):
         new = kin.Twist2D(0.05 * drops, 0.05, 0)

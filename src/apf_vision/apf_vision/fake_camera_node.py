@@ -2,14 +2,14 @@
 
 At ``fps`` it takes a frame: the stamp is the instant the frame shows, the robot is drawn at its
 odometry pose at that instant and moving objects of the world file at their position then. The
-instant is the capture time (the node's clock), unless /odom is late: the pose is extrapolated
-at most ``odom_extrapolation_max_s`` (30 ms) past the newest /odom, so on a loaded computer the
-frame shows, and is stamped, newest + that bound (:func:`capture_time`; never a pose guessed
-further ahead under a fresh stamp, which made static obstacles seem to move while the robot
-turned). After ``odom_stale_s`` without /odom the base stands (its watchdog stopped it) and
-frames show the capture time again; before any /odom, the start pose. World pose = start ∘
-odom (docs/CONTRACTS.md). World time 0 is ``world_start_s``, or the stamp of the first /odom
-(until then the world stands still).
+instant is the capture time (the node's clock), unless /odom is late: the pose is extrapolated at
+most ``odom_extrapolation_max_s`` (80 ms: two 25 Hz odometry periods) past the newest /odom, so on a
+loaded computer the frame shows, and is stamped, newest + that bound (:func:`capture_time`; never a
+pose guessed further ahead under a fresh stamp, which made static obstacles seem to move while the
+robot turned). After ``odom_stale_s`` without /odom the base stands (its watchdog stopped it) and
+frames show the capture time again; before any /odom, the start pose. World pose = start ∘ odom
+(docs/CONTRACTS.md). World time 0 is ``world_start_s``, or the stamp of the first /odom (until then
+the world stands still).
 
 Rendered ahead (``render_ahead_max_s``): a tick renders the instant about one render time
 later, waits for that instant if it finished early, and publishes then, so a frame is never

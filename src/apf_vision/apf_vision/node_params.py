@@ -144,11 +144,12 @@ class FakeCameraParams(MountingParams):
     world_start_s: float = _p(0.0, 'ROS time [s] at which world time is 0 (moving objects of '
                               'the world file start then); 0 = the stamp of the first /odom '
                               'received. Give the mission monitor the same value.', 0.0, 1e11)
-    odom_extrapolation_max_s: float = _p(0.03, 'A frame is rendered from the odometry pose at '
+    odom_extrapolation_max_s: float = _p(0.08, 'A frame is rendered from the odometry pose at '
                                          'its stamp, extrapolated at most this far beyond the '
-                                         'newest /odom; when /odom is later than that (a loaded '
-                                         'computer), the frame is taken at newest + this, and '
-                                         'stamped so [s].', 0.0, 5.0)
+                                         'newest /odom (two 25 Hz odometry periods and the age '
+                                         'of its STATUS); when /odom is later than that (a '
+                                         'loaded computer), the frame is taken at newest + '
+                                         'this, and stamped so [s].', 0.0, 5.0)
     render_ahead_max_s: float = _p(0.01, 'A frame is rendered ahead for an instant that '
                                    'far ahead at most: its stamp is the instant it shows, '
                                    'about one render time after the tick, and it is published '

@@ -17,7 +17,7 @@
     blur_ksize: 0             # 3 for a slightly soft image
     seed: 0
     world_start_s: 0.0        # world time 0 [s, ROS time]; 0 = the first /odom stamp
-    odom_extrapolation_max_s: 0.03   # a frame shows at most this past the newest /odom [s]
+    odom_extrapolation_max_s: 0.08   # a frame shows at most this past the newest /odom [s] (25 Hz odom)
     render_ahead_max_s: 0.01         # render the instant ~one render time ahead, publish at it [s]
     odom_stale_s: 0.5         # no /odom this long: the base stands, frames show now again [s]
     num_threads: 1

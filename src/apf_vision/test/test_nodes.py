@@ -15,6 +15,7 @@ from apf_common.world import Pose2D, load_world
 from apf_vision.camera_node import CameraNode
 from apf_vision.detector_node import DetectorNode
 from apf_vision.fake_camera_node import FakeCameraNode, capture_time
+from apf_vision.node_params import FakeCameraParams
 from apf_vision.render import Renderer
 from apf_vision.ros_convert import camera_info_msg, image_msg
 from apf_vision.scenes import default_camera, polar, scene
@@ -133,7 +134,9 @@ def test_capture_time_never_past_the_newest_odom_plus_the_bound() -> None:
 
 
 def test_fake_camera_with_late_odom_stamps_the_instant_it_shows(graph: Graph) -> None:
-    """/odom always 0.2 s old: frames are taken (and stamped) at the newest stamp + 30 ms."""
+    """/odom always 0.2 s old: frames are taken (and stamped) at the newest stamp + the bound."""
+    bound = FakeCameraParams().odom_extrapolation_max_s
+    assert bound < 0.2
     graph.add(FakeCameraNode(context=graph.context, parameter_overrides=[
         Parameter('world_file', value=str(WORLDS / 'default.yaml')),
         Parameter('fps', value=30.0)]))
@@ -153,9 +156,9 @@ def test_fake_camera_with_late_odom_stamps_the_instant_it_shows(graph: Graph) ->
         return m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
 
     def taken_late() -> list[float]:
-        return [stamp(m) for m in images if any(abs(stamp(m) - (t + 0.03)) < 1e-4 for t in sent)]
+        return [stamp(m) for m in images if any(abs(stamp(m) - (t + bound)) < 1e-4 for t in sent)]
 
-    graph.spin_until(lambda: len(taken_late()) >= 5, 10.0, 'frames at an odom stamp + 30 ms')
+    graph.spin_until(lambda: len(taken_late()) >= 5, 10.0, 'frames at an odom stamp + the bound')
     stamps = [stamp(m) for m in images]
     assert all(b > a for a, b in itertools.pairwise(stamps))   # never back, never twice
     graph.spin_until(lambda: any(

@@ -89,9 +89,9 @@ class PlannerParams(ParamTable):
     pose_history_s: float = _p(2.0, 'Odometry history kept to place late detections [s].',
                                0.1, 30.0)
     max_pose_extrapolation_s: float = _p(0.15, 'Detections stamped up to this much after the '
-                                         'newest odometry are placed with the pose '
-                                         'extrapolated at the motion between the two newest '
-                                         '[s].', 0.0, 1.0)
+                                         'newest odometry, and the tick\'s own time, get the '
+                                         'pose extrapolated at the motion between the two '
+                                         'newest [s].', 0.0, 1.0)
 
     # World model.
     association_gate_m: float = _p(0.15, "A detection within this distance of a track's "
