@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from apf_common.geometry import Cylinder
+from apf_common.geometry import Cylinder, Pose2D, wrap_angle
 from apf_common.world import World, parse_world
 from apf_planner_ros.planner.params import PlannerParams
 from apf_planner_ros.planner.view_sim import ViewModel, detect
@@ -15,10 +15,7 @@ from apf_planner_ros.planner.world_model import (
     Detection,
     Fit,
     ObjectKind,
-    Pose2D,
-    PoseHistory,
     WorldModel,
-    wrap_angle,
 )
 from hypothesis import given
 from hypothesis import strategies as st
@@ -34,48 +31,6 @@ def test_pose_transform_round_trip(x: float, y: float, yaw: float, px: float, py
     bx, by = pose.to_body(wx, wy)
     assert bx == pytest.approx(px, abs=1e-9)
     assert by == pytest.approx(py, abs=1e-9)
-
-
-def test_pose_history_interpolates_position_and_yaw_across_pi() -> None:
-    h = PoseHistory(2.0)
-    h.add(10.0, Pose2D(0.0, 0.0, math.pi - 0.1))
-    h.add(10.1, Pose2D(1.0, 2.0, -math.pi + 0.1))  # +0.2 rad across the wrap
-    p = h.at(10.05, 0.0)
-    assert p is not None
-    assert (p.x, p.y) == pytest.approx((0.5, 1.0))
-    assert abs(wrap_angle(p.yaw - math.pi)) < 1e-9
-
-
-def test_pose_history_limits() -> None:
-    h = PoseHistory(1.0)
-    for i in range(100):
-        h.add(i * 0.05, Pose2D(i * 0.01, 0.0, 0.0))
-    newest = 99 * 0.05
-    assert h.at(newest - 1.5, 0.1) is None  # older than the horizon
-    # A short extrapolation continues the newest motion (0.01 m per 0.05 s).
-    assert h.at(newest + 0.05, 0.1) == Pose2D(pytest.approx(1.0), 0.0, 0.0)
-    assert h.at(newest + 0.5, 0.1) is None  # too far in the future
-    assert len(h) < 40  # old poses are dropped
-    h.add(1.0, Pose2D(5.0, 5.0, 0.0))  # time went backwards (bag restart): history restarts
-    assert len(h) == 1
-
-
-@pytest.mark.parametrize('period_s', [0.02, 0.04])
-def test_a_frame_between_two_odometry_messages_is_placed_where_the_robot_was(
-        period_s: float) -> None:
-    """Turning at 1 rad/s while driving: a stamp after the newest pose extrapolates its motion."""
-    h = PoseHistory(2.0)
-    for i in range(20):
-        t = i * period_s
-        h.add(t, Pose2D(0.2 * t, 0.0, math.pi - 0.5 + 1.0 * t))   # crosses +-pi on the way
-    newest = 19 * period_s
-    for dt in (0.25 * period_s, 0.5 * period_s, period_s):
-        p = h.at(newest + dt, 0.15)
-        assert p is not None
-        assert p.x == pytest.approx(0.2 * (newest + dt))
-        assert abs(wrap_angle(p.yaw - (math.pi - 0.5 + newest + dt))) < 1e-9
-    h.add(newest + 0.5, Pose2D(9.0, 9.0, 0.0))   # after a gap: the newest pose as it is
-    assert h.at(newest + 0.55, 0.15) == Pose2D(9.0, 9.0, 0.0)
 
 
 @pytest.mark.parametrize('period_s', [0.02, 0.04])

@@ -30,6 +30,7 @@ from typing import Any
 import cv2
 from apf_common.geometry import Pose2D
 from apf_common.node import CallbackGuard, ParamBinding, main_for
+from apf_common.pose_history import PoseHistory
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -40,7 +41,6 @@ from apf_vision import qos
 from apf_vision.camera_model import CameraModel
 from apf_vision.diagnostics import OK, WARN, status_array
 from apf_vision.node_params import FakeCameraParams
-from apf_vision.pose_history import PoseHistory
 from apf_vision.render import Renderer
 from apf_vision.ros_convert import ImageMsgBuffer, camera_info_msg, pose_from_odom
 
@@ -76,7 +76,7 @@ class FakeCameraNode(Node):
         p = self._binding.values
         cv2.setNumThreads(p.num_threads)
         self._build(p)
-        self._history = PoseHistory(p.odom_extrapolation_max_s)
+        self._history = PoseHistory()
         self._world_start_s: float | None = p.world_start_s or None
         self._pub_image = self.create_publisher(Image, 'camera/image_raw', qos.SENSOR)
         self._pub_info = self.create_publisher(CameraInfo, 'camera/camera_info', qos.SENSOR)
@@ -115,7 +115,6 @@ class FakeCameraNode(Node):
         if new.num_threads != old.num_threads:
             cv2.setNumThreads(new.num_threads)
         self._build(new)
-        self._history.max_extrapolation_s = new.odom_extrapolation_max_s
         if new.world_start_s != old.world_start_s:
             self._world_start_s = new.world_start_s or None
         if new.fps != old.fps:
@@ -126,8 +125,9 @@ class FakeCameraNode(Node):
         t_s = _stamp_s(msg.header.stamp)
         if not self._history.add(t_s, pose_from_odom(msg)):
             self._bad_odom += 1
-            self.get_logger().warning('odom pose not finite or older than the newest: ignored, '
-                                      'keeping the last pose', throttle_duration_sec=2.0)
+            self.get_logger().warning('odom pose not finite, or up to 0.5 s older than the '
+                                      'newest (reordered): ignored, keeping the last pose',
+                                      throttle_duration_sec=2.0)
             return
         if self._world_start_s is None:
             self._world_start_s = t_s
@@ -158,7 +158,10 @@ class FakeCameraNode(Node):
         self._last_capture_s = t_s
         stamp = Time(nanoseconds=round(t_s * 1e9), clock_type=now.clock_type).to_msg()
         if want_image:
-            odom = self._history.at(t_s)
+            odom = self._history.at(t_s, p.odom_extrapolation_max_s)
+            if odom is None:   # /odom stale (the base stands, capture_time) or none yet
+                latest = self._history.latest()
+                odom = None if latest is None else latest[1]
             pose = self._start if odom is None else self._start.compose(odom)
             newest = self._history.newest_t
             self._last_odom_age_s = float('nan') if newest is None else t_s - newest

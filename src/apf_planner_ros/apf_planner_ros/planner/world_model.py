@@ -22,7 +22,6 @@ is counted in :attr:`WorldModel.stats` and said in the :class:`DetectionReport`.
 """
 from __future__ import annotations
 
-import bisect
 import enum
 import math
 from collections.abc import Sequence
@@ -30,81 +29,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 import numpy.typing as npt
-from apf_common.geometry import Pose2D, wrap_angle
+from apf_common.geometry import Pose2D
+from apf_common.pose_history import PoseHistory
 
 from apf_planner_ros.planner.params import PlannerParams
 from apf_planner_ros.planner.tracking import CvTrack, MotionWindow, associate, merge_circles
-
-
-class PoseHistory:
-    """Odometry poses of the last ``horizon_s`` seconds, interpolated at any stamp."""
-
-    def __init__(self, horizon_s: float) -> None:
-        self.horizon_s = horizon_s
-        self._t: list[float] = []
-        self._poses: list[Pose2D] = []
-
-    def __len__(self) -> int:
-        return len(self._t)
-
-    def clear(self) -> None:
-        """Forget every pose (time jumped backwards, e.g. a bag restarted)."""
-        self._t.clear()
-        self._poses.clear()
-
-    def add(self, t_s: float, pose: Pose2D) -> None:
-        """Append a pose; a stamp older than the newest resets the history (time went back)."""
-        if self._t and t_s < self._t[-1]:
-            self.clear()
-        if self._t and t_s == self._t[-1]:
-            self._poses[-1] = pose
-            return
-        self._t.append(t_s)
-        self._poses.append(pose)
-        cut = bisect.bisect_left(self._t, t_s - self.horizon_s)
-        if cut >= 16:  # amortised: at() ignores poses older than the horizon anyway
-            del self._t[:cut]
-            del self._poses[:cut]
-
-    def latest(self) -> tuple[float, Pose2D] | None:
-        """Newest (stamp, pose), or None before the first odometry."""
-        return (self._t[-1], self._poses[-1]) if self._t else None
-
-    # Extrapolation uses the motion between the two newest poses only if they are this close [s]
-    # (after a gap in odometry the newest pose is kept as it is).
-    EXTRAPOLATE_MAX_GAP_S = 0.1
-
-    def at(self, t_s: float, max_extrapolation_s: float) -> Pose2D | None:
-        """Pose at ``t_s``, or None if it is outside the history.
-
-        Interpolated between the neighbouring poses; up to ``max_extrapolation_s`` after the
-        newest pose, extrapolated at the motion between the two newest (a frame taken between
-        two odometry messages is placed where the robot was then, not where it was at the last
-        one: a robot turning at 1 rad/s turns 0.02 rad in one 50 Hz period); None when too old
-        or too far in the future.
-        """
-        if not self._t:
-            return None
-        if t_s >= self._t[-1]:
-            dt = t_s - self._t[-1]
-            if dt > max_extrapolation_s:
-                return None
-            newest = self._poses[-1]
-            if len(self._t) < 2 or dt == 0.0 or \
-                    self._t[-1] - self._t[-2] > self.EXTRAPOLATE_MAX_GAP_S:
-                return newest
-            prev = self._poses[-2]
-            u = dt / (self._t[-1] - self._t[-2])
-            return Pose2D(newest.x + u * (newest.x - prev.x), newest.y + u * (newest.y - prev.y),
-                          wrap_angle(newest.yaw + u * wrap_angle(newest.yaw - prev.yaw)))
-        if t_s < self._t[0] or t_s < self._t[-1] - self.horizon_s:
-            return None
-        i = bisect.bisect_right(self._t, t_s)
-        t0, t1 = self._t[i - 1], self._t[i]
-        p0, p1 = self._poses[i - 1], self._poses[i]
-        u = (t_s - t0) / (t1 - t0)
-        return Pose2D(p0.x + u * (p1.x - p0.x), p0.y + u * (p1.y - p0.y),
-                      wrap_angle(p0.yaw + u * wrap_angle(p1.yaw - p0.yaw)))
 
 
 class ObjectKind(enum.IntEnum):
