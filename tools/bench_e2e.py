@@ -56,11 +56,15 @@ from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Image
 
+from apf_base_driver import kinematics as kin
+from apf_base_driver.config import kinematics_from_params, load_ros_params
 from apf_common import yamlio
 from apf_msgs.msg import DetectedObject, Detections
 
 REPO = Path(__file__).resolve().parents[1]
 SIM_YAML = REPO / 'install' / 'apf_bringup' / 'share' / 'apf_bringup' / 'config' / 'sim.yaml'
+DRIVER_YAML = REPO / 'install' / 'apf_base_driver' / 'share' / 'apf_base_driver' / 'config' / \
+    'driver.yaml'
 WORLD_TEMPLATE = '''arena: {{x_min: -1.0, x_max: 3.0, y_min: -2.0, y_max: 2.0}}
 start: [0.0, 0.0, 0.0]
 target: [1.5, {y}, 0.10, 0.30]
@@ -218,12 +222,33 @@ def settled_rates(frames: Path, after_t: float) -> list[int] | None:
 
 
 def first_changed_frame(frames: Path, after_t: float, base: list[int]) -> float | None:
-    """Receive time of the first SET_RATES after ``after_t`` that differs from ``base``."""
+    """Receive time of the first SET_RATES after ``after_t`` whose rates are not ``base``.
+
+    One rule for the end of a trial and for the stage split (:func:`rates_of`): the first
+    reaction, whatever its size. (Before 15 Dec 19:30 the end needed a change of 20 steps/s
+    and the split a ``cmd_vel`` change of 1e-3 m/s, 6.4 steps/s: a first reaction between the
+    two was split off, the trial ended at a later tick, and its "driver hop" took ~67 ms.)
+    """
     for r in read_frames(frames):
-        if float(r['t']) > after_t and any(
-                abs(a - b) > 20 for a, b in zip(r['rates'], base, strict=True)):
+        if float(r['t']) > after_t and list(r['rates']) != list(base):
             return float(r['t'])
     return None
+
+
+def driver_kinematics() -> kin.KinematicsParams:
+    """The driver's kinematics as the launch file configures it (driver.yaml, then sim.yaml)."""
+    params = load_ros_params(DRIVER_YAML)
+    try:
+        params.update(load_ros_params(SIM_YAML))
+    except ValueError:
+        pass   # sim.yaml sets nothing for the driver
+    return kinematics_from_params(params)
+
+
+def rates_of(kinematics: kin.KinematicsParams, cmd: tuple[float, float, float]
+             ) -> tuple[int, int, int, int]:
+    """The step rates the driver sends for a ``cmd_vel`` (vx, vy, wz)."""
+    return kin.twist_to_step_rates(kinematics, kin.Twist2D(*cmd)).rates
 
 
 # --- this process's node --------------------------------------------------------------------
@@ -247,6 +272,7 @@ class BenchNode:
 
     def __init__(self, domain_id: int, cfg: Config, worlds: dict[float, Path]) -> None:
         self.cfg, self.worlds, self.seen = cfg, worlds, Observed()
+        self.kinematics = driver_kinematics()
         self.ctx = rclpy.Context()
         rclpy.init(context=self.ctx, domain_id=domain_id)
         node = self.node = rclpy.create_node('bench_e2e', context=self.ctx)
@@ -344,8 +370,9 @@ class BenchNode:
             after = [(t, c) for t, c in self.seen.cmds if stamp < t <= t_frame]
         if not before:
             return None
+        settled = rates_of(self.kinematics, before[-1])
         for t, c in after:
-            if max(abs(a - b) for a, b in zip(c, before[-1], strict=True)) > 1e-3:
+            if rates_of(self.kinematics, c) != settled:
                 return t - stamp, t_frame - t
         return None
 
