@@ -52,6 +52,42 @@ def test_robust_reaches_target_without_collision(name: str, drive_mode: str) -> 
     assert r.path_length_m < 1.6 * straight
 
 
+@pytest.mark.parametrize(('odom_rate_hz', 'odom_latency_s'), [(25.0, 0.005), (50.0, 0.002),
+                                                           (20.0, 0.01)])
+@pytest.mark.parametrize('drive_mode', ['holonomic', 'differential'])
+def test_each_tick_decides_for_where_the_robot_is_with_the_drivers_odometry(
+        odom_rate_hz: float, odom_latency_s: float, drive_mode: str) -> None:
+    """Odometry at the driver's rate, a little late: the tick's pose is the robot's at the tick.
+
+    At 25 Hz plus 5 ms the newest odometry is 5-45 ms old at a tick (1.1 cm at 0.25 m/s); the
+    planner decided for that pose until 15 Dec. Now every tick's pose is within 3 mm of where
+    the robot is, and the mission ends as with exact odometry.
+    """
+    world = WORLDS['fig10']
+    p = PlannerParams(drive_mode=drive_mode)
+    poses: dict[float, Pose2D] = {}
+
+    def watch(t: float, _ctl: Controller, d: Decision) -> None:
+        if d.state == PlannerState.MOVING and d.pose is not None:
+            poses[t] = world.world_pose(d.pose)
+
+    r = run_closed_loop(world, p, ViewModel(position_noise_m=0.01), seed=7, on_tick=watch,
+                        odom_rate_hz=odom_rate_hz, odom_latency_s=odom_latency_s)
+    assert_arrived(r, p, world)
+    dt = p.period_s
+    errors = [math.hypot(q.x - r.path[round(t / dt), 0], q.y - r.path[round(t / dt), 1])
+              for t, q in poses.items()]
+    assert len(errors) > 100
+    assert max(errors) < 0.003, f'tick pose up to {max(errors) * 1e3:.1f} mm off the robot'
+
+
+def test_bad_odometry_model_is_refused() -> None:
+    for rate, latency in ((-1.0, 0.0), (math.nan, 0.0), (25.0, -0.01), (25.0, math.inf)):
+        with pytest.raises(ValueError, match='odom_rate_hz'):
+            run_closed_loop(WORLDS['fig4'], PlannerParams(), odom_rate_hz=rate,
+                            odom_latency_s=latency, max_time_s=1.0)
+
+
 @pytest.mark.parametrize('latency_s', [0.0, 0.15])
 def test_late_detections_still_reach(latency_s: float) -> None:
     world = WORLDS['fig9']

@@ -90,9 +90,13 @@ HEADER = ('| method / drive / scenes | runs | reached, no contact | robot moving
 
 def run(n: int, *, methods: Sequence[str], drive_modes: Sequence[str], seed: int,
         noise_m: float, latency_s: float, overrides: dict[str, Any], moving_target: bool,
-        speed_mps: tuple[float, float], kind: str = 'encounters', verbose: bool = False
-        ) -> tuple[int, list[str]]:
-    """Run the scenes; returns (robot-caused contacts with tracked obstacles, table lines)."""
+        speed_mps: tuple[float, float], kind: str = 'encounters', verbose: bool = False,
+        odom: tuple[float, float] = (0.0, 0.0)) -> tuple[int, list[str]]:
+    """Run the scenes; returns (robot-caused contacts with tracked obstacles, table lines).
+
+    ``odom``: (rate [Hz], latency [s]) of the simulated odometry (``run_closed_loop``'s
+    ``odom_rate_hz``, ``odom_latency_s``; (0, 0): exact at every tick).
+    """
     lines = [HEADER]
     bad = 0
     for method in methods:
@@ -108,7 +112,8 @@ def run(n: int, *, methods: Sequence[str], drive_modes: Sequence[str], seed: int
                                for o, m in zip(world.obstacles, world.obstacle_motions,
                                                strict=True)), default=0.0)
                 r = run_closed_loop(world, p, ViewModel.from_params(p, noise_m), seed=k,
-                                    latency_s=latency_s, max_time_s=90.0)
+                                    latency_s=latency_s, max_time_s=90.0,
+                                    odom_rate_hz=odom[0], odom_latency_s=odom[1])
                 cat = total.add(k, r)
                 (slower if fastest < p.max_speed_mps else faster).add(k, r)
                 if verbose and cat != 'reached':
@@ -150,7 +155,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                      seed=args.seed, noise_m=args.noise_m, latency_s=args.latency_s,
                      overrides=overrides, moving_target=args.moving_target,
                      speed_mps=(args.speed[0], args.speed[1]), kind=args.kind,
-                     verbose=args.verbose)
+                     verbose=args.verbose, odom=(args.odom_rate_hz, args.odom_latency_s))
     print('\n'.join(lines))
     return 1 if bad else 0
 

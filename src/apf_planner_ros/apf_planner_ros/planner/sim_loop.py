@@ -9,7 +9,10 @@ nodes (``apf_bringup``'s ``sim`` launch file).
 The robot is the core's holonomic point (:func:`apf_planner_ros.core.motion.step_motion`) plus
 an integrated yaw; the camera reports what :func:`~apf_planner_ros.planner.view_sim.detect` sees
 at ``detection_rate_hz``, each frame delivered ``latency_s`` after its capture (its stamp), so the
-world model's pose-at-stamp placement is exercised. Odometry is exact, at every control tick.
+world model's pose-at-stamp placement is exercised. Odometry is exact, at every control tick, or
+(``odom_rate_hz`` > 0) sampled at that rate on its own clock and delivered ``odom_latency_s``
+after its stamp, as the driver's is (25 Hz, a few ms): the pose at a sample's stamp is the robot's
+path interpolated between ticks, so the planner's tick sees odometry 0–40 ms old.
 
 World time is the loop's time (the robot at ``start`` at ``t = 0``): a moving world is seen and
 judged where its objects are at that instant (``World.at(t)``). A contact is classified by what
@@ -18,6 +21,7 @@ the robot itself was doing (:class:`Contact`): moving (the robot caused it) or a
 """
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -124,14 +128,20 @@ def run_closed_loop(world: World, params: PlannerParams, camera: ViewModel | Non
                     *, max_time_s: float = 60.0, detection_rate_hz: float = 15.0,
                     latency_s: float = 0.06, seed: int | None = None,
                     settle_s: float = 1.0,
-                    on_tick: Callable[[float, Controller, Decision], None] | None = None
+                    on_tick: Callable[[float, Controller, Decision], None] | None = None,
+                    odom_rate_hz: float = 0.0, odom_latency_s: float = 0.0
                     ) -> LoopResult:
     """Drive the planner in ``world`` until it stops (or ``max_time_s``).
 
     The run ends ``settle_s`` after the first tick in ``REACHED``, ``TRAPPED``, ``TARGET_LOST``
     or ``FAULT`` (so commands sent after arrival are counted), or at ``max_time_s``.
     ``on_tick(t, controller, decision)`` is called after every tick (for tests and plots).
+    ``odom_rate_hz`` (0: exact odometry at every tick) and ``odom_latency_s``: see the module.
     """
+    if not (math.isfinite(odom_rate_hz) and odom_rate_hz >= 0.0 and
+            math.isfinite(odom_latency_s) and odom_latency_s >= 0.0):
+        raise ValueError(f'run_closed_loop: odom_rate_hz {odom_rate_hz} and odom_latency_s '
+                         f'{odom_latency_s} must be finite and >= 0')
     if world.target is None:
         raise ValueError('run_closed_loop: the world has no target to drive to')
     cam = camera or ViewModel.from_params(params)
@@ -158,10 +168,19 @@ def run_closed_loop(world: World, params: PlannerParams, camera: ViewModel | Non
     t = 0.0
     last_state = PlannerState.IDLE
     detail = ''
+    truth: list[tuple[float, Pose2D]] = []   # (tick time, world pose): odometry samples' source
+    next_odom = 0.0
     for k in range(int(max_time_s / dt) + 1):
         t = k * dt
         pose_w = Pose2D(float(motion.position[0]), float(motion.position[1]), yaw)
-        ctl.on_odometry(t, t, world.odom_pose(pose_w))
+        if odom_rate_hz <= 0.0:
+            ctl.on_odometry(t, t, world.odom_pose(pose_w))
+        else:
+            truth.append((t, pose_w))
+            del truth[:-max(2, math.ceil((odom_latency_s + 1.0 / odom_rate_hz) / dt) + 2)]
+            while next_odom + odom_latency_s <= t + 1e-9:
+                ctl.on_odometry(t, next_odom, world.odom_pose(_path_at(truth, next_odom)))
+                next_odom += 1.0 / odom_rate_hz
         now_w = world.at(t)
         while next_frame <= t + 1e-9:
             # A frame is captured at this tick (15 Hz frames fall on 20 Hz ticks), stamped now.
@@ -222,6 +241,18 @@ def run_closed_loop(world: World, params: PlannerParams, camera: ViewModel | Non
                       contact)
 
 
+def _path_at(truth: list[tuple[float, Pose2D]], t_s: float) -> Pose2D:
+    """The robot's world pose at ``t_s``, interpolated between the ticks it moved between."""
+    if t_s <= truth[0][0]:
+        return truth[0][1]
+    for (t0, a), (t1, b) in itertools.pairwise(truth):
+        if t_s <= t1:
+            u = (t_s - t0) / (t1 - t0)
+            return Pose2D(a.x + u * (b.x - a.x), a.y + u * (b.y - a.y),
+                          wrap_angle(a.yaw + u * wrap_angle(b.yaw - a.yaw)))
+    return truth[-1][1]
+
+
 def _contact(world: World, t: float, i: int, motion: MotionState, *, tracked: bool,
              ever_tracked: bool) -> Contact:
     """The contact with obstacle ``i`` at time ``t``: who was moving towards whom."""
@@ -241,6 +272,7 @@ MAX_SCENES = 100_000  # --random, bench_moving --scenes: bounded work [scenes]
 MAX_SEED = 2**63 - 1
 MAX_NOISE_M = 1.0  # detection position noise σ [m]
 MAX_LATENCY_S = 10.0  # detection latency [s]
+MAX_ODOM_RATE_HZ = 1000.0  # --odom-rate-hz
 
 
 def add_loop_arguments(ap: cli.Parser, seed: int) -> None:
@@ -251,6 +283,11 @@ def add_loop_arguments(ap: cli.Parser, seed: int) -> None:
     ap.add_argument('--noise-m', type=cli.float_in(0.0, MAX_NOISE_M), default=0.01,
                     help='detection position noise σ [m]')
     ap.add_argument('--latency-s', type=cli.float_in(0.0, MAX_LATENCY_S), default=0.06)
+    ap.add_argument('--odom-rate-hz', type=cli.float_in(0.0, MAX_ODOM_RATE_HZ), default=0.0,
+                    help='odometry sampled at this rate on its own clock (the driver: 25); '
+                         '0 = exact at every tick (default)')
+    ap.add_argument('--odom-latency-s', type=cli.float_in(0.0, MAX_LATENCY_S), default=0.0,
+                    help='with --odom-rate-hz: each sample delivered this long after its stamp')
 
 
 def checked_params(methods: list[str], drive_modes: list[str], overrides: dict[str, Any]
@@ -290,7 +327,8 @@ def main(argv: list[str] | None = None) -> int:
         bad, lines = bench_moving.run(
             args.random, methods=args.methods, drive_modes=args.drive_modes, seed=args.seed,
             noise_m=args.noise_m, latency_s=args.latency_s, overrides=overrides,
-            moving_target=args.moving_target, speed_mps=(0.05, 0.3))
+            moving_target=args.moving_target, speed_mps=(0.05, 0.3),
+            odom=(args.odom_rate_hz, args.odom_latency_s))
         print('\n'.join(lines))
         return 1 if bad else 0
     if args.random:
@@ -309,7 +347,9 @@ def main(argv: list[str] | None = None) -> int:
                 p = PlannerParams.from_mapping(
                     {**overrides, 'method': method, 'drive_mode': drive})
                 cam = ViewModel.from_params(p, args.noise_m)
-                r = run_closed_loop(world, p, cam, seed=args.seed, latency_s=args.latency_s)
+                r = run_closed_loop(world, p, cam, seed=args.seed, latency_s=args.latency_s,
+                                    odom_rate_hz=args.odom_rate_hz,
+                                    odom_latency_s=args.odom_latency_s)
                 ok = r.state == PlannerState.REACHED and r.min_clearance_m > 0.0
                 failures += not ok
                 print(f'| {name} | {method} | {drive} | {r.state.name} | {r.time_s:.1f} | '
@@ -335,7 +375,9 @@ def _random_summary(args: Any, overrides: dict[str, Any]) -> int:
                 p = PlannerParams.from_mapping(
                     {**overrides, 'method': method, 'drive_mode': drive})
                 cam = ViewModel.from_params(p, args.noise_m)
-                r = run_closed_loop(world, p, cam, seed=k, latency_s=args.latency_s)
+                r = run_closed_loop(world, p, cam, seed=k, latency_s=args.latency_s,
+                                    odom_rate_hz=args.odom_rate_hz,
+                                    odom_latency_s=args.odom_latency_s)
                 if r.min_clearance_m <= 0.0:
                     counts['tracked' if r.closest_obstacle[1] else 'unseen'] += 1
                 elif r.state == PlannerState.REACHED:
