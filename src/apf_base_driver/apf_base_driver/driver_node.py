@@ -62,6 +62,7 @@ class DriverNode(LifecycleNode):
         self._entities: list[Any] = []
         self._last_diag = 0.0
         self._state_due = -math.inf  # next base/state [s, monotonic]
+        self._state_sent: tuple[bool, ...] | None = None  # _state_key of the last base/state
         self._warned_at: dict[str, float] = {}
         self._configure_error = ''
         self._fault_t = -math.inf  # last callback fault [s, monotonic]
@@ -288,17 +289,35 @@ class DriverNode(LifecycleNode):
             # odom is stamped when the MCU measured it (McuClock), not when this tick read it.
             age_ns = int(max(0.0, now - reports[-1].measured_s) * 1e9)
             self._publish_odom(now_ns - age_ns)
-        # base/state is for people and tests: at state_rate_hz, and only when someone listens.
+        # base/state is for people and tests: at state_rate_hz, and at once when what a person
+        # watching must see changes (wheels start or stop, link, enable, ESTOP, watchdog); only
+        # when someone listens.
         period = 1.0 / self.params.values.state_rate_hz
-        if now >= self._state_due or self._state_due - now > period:
-            self._state_due = self._state_due + period \
-                if now - period <= self._state_due <= now else now + period
+        key = self._state_key()
+        due = now >= self._state_due or self._state_due - now > period
+        if due or key != self._state_sent:
+            if due:
+                self._state_due = self._state_due + period \
+                    if now - period <= self._state_due <= now else now + period
             if self._pub_state.get_subscription_count():
                 self._publish_state(now_ns)
+                self._state_sent = key
         if now - self._last_diag >= 1.0:
             self._last_diag = now
             sec, nanosec = divmod(now_ns, 1_000_000_000)
             self._publish_diagnostics(Time(sec=sec, nanosec=nanosec), now)
+
+    def _state_key(self) -> tuple[bool, ...]:
+        """What makes a base/state due at once: wheels commanded / turning, link and flags."""
+        core = self.core
+        assert core is not None
+        rep = core.last_report
+        flags = rep.status.status_flags if rep is not None else StatusFlag(0)
+        return (any(core.commanded),
+                rep is not None and any(rep.status.rate),
+                core.link_up, StatusFlag.ENABLED in flags,
+                core.estop_latched or StatusFlag.ESTOP in flags,
+                StatusFlag.WATCHDOG_TRIPPED in flags)
 
     def _log_events(self) -> None:
         if self.core is None:

@@ -61,8 +61,10 @@ class DriverTable(ParamTable):
     min_send_interval_s: float = param(0.005, 'minimum gap between two command-driven SET_RATES '
                                        '[s] (>= one frame on the wire, <= 1/send_rate_hz): '
                                        'bounds the line load when cmd_vel floods', 0.001, 0.2)
-    state_rate_hz: float = param(25.0, 'rate of base/state (for people and tests; published '
-                                 'only while subscribed) [Hz]', 0.1, 200.0)
+    state_rate_hz: float = param(10.0, 'rate of base/state (for people and tests; published '
+                                 'only while subscribed, and at once when the wheels start or '
+                                 'stop or the link, enable, ESTOP or watchdog flags change) '
+                                 '[Hz]', 0.1, 200.0)
     cmd_timeout_s: float = param(0.5, 'no cmd_vel for this long → zero rates [s]', 0.05, 10.0)
     status_timeout_s: float = param(0.25, 'no STATUS for this long → link lost, reconnect [s]',
                                     0.05, 5.0)

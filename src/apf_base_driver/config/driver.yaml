@@ -29,7 +29,7 @@
     wheel_order: [front_left, front_right, rear_left, rear_right]
     invert: [false, true, false, true]
     send_rate_hz: 25.0             # the loop: odom at 25 Hz (50 Hz costs ~3 points of a core, README)
-    state_rate_hz: 25.0            # base/state (people, tests, the live view), at most once a loop
+    state_rate_hz: 10.0            # base/state (people, tests, the live view); at once on a start/stop
     cmd_timeout_s: 0.5
     odom_frame_id: odom
     base_frame_id: base_link

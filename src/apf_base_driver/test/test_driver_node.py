@@ -30,10 +30,11 @@ from apf_msgs.msg import StepperState
 
 
 class Harness:
-    def __init__(self, namespace: str = '', executor: type[Executor] = SingleThreadedExecutor
-                 ) -> None:
+    def __init__(self, namespace: str = '', executor: type[Executor] = SingleThreadedExecutor,
+                 params: list[Parameter] | None = None) -> None:
         self.driver = DriverNode(namespace=namespace,
-                                 parameter_overrides=[Parameter('port', value='mock')])
+                                 parameter_overrides=[Parameter('port', value='mock'),
+                                                      *(params or [])])
         self.driver.trigger_configure()
         self.driver.trigger_activate()
         self.node = rclpy.create_node('driver_node_test')
@@ -107,6 +108,35 @@ def test_drives_forward_and_publishes_odom_state_with_frames(h: Harness) -> None
     assert o.twist.twist.linear.x == pytest.approx(0.2, abs=0.01)
     assert h.state[-1].enabled and not h.state[-1].estop
     assert max(abs(r) for r in h.state[-1].commanded_steps_per_s) > 0
+
+
+def test_base_state_comes_at_once_when_the_wheels_start_or_stop_and_else_at_its_rate() -> None:
+    """``state_rate_hz`` 0.1 (one every 10 s): a start and a stop are still shown at once."""
+    rclpy.init()
+    h = Harness(params=[Parameter('state_rate_hz', value=0.1)])
+    try:
+        h.until(lambda: bool(h.state) and h.state[-1].link_up, 5.0, 'link up')
+        h.until(lambda: bool(h.state) and any(h.state[-1].rate_steps_per_s), 2.0,
+                'a base/state with the wheels turning', cmd=(0.2, 0.0, 0.0))
+        h.until(lambda: bool(h.odom) and h.odom[-1].twist.twist.linear.x > 0.19, 3.0,
+                'full speed', cmd=(0.2, 0.0, 0.0))
+        n = len(h.state)
+        _spin_for(h, 1.5, cmd=(0.2, 0.0, 0.0))     # a steady drive
+        assert len(h.state) <= n + 1, 'base/state while nothing a person sees changed'
+        h.until(lambda: h.state[-1].commanded_steps_per_s.tolist() == [0.0] * 4, 1.0,
+                'the stop command shown at once', cmd=(0.0, 0.0, 0.0))
+        h.until(lambda: not any(h.state[-1].rate_steps_per_s), 1.0,
+                'the wheels at rest shown at once', cmd=(0.0, 0.0, 0.0))
+    finally:
+        h.close()
+        rclpy.try_shutdown()
+
+
+def _spin_for(h: Harness, seconds: float, cmd: tuple[float, float, float]) -> None:
+    """Spin (publishing ``cmd`` at 20 Hz) for a sampling window."""
+    end = time.monotonic() + seconds
+    with pytest.raises(AssertionError, match='timed out'):
+        h.until(lambda: time.monotonic() > end + 1.0, seconds, 'the window', cmd=cmd)
 
 
 def test_nan_command_stops_and_node_survives(h: Harness) -> None:
