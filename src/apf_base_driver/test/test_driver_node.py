@@ -135,8 +135,7 @@ def test_base_state_comes_at_once_when_the_wheels_start_or_stop_and_else_at_its_
 def _spin_for(h: Harness, seconds: float, cmd: tuple[float, float, float]) -> None:
     """Spin (publishing ``cmd`` at 20 Hz) for a sampling window."""
     end = time.monotonic() + seconds
-    with pytest.raises(AssertionError, match='timed out'):
-        h.until(lambda: time.monotonic() > end + 1.0, seconds, 'the window', cmd=cmd)
+    h.until(lambda: time.monotonic() >= end, seconds + 5.0, 'the sampling window', cmd=cmd)
 
 
 def test_nan_command_stops_and_node_survives(h: Harness) -> None:

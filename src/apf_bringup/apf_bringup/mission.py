@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import enum
 import math
-import re
 from collections import deque
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
 from apf_common.geometry import Pose2D
+from apf_common.status_text import detail_words
 from apf_common.world import World
 
 
@@ -101,7 +101,6 @@ JUDGE_STEP_S = 0.01
 # The planner's status details kept for track.json: a new entry when the state or the detail's
 # words change (its numbers, such as "turned 40° of 360°", do not count), at most this many.
 MAX_STATUS_CHANGES = 1000
-_NUMBER = re.compile(r'[-+]?\d+(\.\d+)?')
 
 
 @dataclass
@@ -278,7 +277,7 @@ class MissionTracker:
         self.planner_state, self.planner_detail, self.method = name, detail, method
         if not self.states_seen or self.states_seen[-1] != name:
             self.states_seen.append(name)
-        key = (name, _NUMBER.sub('#', detail))
+        key = (name, detail_words(detail))
         if key != self._status_key and len(self.status_changes) < MAX_STATUS_CHANGES:
             self._status_key = key
             self.status_changes.append((round(t_s, 3), name, detail))

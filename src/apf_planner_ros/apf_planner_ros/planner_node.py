@@ -26,6 +26,7 @@ import numpy as np
 import numpy.typing as npt
 from apf_common.geometry import Pose2D, Twist2D
 from apf_common.node import CallbackGuard, ParamBinding, main_for
+from apf_common.status_text import detail_words
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
@@ -132,6 +133,8 @@ class PlannerNode(Node):
         self._counts = {'detections': 0, 'odom': 0, 'rejected': 0, 'commands': 0, 'ticks': 0}
         self._rates_at = (time.monotonic(), 0, 0)
         self._markers_due_s = -math.inf          # next /apf/markers publication [s, node clock]
+        self._status_due_s = -math.inf           # next /apf/status by the clock [s, node clock]
+        self._status_key: tuple[int, str] | None = None  # (state, detail words) last published
         self._last_det_tick_s = -math.inf        # last tick run by a detections message [s]
         # Outgoing cmd_vel and status are written as serialized CDR (apf_common.cdr): building
         # and converting message objects cost more CPU here than the tick's work.
@@ -315,7 +318,14 @@ class PlannerNode(Node):
         if d.pose is not None and (not self._path or math.dist(self._path[-1],
                                                                (d.pose.x, d.pose.y)) > 0.02):
             self._path.append((d.pose.x, d.pose.y))
-        self._publish_status(d, now_ns)
+        # At status_rate_hz, and at once when the state or what the detail says changes (its
+        # numbers change every tick): half the publications of one per tick, nothing missed.
+        key = (int(d.state), detail_words(d.detail))
+        period, due = 1.0 / self._params.status_rate_hz, self._status_due_s
+        if key != self._status_key or now >= due or due - now > period:
+            self._status_due_s = due + period if now - period <= due <= now else now + period
+            self._status_key = key
+            self._publish_status(d, now_ns)
         rate = self._params.markers_rate_hz
         if rate > 0.0:
             # On the clock, not per tick: markers_rate_hz whatever the tick rate (counting

@@ -86,5 +86,6 @@
     boundary_world_file: ''
     boundary_margin_m: 0.05
     markers_rate_hz: 5.0
+    status_rate_hz: 10.0          # /apf/status; a change of state or of the detail's words at once
     odom_frame: 'odom'
     base_frame: 'base_link'

@@ -20,6 +20,7 @@ import pytest
 import rclpy
 from apf_common.geometry import Pose2D
 from apf_common.processes import Managed, ProcessGroup
+from apf_common.status_text import detail_words
 from apf_planner_ros.planner.controller import PlannerState
 from apf_planner_ros.planner_node import PlannerNode
 from diagnostic_msgs.msg import DiagnosticArray
@@ -348,6 +349,30 @@ def test_pause_and_resume_services(graph: Any) -> None:
     fut = rig.resume_client.call_async(Trigger.Request())
     spin(fut.done, what='resume reply')
     wait_state(spin, rig, PlannerState.MOVING)
+
+
+def test_status_at_its_rate_and_at_once_when_the_state_or_its_words_change(graph: Any) -> None:
+    """``status_rate_hz`` 0.5: while the detail only changes its numbers, one status in 2 s;
+    a pause (state STOPPED) and the resume (MOVING) are published at the tick they happen."""
+    _planner, rig, spin = graph
+    wait_state(spin, rig, PlannerState.MOVING)
+    assert all(r.successful for r in set_params(spin, rig, status_rate_hz=0.5))
+    n = len(rig.statuses)
+    end = time.monotonic() + 1.5
+    spin(lambda: time.monotonic() >= end, timeout_s=5.0, what='a 1.5 s sampling window')
+    words = {detail_words(m.detail) for _, m in rig.statuses[n:]}
+    assert len(rig.statuses) - n <= 1 + len(words), 'status while nothing but numbers changed'
+    spin(rig.pause_client.service_is_ready, what='pause service')
+    t0 = time.monotonic()
+    fut = rig.pause_client.call_async(Trigger.Request())
+    spin(fut.done, what='pause reply')
+    wait_state(spin, rig, PlannerState.STOPPED)
+    assert time.monotonic() - t0 < 0.5, 'the pause waited for the status rate'
+    t0 = time.monotonic()
+    fut = rig.resume_client.call_async(Trigger.Request())
+    spin(fut.done, what='resume reply')
+    wait_state(spin, rig, PlannerState.MOVING)
+    assert time.monotonic() - t0 < 0.5, 'the resume waited for the status rate'
 
 
 def test_markers_and_diagnostics(graph: Any) -> None:

@@ -217,6 +217,9 @@ class PlannerParams(ParamTable):
 
     # Output.
     markers_rate_hz: float = _p(5.0, 'Rate of /apf/markers (0 = off) [Hz].', 0.0, 50.0)
+    status_rate_hz: float = _p(10.0, 'Rate of /apf/status [Hz]; a change of state or of what '
+                               'the detail says (its words, not its numbers) is published at '
+                               'once.', 0.1, 200.0)
 
     # Frames (read-only).
     odom_frame: str = _p('odom', 'Fixed frame of the world model and markers.', read_only=True)
