@@ -8,7 +8,7 @@ Command latency: a fresh command that changes the step rates is written at once 
 :meth:`DriverCore.send_command` (the node calls it from its ``cmd_vel`` callback), so it does not
 wait for the next tick; the tick sends the heartbeat (and is the only sender while commands are
 absent or steady): steady rates the MCU has ACKed are repeated every ``heartbeat_s`` (0.1 s, a
-third of the firmware's 300 ms watchdog), unACKed ones after two ticks, changed ones (the
+third of the firmware's 300 ms watchdog), unACKed or NAKed ones after two ticks, changed ones (the
 ``cmd_vel`` timeout's zero) at once. Immediate sends keep ``min_send_interval_s`` from the previous
 immediate send: a command that arrives inside that gap is *pending* and goes out when the gap ends
 (:meth:`DriverCore.pending_delay_s`, :meth:`DriverCore.flush`); a heartbeat within the gap after
@@ -175,6 +175,7 @@ class DriverCore:
         self._timed_out = False
         self._last_rates_t = -math.inf  # when the last SET_RATES was written [s]
         self._rates_seq = -1  # SEQ of the last SET_RATES written (in _sent until ACKed)
+        self._rates_refused = False  # the MCU NAKed that SET_RATES: its rates are not applied
         self._last_immediate_t = -math.inf  # when send_command last wrote one [s]
         self._pending = False  # a command changed the rates inside min_send_interval_s
 
@@ -416,6 +417,7 @@ class DriverCore:
         if isinstance(msg, p.SetRates):
             self._sent[seq] = now_s
             self._rates_seq = seq
+            self._rates_refused = False
         try:
             self._link.write(p.encode(msg, seq))
         except LinkError as exc:
@@ -442,7 +444,9 @@ class DriverCore:
 
     def _repeat_after_s(self) -> float:
         """How long steady rates may go unrepeated [s] (1 µs of float slack)."""
-        if self._rates_seq in self._sent:   # not ACKed yet: lost, or the ACK is on its way
+        if self._rates_seq in self._sent or self._rates_refused:
+            # Not ACKed yet (lost, or the ACK is on its way), or NAKed (ESTOP, not enabled, a
+            # stale SEQ): the MCU may not run these rates, so they go again after two ticks.
             return 2.0 / self.params.send_rate_hz - 1e-6
         limit = self.params.heartbeat_s
         if self.hello is not None and self.hello.watchdog_ms > 0:
@@ -484,6 +488,8 @@ class DriverCore:
         elif isinstance(msg, p.Nak):
             self.stats.nak += 1
             self._sent.pop(msg.seq, None)
+            if msg.seq == self._rates_seq:
+                self._rates_refused = True
             if msg.error == p.NakError.STALE_SEQ:
                 self.stats.nak_stale += 1
                 self._resync_sequence(now_s)

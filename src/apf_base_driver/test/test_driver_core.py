@@ -4,6 +4,7 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 import pytest
@@ -347,6 +348,58 @@ def test_a_lost_set_rates_is_sent_again_two_ticks_later_not_a_heartbeat_later() 
         assert DroppingLink.drop == 0
         # Once ACKed the heartbeat is back at heartbeat_s.
         sent = _steady_second(rig, new)
+        assert len(sent) == pytest.approx(10, abs=1)
+
+
+class NakkingLink(RecordingLink):
+    """Answers the next ``refuse`` SET_RATES with a NAK (NOT_ENABLED) instead of the MCU."""
+
+    refuse = 0
+
+    def __init__(self, *args: Any) -> None:
+        super().__init__(*args)
+        self._reply = b''
+
+    def write(self, data: bytes) -> None:
+        frames = p.Decoder().feed(data)
+        if NakkingLink.refuse and any(isinstance(f.msg, p.SetRates) for f in frames):
+            NakkingLink.refuse -= 1
+            for frame in self._dec.feed(data):
+                self._sent.append((self._clock_now(), tuple(frame.msg.rate)))
+                self._reply += p.encode(p.Nak(frame.seq, int(p.MsgType.SET_RATES),
+                                              int(p.NakError.NOT_ENABLED)), 0)
+            return
+        super().write(data)
+
+    def read(self, timeout_s: float) -> bytes:
+        out, self._reply = self._reply, b''
+        return out + super().read(timeout_s)
+
+
+def test_a_refused_set_rates_is_sent_again_two_ticks_later_not_a_heartbeat_later() -> None:
+    """A NAKed SET_RATES is not running on the MCU: it is repeated as a lost one is."""
+    rig = Rig()
+
+    def nakking() -> ByteLink:
+        rig.opens += 1
+        rig.link = NakkingLink(rig.sim, rig.clock, rig.set_rates)
+        return rig.link
+
+    rig.open = nakking  # type: ignore[method-assign]
+    rig.core = DriverCore(rig.open, KIN, DriverParams(send_rate_hz=50.0))  # 2 ticks < heartbeat
+    rig.run(1.0, kin.Twist2D(0.1, 0, 0))
+    for refusals in (1, 2):
+        new = kin.Twist2D(0.05 * refusals, 0.05, 0)
+        NakkingLink.refuse = refusals
+        rig.clock.t += 0.006
+        rig.core.set_command(new, rig.clock.t)
+        assert rig.core.send_command(rig.clock.t)
+        t_cmd = rig.clock.t
+        while rig.sim.snapshot().target != _rates(new):
+            rig.run(0.02, new)
+            assert rig.clock.t - t_cmd < 0.05 * refusals + 0.03, 'the refused rates were not resent'
+        assert NakkingLink.refuse == 0 and rig.core.stats.nak >= refusals
+        sent = _steady_second(rig, new)           # ACKed again: the heartbeat is back
         assert len(sent) == pytest.approx(10, abs=1)
 
 
