@@ -315,46 +315,12 @@ def test_heartbeat_is_at_most_a_third_of_the_mcu_watchdog() -> None:
         assert not rig.sim.snapshot().watchdog_tripped and rig.sim.snapshot().target == _rates(cmd)
 
 
-class DroppingLink(RecordingLink):
-    """Loses the next ``drop`` SET_RATES frames on the way to the MCU (recorded as written)."""
+class InterceptingLink(RecordingLink):
+    """Keeps the next ``count`` SET_RATES from the MCU (recorded as written): lost on the way,
+    or (``nak``) answered with a NAK NOT_ENABLED, as a microcontroller refusing them does."""
 
-    drop = 0
-
-    def write(self, data: bytes) -> None:
-        frames = p.Decoder().feed(data)
-        if DroppingLink.drop and any(isinstance(f.msg, p.SetRates) for f in frames):
-            DroppingLink.drop -= 1
-            for frame in self._dec.feed(data):
-                self._sent.append((self._clock_now(), tuple(frame.msg.rate)))
-            return
-        super().write(data)
-
-
-def test_a_lost_set_rates_is_sent_again_two_ticks_later_not_a_heartbeat_later() -> None:
-    rig = Rig()
-    rig.open = lambda: _dropping(rig)  # type: ignore[method-assign]
-    rig.core = DriverCore(rig.open, KIN, DriverParams(send_rate_hz=50.0))  # 2 ticks < heartbeat
-    rig.run(1.0, kin.Twist2D(0.1, 0, 0))
-    for drops in (1, 2, 3):
-        new = kin.Twist2D(0.05 * drops, 0.05, 0)
-        DroppingLink.drop = drops
-        rig.clock.t += 0.006
-        rig.core.set_command(new, rig.clock.t)
-        assert rig.core.send_command(rig.clock.t)
-        t_cmd = rig.clock.t
-        while rig.sim.snapshot().target != _rates(new):
-            rig.run(0.02, new)
-            assert rig.clock.t - t_cmd < 0.05 * drops + 0.03, 'the lost command was not resent'
-        assert DroppingLink.drop == 0
-        # Once ACKed the heartbeat is back at heartbeat_s.
-        sent = _steady_second(rig, new)
-        assert len(sent) == pytest.approx(10, abs=1)
-
-
-class NakkingLink(RecordingLink):
-    """Answers the next ``refuse`` SET_RATES with a NAK (NOT_ENABLED) instead of the MCU."""
-
-    refuse = 0
+    count = 0
+    nak = False
 
     def __init__(self, *args: Any) -> None:
         super().__init__(*args)
@@ -362,12 +328,13 @@ class NakkingLink(RecordingLink):
 
     def write(self, data: bytes) -> None:
         frames = p.Decoder().feed(data)
-        if NakkingLink.refuse and any(isinstance(f.msg, p.SetRates) for f in frames):
-            NakkingLink.refuse -= 1
+        if InterceptingLink.count and any(isinstance(f.msg, p.SetRates) for f in frames):
+            InterceptingLink.count -= 1
             for frame in self._dec.feed(data):
                 self._sent.append((self._clock_now(), tuple(frame.msg.rate)))
-                self._reply += p.encode(p.Nak(frame.seq, int(p.MsgType.SET_RATES),
-                                              int(p.NakError.NOT_ENABLED)), 0)
+                if InterceptingLink.nak:
+                    self._reply += p.encode(p.Nak(frame.seq, int(p.MsgType.SET_RATES),
+                                                  int(p.NakError.NOT_ENABLED)), 0)
             return
         super().write(data)
 
@@ -376,37 +343,36 @@ class NakkingLink(RecordingLink):
         return out + super().read(timeout_s)
 
 
-def test_a_refused_set_rates_is_sent_again_two_ticks_later_not_a_heartbeat_later() -> None:
-    """A NAKed SET_RATES is not running on the MCU: it is repeated as a lost one is."""
+@pytest.mark.parametrize('nak', [False, True], ids=['lost', 'refused'])
+def test_a_lost_or_refused_set_rates_is_sent_again_two_ticks_later_not_a_heartbeat_later(
+        nak: bool) -> None:
+    """1, 2, 3 SET_RATES in a row lost (or NAKed: not running on the MCU either): each is
+    repeated after two ticks; once ACKed, the heartbeat is back at ``heartbeat_s``."""
     rig = Rig()
 
-    def nakking() -> ByteLink:
+    def intercepting() -> ByteLink:
         rig.opens += 1
-        rig.link = NakkingLink(rig.sim, rig.clock, rig.set_rates)
+        rig.link = InterceptingLink(rig.sim, rig.clock, rig.set_rates)
         return rig.link
 
-    rig.open = nakking  # type: ignore[method-assign]
+    rig.open = intercepting  # type: ignore[method-assign]
     rig.core = DriverCore(rig.open, KIN, DriverParams(send_rate_hz=50.0))  # 2 ticks < heartbeat
     rig.run(1.0, kin.Twist2D(0.1, 0, 0))
-    for refusals in (1, 2):
-        new = kin.Twist2D(0.05 * refusals, 0.05, 0)
-        NakkingLink.refuse = refusals
+    InterceptingLink.nak = nak
+    for count in (1, 2, 3):
+        new = kin.Twist2D(0.05 * count, 0.05, 0)
+        InterceptingLink.count = count
         rig.clock.t += 0.006
         rig.core.set_command(new, rig.clock.t)
         assert rig.core.send_command(rig.clock.t)
         t_cmd = rig.clock.t
         while rig.sim.snapshot().target != _rates(new):
             rig.run(0.02, new)
-            assert rig.clock.t - t_cmd < 0.05 * refusals + 0.03, 'the refused rates were not resent'
-        assert NakkingLink.refuse == 0 and rig.core.stats.nak >= refusals
-        sent = _steady_second(rig, new)           # ACKed again: the heartbeat is back
+            assert rig.clock.t - t_cmd < 0.05 * count + 0.03, 'the command was not resent'
+        assert InterceptingLink.count == 0
+        assert (rig.core.stats.nak > 0) == nak
+        sent = _steady_second(rig, new)
         assert len(sent) == pytest.approx(10, abs=1)
-
-
-def _dropping(rig: Rig) -> ByteLink:
-    rig.opens += 1
-    rig.link = DroppingLink(rig.sim, rig.clock, rig.set_rates)
-    return rig.link
 
 
 def test_command_flood_keeps_the_minimum_gap_and_the_last_command_still_goes_out() -> None:
