@@ -21,6 +21,7 @@ import statistics
 import time
 from typing import Any
 
+from apf_common.cadence import Cadence
 from apf_common.node import CallbackGuard, ParamBinding, StartupError, main_for
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -61,7 +62,7 @@ class DriverNode(LifecycleNode):
         self._flush_timer: Any = None  # one-shot: sends a command held back by the gap
         self._entities: list[Any] = []
         self._last_diag = 0.0
-        self._state_due = -math.inf  # next base/state [s, monotonic]
+        self._state_cadence = Cadence()  # base/state at state_rate_hz (monotonic clock)
         self._state_sent: tuple[bool, ...] | None = None  # _state_key of the last base/state
         self._warned_at: dict[str, float] = {}
         self._configure_error = ''
@@ -294,14 +295,10 @@ class DriverNode(LifecycleNode):
         # when someone listens.
         period = 1.0 / self.params.values.state_rate_hz
         key = self._state_key()
-        due = now >= self._state_due or self._state_due - now > period
-        if due or key != self._state_sent:
-            if due:
-                self._state_due = self._state_due + period \
-                    if now - period <= self._state_due <= now else now + period
-            if self._pub_state.get_subscription_count():
-                self._publish_state(now_ns)
-                self._state_sent = key
+        if (self._state_cadence.due(now, period) or key != self._state_sent) and \
+                self._pub_state.get_subscription_count():
+            self._publish_state(now_ns)
+            self._state_sent = key
         if now - self._last_diag >= 1.0:
             self._last_diag = now
             sec, nanosec = divmod(now_ns, 1_000_000_000)

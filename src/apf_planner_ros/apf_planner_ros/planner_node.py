@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+from apf_common.cadence import Cadence
 from apf_common.geometry import Pose2D, Twist2D
 from apf_common.node import CallbackGuard, ParamBinding, main_for
 from apf_common.status_text import detail_words
@@ -132,8 +133,8 @@ class PlannerNode(Node):
         self._react_ms: deque[float] = deque(maxlen=200)
         self._counts = {'detections': 0, 'odom': 0, 'rejected': 0, 'commands': 0, 'ticks': 0}
         self._rates_at = (time.monotonic(), 0, 0)
-        self._markers_due_s = -math.inf          # next /apf/markers publication [s, node clock]
-        self._status_due_s = -math.inf           # next /apf/status by the clock [s, node clock]
+        self._markers_cadence = Cadence()        # /apf/markers at markers_rate_hz (node clock)
+        self._status_cadence = Cadence()         # /apf/status at status_rate_hz (node clock)
         self._status_key: tuple[int, str] | None = None  # (state, detail words) last published
         self._last_det_tick_s = -math.inf        # last tick run by a detections message [s]
         # Outgoing cmd_vel and status are written as serialized CDR (apf_common.cdr): building
@@ -321,22 +322,19 @@ class PlannerNode(Node):
         # At status_rate_hz, and at once when the state or what the detail says changes (its
         # numbers change every tick): half the publications of one per tick, nothing missed.
         key = (int(d.state), detail_words(d.detail))
-        period, due = 1.0 / self._params.status_rate_hz, self._status_due_s
-        if key != self._status_key or now >= due or due - now > period:
-            self._status_due_s = due + period if now - period <= due <= now else now + period
+        period = 1.0 / self._params.status_rate_hz
+        due = self._status_cadence.due(now, period)
+        if due or key != self._status_key:
+            if not due:
+                self._status_cadence.restart(now, period)
             self._status_key = key
             self._publish_status(d, now_ns)
         rate = self._params.markers_rate_hz
-        if rate > 0.0:
-            # On the clock, not per tick: markers_rate_hz whatever the tick rate (counting
-            # ticks gave 6.25 Hz at the ~25 ticks/s of detections + timer).
-            period, due = 1.0 / rate, self._markers_due_s
-            if now >= due or due - now > period:      # due (or the clock went back)
-                # Keep the average rate; restart after a gap, at the start, or a clock jump.
-                self._markers_due_s = due + period if now - period <= due <= now \
-                    else now + period
-                if self._marker_pub.get_subscription_count() > 0:  # nobody watching: no work
-                    self._publish_markers(d, now_ns)
+        # On the clock, not per tick: markers_rate_hz whatever the tick rate (counting ticks
+        # gave 6.25 Hz at the ~25 ticks/s of detections + timer); nobody watching: no work.
+        if rate > 0.0 and self._markers_cadence.due(now, 1.0 / rate) and \
+                self._marker_pub.get_subscription_count() > 0:
+            self._publish_markers(d, now_ns)
 
     def stop_safely(self) -> None:
         """Publish a zero command and wait briefly until subscribers have it (shutdown)."""
