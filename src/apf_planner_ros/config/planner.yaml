@@ -48,7 +48,7 @@
     camera_max_range_m: 2.5
     # Tracks and prediction (issue 17).
     track_position_sigma_m: 0.02
-    track_accel_sigma_mps2: 0.5
+    track_accel_sigma_mps2: 0.1
     track_moving_speed_mps: 0.04
     track_moving_enter_sd: 4.5
     caution_s: 30.0
@@ -59,6 +59,7 @@
     caution_max_m: 0.25
     track_max_speed_mps: 1.5
     track_coast_s: 1.0
+    track_slide_s: 8.0
     keep_right_m: 0.1
     prediction_horizon_s: 1.5
     max_tracks: 64

@@ -577,7 +577,8 @@ def test_a_target_whose_fit_drifted_as_it_left_the_view_is_held_where_it_was(see
         t += 1.0 / 15
         tg = wm.target
         assert tg is not None and not tg.in_view
-        assert tg.radius_m == pytest.approx(0.10, abs=0.01), tg
+        # Extrapolated for _HOLD_UNSEEN_S (0.2 s) before it is held: r + |v|·0.2/2, |v| ≤ 0.15.
+        assert tg.radius_m == pytest.approx(0.10, abs=0.5 * 0.15 * 0.2 + 1e-3), tg
         assert math.hypot(tg.x_m - x, tg.y_m - y) <= moved + 0.03, (tg, x, y)
 
 
@@ -600,3 +601,66 @@ def test_a_target_confirmed_moving_is_still_followed_out_of_sight() -> None:
     tg = wm.target
     assert tg is not None and tg.moving
     assert tg.y_m > last_y + 0.03 and tg.radius_m > 0.12, tg   # ahead of the last sighting
+
+
+def _walk_then_lose(wm: WorldModel, p: PlannerParams, v: float) -> tuple[float, int]:
+    """A walker crossing 1.2 m ahead at ``v`` m/s, seen 3 s; then the robot turns away."""
+    pose, t = Pose2D(0.0, 0.0, 0.0), 0.0
+    rng = np.random.default_rng(3)
+    for _ in range(45):
+        _seen(wm, t, pose, [(1.2 + rng.normal(0.0, 0.01), -0.45 + v * t + rng.normal(0.0, 0.01),
+                             0.06)])
+        t += 1.0 / 15
+    assert wm.moving_count() == 1
+    return t, wm.obstacles()[0].track_id
+
+
+@pytest.mark.parametrize('v', [0.1, 0.2, 0.3])
+def test_a_mover_lost_from_view_may_have_walked_on_and_is_avoided_there(v: float) -> None:
+    """A walker lost from view is held after track_coast_s, and its walk on is a chain too.
+
+    Closed loop (a crossing at 0.086 m/s, lost at the edge of the view): the robot avoided
+    the held circle and drove 4 s later into the walker 0.4 m on, where it had walked. The
+    chain reaches where its velocity takes it since (with margin), for track_slide_s.
+    """
+    p = PlannerParams()
+    wm = WorldModel(p)
+    t, _ = _walk_then_lose(wm, p, v)
+    away = Pose2D(0.0, 0.0, math.pi)
+    for dt in (0.5, 4.0, p.track_slide_s + 2.0):
+        wm.add_odometry(t + dt, away)
+        wm.update(t + dt, away)
+        chain = wm.walk_on_circles()
+        if dt <= p.track_coast_s:
+            assert not len(chain)                        # coasting: the circle covers it
+            continue
+        truth = (1.2, -0.45 + v * min(t + dt, t + p.track_slide_s))
+        gaps = np.hypot(chain[:, 0] - truth[0], chain[:, 1] - truth[1]) - chain[:, 2]
+        assert len(chain) <= 40 and gaps.min() <= 0.0, (dt, chain, truth)
+    static = WorldModel(p)                               # a static object: no chain
+    _seen(static, 0.0, Pose2D(0.0, 0.0, 0.0), [(1.2, 0.0, 0.06)])
+    static.add_odometry(5.0, away)
+    static.update(5.0, away)
+    assert not len(static.walk_on_circles())
+
+
+def test_a_walk_on_chain_the_camera_sees_empty_is_dropped() -> None:
+    """Looking where the lost walker would have walked and seeing nothing there ends the chain
+    (it stopped or turned: the held circle stays until it is seen gone too)."""
+    p = PlannerParams()
+    wm = WorldModel(p)
+    t, tid = _walk_then_lose(wm, p, 0.1)
+    away = Pose2D(0.0, 0.0, math.pi)
+    t += 3.0
+    wm.add_odometry(t, away)
+    wm.update(t, away)
+    chain = wm.walk_on_circles()
+    assert len(chain)
+    x, y = chain[-1, :2]
+    facing = Pose2D(0.0, 0.0, math.atan2(y, x))         # face the chain's end: nothing there
+    _seen(wm, t + 0.1, facing, [])
+    assert not len(wm.walk_on_circles())
+    wm.add_odometry(t + 0.5, away)
+    wm.update(t + 0.5, away)
+    assert not len(wm.walk_on_circles())                 # not back when it looks away again
+    assert tid in [o.track_id for o in wm.obstacles()]   # the held circle is still there

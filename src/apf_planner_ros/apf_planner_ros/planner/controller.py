@@ -351,6 +351,21 @@ class Controller:
         return LookResult(self._turn_limited(look.command.wz, dt), looking=True,
                           detail=look.detail)
 
+    def _walk_on(self, here: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        """Held movers' walk-on chains, less the circles on the robot or the goal.
+
+        A guess there cannot be driven out of; the safety filter keeps the margin to what is
+        tracked.
+        """
+        chain = self.world.walk_on_circles()
+        if not len(chain):
+            return chain
+        p = self.params
+        rr = p.robot_radius_m + p.safety_margin_m
+        off = (np.hypot(chain[:, 0] - here[0], chain[:, 1] - here[1]) - chain[:, 2] > rr) & \
+            (np.hypot(chain[:, 0] - goal[0], chain[:, 1] - goal[1]) - chain[:, 2] > rr)
+        return chain[off]
+
     def _turn_limited(self, wz: float, dt: float) -> Twist2D:
         """Turn in place at ``wz``, reached from the last command within the yaw acceleration."""
         step = self.params.max_angular_accel_radps2 * dt
@@ -573,6 +588,10 @@ class Controller:
                            keep_clear=np.array([here, nav_goal]),
                            clear_m=p.robot_radius_m + p.safety_margin_m)
         nearest = nearest_on_path(tracked, velocities, here, stopping_horizon_s(p))
+        walk_on = self._walk_on(here, nav_goal)
+        if len(walk_on):
+            ahead = np.vstack([ahead, walk_on])
+            nearest = np.vstack([nearest, walk_on])
         if len(self._wall_circles):
             ahead = np.vstack([ahead, self._wall_circles])
             nearest = np.vstack([nearest, self._wall_circles])

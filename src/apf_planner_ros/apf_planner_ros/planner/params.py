@@ -115,7 +115,7 @@ class PlannerParams(ParamTable):
                                        "measurement noise of the tracks' constant-velocity "
                                        'filter (doubled for truncated blobs, grows for weak '
                                        'ones) [m].', 0.001, 1.0)
-    track_accel_sigma_mps2: float = _p(0.5, 'Standard deviation of the unmodelled acceleration '
+    track_accel_sigma_mps2: float = _p(0.1, 'Standard deviation of the unmodelled acceleration '
                                        "of a tracked object (the filter's process noise) "
                                        '[m/s^2].', 0.0, 20.0)
     track_moving_speed_mps: float = _p(0.04, 'A track counts as moving when the straight-line '
@@ -146,6 +146,11 @@ class PlannerParams(ParamTable):
                                     '[m/s].', 0.05, 20.0)
     track_coast_s: float = _p(1.0, 'A moving track is extrapolated at most this long past its '
                               'last detection, then held [s].', 0.0, 10.0)
+    track_slide_s: float = _p(8.0, 'A moving track held after track_coast_s may also have '
+                              'walked on: the navigator and the braking guard avoid a chain '
+                              'of its circles along its velocity, up to where it would be '
+                              'this long after its last detection (dropped once the camera '
+                              'sees any of it empty); 0 = off [s].', 0.0, 60.0)
     keep_right_m: float = _p(0.1, 'A moving obstacle on the robot\'s way (coming at it or '
                              'going ahead, not crossing to its right) is avoided as if this '
                              'much wider on the robot\'s left, so the robot passes it on its '

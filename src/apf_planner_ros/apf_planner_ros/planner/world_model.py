@@ -161,7 +161,7 @@ class _Track:
     """
 
     __slots__ = ('first_xy', 'hits', 'in_view', 'kf', 'last_seen', 'measured', 'merged',
-                 'motion', 'radius', 'sx', 'sy', 'track_id', 'view_since')
+                 'motion', 'radius', 'sx', 'sy', 'track_id', 'view_since', 'walked_on')
 
     def __init__(self, track_id: int, xy: tuple[float, float], *, radius: float, t: float,
                  r: float, p: PlannerParams, merged: bool = False,
@@ -176,6 +176,7 @@ class _Track:
         self.sx, self.sy = x, y
         self.last_seen, self.hits, self.in_view = t, 1, True
         self.view_since = t  # when it last came into view
+        self.walked_on = True  # lost while moving: it may have walked on (seen empty: False)
 
     def association_point(self, t: float, p: PlannerParams) -> tuple[float, float, float]:
         """Where a detection at ``t`` of this object is expected, and the variance [m, m²].
@@ -239,6 +240,7 @@ class _Track:
         self.merged = merged
         self.last_seen = max(self.last_seen, t)
         self.hits += 1
+        self.walked_on = True
 
     def state_at(self, now: float, p: PlannerParams, caution: bool = False,
                  hold_unconfirmed: bool = False) -> tuple[float, float, float, float, float]:
@@ -279,6 +281,28 @@ class _Track:
             return x, y, 0.0, 0.0, radius
         return x, y, kf.vx, kf.vy, radius
 
+    def walk_on(self, now: float, p: PlannerParams) -> npt.NDArray[np.float64]:
+        """Where a mover held after ``track_coast_s`` may have walked on: (K, 3) circles.
+
+        The held circle covers its path up to ``track_coast_s``; beyond, an object seen
+        walking most likely walks on (a crossing obstacle lost at the edge of the view and
+        held where it was met the robot 0.4 m on, 4 s later, closed loop). The chain goes on
+        along its velocity to where it would be now (at most ``track_slide_s`` after its last
+        detection), circles of its own radius at most one radius apart. Empty for a static
+        track, one seen since, or one whose chain the camera saw empty (``walked_on``).
+        """
+        kf = self.kf
+        speed = math.hypot(kf.vx, kf.vy)
+        end = min(now, self.last_seen + p.track_slide_s) - kf.t
+        begin = p.track_coast_s + self.last_seen - kf.t
+        if not (self.motion.moving and self.walked_on) or speed < 1e-6 or end <= begin:
+            return _NO_CIRCLES
+        end *= _WALK_ON_SPEED_MARGIN
+        n = min(_WALK_ON_MAX, max(1, math.ceil((end - begin) * speed / max(self.radius, 0.02))))
+        a = np.linspace(begin, end, n + 1)[1:]
+        return np.column_stack([kf.x + a * kf.vx, kf.y + a * kf.vy,
+                                self.radius + _WALK_ON_SPREAD * speed * a])
+
     def confirmed_moving(self, now: float, p: PlannerParams) -> bool:
         """Moving for ``caution_confirm_s`` and ``caution_confirm_m`` from where first seen.
 
@@ -309,6 +333,16 @@ _ASSOCIATION_COAST = 4.0
 def _q(p: PlannerParams) -> float:
     """Process noise spectral density of the constant-velocity filter [m²/s³]."""
     return p.track_accel_sigma_mps2 ** 2
+
+
+_NO_CIRCLES = np.zeros((0, 3))
+_WALK_ON_MAX = 40  # circles in one track's walk-on chain (bounded cost)
+# The chain reaches as far as this times the estimated speed would take the mover: a velocity
+# fitted from a few seconds of 2 cm detections, partly at the image's edge, was 30 % short.
+_WALK_ON_SPEED_MARGIN = 1.5
+# ... and its circles widen by this fraction of the way walked (the fitted direction is a few
+# degrees off: 0.09 m sideways after 10 s at 0.05 m/s in the unit test).
+_WALK_ON_SPREAD = 0.15
 
 
 def _prior_speed_sigma(p: PlannerParams) -> float:
@@ -565,6 +599,10 @@ class WorldModel:
         if not tracks:
             return
         visible = self._visible(pose, tracks)
+        for tr in self._obstacles:
+            chain = tr.walk_on(now_s, p)
+            if len(chain) and self._in_view(pose, chain[:, :2]).any():
+                tr.walked_on = False  # the camera sees where it would have walked: not there
         keep: list[_Track] = []
         for tr, vis in zip(tracks[:len(self._obstacles)], visible, strict=False):
             tr.set_in_view(bool(vis), now_s)
@@ -596,6 +634,23 @@ class WorldModel:
         p = self.params
         reach = p.camera_x_m + p.camera_min_range_m + self._BLIND_MARGIN_M
         return math.hypot(track.sx - pose.x, track.sy - pose.y) - track.radius < reach
+
+    def _in_view(self, pose: Pose2D, xy: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
+        """Which points (odom) are well inside the camera's view (margins of ``_visible``)."""
+        p = self.params
+        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+        dx = xy[:, 0] - pose.x - c * p.camera_x_m
+        dy = xy[:, 1] - pose.y - s * p.camera_x_m
+        fwd, left = c * dx + s * dy, -s * dx + c * dy
+        rng = np.hypot(fwd, left)
+        return (np.abs(np.arctan2(left, fwd)) < 0.5 * p.camera_fov_rad * 0.85) & \
+            (rng > p.camera_min_range_m + 0.05) & (rng < p.camera_max_range_m - 0.1)
+
+    def walk_on_circles(self) -> npt.NDArray[np.float64]:
+        """Every held mover's walk-on chain (:meth:`_Track.walk_on`), (K, 3) in odom."""
+        chains = [t.walk_on(self._now, self.params) for t in self._obstacles]
+        chains = [c for c in chains if len(c)]
+        return np.vstack(chains) if chains else _NO_CIRCLES
 
     def _visible(self, pose: Pose2D, tracks: Sequence[_Track]) -> npt.NDArray[np.bool_]:
         """Which tracks the camera would report: inside the (slightly shrunk) view, not hidden."""
