@@ -12,12 +12,17 @@ import math
 import numpy as np
 import pytest
 from apf_common.geometry import Cylinder, Pose2D
-from apf_common.world import World
+from apf_common.world import Motion, World
 from apf_planner_ros.planner.controller import Controller, Decision, PlannerState
 from apf_planner_ros.planner.params import PlannerParams
 from apf_planner_ros.planner.sim_loop import LoopResult, run_closed_loop
 from apf_planner_ros.planner.view_sim import ViewModel
-from apf_planner_ros.planner.world_gen import ARENA, random_arena_world, scaled_paper_worlds
+from apf_planner_ros.planner.world_gen import (
+    ARENA,
+    random_arena_world,
+    random_moving_world,
+    scaled_paper_worlds,
+)
 
 WORLDS = scaled_paper_worlds()
 CLUTTER = World(ARENA, Pose2D(0.3, 1.0, 0.0), Cylinder(2.7, 1.0, 0.05),
@@ -160,3 +165,60 @@ def test_random_arena_scenes(drive_mode: str) -> None:
             assert r.state == PlannerState.REACHED, (k, r.state, r.detail)
     assert reached >= 23
     assert unseen_hits <= 2
+
+
+# One obstacle that walks across or towards the robot's way once, then stands
+# (bench_moving --kind single, seed 7, scenes 0, 6, 8 and 60, rounded to the millimetre).
+def _single(start: tuple[float, float, float], target: tuple[float, float],
+            obstacle: tuple[float, float], to: tuple[float, float, float], after_s: float
+            ) -> World:
+    return World(ARENA, Pose2D(*start), Cylinder(*target, 0.05), (Cylinder(*obstacle, 0.06),),
+                 obstacle_motions=(Motion(waypoints=(to,), start_s=after_s),))
+
+
+CROSSERS = {
+    'stands_then_crosses': _single((0.506, 1.516, -0.4), (2.571, 0.643), (2.297, 1.408),
+                                   (1.6, 0.404, 0.167), 4.951),
+    'crosses_after_the_look_around': _single((0.467, 1.062, 0.135), (2.413, 1.327),
+                                             (2.011, 0.677), (1.371, 1.78, 0.1571), 3.849),
+    'slow_crosser': _single((0.507, 1.381, -0.044), (2.48, 1.294), (1.429, 1.907),
+                            (1.216, 0.783, 0.0996), 1.133),
+    'fast_oncoming': _single((0.485, 0.846, -0.056), (2.476, 0.735), (2.059, 0.758),
+                             (0.977, 0.818, 0.2723), 2.91),
+}
+
+
+@pytest.mark.parametrize('drive_mode', ['holonomic', 'differential'])
+@pytest.mark.parametrize('name', CROSSERS)
+def test_a_crosser_lost_from_view_is_avoided_where_it_walked_on(name: str,
+                                                                 drive_mode: str) -> None:
+    """A walker seen, then out of the ±30° view, is not met where it walked on.
+
+    Held where the camera last saw it (after ``track_coast_s``), the walker walked on into the
+    way the robot took round the held circle, and the robot drove into it: each of these, in
+    both drive modes, before the walk-on chain (``track_slide_s``) and a filter whose velocity
+    is not noise (``track_accel_sigma_mps2`` 0.1, was 0.5). ``bench_moving --kind single``:
+    53 / 57 % reached before, 71 / 78 % after (100 scenes, holonomic / differential).
+    """
+    world = CROSSERS[name]
+    p = PlannerParams(drive_mode=drive_mode)
+    r = run_closed_loop(world, p, ViewModel(position_noise_m=0.01), seed=7, max_time_s=60.0,
+                        odom_rate_hz=25.0, odom_latency_s=0.005)
+    assert r.contact is None, r.contact
+    assert r.state == PlannerState.REACHED, (r.state, r.detail)
+
+
+def test_single_mover_scenes_walk_once_and_keep_clear_of_start_and_target() -> None:
+    """``bench_moving --kind single``: one obstacle, one path walked once, clear of the start."""
+    rng = np.random.default_rng(11)
+    for _ in range(50):
+        w = random_moving_world(rng, kind='single')
+        assert len(w.obstacles) == 1 and w.target is not None
+        o, m = w.obstacles[0], w.obstacle_motions[0]
+        assert not m.loop and len(m.waypoints) == 1 and 0.05 <= m.waypoints[0][2] <= 0.3
+        ends = np.array([(o.x, o.y), m.waypoints[0][:2]])
+        along = np.linspace(ends[0], ends[1], 50)
+        assert np.hypot(*(along - (w.start.x, w.start.y)).T).min() >= 0.45 - 1e-9
+        assert np.hypot(*(along - (w.target.x, w.target.y)).T).min() >= 0.2 - 1e-9
+    with pytest.raises(ValueError, match='kind'):
+        random_moving_world(rng, kind='parade')

@@ -35,7 +35,7 @@ from apf_planner_ros.planner.sim_loop import (
     run_closed_loop,
 )
 from apf_planner_ros.planner.view_sim import ViewModel
-from apf_planner_ros.planner.world_gen import random_moving_world
+from apf_planner_ros.planner.world_gen import KINDS, random_moving_world
 
 PROG = 'python -m apf_planner_ros.planner.bench_moving'
 MIN_SPEED_MPS, MAX_SPEED_MPS = 0.01, 5.0  # --speed bounds [m/s] (a moving object moves)
@@ -140,9 +140,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                     default=(0.05, 0.3), metavar=('MIN', 'MAX'),
                     help='obstacle speeds [m/s] (default 0.05 0.3)')
     ap.add_argument('--moving-target', action='store_true', help='the target walks away too')
-    ap.add_argument('--kind', choices=('encounters', 'patrols'), default='encounters',
+    ap.add_argument('--kind', choices=KINDS, default='encounters',
                     help='encounters: obstacles that cross / come head-on / go ahead on the '
-                         "robot's way; patrols: every obstacle patrols anywhere (stress case)")
+                         "robot's way; patrols: every obstacle patrols anywhere (stress case); "
+                         'single: one obstacle crosses or comes head-on, once, then stands')
     ap.add_argument('--verbose', action='store_true', help='each failure on stderr')
     ap.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
                     type=cli.name_value)

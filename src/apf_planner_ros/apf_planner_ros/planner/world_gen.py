@@ -81,6 +81,9 @@ def _segment_distance(p: tuple[float, float], a: tuple[float, float],
     return math.hypot(p[0] - ax - u * dx, p[1] - ay - u * dy)
 
 
+KINDS = ('encounters', 'patrols', 'single')  # random_moving_world's scene kinds
+
+
 def random_moving_world(rng: np.random.Generator, *, speed_mps: tuple[float, float] = (0.05, 0.3),
                         kind: str = 'encounters', moving_target: bool = False,
                         start_clear_m: float = 0.45) -> World:
@@ -94,16 +97,19 @@ def random_moving_world(rng: np.random.Generator, *, speed_mps: tuple[float, flo
     about when the robot does (± 2 s). ``kind='patrols'``: the stress case, every obstacle of a
     :func:`random_arena_world` scene patrols with probability 0.75 (at least one) in a random
     direction, 0.4–1.4 m, starting after 0–4 s, and one more crosses the line — these also come
-    at the robot from outside its camera's view.
+    at the robot from outside its camera's view. ``kind='single'``: no static obstacle and one
+    encounter, across or head-on, that walks its path once and then stands (as the shipped
+    ``crossing`` and ``head_on`` worlds, and a person walking by).
 
     Speeds are drawn from ``speed_mps``. Every path keeps ``start_clear_m`` from the start (the
     robot is not struck while it waits for its first detections) and 0.2 m from the target's
     centre, and stays inside the arena. With ``moving_target`` the target walks 0.3–0.6 m at
     0.05–0.15 m/s after 2–8 s and stops.
     """
-    if kind not in ('encounters', 'patrols'):
-        raise ValueError(f"kind: expected 'encounters' or 'patrols', got {kind!r}")
-    base = random_arena_world(rng, 1, 4) if kind == 'encounters' else random_arena_world(rng)
+    if kind not in KINDS:
+        raise ValueError(f'kind: expected one of {KINDS}, got {kind!r}')
+    base = random_arena_world(rng, 1, 4) if kind == 'encounters' else \
+        random_arena_world(rng, 0, 0) if kind == 'single' else random_arena_world(rng)
     assert base.target is not None
     s, tg, a = base.start, base.target, base.arena
     margin = 0.08
@@ -134,6 +140,8 @@ def random_moving_world(rng: np.random.Generator, *, speed_mps: tuple[float, flo
                                         loop=True, start_s=float(rng.uniform(0.0, 4.0)))
                     break
         encounters = 1
+    elif kind == 'single':
+        encounters = 1
     else:
         encounters = int(rng.integers(1, 4))
     for _ in range(encounters):
@@ -141,8 +149,8 @@ def random_moving_world(rng: np.random.Generator, *, speed_mps: tuple[float, flo
             f = rng.uniform(0.3, 0.8)
             cx, cy = s.x + f * dx, s.y + f * dy
             speed = float(rng.uniform(*speed_mps))
-            way = 'across' if kind == 'patrols' else ('across', 'head-on', 'ahead')[
-                int(rng.integers(3))]
+            ways = ('across', 'head-on') if kind == 'single' else ('across', 'head-on', 'ahead')
+            way = 'across' if kind == 'patrols' else ways[int(rng.integers(len(ways)))]
             if way == 'across':
                 ang = math.atan2(uy, ux) + math.pi / 2 + rng.uniform(-math.pi / 6, math.pi / 6)
                 half = 0.5 * rng.uniform(1.0, 1.8)
@@ -162,7 +170,7 @@ def random_moving_world(rng: np.random.Generator, *, speed_mps: tuple[float, flo
             if way != 'across':
                 start = float(rng.uniform(0.0, 3.0))
             obstacles.append(Cylinder(p0[0], p0[1], 0.06))
-            motions.append(Motion(waypoints=((p1[0], p1[1], speed),), loop=True,
+            motions.append(Motion(waypoints=((p1[0], p1[1], speed),), loop=kind != 'single',
                                   start_s=start))
             break
     target_motion = STATIC
