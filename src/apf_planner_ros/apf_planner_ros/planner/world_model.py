@@ -287,9 +287,11 @@ class _Track:
         The held circle covers its path up to ``track_coast_s``; beyond, an object seen
         walking most likely walks on (a crossing obstacle lost at the edge of the view and
         held where it was met the robot 0.4 m on, 4 s later, closed loop). The chain goes on
-        along its velocity to where it would be now (at most ``track_slide_s`` after its last
-        detection), circles of its own radius at most one radius apart. Empty for a static
-        track, one seen since, or one whose chain the camera saw empty (``walked_on``).
+        along its velocity to where :data:`_WALK_ON_SPEED_MARGIN` times its speed would have
+        taken it by now (at most ``track_slide_s`` after its last detection), circles of its
+        own radius widened by :data:`_WALK_ON_SPREAD` of the way walked, at most one radius
+        apart and at most :data:`_WALK_ON_MAX`. Empty for a static track, one seen since, or
+        one whose chain the camera saw empty (``walked_on``).
         """
         kf = self.kf
         speed = math.hypot(kf.vx, kf.vy)
@@ -601,7 +603,7 @@ class WorldModel:
         visible = self._visible(pose, tracks)
         for tr in self._obstacles:
             chain = tr.walk_on(now_s, p)
-            if len(chain) and self._in_view(pose, chain[:, :2]).any():
+            if len(chain) and self._view_of(pose, chain[:, :2])[2].any():
                 tr.walked_on = False  # the camera sees where it would have walked: not there
         keep: list[_Track] = []
         for tr, vis in zip(tracks[:len(self._obstacles)], visible, strict=False):
@@ -635,16 +637,24 @@ class WorldModel:
         reach = p.camera_x_m + p.camera_min_range_m + self._BLIND_MARGIN_M
         return math.hypot(track.sx - pose.x, track.sy - pose.y) - track.radius < reach
 
-    def _in_view(self, pose: Pose2D, xy: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
-        """Which points (odom) are well inside the camera's view (margins of ``_visible``)."""
+    def _view_of(self, pose: Pose2D, xy: npt.NDArray[np.float64]
+                 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64],
+                            npt.NDArray[np.bool_]]:
+        """Range and bearing from the camera of points (odom), and which are well in its view.
+
+        Margins: an object at the edge of the view or range is often not detected; it is not
+        forgotten for that (``_visible``), nor its walk-on chain dropped (``update``).
+        """
         p = self.params
         c, s = math.cos(pose.yaw), math.sin(pose.yaw)
         dx = xy[:, 0] - pose.x - c * p.camera_x_m
         dy = xy[:, 1] - pose.y - s * p.camera_x_m
         fwd, left = c * dx + s * dy, -s * dx + c * dy
         rng = np.hypot(fwd, left)
-        return (np.abs(np.arctan2(left, fwd)) < 0.5 * p.camera_fov_rad * 0.85) & \
+        bearing = np.arctan2(left, fwd)
+        vis = (np.abs(bearing) < 0.5 * p.camera_fov_rad * 0.85) & \
             (rng > p.camera_min_range_m + 0.05) & (rng < p.camera_max_range_m - 0.1)
+        return rng, bearing, vis
 
     def walk_on_circles(self) -> npt.NDArray[np.float64]:
         """Every held mover's walk-on chain (:meth:`_Track.walk_on`), (K, 3) in odom."""
@@ -655,21 +665,12 @@ class WorldModel:
     def _visible(self, pose: Pose2D, tracks: Sequence[_Track]) -> npt.NDArray[np.bool_]:
         """Which tracks the camera would report: inside the (slightly shrunk) view, not hidden."""
         p = self.params
-        c, s = math.cos(pose.yaw), math.sin(pose.yaw)
-        cam_x, cam_y = pose.x + c * p.camera_x_m, pose.y + s * p.camera_x_m
         xy = np.array([t.state_at(self._now, p)[:2] for t in tracks])
         # The objects' own radii, not their circles: a held mover's circle (grown by where it
         # may have gone) is a guess, and as wide as it gets, any nearer object "hid" its centre
         # — never in view, it could not be seen gone, and was held for memory_s.
         rad = np.array([t.radius for t in tracks])
-        dx, dy = xy[:, 0] - cam_x, xy[:, 1] - cam_y
-        fwd, left = c * dx + s * dy, -s * dx + c * dy
-        rng = np.hypot(fwd, left)
-        bearing = np.arctan2(left, fwd)
-        # Margins: an object at the edge of the view or range is often not detected; do not
-        # forget it for that.
-        vis = (np.abs(bearing) < 0.5 * p.camera_fov_rad * 0.85) & \
-            (rng > p.camera_min_range_m + 0.05) & (rng < p.camera_max_range_m - 0.1)
+        rng, bearing, vis = self._view_of(pose, xy)
         if len(tracks) > 1 and vis.any():
             half = np.arcsin(np.clip(rad / np.maximum(rng, 1e-6), 0.0, 1.0))
             diff = np.abs((bearing[:, None] - bearing[None, :] + np.pi) % (2 * np.pi) - np.pi)
