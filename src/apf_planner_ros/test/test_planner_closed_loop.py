@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 from apf_common.geometry import Cylinder, Pose2D
-from apf_common.world import Motion, World
+from apf_common.world import Motion, World, find_world, load_world
 from apf_planner_ros.planner.controller import Controller, Decision, PlannerState
 from apf_planner_ros.planner.params import PlannerParams
 from apf_planner_ros.planner.sim_loop import LoopResult, run_closed_loop
@@ -222,3 +222,22 @@ def test_single_mover_scenes_walk_once_and_keep_clear_of_start_and_target() -> N
         assert np.hypot(*(along - (w.target.x, w.target.y)).T).min() >= 0.2 - 1e-9
     with pytest.raises(ValueError, match='kind'):
         random_moving_world(rng, kind='parade')
+
+
+def test_head_on_with_noisy_detections_does_not_latch_trapped_on_blind_zone_floor() -> None:
+    """The head_on world, 2 cm noise: the robot is not left facing floor it cannot observe.
+
+    After stepping aside, the robot meant to go on over floor in the lens's blind zone
+    (closer than the camera's nearest range): turning cannot show it, and backing away to
+    bring it into view was forbidden while objects "moved" — for caution_s after the
+    obstacle had been confirmed moving, though no track was left. It stood 12 s and latched
+    TRAPPED (this seed; launched head_on in CI once). Backing is now forbidden only while a
+    tracked object moves or a lost mover's walk-on chain exists (``Controller._may_back``),
+    and a stuck look at unobserved floor first looks at the nearest guess out of view.
+    """
+    world = load_world(find_world('head_on'))
+    p = PlannerParams(drive_mode='differential')
+    r = run_closed_loop(world, p, ViewModel(position_noise_m=0.02), seed=9, max_time_s=60.0,
+                        odom_rate_hz=25.0, odom_latency_s=0.005)
+    assert r.contact is None, r.contact
+    assert r.state == PlannerState.REACHED, (r.state, r.detail)

@@ -136,6 +136,10 @@ class Controller:
         self._lost_at_s: float | None = None  # target ignored until seen after this time
         self._looking: NavOutput | None = None  # navigator output held while looking
         self._yield_since: float | None = None  # yielding to moving obstacles since [s]
+        # Issue 17: looking at a guess (x, y, what, until [s]) instead of latching TRAPPED on
+        # unobserved floor while objects move; (x, y, count) of such looks from one place.
+        self._guess_look: tuple[float, float, str, float] | None = None
+        self._guess_looks: tuple[float, float, int] = (math.inf, math.inf, 0)
         self._scene_ids: frozenset[int] = frozenset()  # track ids of the last tick
         self._scene_new_s = -math.inf  # when a track last appeared [s]
         # obstacle track id → (x, y, radius, in view) at the last tick
@@ -333,7 +337,7 @@ class Controller:
         look = self.look.filter(now_s, cmd, pose, self.seen, p, objects=objects,
                                 direction=(float(direction[0]), float(direction[1])),
                                 walls=self.boundary.walls() if self.boundary is not None else None,
-                                may_back=not self.world.objects_move())
+                                may_back=self._may_back())
         if look.stuck:
             self._looking = None
             self.look.reset()
@@ -365,6 +369,54 @@ class Controller:
         off = (np.hypot(chain[:, 0] - here[0], chain[:, 1] - here[1]) - chain[:, 2] > rr) & \
             (np.hypot(chain[:, 0] - goal[0], chain[:, 1] - goal[1]) - chain[:, 2] > rr)
         return chain[off]
+
+    # Looking at a guess instead of latching TRAPPED: this long each, this many times from
+    # one place (within GUESS_LOOK_PLACE_M) [s], [-], [m].
+    GUESS_LOOK_HOLD_S = 1.5
+    GUESS_LOOK_TRIES = 2
+    GUESS_LOOK_PLACE_M = 0.2
+
+    def _look_at_a_guess(self, now_s: float, pose: Pose2D) -> bool:
+        """Begin looking at the nearest guess out of view instead of latching TRAPPED.
+
+        The look-before-move gave up: the floor the robot means to cross lies in the lens's
+        blind zone, and backing away to bring it into view is not allowed while objects move.
+        What pushed the robot there is often a guess — a mover held out of view, or the chain
+        of where it may have walked on — and a guess is settled by looking at it (launched
+        ``head_on``: the obstacle had stopped, its chain ran past the robot, and the robot
+        stood 12 s facing away from both and latched TRAPPED). Bounded: ``GUESS_LOOK_TRIES``
+        looks of ``GUESS_LOOK_HOLD_S`` from one place; then the verdict stands.
+        """
+        if not self.world.objects_move():
+            return False
+        x, y, n = self._guess_looks
+        if math.hypot(pose.x - x, pose.y - y) > self.GUESS_LOOK_PLACE_M:
+            x, y, n = pose.x, pose.y, 0
+        if n >= self.GUESS_LOOK_TRIES:
+            return False
+        held = [(o.x_m, o.y_m, f'{"moving" if o.moving else "unseen (caution)"} track '
+                 f'{o.track_id} out of view') for o in self.world.guessed()]
+        walked = [(float(c[0]), float(c[1]), 'where a moving track may have walked on')
+                  for c in self.world.walk_on_circles()]
+        guesses = held + walked
+        if not guesses:
+            return False
+        gx, gy, what = min(guesses, key=lambda g: math.hypot(g[0] - pose.x, g[1] - pose.y))
+        self._guess_looks = (x, y, n + 1)
+        self._guess_look = (gx, gy, what, now_s + self.GUESS_LOOK_HOLD_S)
+        return True
+
+    def _may_back(self) -> bool:
+        """Whether floor observed earlier may be backed onto, out of the camera's view.
+
+        Not while a tracked object moves or a lost mover may have walked on (launched
+        ``head_on``, three missions at once: the robot backed at 0.1 m/s into the obstacle
+        that had come to a stop behind it, on floor observed free before it arrived). Caution
+        alone (a mover confirmed within ``caution_s``, none tracked now) does not forbid it:
+        the robot then stood facing blind-zone floor it could neither see nor back away from,
+        and latched TRAPPED with no object left in its world (closed loop, head_on).
+        """
+        return not self.world.moving_count() and not len(self.world.walk_on_circles())
 
     def _turn_limited(self, wz: float, dt: float) -> Twist2D:
         """Turn in place at ``wz``, reached from the last command within the yaw acceleration."""
@@ -650,8 +702,23 @@ class Controller:
                             velocity_odom=self._measured_velocity(), walls=self._walls,
                             velocities=velocities).command
         # And only through floor the camera has observed free.
+        if self._guess_look is not None and now_s < self._guess_look[3]:
+            gx, gy, what, _ = self._guess_look
+            self._looking = out
+            return Decision(PlannerState.MOVING,
+                            self._turn_limited(look_twist(pose, (gx, gy), p).wz, dt), True,
+                            f'unobserved floor out of reach while objects move: looking at '
+                            f'{what}', out.forces, direction, pose, target, dist,
+                            len(self.world))
+        self._guess_look = None
         look = self._look_ahead(now_s, dt, cmd, pose, tracked=tracked, target=target,
                                 direction=direction, out=out)
+        if look.stuck and self._look_at_a_guess(now_s, pose):
+            self.look.reset()
+            self._looking = out
+            return Decision(PlannerState.MOVING, ZERO, True, 'unobserved floor out of reach '
+                            'while objects move: looking at a guess', out.forces, direction,
+                            pose, target, dist, len(self.world))
         if look.stuck:
             detail = f'unobserved floor: {look.detail} for {self.look.TIMEOUT_S:.0f} s'
             self._trapped = (goal, detail)
