@@ -337,7 +337,7 @@ class Controller:
         look = self.look.filter(now_s, cmd, pose, self.seen, p, objects=objects,
                                 direction=(float(direction[0]), float(direction[1])),
                                 walls=self.boundary.walls() if self.boundary is not None else None,
-                                may_back=self._may_back(pose, direction))
+                                may_back=self._may_back())
         if look.stuck:
             self._looking = None
             self.look.reset()
@@ -406,31 +406,17 @@ class Controller:
         self._guess_look = (gx, gy, what, now_s + self.GUESS_LOOK_HOLD_S)
         return True
 
-    def _may_back(self, pose: Pose2D, direction: np.ndarray) -> bool:
+    def _may_back(self) -> bool:
         """Whether floor observed earlier may be backed onto, out of the camera's view.
 
-        Not while a moving track's circle, or a lost mover's walk-on chain, lies behind the
-        robot (against ``direction``, within reach of a backing): launched ``head_on``, three
-        missions at once, the robot backed at 0.1 m/s into the obstacle that had come to a
-        stop behind it, on floor observed free before it arrived. A mover in front does not
-        forbid it — backing goes away from it: the walker that stopped in front of the robot,
-        in the lens's blind zone, left it facing floor it could neither see nor back away
-        from, and it latched TRAPPED (launched ``head_on`` in ``make test``). Caution alone (a
-        mover confirmed within ``caution_s``, none tracked now) does not forbid it either.
+        Not while a tracked object moves or a lost mover may have walked on (launched
+        ``head_on``, three missions at once: the robot backed at 0.1 m/s into the obstacle
+        that had come to a stop behind it, on floor observed free before it arrived). Caution
+        alone (a mover confirmed within ``caution_s``, none tracked now) does not forbid it:
+        the robot then stood facing blind-zone floor it could neither see nor back away from,
+        and latched TRAPPED with no object left in its world (closed loop, head_on).
         """
-        movers = [(o.x_m, o.y_m, o.radius_m) for o in self.world.obstacles() if o.moving]
-        circles = np.vstack([np.array(movers).reshape(-1, 3), self.world.walk_on_circles()])
-        if not len(circles):
-            return True
-        n = float(np.hypot(*direction))
-        if n < 1e-9:
-            return False
-        ux, uy = float(direction[0]) / n, float(direction[1]) / n
-        dx, dy = circles[:, 0] - pose.x, circles[:, 1] - pose.y
-        reach = self.params.robot_radius_m + self.params.safety_margin_m + \
-            LookAhead.BACK_MAX_M + circles[:, 2]
-        behind = (dx * ux + dy * uy < 0.0) & (np.hypot(dx, dy) < reach)
-        return not bool(behind.any())
+        return not self.world.moving_count() and not len(self.world.walk_on_circles())
 
     def _turn_limited(self, wz: float, dt: float) -> Twist2D:
         """Turn in place at ``wz``, reached from the last command within the yaw acceleration."""
