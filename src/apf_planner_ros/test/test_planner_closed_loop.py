@@ -241,3 +241,25 @@ def test_head_on_with_noisy_detections_does_not_latch_trapped_on_blind_zone_floo
                         odom_rate_hz=25.0, odom_latency_s=0.005)
     assert r.contact is None, r.contact
     assert r.state == PlannerState.REACHED, (r.state, r.detail)
+
+
+@pytest.mark.parametrize('stop_x', [0.7, 0.8])
+def test_a_walker_that_stops_in_the_blind_zone_does_not_trap_the_robot(stop_x: float) -> None:
+    """A head-on walker stops 0.35–0.45 m in front of the robot, inside the lens's blind zone.
+
+    The robot, still looking around at its start, cannot see it any more: the track is held
+    "moving" where it was lost, and its walk-on chain ran through the robot. Backing away
+    was forbidden while the held walker "moved", a look begun before a search for the target
+    kept its clock through the search, and a backing towards the held circle was stopped by
+    the safety filter at 0 m/s: the robot latched TRAPPED or stood until the end (launched
+    head_on in CI: TRAPPED on blind-zone floor). Now a mover held after its chain was seen
+    empty does not forbid backing, the chain ends at the robot, a look resumed after a gap
+    is a new look, and a backing step does not head for a tracked object.
+    """
+    world = World(ARENA, Pose2D(0.35, 1.0, 0.0), Cylinder(2.6, 1.0, 0.10, 0.30),
+                  (Cylinder(2.0, 1.0, 0.06, 0.2),),
+                  obstacle_motions=(Motion(waypoints=((stop_x, 1.0, 0.3),)),))
+    r = run_closed_loop(world, PlannerParams(drive_mode='differential'),
+                        ViewModel(position_noise_m=0.01), seed=1, max_time_s=60.0)
+    assert r.state == PlannerState.REACHED, (r.state, r.detail)
+    assert r.contact is None or not r.contact.caused_by_robot, r.contact

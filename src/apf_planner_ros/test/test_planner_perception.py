@@ -20,7 +20,7 @@ from apf_planner_ros.planner.perception_worlds import (
     random_perception_world,
     run_scene,
 )
-from apf_planner_ros.planner.search import LookAhead, Search
+from apf_planner_ros.planner.search import LookAhead, LookResult, Search
 from apf_planner_ros.planner.seen_space import SeenSpace, ViewWedge
 from apf_planner_ros.planner.world_model import Detection, ObjectKind, TrackedObject
 
@@ -249,6 +249,59 @@ def test_blind_zone_floor_ahead_backs_up_over_observed_floor(drive: str) -> None
     s2.forget_disk(0.40, -0.12, 0.03)
     r2 = LookAhead().filter(1.0, Twist2D(0.2, 0.0, 0.0), ORIGIN, s2, p, direction=(1.0, 0.0))
     assert not r2.backing and r2.command.vx == r2.command.vy == 0.0, r2
+
+
+
+def test_backing_does_not_go_towards_a_tracked_object_or_a_lost_movers_chain() -> None:
+    """The backing step must not end within the safety margin of a tracked object behind.
+
+    Closed loop: the robot backed towards a held walker's circle; the safety filter slowed
+    the backing to 0 m/s, and the robot stood "backing up" until it latched TRAPPED.
+    """
+    p = PlannerParams.from_mapping({'drive_mode': 'differential'})
+    s = _space(start_free=3.0)
+    s.forget_disk(0.40, -0.12, 0.03)           # blind-zone floor ahead-right, as above
+    behind = np.array([[-0.45, 0.0, 0.06]])    # an object close behind the robot
+    r = LookAhead().filter(1.0, Twist2D(0.2, 0.0, 0.0), ORIGIN, s, p, direction=(1.0, 0.0),
+                           objects=behind)
+    assert not r.backing and r.command.vx == r.command.vy == 0.0, r
+    farther = np.array([[-1.0, 0.0, 0.06]])    # room for a step: it backs
+    r2 = LookAhead().filter(1.0, Twist2D(0.2, 0.0, 0.0), ORIGIN, s, p, direction=(1.0, 0.0),
+                            objects=farther)
+    assert r2.backing and r2.command.vx < 0.0, r2
+    # A lost mover's walk-on chain: no backing towards it over the backing's whole way, but
+    # one in front (where the backing goes away from) does not forbid it.
+    behind_chain = np.array([[-0.7, 0.05, 0.08], [-0.8, 0.05, 0.08]])
+    r3 = LookAhead().filter(1.0, Twist2D(0.2, 0.0, 0.0), ORIGIN, s, p, direction=(1.0, 0.0),
+                            objects=farther, guesses=behind_chain)
+    assert not r3.backing, r3
+    ahead_chain = np.array([[0.35, 0.0, 0.08], [0.6, 0.0, 0.1]])
+    r4 = LookAhead().filter(1.0, Twist2D(0.2, 0.0, 0.0), ORIGIN, s, p, direction=(1.0, 0.0),
+                            objects=farther, guesses=ahead_chain)
+    assert r4.backing and r4.command.vx < 0.0, r4
+
+
+def test_a_look_interrupted_starts_its_clock_again() -> None:
+    """A look not called for a while (a search, a yield) is a new look when it resumes.
+
+    Closed loop (a head-on walker stopped in the blind zone): a look begun before an 8 s
+    search for the target latched TRAPPED 4 s after the search, its clock having run on.
+    """
+    p = PlannerParams()
+    s = _space(start_free=3.0)
+    s.forget_disk(0.40, -0.12, 0.03)           # blind-zone floor, backing not allowed
+    look = LookAhead()
+
+    def at(t: float) -> LookResult:
+        return look.filter(t, Twist2D(0.2, 0.0, 0.0), ORIGIN, s, p, direction=(1.0, 0.0),
+                           may_back=False)
+
+    assert at(1.0).looking and not at(1.05).stuck
+    t = 1.0 + LookAhead.TIMEOUT_S - 2.0        # it is resumed after a gap, 2 s before the end
+    assert not at(t).stuck
+    for k in range(1, int(LookAhead.TIMEOUT_S / 0.05) - 2):
+        assert not at(t + 0.05 * k).stuck, k  # a whole TIMEOUT_S from the resumption
+    assert at(t + LookAhead.TIMEOUT_S + 0.1).stuck
 
 
 @pytest.mark.parametrize('drive', ['holonomic', 'differential'])

@@ -664,3 +664,32 @@ def test_a_walk_on_chain_the_camera_sees_empty_is_dropped() -> None:
     wm.update(t + 0.5, away)
     assert not len(wm.walk_on_circles())                 # not back when it looks away again
     assert tid in [o.track_id for o in wm.obstacles()]   # the held circle is still there
+
+
+def test_a_walk_on_chain_ends_where_it_meets_the_robot() -> None:
+    """A walker does not walk through the robot: its chain stops at the robot's circle.
+
+    A head-on walker lost in the lens's blind zone had a chain through the robot and on
+    behind it: the navigator was pushed towards the walker, and backing away from it was
+    forbidden (launched head_on, TRAPPED in CI). Off the walker's line the chain goes on.
+    """
+    p = PlannerParams()
+    wm = WorldModel(p)
+    pose, t = Pose2D(0.0, 0.0, 0.0), 0.0
+    for _ in range(30):                      # coming head-on at 0.2 m/s, 1.5 → 1.1 m ahead
+        _seen(wm, t, pose, [(1.5 - 0.2 * t, 0.0, 0.06)])
+        t += 1.0 / 15
+    assert wm.moving_count() == 1 and wm.movers_in_motion() == 1
+    away = Pose2D(0.0, 0.0, math.pi)
+    t += 6.0                                 # it would have walked 1.2 m (1.8 m with margin)
+    wm.add_odometry(t, away)
+    wm.update(t, away)
+    assert wm.movers_in_motion() == 0        # held: its velocity is no longer trusted
+    chain = wm.walk_on_circles()
+    assert len(chain), 'the chain between the walker and the robot stays'
+    assert np.all(np.hypot(chain[:, 0], chain[:, 1]) >= chain[:, 2] + p.robot_radius_m)
+    assert chain[:, 0].min() > 0.0, chain    # nothing behind the robot
+    aside = Pose2D(0.0, 0.8, math.pi)        # the robot off the walker's line: it may go on
+    wm.add_odometry(t + 0.05, aside)
+    wm.update(t + 0.05, aside)
+    assert wm.walk_on_circles()[:, 0].min() < -0.3

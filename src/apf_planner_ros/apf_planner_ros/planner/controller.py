@@ -337,7 +337,7 @@ class Controller:
         look = self.look.filter(now_s, cmd, pose, self.seen, p, objects=objects,
                                 direction=(float(direction[0]), float(direction[1])),
                                 walls=self.boundary.walls() if self.boundary is not None else None,
-                                may_back=self._may_back())
+                                may_back=self._may_back(), guesses=self.world.walk_on_circles())
         if look.stuck:
             self._looking = None
             self.look.reset()
@@ -409,14 +409,17 @@ class Controller:
     def _may_back(self) -> bool:
         """Whether floor observed earlier may be backed onto, out of the camera's view.
 
-        Not while a tracked object moves or a lost mover may have walked on (launched
-        ``head_on``, three missions at once: the robot backed at 0.1 m/s into the obstacle
-        that had come to a stop behind it, on floor observed free before it arrived). Caution
-        alone (a mover confirmed within ``caution_s``, none tracked now) does not forbid it:
-        the robot then stood facing blind-zone floor it could neither see nor back away from,
-        and latched TRAPPED with no object left in its world (closed loop, head_on).
+        Not while a mover's velocity is trusted (seen within ``track_coast_s``): launched
+        ``head_on``, three missions at once, the robot backed at 0.1 m/s into the obstacle
+        that had come to a stop behind it, on floor observed free before it arrived. A lost
+        mover's walk-on chain forbids only a backing towards it (``LookAhead.filter``'s
+        ``guesses``). Neither caution (a mover confirmed within ``caution_s``, none tracked
+        now) nor a mover held after that forbids it: the robot then stood facing blind-zone
+        floor it could neither see nor back away from, and latched TRAPPED (closed loop,
+        head_on; a head-on walker that stopped in the blind zone, held "moving" for
+        ``memory_s``, its chain running through the robot).
         """
-        return not self.world.moving_count() and not len(self.world.walk_on_circles())
+        return not self.world.movers_in_motion()
 
     def _turn_limited(self, wz: float, dt: float) -> Twist2D:
         """Turn in place at ``wz``, reached from the last command within the yaw acceleration."""

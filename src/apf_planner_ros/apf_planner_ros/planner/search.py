@@ -155,6 +155,9 @@ class LookAhead:
     """
 
     TIMEOUT_S = 12.0
+    # A look not called for longer than this was interrupted (a search, a yield, a stop): its
+    # clock starts again when it resumes [s].
+    GAP_S = 0.5
     # Backing away from blind-zone floor: at most this far per look [m], checked this far ahead
     # on observed floor at each step [m].
     BACK_MAX_M = 0.5
@@ -172,6 +175,7 @@ class LookAhead:
         # blind-zone cell it backs away from (odom).
         self._backing: tuple[tuple[float, float], tuple[float, float],
                              tuple[float, float]] | None = None
+        self._last_s = -math.inf  # the last call of filter() [s]
 
     def reset(self) -> None:
         """Forget a look in progress."""
@@ -185,7 +189,8 @@ class LookAhead:
                params: PlannerParams, *, objects: npt.NDArray[np.float64] | None = None,
                direction: tuple[float, float] | None = None,
                walls: npt.NDArray[np.float64] | None = None,
-               may_back: bool = True) -> LookResult:
+               may_back: bool = True,
+               guesses: npt.NDArray[np.float64] | None = None) -> LookResult:
         """The command, limited to observed floor.
 
         Args:
@@ -203,8 +208,18 @@ class LookAhead:
                 camera's view (not while objects move: launched ``head_on``, three missions
                 at once, backed at 0.1 m/s into the obstacle that had come to a stop behind
                 it on floor observed free before it arrived).
+            guesses: (K, 3) circles (odom) where a mover lost from view may be now (its
+                walk-on chain): a backing whose way, up to ``BACK_MAX_M``, comes within the
+                safety margin of one it approaches is not begun or not carried on.
         """
         p = params
+        if now_s - self._last_s > self.GAP_S:
+            # Not called meanwhile (the planner searched for its target, yielded, or stopped):
+            # what it looked at then is no look now. Its clock kept running: a look begun
+            # before an 8 s search latched TRAPPED 4 s after it (closed loop, head_on walker
+            # stopped in the blind zone).
+            self.reset()
+        self._last_s = now_s
         c, s = math.cos(pose.yaw), math.sin(pose.yaw)
         vx, vy = c * cmd.vx - s * cmd.vy, s * cmd.vx + c * cmd.vy
         speed = math.hypot(vx, vy)
@@ -222,7 +237,8 @@ class LookAhead:
         if self._backing is not None and not may_back:
             self._backing = None
         if self._backing is not None:
-            backing = self._keep_backing(now_s, pose, seen, p, objects=objects, walls=walls)
+            backing = self._keep_backing(now_s, pose, seen, p, objects=objects, walls=walls,
+                                         guesses=guesses)
             if backing is not None:
                 return backing
         rr = p.robot_radius_m
@@ -260,7 +276,8 @@ class LookAhead:
         if self._since is None:
             self._since, self._since_xy = now_s, here
         if where is None and scale is None and may_back:
-            back = self._back_away(now_s, pose, seen, p, blocking, objects=objects, walls=walls)
+            back = self._back_away(now_s, pose, seen, p, blocking, objects=objects, walls=walls,
+                                   guesses=guesses)
             if back is not None:
                 return back
         if where is None:  # nothing the camera could observe by turning: face the travel
@@ -274,7 +291,8 @@ class LookAhead:
     def _back_away(self, now_s: float, pose: Pose2D, seen: SeenSpace, p: PlannerParams,
                    blocking: npt.NDArray[np.float64], *,
                    objects: npt.NDArray[np.float64] | None,
-                   walls: npt.NDArray[np.float64] | None) -> LookResult | None:
+                   walls: npt.NDArray[np.float64] | None,
+                   guesses: npt.NDArray[np.float64] | None = None) -> LookResult | None:
         """Back away from unobserved floor in the lens's blind zone, over observed floor.
 
         The floor the next stopping distance needs is unobserved and turning cannot show it: it
@@ -303,7 +321,7 @@ class LookAhead:
             return None
         away /= n
         if not self._behind_free(now_s, pose, (float(away[0]), float(away[1])), seen, p,
-                                 objects=objects, walls=walls):
+                                 objects=objects, walls=walls, guesses=guesses):
             return None
         self._backing = ((pose.x, pose.y), (float(away[0]), float(away[1])),
                          (float(cell[0]), float(cell[1])))
@@ -323,7 +341,8 @@ class LookAhead:
 
     def _keep_backing(self, now_s: float, pose: Pose2D, seen: SeenSpace, p: PlannerParams, *,
                       objects: npt.NDArray[np.float64] | None,
-                      walls: npt.NDArray[np.float64] | None) -> LookResult | None:
+                      walls: npt.NDArray[np.float64] | None,
+                      guesses: npt.NDArray[np.float64] | None = None) -> LookResult | None:
         """Go on backing away once begun, until the floor is in range (None: it is over).
 
         Decided afresh every tick, one tick of backing was undone by the next tick's creep
@@ -338,7 +357,7 @@ class LookAhead:
         done = math.dist(cell, (pose.x, pose.y)) >= lo or \
             math.dist(start, (pose.x, pose.y)) >= self.BACK_MAX_M
         if done or not self._behind_free(now_s, pose, (ax, ay), seen, p, objects=objects,
-                                         walls=walls):
+                                         walls=walls, guesses=guesses):
             self._backing = None
             return None
         return self._backing_command(pose, p)
@@ -346,7 +365,8 @@ class LookAhead:
     def _behind_free(self, now_s: float, pose: Pose2D, away: tuple[float, float],
                      seen: SeenSpace, p: PlannerParams, *,
                      objects: npt.NDArray[np.float64] | None,
-                     walls: npt.NDArray[np.float64] | None) -> bool:
+                     walls: npt.NDArray[np.float64] | None,
+                     guesses: npt.NDArray[np.float64] | None = None) -> bool:
         """Whether the floor the next ``BACK_STEP_M`` along ``away`` (odom) comes to is observed.
 
         Cells the robot moves away from (behind it, on the side of the floor it backs away
@@ -355,6 +375,23 @@ class LookAhead:
         """
         here = np.array([pose.x, pose.y])
         end = (pose.x + away[0] * self.BACK_STEP_M, pose.y + away[1] * self.BACK_STEP_M)
+        if objects is not None and len(objects):
+            # Not towards a tracked object closer than the safety margin at the step's end:
+            # the safety filter would stop the backing there, and the robot stood "backing
+            # up" at 0 m/s until it latched TRAPPED (closed loop: a held walker's circle).
+            gap = np.hypot(objects[:, 0] - end[0], objects[:, 1] - end[1]) - objects[:, 2] \
+                - p.robot_radius_m
+            nearer = (objects[:, :2] - here) @ np.array(away) > 0.0
+            if bool(np.any(nearer & (gap < p.safety_margin_m + p.seen_cell_m))):
+                return False
+        if guesses is not None and len(guesses):
+            # Nor along the rest of the way towards where a lost mover may be now.
+            u = np.array(away)
+            rel = guesses[:, :2] - here
+            along = np.clip(rel @ u, 0.0, self.BACK_MAX_M)
+            off = np.hypot(*(rel - along[:, None] * u).T) - guesses[:, 2] - p.robot_radius_m
+            if bool(np.any((rel @ u > 0.0) & (off < p.safety_margin_m))):
+                return False
         cells = seen.swept_unknown(now_s, (pose.x, pose.y), end, p.robot_radius_m,
                                    objects=objects, walls=walls)
         return not len(cells) or not bool(np.any((cells - here) @ np.array(away) > 0.0))

@@ -602,7 +602,7 @@ class WorldModel:
             return
         visible = self._visible(pose, tracks)
         for tr in self._obstacles:
-            chain = tr.walk_on(now_s, p)
+            chain = self._chain(tr)
             if len(chain) and self._view_of(pose, chain[:, :2])[2].any():
                 tr.walked_on = False  # the camera sees where it would have walked: not there
         keep: list[_Track] = []
@@ -657,10 +657,41 @@ class WorldModel:
         return rng, bearing, vis
 
     def walk_on_circles(self) -> npt.NDArray[np.float64]:
-        """Every held mover's walk-on chain (:meth:`_Track.walk_on`), (K, 3) in odom."""
-        chains = [t.walk_on(self._now, self.params) for t in self._obstacles]
+        """Every held mover's walk-on chain (:meth:`_chain`), (K, 3) in odom."""
+        chains = [self._chain(t) for t in self._obstacles]
         chains = [c for c in chains if len(c)]
         return np.vstack(chains) if chains else _NO_CIRCLES
+
+    def _chain(self, track: _Track) -> npt.NDArray[np.float64]:
+        """``track``'s walk-on chain (:meth:`_Track.walk_on`), ending where it meets the robot.
+
+        A walker does not walk through the robot: had it walked that far, it would stand
+        against it. The circles from the first that reaches the robot's circle on are left
+        out. Beyond the robot the chain pushed the navigator into the walker in front, and
+        forbade backing away from it (a head-on walker that stopped in the lens's blind
+        zone, launched ``head_on``: TRAPPED). Once the robot leaves the walker's line, the
+        rest is back: the walker may go on from there.
+        """
+        chain = track.walk_on(self._now, self.params)
+        if not len(chain) or self._robot_xy is None:
+            return chain
+        rx, ry = self._robot_xy
+        meets = np.hypot(chain[:, 0] - rx, chain[:, 1] - ry) < \
+            chain[:, 2] + self.params.robot_radius_m
+        if not meets.any():
+            return chain
+        return chain[:int(np.argmax(meets))]
+
+    def movers_in_motion(self) -> int:
+        """Moving tracks whose velocity is still trusted: seen within ``track_coast_s``.
+
+        A mover held longer is where it was held, or on its walk-on chain
+        (:meth:`walk_on_circles`), or — the chain seen empty — it stopped or turned out of
+        view, which the camera settles when it sees the place again.
+        """
+        p = self.params
+        return sum(t.motion.moving and self._now - t.last_seen <= p.track_coast_s
+                   for t in self._obstacles)
 
     def _visible(self, pose: Pose2D, tracks: Sequence[_Track]) -> npt.NDArray[np.bool_]:
         """Which tracks the camera would report: inside the (slightly shrunk) view, not hidden."""
