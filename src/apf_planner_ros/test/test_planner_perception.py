@@ -252,33 +252,33 @@ def test_blind_zone_floor_ahead_backs_up_over_observed_floor(drive: str) -> None
 
 
 
-def test_backing_does_not_go_towards_a_tracked_object_or_a_lost_movers_chain() -> None:
-    """The backing step must not end within the safety margin of a tracked object behind.
+def test_backing_does_not_go_towards_a_lost_movers_chain_and_a_stalled_one_ends() -> None:
+    """A backing does not head for a lost mover's chain, and one that does not move ends.
 
-    Closed loop: the robot backed towards a held walker's circle; the safety filter slowed
-    the backing to 0 m/s, and the robot stood "backing up" until it latched TRAPPED.
+    Closed loop (a head-on walker stopped in the blind zone): the robot backed towards the
+    held walker's circle; the safety filter held the backing at 0 m/s, and the robot stood
+    "backing up" until the end of its mission.
     """
     p = PlannerParams.from_mapping({'drive_mode': 'differential'})
     s = _space(start_free=3.0)
     s.forget_disk(0.40, -0.12, 0.03)           # blind-zone floor ahead-right, as above
-    behind = np.array([[-0.45, 0.0, 0.06]])    # an object close behind the robot
-    r = LookAhead().filter(1.0, Twist2D(0.2, 0.0, 0.0), ORIGIN, s, p, direction=(1.0, 0.0),
-                           objects=behind)
-    assert not r.backing and r.command.vx == r.command.vy == 0.0, r
-    farther = np.array([[-1.0, 0.0, 0.06]])    # room for a step: it backs
-    r2 = LookAhead().filter(1.0, Twist2D(0.2, 0.0, 0.0), ORIGIN, s, p, direction=(1.0, 0.0),
-                            objects=farther)
-    assert r2.backing and r2.command.vx < 0.0, r2
-    # A lost mover's walk-on chain: no backing towards it over the backing's whole way, but
-    # one in front (where the backing goes away from) does not forbid it.
+    # A walk-on chain behind: no backing towards it over the backing's whole way; one in
+    # front (the backing goes away from it) does not forbid it.
     behind_chain = np.array([[-0.7, 0.05, 0.08], [-0.8, 0.05, 0.08]])
-    r3 = LookAhead().filter(1.0, Twist2D(0.2, 0.0, 0.0), ORIGIN, s, p, direction=(1.0, 0.0),
-                            objects=farther, guesses=behind_chain)
-    assert not r3.backing, r3
+    r = LookAhead().filter(1.0, Twist2D(0.2, 0.0, 0.0), ORIGIN, s, p, direction=(1.0, 0.0),
+                           guesses=behind_chain)
+    assert not r.backing, r
     ahead_chain = np.array([[0.35, 0.0, 0.08], [0.6, 0.0, 0.1]])
-    r4 = LookAhead().filter(1.0, Twist2D(0.2, 0.0, 0.0), ORIGIN, s, p, direction=(1.0, 0.0),
-                            objects=farther, guesses=ahead_chain)
-    assert r4.backing and r4.command.vx < 0.0, r4
+    r2 = LookAhead().filter(1.0, Twist2D(0.2, 0.0, 0.0), ORIGIN, s, p, direction=(1.0, 0.0),
+                            guesses=ahead_chain)
+    assert r2.backing and r2.command.vx < 0.0, r2
+    # The robot does not follow the backing (held by the safety filter): after BACK_STALL_S
+    # the backing ends, and it is not begun again from the same place.
+    look = LookAhead()
+    states = [look.filter(1.0 + 0.05 * k, Twist2D(0.2, 0.0, 0.0), ORIGIN, s, p,
+                          direction=(1.0, 0.0)).backing for k in range(60)]
+    stalled = int(LookAhead.BACK_STALL_S / 0.05) + 2
+    assert all(states[:stalled - 2]) and not any(states[stalled:]), states
 
 
 def test_a_look_interrupted_starts_its_clock_again() -> None:

@@ -163,6 +163,10 @@ class LookAhead:
     BACK_MAX_M = 0.5
     BACK_STEP_M = 0.15
     BACK_SPEED_MPS = 0.1
+    # A backing that has not moved the robot BACK_PROGRESS_M for BACK_STALL_S (the safety
+    # filter holds it: an object on its way) ends, and is not begun again from there [m], [s].
+    BACK_PROGRESS_M = 0.01
+    BACK_STALL_S = 1.0
 
     def __init__(self) -> None:
         self._since: float | None = None
@@ -176,6 +180,9 @@ class LookAhead:
         self._backing: tuple[tuple[float, float], tuple[float, float],
                              tuple[float, float]] | None = None
         self._last_s = -math.inf  # the last call of filter() [s]
+        # The backing's last progress (t, x, y), and where one stalled (x, y; odom).
+        self._back_progress: tuple[float, float, float] | None = None
+        self._back_stalled: tuple[float, float] | None = None
 
     def reset(self) -> None:
         """Forget a look in progress."""
@@ -304,6 +311,9 @@ class LookAhead:
         """
         if not len(blocking) or self._since_xy is None:
             return None
+        if self._back_stalled is not None and \
+                math.dist(self._back_stalled, (pose.x, pose.y)) < self.BACK_PROGRESS_M * 5:
+            return None   # a backing stalled here: the look faces the travel instead
         here = np.array([pose.x, pose.y])
         lo, _ = observable_range_m(p)
         dist = np.hypot(*(blocking - here).T)
@@ -325,6 +335,7 @@ class LookAhead:
             return None
         self._backing = ((pose.x, pose.y), (float(away[0]), float(away[1])),
                          (float(cell[0]), float(cell[1])))
+        self._back_progress = (now_s, pose.x, pose.y)
         return self._backing_command(pose, p)
 
     def _backing_command(self, pose: Pose2D, p: PlannerParams) -> LookResult:
@@ -349,7 +360,9 @@ class LookAhead:
         forward (slowed, towards the same blind-zone floor), and the robot stood there for
         the rest of its mission (closed loop, perception scene 86). The backing ends when the
         floor has come into the camera's range (the look then turns to it), after
-        ``BACK_MAX_M``, or when the floor behind is no longer observed free.
+        ``BACK_MAX_M``, when the floor behind is no longer observed free (or a lost mover's
+        chain lies on its way), or when it has stalled for ``BACK_STALL_S`` — then it is not
+        begun again from the same place.
         """
         assert self._backing is not None
         start, (ax, ay), cell = self._backing
@@ -359,6 +372,14 @@ class LookAhead:
         if done or not self._behind_free(now_s, pose, (ax, ay), seen, p, objects=objects,
                                          walls=walls, guesses=guesses):
             self._backing = None
+            return None
+        t0, x0, y0 = self._back_progress or (now_s, pose.x, pose.y)
+        if math.dist((x0, y0), (pose.x, pose.y)) >= self.BACK_PROGRESS_M:
+            self._back_progress = (now_s, pose.x, pose.y)
+        elif now_s - t0 > self.BACK_STALL_S:
+            # Held by the safety filter (a held walker's circle on its way, closed loop): it
+            # stood "backing up" at 0 m/s until the end of the mission.
+            self._backing, self._back_stalled = None, (pose.x, pose.y)
             return None
         return self._backing_command(pose, p)
 
@@ -376,13 +397,12 @@ class LookAhead:
         here = np.array([pose.x, pose.y])
         end = (pose.x + away[0] * self.BACK_STEP_M, pose.y + away[1] * self.BACK_STEP_M)
         if objects is not None and len(objects):
-            # Not towards a tracked object closer than the safety margin at the step's end:
-            # the safety filter would stop the backing there, and the robot stood "backing
-            # up" at 0 m/s until it latched TRAPPED (closed loop: a held walker's circle).
+            # Not to within the safety margin of a tracked object it approaches: the safety
+            # filter would hold it there (closed loop: a held walker's circle).
             gap = np.hypot(objects[:, 0] - end[0], objects[:, 1] - end[1]) - objects[:, 2] \
                 - p.robot_radius_m
             nearer = (objects[:, :2] - here) @ np.array(away) > 0.0
-            if bool(np.any(nearer & (gap < p.safety_margin_m + p.seen_cell_m))):
+            if bool(np.any(nearer & (gap < p.safety_margin_m))):
                 return False
         if guesses is not None and len(guesses):
             # Nor along the rest of the way towards where a lost mover may be now.

@@ -375,6 +375,7 @@ class WorldModel:
         self._obstacle_array: npt.NDArray[np.float64] = np.zeros((0, 3))
         self._velocity_array: npt.NDArray[np.float64] = np.zeros((0, 2))
         self._motion_array: npt.NDArray[np.float64] = np.zeros((0, 3))
+        self._chain_array: npt.NDArray[np.float64] = _NO_CIRCLES  # walk_on_circles()
         self._array_dirty = False
         self._now = -math.inf  # time of the last update() [s]
         self._moving_seen_s = -math.inf  # last update() with a moving track [s]
@@ -605,6 +606,7 @@ class WorldModel:
             chain = self._chain(tr)
             if len(chain) and self._view_of(pose, chain[:, :2])[2].any():
                 tr.walked_on = False  # the camera sees where it would have walked: not there
+                self._array_dirty = True
         keep: list[_Track] = []
         for tr, vis in zip(tracks[:len(self._obstacles)], visible, strict=False):
             tr.set_in_view(bool(vis), now_s)
@@ -657,10 +659,13 @@ class WorldModel:
         return rng, bearing, vis
 
     def walk_on_circles(self) -> npt.NDArray[np.float64]:
-        """Every held mover's walk-on chain (:meth:`_chain`), (K, 3) in odom."""
-        chains = [self._chain(t) for t in self._obstacles]
-        chains = [c for c in chains if len(c)]
-        return np.vstack(chains) if chains else _NO_CIRCLES
+        """Every held mover's walk-on chain (:meth:`_chain`), (K, 3) in odom.
+
+        Computed once per change of the world (with :meth:`obstacle_array`): a tick asks for
+        it up to four times (the navigator, the braking guard, the backing, the guess look).
+        """
+        self._refresh()
+        return self._chain_array
 
     def _chain(self, track: _Track) -> npt.NDArray[np.float64]:
         """``track``'s walk-on chain (:meth:`_Track.walk_on`), ending where it meets the robot.
@@ -737,6 +742,8 @@ class WorldModel:
             self._motion_array = np.array(
                 [(1.0, t.kf.vx, t.kf.vy) if t.motion.moving else (0.0, 0.0, 0.0)
                  for t in self._obstacles], dtype=np.float64).reshape(-1, 3)
+            chains = [c for c in (self._chain(t) for t in self._obstacles) if len(c)]
+            self._chain_array = np.vstack(chains) if chains else _NO_CIRCLES
             self._array_dirty = False
 
     # Caution growth stops this much beyond the safety margin from the robot's circle [m].
