@@ -248,13 +248,13 @@ def test_a_walker_that_stops_in_the_blind_zone_does_not_trap_the_robot(stop_x: f
     """A head-on walker stops 0.35–0.45 m in front of the robot, inside the lens's blind zone.
 
     The robot, still looking around at its start, cannot see it any more: the track is held
-    "moving" where it was lost, and its walk-on chain ran through the robot. Backing away
-    was forbidden while the held walker "moved", a look begun before a search for the target
-    kept its clock through the search, and a backing towards the held circle was stopped by
-    the safety filter at 0 m/s: the robot latched TRAPPED or stood until the end (launched
-    head_on in CI: TRAPPED on blind-zone floor). Now a mover held after its chain was seen
-    empty does not forbid backing, the chain ends at the robot, a look resumed after a gap
-    is a new look, and a backing step does not head for a tracked object.
+    "moving" where it was lost. Backing away was forbidden while the held walker "moved", a
+    look begun before a search for the target kept its clock through the search, and a
+    backing towards the held circle was stopped by the safety filter at 0 m/s: the robot
+    latched TRAPPED or stood until the end (launched head_on in CI: TRAPPED on blind-zone
+    floor). Now a mover held after track_coast_s forbids only a backing towards its walk-on
+    chain, a look resumed after a gap is a new look, and a backing that stalls ends (nor
+    does it head for a tracked object).
     """
     world = World(ARENA, Pose2D(0.35, 1.0, 0.0), Cylinder(2.6, 1.0, 0.10, 0.30),
                   (Cylinder(2.0, 1.0, 0.06, 0.2),),

@@ -666,12 +666,12 @@ def test_a_walk_on_chain_the_camera_sees_empty_is_dropped() -> None:
     assert tid in [o.track_id for o in wm.obstacles()]   # the held circle is still there
 
 
-def test_a_walk_on_chain_ends_where_it_meets_the_robot() -> None:
-    """A walker does not walk through the robot: its chain stops at the robot's circle.
+def test_a_head_on_walkers_chain_runs_on_through_the_robot() -> None:
+    """A walker coming head-on, lost from view: its chain reaches the robot and goes on.
 
-    A head-on walker lost in the lens's blind zone had a chain through the robot and on
-    behind it: the navigator was pushed towards the walker, and backing away from it was
-    forbidden (launched head_on, TRAPPED in CI). Off the walker's line the chain goes on.
+    The walker would walk into a robot standing in its way; the chain through the robot is
+    what makes the navigator step off its line. Cut at the robot ("a walker does not walk
+    through it"), launched head_on was struck at rest 3 times in 5, the robot 0.22 m aside.
     """
     p = PlannerParams()
     wm = WorldModel(p)
@@ -680,16 +680,10 @@ def test_a_walk_on_chain_ends_where_it_meets_the_robot() -> None:
         _seen(wm, t, pose, [(1.5 - 0.2 * t, 0.0, 0.06)])
         t += 1.0 / 15
     assert wm.moving_count() == 1 and wm.movers_in_motion() == 1
-    away = Pose2D(0.0, 0.0, math.pi)
+    away = Pose2D(0.0, 0.0, 0.5 * math.pi)  # looking aside: its line is out of view
     t += 6.0                                 # it would have walked 1.2 m (1.8 m with margin)
     wm.add_odometry(t, away)
     wm.update(t, away)
     assert wm.movers_in_motion() == 0        # held: its velocity is no longer trusted
     chain = wm.walk_on_circles()
-    assert len(chain), 'the chain between the walker and the robot stays'
-    assert np.all(np.hypot(chain[:, 0], chain[:, 1]) >= chain[:, 2] + p.robot_radius_m)
-    assert chain[:, 0].min() > 0.0, chain    # nothing behind the robot
-    aside = Pose2D(0.0, 0.8, math.pi)        # the robot off the walker's line: it may go on
-    wm.add_odometry(t + 0.05, aside)
-    wm.update(t + 0.05, aside)
-    assert wm.walk_on_circles()[:, 0].min() < -0.3
+    assert chain[:, 0].max() > 0.5 and chain[:, 0].min() < -0.3, chain

@@ -668,24 +668,14 @@ class WorldModel:
         return self._chain_array
 
     def _chain(self, track: _Track) -> npt.NDArray[np.float64]:
-        """``track``'s walk-on chain (:meth:`_Track.walk_on`), ending where it meets the robot.
+        """``track``'s walk-on chain (:meth:`_Track.walk_on`) now.
 
-        A walker does not walk through the robot: had it walked that far, it would stand
-        against it. The circles from the first that reaches the robot's circle on are left
-        out. Beyond the robot the chain pushed the navigator into the walker in front, and
-        forbade backing away from it (a head-on walker that stopped in the lens's blind
-        zone, launched ``head_on``: TRAPPED). Once the robot leaves the walker's line, the
-        rest is back: the walker may go on from there.
+        It is not cut where it meets the robot: a walker coming head-on walks into a robot
+        that stands in its way, and the chain through the robot and on behind it is what
+        makes the navigator step off the walker's line (cut there, launched ``head_on`` was
+        struck at rest 3 times in 5, the robot 0.22 m aside).
         """
-        chain = track.walk_on(self._now, self.params)
-        if not len(chain) or self._robot_xy is None:
-            return chain
-        rx, ry = self._robot_xy
-        meets = np.hypot(chain[:, 0] - rx, chain[:, 1] - ry) < \
-            chain[:, 2] + self.params.robot_radius_m
-        if not meets.any():
-            return chain
-        return chain[:int(np.argmax(meets))]
+        return track.walk_on(self._now, self.params)
 
     def movers_in_motion(self) -> int:
         """Moving tracks whose velocity is still trusted: seen within ``track_coast_s``.
