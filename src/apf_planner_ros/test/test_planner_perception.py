@@ -268,6 +268,11 @@ def test_backing_does_not_go_towards_a_lost_movers_chain_and_a_stalled_one_ends(
     r = LookAhead().filter(1.0, Twist2D(0.2, 0.0, 0.0), ORIGIN, s, p, direction=(1.0, 0.0),
                            guesses=behind_chain)
     assert not r.backing, r
+    # A holonomic base steps off the chain's line instead: aslant, away from the floor.
+    holo = PlannerParams.from_mapping({'drive_mode': 'holonomic'})
+    rh = LookAhead().filter(1.0, Twist2D(0.2, 0.0, 0.0), ORIGIN, s, holo, direction=(1.0, 0.0),
+                            guesses=behind_chain)
+    assert rh.backing and rh.command.vx <= 0.0 and abs(rh.command.vy) > 0.05, rh
     ahead_chain = np.array([[0.35, 0.0, 0.08], [0.6, 0.0, 0.1]])
     r2 = LookAhead().filter(1.0, Twist2D(0.2, 0.0, 0.0), ORIGIN, s, p, direction=(1.0, 0.0),
                             guesses=ahead_chain)

@@ -326,18 +326,19 @@ class Controller:
 
     def _look_ahead(self, now_s: float, dt: float, cmd: Twist2D, pose: Pose2D, *,
                     tracked: np.ndarray, target: TrackedObject, direction: np.ndarray,
-                    out: NavOutput) -> LookResult:
+                    out: NavOutput, walk_on: np.ndarray) -> LookResult:
         """Issue 12: keep ``cmd`` on observed floor, or stand and turn to look (yaw-accel limited).
 
         While looking, the navigator's output is held (``_looking``): standing still must not
-        feed its stuck detector.
+        feed its stuck detector. ``walk_on``: the walk-on chains the navigator avoids (less
+        their circles on the robot): no backing towards them.
         """
         p = self.params
         objects = np.vstack([tracked, [[target.x_m, target.y_m, target.radius_m]]])
         look = self.look.filter(now_s, cmd, pose, self.seen, p, objects=objects,
                                 direction=(float(direction[0]), float(direction[1])),
                                 walls=self.boundary.walls() if self.boundary is not None else None,
-                                may_back=self._may_back(), guesses=self.world.walk_on_circles())
+                                may_back=self._may_back(), guesses=walk_on)
         if look.stuck:
             self._looking = None
             self.look.reset()
@@ -715,7 +716,7 @@ class Controller:
                             len(self.world))
         self._guess_look = None
         look = self._look_ahead(now_s, dt, cmd, pose, tracked=tracked, target=target,
-                                direction=direction, out=out)
+                                direction=direction, out=out, walk_on=walk_on)
         if look.stuck and self._look_at_a_guess(now_s, pose):
             self.look.reset()
             self._looking = out

@@ -149,8 +149,9 @@ class PlannerParams(ParamTable):
     track_slide_s: float = _p(8.0, 'A moving track held after track_coast_s may also have '
                               'walked on: the navigator and the braking guard avoid a chain '
                               'of its circles along its velocity, up to where it would be '
-                              'this long after its last detection (dropped once the camera '
-                              'sees any of it empty); 0 = off [s].', 0.0, 60.0)
+                              'this long after its last detection, and the robot does not back '
+                              'towards it (dropped once the camera sees any of it empty); '
+                              '0 = off [s].', 0.0, 60.0)
     keep_right_m: float = _p(0.1, 'A moving obstacle on the robot\'s way (coming at it or '
                              'going ahead, not crossing to its right) is avoided as if this '
                              'much wider on the robot\'s left, so the robot passes it on its '

@@ -109,6 +109,11 @@ VIEW_EDGE_RAD = 0.05
 RANGE_EDGE_M = 0.03
 
 
+# Directions a holonomic base tries to back away in, from straight away from the blind-zone
+# floor to square to it [rad].
+BACK_TURNS_RAD = (0.0, 0.5, -0.5, 1.0, -1.0, 0.5 * math.pi, -0.5 * math.pi)
+
+
 def stopping_distance_m(speed_mps: float, params: PlannerParams) -> float:
     """Distance covered before standing still: reaction, braking, one cell of slack [m]."""
     return speed_mps * params.safety_reaction_s + speed_mps ** 2 / (2.0 * params.max_accel_mps2) \
@@ -330,8 +335,17 @@ class LookAhead:
         if n < 1e-9:
             return None
         away /= n
-        if not self._behind_free(now_s, pose, (float(away[0]), float(away[1])), seen, p,
-                                 objects=objects, walls=walls, guesses=guesses):
+        # A holonomic base may also back away aslant, up to square to the way straight away
+        # (a lost walker's chain or an object straight behind: step off its line instead).
+        turns = (0.0,) if p.drive_mode == 'differential' else BACK_TURNS_RAD
+        for turn in turns:
+            c, s = math.cos(turn), math.sin(turn)
+            u = (float(c * away[0] - s * away[1]), float(s * away[0] + c * away[1]))
+            if self._behind_free(now_s, pose, u, seen, p, objects=objects, walls=walls,
+                                 guesses=guesses):
+                away = np.array(u)
+                break
+        else:
             return None
         self._backing = ((pose.x, pose.y), (float(away[0]), float(away[1])),
                          (float(cell[0]), float(cell[1])))
