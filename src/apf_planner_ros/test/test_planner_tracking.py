@@ -241,6 +241,34 @@ def test_oncoming_obstacle_is_passed_on_one_side_whatever_the_noise(widen: float
         assert set(sides) == {-1.0, 1.0}, 'without it the noise picks the side'
 
 
+def test_a_mover_seen_again_after_a_gap_is_still_moving() -> None:
+    """Too few positions to fit is no evidence of standing still.
+
+    Launched crossing (TRAPPED): the crosser, held 1.5 s out of view, was seen again; its
+    window held three positions (the fit needs four), the test read "static", and the
+    robot, which had been yielding to it, latched TRAPPED at once.
+    """
+    w = MotionWindow(window_s=1.0)
+    for i in range(30):                       # 0.2 m/s along y for 2 s
+        w.add(i / 15, 1.0, 0.2 * i / 15)
+        w.classify(0.04, 0.005)
+    assert w.moving
+    since = w.moving_since
+    for k, t in enumerate((3.5, 3.5 + 1 / 15, 3.5 + 2 / 15)):  # seen again after 1.5 s
+        w.add(t, 1.0, 0.2 * t)
+        assert w.classify(0.04, 0.005), k
+    assert w.moving_since == since
+    for i in range(30):                       # it goes on: moving; it stops: static again
+        t = 3.7 + i / 15
+        w.add(t, 1.0, 0.2 * min(t, 4.0))
+        w.classify(0.04, 0.005)
+    assert not w.moving
+    s = MotionWindow(window_s=1.0)            # a static one seen again stays static
+    for t in (0.0, 0.1, 2.0):
+        s.add(t, 1.0, 1.0)
+        assert not s.classify(0.04, 0.005)
+
+
 def test_motion_confirmation_time_is_kept_and_reset() -> None:
     """moving_since marks when a track became moving (the world model waits before caution)."""
     w = MotionWindow(window_s=1.0)

@@ -183,11 +183,17 @@ class MotionWindow:
 
         Becomes moving when the fitted speed exceeds ``moving_speed_mps`` and ``enter_sd``
         standard deviations; stays moving until it falls below half that speed or 2 standard
-        deviations (hysteresis, so a slow object does not flicker).
+        deviations (hysteresis, so a slow object does not flicker). Too few positions to fit
+        (infinite deviation) is no evidence either way: the flag stays. A mover seen again
+        after 1.5 s out of view had three positions in its window, was called static on that
+        frame, and the robot, which had been yielding to it, latched TRAPPED at once
+        (launched ``crossing``).
         """
         vx, vy, sd = self.velocity(sigma_m)
         speed = math.hypot(vx, vy)
         if self.moving:
+            if not math.isfinite(sd):
+                return True
             self.moving = speed >= 0.5 * moving_speed_mps and speed >= 2.0 * sd
         else:
             self.moving = speed > moving_speed_mps and speed > enter_sd * sd
