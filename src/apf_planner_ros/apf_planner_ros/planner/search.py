@@ -217,9 +217,10 @@ class LookAhead:
                 differential base turning towards it).
             walls: the boundary's walls (``Boundary.walls()``): no obstacle beyond them.
             may_back: whether floor observed earlier is still free to back onto, out of the
-                camera's view (not while objects move: launched ``head_on``, three missions
-                at once, backed at 0.1 m/s into the obstacle that had come to a stop behind
-                it on floor observed free before it arrived).
+                camera's view (not while a mover's velocity is trusted: launched ``head_on``,
+                three missions at once, backed at 0.1 m/s into the obstacle that had come to
+                a stop behind it on floor observed free before it arrived;
+                ``Controller._may_back``).
             guesses: (K, 3) circles (odom) where a mover lost from view may be now (its
                 walk-on chain): a backing whose way, up to ``BACK_MAX_M``, comes within the
                 safety margin of one it approaches is not begun or not carried on.
