@@ -172,6 +172,7 @@ class LookAhead:
     # filter holds it: an object on its way) ends, and is not begun again from there [m], [s].
     BACK_PROGRESS_M = 0.01
     BACK_STALL_S = 1.0
+    BACK_STALL_PLACE_M = 0.05  # "from there": within this of where it stalled [m]
 
     def __init__(self) -> None:
         self._since: float | None = None
@@ -318,7 +319,7 @@ class LookAhead:
         if not len(blocking) or self._since_xy is None:
             return None
         if self._back_stalled is not None and \
-                math.dist(self._back_stalled, (pose.x, pose.y)) < self.BACK_PROGRESS_M * 5:
+                math.dist(self._back_stalled, (pose.x, pose.y)) < self.BACK_STALL_PLACE_M:
             return None   # a backing stalled here: the look faces the travel instead
         here = np.array([pose.x, pose.y])
         lo, _ = observable_range_m(p)

@@ -277,9 +277,13 @@ class _Track:
         speed = math.hypot(kf.vx, kf.vy)
         x, y = kf.x + 0.5 * dt * kf.vx, kf.y + 0.5 * dt * kf.vy
         radius = self.radius + 0.5 * dt * speed
-        if now - self.last_seen > p.track_coast_s:
+        if not self.coasting(now, p):
             return x, y, 0.0, 0.0, radius
         return x, y, kf.vx, kf.vy, radius
+
+    def coasting(self, now: float, p: PlannerParams) -> bool:
+        """A mover whose velocity is still trusted: seen within ``track_coast_s``."""
+        return bool(self.motion.moving) and now - self.last_seen <= p.track_coast_s
 
     def walk_on(self, now: float, p: PlannerParams) -> npt.NDArray[np.float64]:
         """Where a mover held after ``track_coast_s`` may have walked on: (K, 3) circles.
@@ -291,7 +295,10 @@ class _Track:
         taken it by now (at most ``track_slide_s`` after its last detection), circles of its
         own radius widened by :data:`_WALK_ON_SPREAD` of the way walked, at most one radius
         apart and at most :data:`_WALK_ON_MAX`. Empty for a static track, one seen since, or
-        one whose chain the camera saw empty (``walked_on``).
+        one whose chain the camera saw empty (``walked_on``). It is not cut where it meets
+        the robot: a walker coming head-on walks into a robot that stands in its way, and the
+        chain through the robot and on behind it is what makes the navigator step off the
+        walker's line (cut there, launched ``head_on`` was struck at rest 3 times in 5).
         """
         kf = self.kf
         speed = math.hypot(kf.vx, kf.vy)
@@ -603,7 +610,7 @@ class WorldModel:
             return
         visible = self._visible(pose, tracks)
         for tr in self._obstacles:
-            chain = self._chain(tr)
+            chain = tr.walk_on(now_s, p)
             if len(chain) and self._view_of(pose, chain[:, :2])[2].any():
                 tr.walked_on = False  # the camera sees where it would have walked: not there
                 self._array_dirty = True
@@ -659,23 +666,13 @@ class WorldModel:
         return rng, bearing, vis
 
     def walk_on_circles(self) -> npt.NDArray[np.float64]:
-        """Every held mover's walk-on chain (:meth:`_chain`), (K, 3) in odom.
+        """Every held mover's walk-on chain (:meth:`_Track.walk_on`), (K, 3) in odom.
 
         Computed once per change of the world (with :meth:`obstacle_array`): a tick asks for
         it up to four times (the navigator, the braking guard, the backing, the guess look).
         """
         self._refresh()
         return self._chain_array
-
-    def _chain(self, track: _Track) -> npt.NDArray[np.float64]:
-        """``track``'s walk-on chain (:meth:`_Track.walk_on`) now.
-
-        It is not cut where it meets the robot: a walker coming head-on walks into a robot
-        that stands in its way, and the chain through the robot and on behind it is what
-        makes the navigator step off the walker's line (cut there, launched ``head_on`` was
-        struck at rest 3 times in 5, the robot 0.22 m aside).
-        """
-        return track.walk_on(self._now, self.params)
 
     def movers_in_motion(self) -> int:
         """Moving tracks whose velocity is still trusted: seen within ``track_coast_s``.
@@ -684,9 +681,7 @@ class WorldModel:
         (:meth:`walk_on_circles`), or — the chain seen empty — it stopped or turned out of
         view, which the camera settles when it sees the place again.
         """
-        p = self.params
-        return sum(t.motion.moving and self._now - t.last_seen <= p.track_coast_s
-                   for t in self._obstacles)
+        return sum(t.coasting(self._now, self.params) for t in self._obstacles)
 
     def _visible(self, pose: Pose2D, tracks: Sequence[_Track]) -> npt.NDArray[np.bool_]:
         """Which tracks the camera would report: inside the (slightly shrunk) view, not hidden."""
@@ -732,7 +727,8 @@ class WorldModel:
             self._motion_array = np.array(
                 [(1.0, t.kf.vx, t.kf.vy) if t.motion.moving else (0.0, 0.0, 0.0)
                  for t in self._obstacles], dtype=np.float64).reshape(-1, 3)
-            chains = [c for c in (self._chain(t) for t in self._obstacles) if len(c)]
+            chains = [c for c in (t.walk_on(self._now, self.params) for t in self._obstacles)
+                      if len(c)]
             self._chain_array = np.vstack(chains) if chains else _NO_CIRCLES
             self._array_dirty = False
 
