@@ -64,6 +64,56 @@ def test_start_disk_and_body_are_free_the_blind_zone_is_not_seen_by_a_frame() ->
     assert len(blind.swept_unknown(0.0, (0.0, 0.0), (0.1, 0.0), 0.245))
 
 
+def test_a_frame_marks_exactly_the_cells_of_its_definition_and_swept_reads_them() -> None:
+    """Issue 16 made mark_frame and swept_unknown cheaper (a tan test instead of an arctan per
+    cell, unobserved cells first): both still mark and return the cells their definitions
+    name, checked cell by cell against a plain per-cell reference, wide lenses included."""
+    rng = np.random.default_rng(3)
+    for trial in range(40):
+        wedge = dataclasses.replace(WEDGE, half_fov_rad=float(rng.choice([0.475, 1.2, 2.0])))
+        s = _space()
+        pose = Pose2D(*rng.uniform(-1.0, 1.0, 2), float(rng.uniform(-math.pi, math.pi)))
+        objects = [(float(rng.uniform(0.5, 2.3)), float(rng.uniform(-0.8, 0.8)),
+                    float(rng.uniform(0.03, 0.2))) for _ in range(int(rng.integers(0, 4)))]
+        s.mark_frame(1.0, pose, wedge, objects)
+        # The reference: every cell centre, its lens range and bearing, the shadows' bins.
+        ii, jj = np.meshgrid(np.arange(s.n), np.arange(s.n), indexing='ij')
+        x, y = (ii + s._i0 + 0.5) * s.cell_m, (jj + s._j0 + 0.5) * s.cell_m
+        cx = pose.x + math.cos(pose.yaw) * wedge.camera_x_m
+        cy = pose.y + math.sin(pose.yaw) * wedge.camera_x_m
+        fwd = math.cos(pose.yaw) * (x - cx) + math.sin(pose.yaw) * (y - cy)
+        left = -math.sin(pose.yaw) * (x - cx) + math.cos(pose.yaw) * (y - cy)
+        rng_m, bearing = np.hypot(fwd, left), np.arctan2(left, fwd)
+        want = (np.abs(bearing) <= wedge.half_fov_rad) & (rng_m >= wedge.min_range_m) & \
+            (rng_m <= wedge.max_range_m)
+        for ox, oy, orad in objects:
+            d = math.hypot(ox - wedge.camera_x_m, oy)
+            b, half = math.atan2(oy, ox - wedge.camera_x_m), math.asin(min(1.0, orad / d))
+            wx, wy = pose.to_world(ox, oy)
+            want &= ~((np.abs(bearing - b) < half - math.radians(0.5)) & (rng_m > d + 1e-9))
+            want &= ~((x - wx) ** 2 + (y - wy) ** 2 <= (orad + s.cell_m) ** 2)
+        got = s._t == 1.0
+        # Shadow edges fall on 0.25° bins: only cells within a bin of an edge may differ.
+        edge = np.zeros_like(want)
+        for ox, oy, orad in objects:
+            d = math.hypot(ox - wedge.camera_x_m, oy)
+            b, half = math.atan2(oy, ox - wedge.camera_x_m), math.asin(min(1.0, orad / d))
+            edge |= (np.abs(np.abs(bearing - b) - half) <= math.radians(0.5)) & (rng_m > d)
+        assert not np.any((got != want) & ~edge), f'trial {trial}: cells marked or not'
+        # swept_unknown: the unobserved cells within reach of the segment, as defined.
+        a = (pose.x, pose.y)
+        e = (pose.x + float(rng.uniform(-1, 1)), pose.y + float(rng.uniform(-1, 1)))
+        out = s.swept_unknown(1.0, a, e, 0.245)
+        reach = 0.245 + s.object_radius_m + 0.7072 * s.cell_m
+        abx, aby = e[0] - a[0], e[1] - a[1]
+        t = np.clip(((x - a[0]) * abx + (y - a[1]) * aby) / (abx * abx + aby * aby), 0.0, 1.0)
+        near = (x - a[0] - t * abx) ** 2 + (y - a[1] - t * aby) ** 2 <= reach * reach
+        ref = {(round(px, 6), round(py, 6)) for px, py in
+               zip(x[near & ~got], y[near & ~got], strict=True)}
+        cells = {(round(px, 6), round(py, 6)) for px, py in out}
+        assert ref <= cells and len(cells - ref) <= 1, f'trial {trial}: swept cells'
+
+
 def test_tracked_objects_and_the_boundary_lift_unknown_cells() -> None:
     s = _space()
     s.mark_frame(0.0, ORIGIN, WEDGE, [])

@@ -233,9 +233,14 @@ class SeenSpace:
         dy = ys[None, :] - cy
         fwd = c * dx + s * dy
         left = -s * dx + c * dy
-        rng = np.hypot(fwd, left)
-        bearing = np.arctan2(left, fwd)
-        seen = (np.abs(bearing) <= h) & (rng >= wedge.min_range_m) & (rng <= wedge.max_range_m)
+        r2 = fwd * fwd + left * left
+        seen = (r2 >= wedge.min_range_m ** 2) & (r2 <= wedge.max_range_m ** 2)
+        if h < 0.5 * math.pi:
+            # |bearing| <= h without an arctan per cell: ahead, within tan(h) of the axis
+            # (cells on the wedge's edges are taken as the arctan test takes them, to rounding).
+            seen &= (fwd > 0.0) & (np.abs(left) <= math.tan(h) * fwd)
+        else:
+            seen &= np.abs(np.arctan2(left, fwd)) <= h
         if objects:
             # Shadows through bearing bins: per bin the nearest range an object hides from, so
             # the cost is one slice per object plus one lookup per cell (200 blobs stay cheap).
@@ -252,8 +257,9 @@ class SeenSpace:
                 hi = min(nbins - 1, math.floor((b + half + h) / _BIN_RAD))
                 if lo <= hi:
                     np.minimum(hide_from[lo:hi + 1], d, out=hide_from[lo:hi + 1])
+            bearing = np.arctan2(left, fwd)
             idx = np.clip(((bearing + h) / _BIN_RAD).astype(np.int64), 0, nbins - 1)
-            seen &= rng <= hide_from[idx]
+            seen &= np.sqrt(r2) <= hide_from[idx]
         # A detected object's own disk is never free floor: should its track go astray (be
         # forgotten, or drawn onto another object's detections), the floor where it stands
         # stays unobserved. (Tracked objects lift a larger disk round themselves in
@@ -306,18 +312,20 @@ class SeenSpace:
         if box is None:
             return np.array([[b[0], b[1]]])
         si, sj, xs, ys = box
+        # The unobserved cells first (usually few), then their distance to the segment: the
+        # same cells as the distance over the whole box, at a fraction of the cost (issue 16).
+        ii, jj = np.nonzero(self._t[si, sj] < now_s - self.memory_s)
+        cx, cy = xs[ii], ys[jj]
         abx, aby = b[0] - a[0], b[1] - a[1]
         l2 = abx * abx + aby * aby
-        rx = xs[:, None] - a[0]
-        ry = ys[None, :] - a[1]
+        rx = cx - a[0]
+        ry = cy - a[1]
         if l2 > 0.0:
             t = np.clip((rx * abx + ry * aby) / l2, 0.0, 1.0)
             rx = rx - t * abx
             ry = ry - t * aby
         near = rx * rx + ry * ry <= reach * reach
-        unknown = near & (self._t[si, sj] < now_s - self.memory_s)
-        ii, jj = np.nonzero(unknown)
-        out = np.column_stack([xs[ii], ys[jj]])
+        out = np.column_stack([cx[near], cy[near]])
         if len(out) and objects is not None and len(objects):
             # Only the few unknown cells are compared with the objects.
             lift = objects[:, 2] + LIFT_ROBOT_RADII * radius_m + \
