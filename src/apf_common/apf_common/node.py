@@ -175,10 +175,11 @@ class CallbackGuard:
         node: for its logger.
         on_fault: the node's safe output (a zero command); called after every caught exception.
         log_period_s: the same callback's failure is logged at most this often [s].
+        cpu_min_window_s: a :meth:`cpu_report` sooner than this after the last one repeats it.
     """
 
     def __init__(self, node: Node, on_fault: Callable[[], None] | None = None,
-                 log_period_s: float = 5.0) -> None:
+                 log_period_s: float = 5.0, cpu_min_window_s: float = 0.25) -> None:
         self._node = node
         self._on_fault = on_fault
         self._log_period_s = log_period_s
@@ -189,6 +190,8 @@ class CallbackGuard:
         # CPU splits into its callbacks' work and the rest (executor, DDS threads, wakes).
         self.cpu_ns: dict[str, list[int]] = {}
         self._cpu_mark = (time.monotonic_ns(), time.process_time_ns(), dict[str, int]())
+        self._cpu_last: dict[str, str] = {}
+        self._cpu_min_window_ns = int(cpu_min_window_s * 1e9)
 
     def wrap(self, name: str, fn: F) -> F:
         """``fn`` that logs, counts and sends the safe output instead of raising."""
@@ -220,6 +223,11 @@ class CallbackGuard:
         """
         wall, proc, before = self._cpu_mark
         now_wall, now_proc = time.monotonic_ns(), time.process_time_ns()
+        if now_wall - wall < self._cpu_min_window_ns and self._cpu_last:
+            # A report right after the last one (seen: rclpy's EventsExecutor firing a 1 s
+            # timer twice within a millisecond in a container) would be rates over a
+            # millisecond, e.g. "76 % (1034/s)": the last window's report stands.
+            return dict(self._cpu_last)
         dt = max(1, now_wall - wall)
         out = {'cpu_process_pct': f'{100.0 * (now_proc - proc) / dt:.2f}'}
         total = 0
@@ -237,6 +245,7 @@ class CallbackGuard:
         for name, (calls, ns) in self.cpu_ns.items():
             mark[name], mark[name + '#'] = ns, calls
         self._cpu_mark = (now_wall, now_proc, mark)
+        self._cpu_last = out
         return out
 
     def record(self, name: str, exc: BaseException) -> None:

@@ -5,6 +5,7 @@ import re
 import subprocess
 import sys
 import textwrap
+import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 
@@ -126,7 +127,7 @@ def test_guard_accounts_the_cpu_of_each_callback(ros: None) -> None:
     """cpu_report: calls, thread CPU per callback since the last report, and the process's."""
     node = _node()
     try:
-        guard = CallbackGuard(node)
+        guard = CallbackGuard(node, cpu_min_window_s=0.0)
 
         def busy(n: int) -> int:
             return sum(i * i for i in range(n))
@@ -145,6 +146,27 @@ def test_guard_accounts_the_cpu_of_each_callback(ros: None) -> None:
         assert '/s, ' in rep['cpu_heavy'] and rep['cpu_heavy'].endswith(' us)'), rep
         again = guard.cpu_report()                       # nothing ran since: no callback rows
         assert 'cpu_heavy' not in again and float(again['cpu_callbacks_pct']) == 0.0
+    finally:
+        node.destroy_node()
+
+
+def test_a_cpu_report_right_after_the_last_repeats_it(ros: None) -> None:
+    """A timer fired twice within a millisecond (rclpy's EventsExecutor, in a container) must
+    not report rates over that millisecond ("76 % (1034/s)"): the last window's report stands."""
+    node = _node()
+    try:
+        guard = CallbackGuard(node, cpu_min_window_s=0.2)
+        tick = guard.wrap('tick', lambda: sum(i * i for i in range(20_000)))
+        guard.cpu_report()
+        end = time.monotonic() + 0.3
+        while time.monotonic() < end:
+            tick()
+        first = guard.cpu_report()
+        tick()
+        assert guard.cpu_report() == first               # 1 ms later: the same report
+        time.sleep(0.25)
+        later = guard.cpu_report()                       # a window again: what ran since
+        assert later != first and '(' in later['cpu_tick'], later
     finally:
         node.destroy_node()
 

@@ -98,9 +98,11 @@ def _ring(unit: npt.NDArray[np.float64], x: float, y: float, r: float
     out[:, 0] = x + r * unit[:, 0]
     out[:, 1] = y + r * unit[:, 1]
     return out
-# After a detections tick the next tick rides on odometry only this many periods later: the
-# next frame is about due (15 fps and rate_hz 20: the frames alone set the tick rate, each
-# tick ~2.4 ms of CPU in the node); slower frames are filled in at rate_hz.
+# After a detections tick the timer ticks only this many periods later: the next frame is
+# about due (15 fps and rate_hz 20: the frames alone set the tick rate, each tick ~2.4 ms of
+# CPU in the node); slower frames are filled in at rate_hz. (Re-arming the timer from every
+# odometry message instead, to save its wakes, made rclpy's EventsExecutor fire the node's
+# 1 s diagnostics timer late, twice every 2 s, in the container: not done.)
 DETECTIONS_TICK_GAP_PERIODS = 1.5
 _MARKER_OBSTACLES_MAX = 200  # obstacles drawn at most (the nearest to the robot)
 _MARKER_PATH_MAX = 500  # points of the travelled path drawn at most (evenly thinned beyond)
@@ -140,9 +142,8 @@ class PlannerNode(Node):
         self._markers_cadence = Cadence()        # /apf/markers at markers_rate_hz (node clock)
         self._status_cadence = Cadence()         # /apf/status at status_rate_hz (node clock)
         self._status_key: tuple[int, str] | None = None  # (state, detail words) last published
-        self._last_tick_s = -math.inf            # last tick run, whatever ran it [s, node clock]
-        self._last_input_tick_s = -math.inf      # last tick run by detections or odometry [s]
-        self._last_tick_on_detections = False    # whether a detections message ran it
+        self._last_input_tick_s = -math.inf      # last tick not run by the timer [s, node clock]
+        self._last_input_on_detections = False   # whether a detections message ran it
         # Outgoing cmd_vel and status are written as serialized CDR (apf_common.cdr): building
         # and converting message objects cost more CPU here than the tick's work.
 
@@ -222,21 +223,11 @@ class PlannerNode(Node):
 
     def _odom(self, stamp_s: float, pose: Pose2D) -> None:
         self._counts['odom'] += 1
-        now = self._now_s()
-        reason = self._controller.on_odometry(now, stamp_s, pose)
+        reason = self._controller.on_odometry(self._now_s(), stamp_s, pose)
         if reason is not None:
             self.get_logger().warning(f'{reason}: robot stopped (FAULT)',
                                       throttle_duration_sec=1.0)
             self._tick_now()
-            return
-        if self._params.react_to_detections:
-            # Ticks between detections ride on odometry (a fresh pose, and no wake of their
-            # own: an idle timer wake costs ~0.4 ms of CPU here); the timer, re-armed by every
-            # odometry message, ticks only when odometry stops for a period.
-            self._timer.reset()
-            gap = DETECTIONS_TICK_GAP_PERIODS if self._last_tick_on_detections else 1.0
-            if now - self._last_tick_s >= gap * self._params.period_s:
-                self._on_tick(from_timer=False)
 
     def _on_detections_raw(self, buf: bytes) -> None:
         """Detections as serialized CDR, read without message objects (``apf_common.cdr``)."""
@@ -277,7 +268,7 @@ class PlannerNode(Node):
             # Act on what the camera saw now rather than up to one timer period later.
             published = self._counts['commands']
             self._on_tick(from_timer=False)
-            self._last_tick_on_detections = True
+            self._last_input_on_detections = True
             if self._counts['commands'] != published:
                 self._react_ms.append(1e3 * (time.perf_counter() - t_in))
 
@@ -302,15 +293,15 @@ class PlannerNode(Node):
     def _on_tick(self, from_timer: bool = True) -> None:
         now_ns = self.get_clock().now().nanoseconds
         now = now_ns * 1e-9
-        if self._params.react_to_detections:
-            if not from_timer:
-                self._last_input_tick_s = now
-            elif now - self._last_input_tick_s < self._params.period_s:
-                # A tick ran on detections or odometry within the last period: it replaces
-                # this one (ticks stay at about rate_hz in all; the timer covers missing input).
+        if not from_timer:
+            self._last_input_tick_s = now
+            self._last_input_on_detections = False   # _detections sets it after its tick
+        elif self._params.react_to_detections:
+            gap = DETECTIONS_TICK_GAP_PERIODS if self._last_input_on_detections else 1.0
+            if now - self._last_input_tick_s < gap * self._params.period_s:
+                # A detections (or immediate) tick ran lately: it replaces this one; the
+                # timer covers missing or slow detections.
                 return
-        self._last_tick_s = now
-        self._last_tick_on_detections = False
         t0 = time.perf_counter()
         try:
             d = self._controller.tick(now)

@@ -493,34 +493,26 @@ def test_detections_trigger_a_tick_without_waiting_for_the_timer(graph: Any) -> 
     assert len(rig.cmds) - n <= 4, 'with react_to_detections off, only the 2 Hz timer ticks'
 
 
-def test_ticks_ride_on_odometry_and_the_timer_wakes_only_without_it(graph: Any) -> None:
-    """Issue 16: while odometry flows (50 Hz) the rate_hz timer does not wake; 15 Hz detections
-    set the tick rate alone; without them ticks ride on odometry at about rate_hz; when odometry
-    stops too, the timer ticks again."""
+def test_frames_set_the_tick_rate_and_the_timer_fills_in_without_them(graph: Any) -> None:
+    """Issue 16: with 15 Hz detections and rate_hz 20 the frames alone set the tick rate (no
+    timer tick 50 ms after a frame when the next is due at 67 ms); without detections the
+    timer ticks at rate_hz, and with them off it fills in, as before."""
     planner, rig, spin = graph
     wait_state(spin, rig, PlannerState.MOVING)
-    timer = planner._guard.cpu_ns['tick']     # [calls, ns] of the timer's callback
 
-    def over(seconds: float) -> tuple[int, int]:
-        wakes, ticks = timer[0], planner._counts['ticks']
+    def ticks_over(seconds: float) -> int:
+        ticks = planner._counts['ticks']
         t0 = time.monotonic()
         spin(lambda: time.monotonic() - t0 > seconds, what=f'{seconds} s')
-        return timer[0] - wakes, planner._counts['ticks'] - ticks
+        return planner._counts['ticks'] - ticks
 
-    # Detections at 15 Hz, rate_hz 20: the frames alone set the rate (no fill-in between).
-    wakes, ticks = over(1.0)
-    assert wakes <= 1, f'the timer woke {wakes} times in 1 s while odometry flowed'
+    ticks = ticks_over(1.0)
     assert 12 <= ticks <= 17, f'{ticks} ticks in 1 s with detections at 15 Hz, rate_hz 20'
     assert all(r.successful for r in set_params(spin, rig, rate_hz=10.0, input_timeout_s=1.0))
     rig.scene.publish_detections = False
-    over(0.2)  # detections still in flight
-    wakes, ticks = over(0.6)
-    assert wakes <= 1, f'the timer woke {wakes} times in 0.6 s while odometry flowed'
-    assert 4 <= ticks <= 8, f'{ticks} ticks in 0.6 s at rate_hz 10 (odometry at 50 Hz)'
-    rig.scene.publish_odom = False
-    over(0.2)
-    wakes, ticks = over(0.6)
-    assert wakes >= 4 and ticks >= 4, f'no odometry: the timer woke {wakes}, ticked {ticks}'
+    ticks_over(0.2)  # detections still in flight
+    ticks = ticks_over(1.0)
+    assert 8 <= ticks <= 12, f'{ticks} ticks in 1 s without detections at rate_hz 10'
 
 
 def test_internal_error_stops_robot_and_node_survives(graph: Any) -> None:

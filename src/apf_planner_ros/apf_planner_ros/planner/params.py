@@ -29,13 +29,11 @@ class PlannerParams(ParamTable):
     TABLE_NAME: ClassVar[str] = 'planner'
 
     # Control loop and force model.
-    rate_hz: float = _p(20.0, 'Control rate [Hz]: of the timer, or with react_to_detections '
-                        'the least rate between detections (filled in on odometry).', 1.0, 200.0)
-    react_to_detections: bool = _p(True, 'Tick on every detections message (low latency). '
-                                   'Between them a tick rides on an odometry message once none '
-                                   'ran for a period (1.5 periods after a detections tick: the '
-                                   'next frame is about due); the timer ticks only when '
-                                   'odometry stops too.')
+    rate_hz: float = _p(20.0, 'Control rate of the timer [Hz]; with react_to_detections the '
+                        'least rate, filling in between slow detections.', 1.0, 200.0)
+    react_to_detections: bool = _p(True, 'Tick on every detections message (low latency); the '
+                                   'timer ticks only when none came for a period, or for 1.5 '
+                                   'periods after one (the next frame is about due).')
     method: str = _p('robust', 'APF force model.', choices=tuple(m.value for m in Method))
     drive_mode: str = _p('holonomic', 'holonomic (mecanum: vx, vy + heading on target) or '
                          'differential (turn to the force, then drive).', choices=DRIVE_MODES)
