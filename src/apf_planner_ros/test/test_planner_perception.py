@@ -334,6 +334,17 @@ def test_backing_does_not_go_towards_a_lost_movers_chain_and_a_stalled_one_ends(
                           direction=(1.0, 0.0)).backing for k in range(60)]
     stalled = int(LookAhead.BACK_STALL_S / 0.05) + 2
     assert all(states[:stalled - 2]) and not any(states[stalled:]), states
+    # The place is held for BACK_STALL_HOLD_S, not for the rest of the mission: what held the
+    # backing (a held walker) may be gone when the robot is there again later.
+    t_stall = 1.0 + 0.05 * stalled
+
+    def backs_at(t: float) -> bool:
+        s.mark_body(t, ORIGIN, 3.0)                # the floor observed again (memory_s 10 s)
+        s.forget_disk(0.40, -0.12, 0.03)
+        return look.filter(t, Twist2D(0.2, 0.0, 0.0), ORIGIN, s, p,
+                           direction=(1.0, 0.0)).backing
+    assert not backs_at(t_stall + 2.0)             # a new look (after a gap), same place
+    assert backs_at(t_stall + LookAhead.BACK_STALL_HOLD_S + 1.0)
 
 
 def test_a_look_interrupted_starts_its_clock_again() -> None:

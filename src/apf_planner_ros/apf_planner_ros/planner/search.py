@@ -173,6 +173,9 @@ class LookAhead:
     BACK_PROGRESS_M = 0.01
     BACK_STALL_S = 1.0
     BACK_STALL_PLACE_M = 0.05  # "from there": within this of where it stalled [m]
+    # ... for this long [s]: what held it (a held walker) may have gone when the robot comes
+    # back later (it was kept for the rest of the mission before 25 Dec).
+    BACK_STALL_HOLD_S = 12.0
 
     def __init__(self) -> None:
         self._since: float | None = None
@@ -186,9 +189,9 @@ class LookAhead:
         self._backing: tuple[tuple[float, float], tuple[float, float],
                              tuple[float, float]] | None = None
         self._last_s = -math.inf  # the last call of filter() [s]
-        # The backing's last progress (t, x, y), and where one stalled (x, y; odom).
+        # The backing's last progress (t, x, y), and where and when one stalled (x, y; odom, s).
         self._back_progress: tuple[float, float, float] | None = None
-        self._back_stalled: tuple[float, float] | None = None
+        self._back_stalled: tuple[float, float, float] | None = None
 
     def reset(self) -> None:
         """Forget a look in progress."""
@@ -318,9 +321,12 @@ class LookAhead:
         """
         if not len(blocking) or self._since_xy is None:
             return None
-        if self._back_stalled is not None and \
-                math.dist(self._back_stalled, (pose.x, pose.y)) < self.BACK_STALL_PLACE_M:
-            return None   # a backing stalled here: the look faces the travel instead
+        if self._back_stalled is not None:
+            sx, sy, st = self._back_stalled
+            if now_s - st > self.BACK_STALL_HOLD_S:
+                self._back_stalled = None
+            elif math.dist((sx, sy), (pose.x, pose.y)) < self.BACK_STALL_PLACE_M:
+                return None   # a backing stalled here lately: the look faces the travel
         here = np.array([pose.x, pose.y])
         lo, _ = observable_range_m(p)
         dist = np.hypot(*(blocking - here).T)
@@ -395,7 +401,7 @@ class LookAhead:
         elif now_s - t0 > self.BACK_STALL_S:
             # Held by the safety filter (a held walker's circle on its way, closed loop): it
             # stood "backing up" at 0 m/s until the end of the mission.
-            self._backing, self._back_stalled = None, (pose.x, pose.y)
+            self._backing, self._back_stalled = None, (pose.x, pose.y, now_s)
             return None
         return self._backing_command(pose, p)
 
