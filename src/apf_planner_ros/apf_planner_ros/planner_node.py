@@ -98,6 +98,8 @@ def _ring(unit: npt.NDArray[np.float64], x: float, y: float, r: float
     out[:, 0] = x + r * unit[:, 0]
     out[:, 1] = y + r * unit[:, 1]
     return out
+
+
 # After a detections tick the timer ticks only this many periods later: the next frame is
 # about due (15 fps and rate_hz 20: the frames alone set the tick rate, each tick ~2.4 ms of
 # CPU in the node); slower frames are filled in at rate_hz. (Re-arming the timer from every
