@@ -108,6 +108,11 @@ def _default_factory(method: str, params: ApfParams, step_hint: float,
     return make_navigator(method, params, step_hint=step_hint, stop_distance=stop_distance)
 
 
+def _guess_label(o: TrackedObject) -> str:
+    """How a guessed track (held out of view) is named in the status detail."""
+    return f'{"moving" if o.moving else "unseen (caution)"} track {o.track_id} out of view'
+
+
 class Controller:
     """Stateful planner: feed inputs, call :meth:`tick` at ``rate_hz``."""
 
@@ -395,8 +400,7 @@ class Controller:
             x, y, n = pose.x, pose.y, 0
         if n >= self.GUESS_LOOK_TRIES:
             return False
-        held = [(o.x_m, o.y_m, f'{"moving" if o.moving else "unseen (caution)"} track '
-                 f'{o.track_id} out of view') for o in self.world.guessed()]
+        held = [(o.x_m, o.y_m, _guess_label(o)) for o in self.world.guessed()]
         walked = [(float(c[0]), float(c[1]), 'where a moving track may have walked on')
                   for c in self.world.walk_on_circles()]
         guesses = held + walked
@@ -683,8 +687,7 @@ class Controller:
                 if look_at:
                     o = min(look_at, key=lambda o: math.hypot(o.x_m - pose.x, o.y_m - pose.y))
                     cmd = self._turn_limited(look_twist(pose, (o.x_m, o.y_m), p).wz, dt)
-                    kind = 'moving' if o.moving else 'unseen (caution)'
-                    detail = f'{detail}; looking at {kind} track {o.track_id} out of view'
+                    detail = f'{detail}; looking at {_guess_label(o)}'
                 return Decision(PlannerState.MOVING, cmd, True, detail, out.forces, direction,
                                 pose, target, dist, len(self.world))
         self._yield_since = None
