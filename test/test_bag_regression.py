@@ -35,6 +35,7 @@ import rclpy
 import rclpy.context
 import yaml
 from apf_bag.typedefs import TypeRegistry
+from apf_planner_ros.planner.controller import PlannerState
 from mcap.reader import make_reader
 from rosbags.rosbag2 import Reader
 
@@ -61,8 +62,9 @@ ANG_TOL = 0.15  # [rad/s]
 START_TOL_S = 0.6  # MOVING may begin this much earlier/later than recorded [s]
 START_SETTLE_S = 1.0  # commands are compared from this long after both runs began moving [s]
 REACHED_TOL_S = 0.5  # REACHED within this of the recorded instant [s]
-STATE_NAMES = {0: 'IDLE', 1: 'MOVING', 2: 'REACHED', 3: 'TRAPPED', 4: 'TARGET_LOST', 5: 'STOPPED',
-               6: 'FAULT'}
+# Every state the planner has (the table written out here lacked SEARCHING: a replay that
+# searched failed with KeyError 7 instead of saying how its states differ).
+STATE_NAMES = {int(s): s.name for s in PlannerState}
 
 
 def read(bag: Path, topics: list[str]) -> dict[str, list[tuple[int, Any]]]:
