@@ -102,7 +102,7 @@ def _ring(unit: npt.NDArray[np.float64], x: float, y: float, r: float
 
 # After a detections tick the timer ticks only this many periods later: the next frame is
 # about due (15 fps and rate_hz 20: the frames alone set the tick rate, each tick ~2.4 ms of
-# CPU in the node); slower frames are filled in at rate_hz. (Re-arming the timer from every
+# CPU in the node); slower frames are filled in by the timer. (Re-arming the timer from every
 # odometry message instead, to save its wakes, made rclpy's EventsExecutor fire the node's
 # 1 s diagnostics timer late, twice every 2 s, in the container: not done.)
 DETECTIONS_TICK_GAP_PERIODS = 1.5
